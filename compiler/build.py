@@ -1,0 +1,99 @@
+"""Compile a USD stage into a :class:`whitted.ir.SceneIR`, in one fixed order.
+
+Settings first (the image aspect conforms the camera), then gprims with their
+materials, then lights, then the camera. Every problem is collected; if any is
+an error, :class:`CompileError` lists them all.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from pathlib import Path
+
+from pxr import Usd, UsdGeom, UsdLux
+
+from whitted.ir import SceneIR, make_scene
+
+from .camera import camera_from_prim, default_camera
+from .diagnostics import Collector, Diagnostic
+from .geometry import TRACED_GPRIMS, PrimitiveTables
+from .lights import add_light, build_lights
+from .materials import MaterialTable
+from .settings import read_settings
+from .stage import TIME, open_stage
+
+
+def compile_file(path: str | Path, variants: dict[str, str] | None = None) -> SceneIR:
+    """Open the USD file at ``path`` (with ``variants`` selected) and compile it."""
+    return compile_stage(open_stage(path, variants), source=str(path))
+
+
+def _renderable(prim: Usd.Prim) -> bool:
+    imageable = UsdGeom.Imageable(prim)
+    if imageable.ComputeVisibility(TIME) == UsdGeom.Tokens.invisible:
+        return False
+    return imageable.ComputePurpose() in (UsdGeom.Tokens.default_, UsdGeom.Tokens.render)
+
+
+def compile_stage(stage: Usd.Stage, source: str = "") -> SceneIR:
+    """Compile an open stage. ``source`` names it in the IR and in messages."""
+    collector = Collector()
+    render = read_settings(stage, collector)
+    settings = render.settings
+    tables = PrimitiveTables()
+    materials = MaterialTable(collector)
+    light_rows: list[tuple] = []
+    skipped: dict[str, list[str]] = defaultdict(list)
+    cameras: list[Usd.Prim] = []
+
+    for prim in Usd.PrimRange(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies()):
+        if prim.IsA(UsdGeom.Camera):
+            cameras.append(prim)
+        elif prim.IsA(UsdGeom.Gprim):
+            if not _renderable(prim):
+                continue
+            add = TRACED_GPRIMS.get(str(prim.GetTypeName()))
+            if add is None:
+                skipped[str(prim.GetTypeName())].append(str(prim.GetPath()))
+            else:
+                add(prim, tables, materials, collector)
+        elif prim.HasAPI(UsdLux.LightAPI):
+            if not add_light(prim, light_rows, tables, collector):
+                skipped[str(prim.GetTypeName())].append(str(prim.GetPath()))
+
+    for type_name, paths in sorted(skipped.items()):
+        shown = ", ".join(paths[:10]) + (f" and {len(paths) - 10} more" if len(paths) > 10 else "")
+        collector.warnings.append(Diagnostic(f"whitted does not trace {type_name} prims; skipped {len(paths)}: {shown}"))
+
+    aspect = settings.width / settings.height * render.pixel_aspect
+    camera_prim = _choose_camera(stage, render.camera_path, cameras, collector)
+    if camera_prim is not None:
+        camera = camera_from_prim(camera_prim, aspect, render.conform_policy, collector)
+    else:
+        camera = default_camera(stage, aspect)
+    collector.raise_if_errors()
+
+    return make_scene(
+        camera=camera,
+        settings=settings,
+        materials=materials.build(),
+        lights=build_lights(light_rows),
+        prim_paths=tuple(tables.prim_paths),
+        source=source,
+        warnings=tuple(str(w) for w in collector.warnings),
+        **tables.build(),
+    )
+
+
+def _choose_camera(stage: Usd.Stage, wanted: str | None, cameras: list[Usd.Prim], collector: Collector):
+    if wanted:
+        prim = stage.GetPrimAtPath(wanted)
+        if prim and prim.IsA(UsdGeom.Camera):
+            return prim
+        settings_prim = next((p for p in stage.Traverse() if str(p.GetTypeName()) == "RenderSettings"), None)
+        if settings_prim is not None:
+            collector.error_at(settings_prim, "camera relationship does not target a Camera prim", "camera", wanted)
+        return None
+    if len(cameras) > 1:
+        collector.warn_at(cameras[0], f"{len(cameras)} cameras and no RenderSettings camera; using this one")
+    return cameras[0] if cameras else None

@@ -1,0 +1,57 @@
+"""Collecting diagnostics while a stage compiles, with the layer of each opinion.
+
+Compilation collects every problem of a scene before it stops (as pbrt does),
+so an author fixes them all in one pass. Warnings (unsupported prims, skipped
+features) go into the IR; errors raise :class:`CompileError`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from pxr import Usd
+
+from whitted.diagnostics import CompileError, Diagnostic
+
+
+def layer_of_prim(prim: Usd.Prim) -> str:
+    """The file of the strongest layer that has an opinion on ``prim``."""
+    stack = prim.GetPrimStack()
+    return _layer_name(stack[0].layer) if stack else ""
+
+
+def layer_of_attribute(attribute: Usd.Attribute) -> str:
+    """The file of the strongest opinion on ``attribute`` (or of its prim)."""
+    stack = attribute.GetPropertyStack(Usd.TimeCode.EarliestTime())
+    if stack:
+        return _layer_name(stack[0].layer)
+    return layer_of_prim(attribute.GetPrim())
+
+
+def _layer_name(layer) -> str:
+    return layer.realPath or layer.identifier
+
+
+@dataclass
+class Collector:
+    """Gathers errors and warnings while a scene compiles."""
+
+    errors: list[Diagnostic] = field(default_factory=list)
+    warnings: list[Diagnostic] = field(default_factory=list)
+
+    def error_at(self, prim: Usd.Prim, message: str, attribute: str = "", value: object = None) -> None:
+        self.errors.append(self._at(prim, message, attribute, value))
+
+    def warn_at(self, prim: Usd.Prim, message: str, attribute: str = "", value: object = None) -> None:
+        self.warnings.append(self._at(prim, message, attribute, value))
+
+    def _at(self, prim: Usd.Prim, message: str, attribute: str, value: object) -> Diagnostic:
+        if attribute and prim.HasAttribute(attribute):
+            layer = layer_of_attribute(prim.GetAttribute(attribute))
+        else:
+            layer = layer_of_prim(prim)
+        return Diagnostic(message, layer, str(prim.GetPath()), attribute, value)
+
+    def raise_if_errors(self) -> None:
+        if self.errors:
+            raise CompileError(self.errors)

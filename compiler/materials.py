@@ -1,0 +1,217 @@
+"""Materials: UsdShade bindings to the IR's Whitted/Phong material table.
+
+Three sources, in this order (see ``docs/scene-format.md``):
+
+1. A ``Material`` with ``WhittedMaterialAPI``: the seed's coefficients, read as
+   authored (fallbacks come from the schema itself).
+2. A ``Material`` whose surface is a ``UsdPreviewSurface``: mapped to the
+   nearest Whitted material (:func:`preview_surface_coefficients`).
+3. No binding: the default material of the schema, coloured by the prim's
+   ``primvars:displayColor`` when it has one.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+from pxr import Sdf, Usd, UsdGeom, UsdShade
+
+from whitted.ir import FRESNEL_MODES, Materials
+
+from .diagnostics import Collector
+from .stage import TIME
+
+MATERIAL_API = "WhittedMaterialAPI"
+COEFFICIENTS = ("ka", "kd", "ks", "specularExponent", "kr", "kt", "ior")
+_IR_NAMES = {"specularExponent": "specular_exponent"}
+
+
+def schema_fallbacks() -> dict[str, object]:
+    """The WhittedMaterialAPI fallbacks, read from the registered schema."""
+    definition = Usd.SchemaRegistry().FindAppliedAPIPrimDefinition(MATERIAL_API)
+    if definition is None:
+        raise RuntimeError("the WhittedMaterialAPI schema is not registered; is the whitted plugin installed?")
+    names = ("diffuseColor",) + COEFFICIENTS + ("fresnel",)
+    return {name: definition.GetAttributeFallbackValue(f"whitted:{name}") for name in names}
+
+
+def preview_surface_coefficients(inputs: dict[str, object]) -> dict[str, object]:
+    """Map UsdPreviewSurface inputs to Whitted coefficients.
+
+    Whitted's model has mirror reflection and ideal refraction but no glossy
+    lobe, so: a smooth metal becomes a mirror (``kr = metallic * (1 -
+    roughness)``), roughness becomes the Phong exponent of the highlight
+    (``n = 2 / roughness**4 - 2``, the Blinn-Phong match of a Beckmann lobe),
+    and ``1 - opacity`` becomes transmission with Schlick's Fresnel at the
+    surface's ``ior``.
+    """
+    metallic = float(inputs.get("metallic", 0.0))
+    roughness = min(max(float(inputs.get("roughness", 0.5)), 0.02), 1.0)
+    opacity = min(max(float(inputs.get("opacity", 1.0)), 0.0), 1.0)
+    kr = metallic * (1.0 - roughness)
+    kt = (1.0 - opacity) * (1.0 - kr)
+    return {
+        "diffuseColor": tuple(float(c) for c in inputs.get("diffuseColor", (0.18, 0.18, 0.18))),
+        "ka": 0.1,
+        "kd": (1.0 - metallic) * opacity,
+        "ks": 0.5 * (1.0 - roughness),
+        "specularExponent": float(min(max(2.0 / roughness**4 - 2.0, 1.0), 10000.0)),
+        "kr": kr,
+        "kt": kt,
+        "ior": float(inputs.get("ior", 1.5)),
+        "fresnel": "schlick" if kt > 0 else "none",
+    }
+
+
+class MaterialTable:
+    """Builds the IR material table, one row per distinct material used."""
+
+    def __init__(self, collector: Collector):
+        self._collector = collector
+        self._fallbacks = schema_fallbacks()
+        self._rows: list[dict[str, object]] = []
+        self._names: list[str] = []
+        self._index: dict[str, int] = {}
+
+    def index_for(self, gprim: Usd.Prim) -> int:
+        """The table row for the material bound to ``gprim`` (added on first use)."""
+        material, _ = UsdShade.MaterialBindingAPI(gprim).ComputeBoundMaterial()
+        if material:
+            key = str(material.GetPath())
+            if key not in self._index:
+                self._add(key, self._read_material(material))
+            return self._index[key]
+        color = _display_color(gprim)
+        if color is None:
+            key = "<default>"
+            row = dict(self._fallbacks)
+        else:
+            key = "<default displayColor (%.4g, %.4g, %.4g)>" % color
+            row = dict(self._fallbacks, diffuseColor=color)
+        if key not in self._index:
+            self._add(key, row)
+        return self._index[key]
+
+    def _add(self, name: str, row: dict[str, object]) -> None:
+        self._index[name] = len(self._rows)
+        self._rows.append(row)
+        self._names.append(name)
+
+    def _read_material(self, material: UsdShade.Material) -> dict[str, object]:
+        prim = material.GetPrim()
+        if prim.HasAPI(MATERIAL_API):
+            return self._read_whitted(prim)
+        shader = material.ComputeSurfaceSource()[0]
+        if shader and shader.GetShaderId() == "UsdPreviewSurface":
+            return self._read_preview_surface(prim, shader)
+        authored = [a.GetName() for a in prim.GetAuthoredAttributes() if a.GetName().startswith("whitted:")]
+        hint = f"; it has {', '.join(authored)}: apply the API with apiSchemas = [\"{MATERIAL_API}\"]" if authored else ""
+        self._collector.warn_at(
+            prim, f"material is neither {MATERIAL_API} nor UsdPreviewSurface; the default material is used{hint}"
+        )
+        return dict(self._fallbacks)
+
+    def _read_whitted(self, prim: Usd.Prim) -> dict[str, object]:
+        row: dict[str, object] = {}
+        for name in ("diffuseColor",) + COEFFICIENTS + ("fresnel",):
+            attribute = prim.GetAttribute(f"whitted:{name}")
+            self._check_texture_connection(prim, attribute)
+            value = attribute.Get(TIME)
+            row[name] = self._fallbacks[name] if value is None else value
+        self._validate(prim, row, {name: f"whitted:{name}" for name in row})
+        return row
+
+    def _read_preview_surface(self, material_prim: Usd.Prim, shader: UsdShade.Shader) -> dict[str, object]:
+        inputs: dict[str, object] = {}
+        for name in ("diffuseColor", "metallic", "roughness", "opacity", "ior"):
+            shade_input = shader.GetInput(name)
+            if not shade_input:
+                continue
+            self._check_texture_connection(shader.GetPrim(), shade_input.GetAttr())
+            value = shade_input.Get(TIME)
+            if value is not None:
+                inputs[name] = value
+        row = preview_surface_coefficients(inputs)
+        self._validate(shader.GetPrim(), row, {"diffuseColor": "inputs:diffuseColor", "ior": "inputs:ior"})
+        return row
+
+    def _check_texture_connection(self, prim: Usd.Prim, attribute: Usd.Attribute) -> None:
+        """A texture feeding a coefficient must exist; its value is not yet sampled."""
+        if not attribute or not attribute.HasAuthoredConnections():
+            return
+        for source_path in attribute.GetConnections():
+            source = prim.GetStage().GetPrimAtPath(source_path.GetPrimPath())
+            file_attr = source.GetAttribute("inputs:file") if source else None
+            if not file_attr:
+                continue
+            asset = file_attr.Get(TIME)
+            resolved = asset.resolvedPath if isinstance(asset, Sdf.AssetPath) else ""
+            if not resolved or not Path(resolved).is_file():
+                self._collector.error_at(
+                    source, "texture file not found", "inputs:file", getattr(asset, "path", asset)
+                )
+            else:
+                self._collector.warn_at(
+                    prim,
+                    "image textures are not sampled by this version; the attribute's own value is used",
+                    attribute.GetName(),
+                )
+
+    def _validate(self, prim: Usd.Prim, row: dict[str, object], checked: dict[str, str]) -> None:
+        """Report every out-of-range value of one material.
+
+        ``checked`` maps the row keys to check to the attribute that authored
+        them, so a message names what the author wrote.
+        """
+        if "diffuseColor" in checked:
+            color = row["diffuseColor"]
+            if len(color) != 3 or not all(math.isfinite(c) and c >= 0 for c in color):
+                self._collector.error_at(
+                    prim, "diffuse colour must be three finite values >= 0", checked["diffuseColor"], tuple(color)
+                )
+        for name in COEFFICIENTS:
+            if name not in checked:
+                continue
+            value = float(row[name])
+            if not math.isfinite(value):
+                self._collector.error_at(prim, "must be a finite number", checked[name], value)
+            elif name == "ior" and value <= 0:
+                self._collector.error_at(prim, "index of refraction must be > 0", checked[name], value)
+            elif value < 0:
+                self._collector.error_at(prim, "must be >= 0", checked[name], value)
+        if "kr" in checked and "kt" in checked:
+            kr, kt = float(row["kr"]), float(row["kt"])
+            if kr + kt > 1 + 1e-6:
+                self._collector.error_at(prim, f"kr + kt must be <= 1 (kr = {kr:g}, kt = {kt:g})", checked["kt"], kt)
+        if "fresnel" in checked and str(row["fresnel"]) not in FRESNEL_MODES:
+            self._collector.error_at(
+                prim, f"unknown token (allowed: {', '.join(FRESNEL_MODES)})", checked["fresnel"], str(row["fresnel"])
+            )
+
+    def build(self) -> Materials:
+        """The finished table (one default row if nothing was bound)."""
+        if not self._rows:
+            self._add("<default>", dict(self._fallbacks))
+
+        def column(name: str) -> np.ndarray:
+            return np.array([float(row[name]) for row in self._rows], dtype=np.float64)
+
+        fresnel = [FRESNEL_MODES.index(str(r["fresnel"])) if str(r["fresnel"]) in FRESNEL_MODES else 0 for r in self._rows]
+        return Materials(
+            names=tuple(self._names),
+            diffuse_color=np.array([[float(c) for c in row["diffuseColor"]] for row in self._rows], dtype=np.float64),
+            fresnel=np.array(fresnel, dtype=np.int8),
+            **{_IR_NAMES.get(name, name): column(name) for name in COEFFICIENTS},
+        )
+
+
+def _display_color(gprim: Usd.Prim) -> tuple[float, float, float] | None:
+    primvar = UsdGeom.PrimvarsAPI(gprim).GetPrimvar("displayColor")
+    if not primvar or not primvar.HasAuthoredValue():
+        return None
+    value = primvar.Get(TIME)
+    if value is None or len(value) == 0:
+        return None
+    return tuple(float(c) for c in value[0])

@@ -1,0 +1,106 @@
+"""Opening a USD stage: composition, variant selections, composition errors."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+from pxr import Tf, Usd
+
+from .diagnostics import CompileError, Diagnostic
+
+TIME = Usd.TimeCode.EarliestTime()
+"""The time whitted reads: the first time sample, or the default value."""
+
+
+def parse_variant(text: str) -> tuple[str, str]:
+    """``"SET=NAME"`` -> ``("SET", "NAME")``; raise ``ValueError`` otherwise."""
+    set_name, sep, variant = text.partition("=")
+    if not sep or not set_name.strip() or not variant.strip():
+        raise ValueError(f"variant selection must look like SET=NAME, got {text!r}")
+    return set_name.strip(), variant.strip()
+
+
+def open_stage(path: str | Path, variants: dict[str, str] | None = None) -> Usd.Stage:
+    """Open ``path`` (.usda, .usdc, .usdz) with every layer it composes.
+
+    ``variants`` maps a variant-set name to the variant to select on every prim
+    that has that set; the selections are authored in the session layer, so
+    the files on disk are never touched.
+
+    Raises
+    ------
+    CompileError
+        The file cannot be read, a composed layer is missing or broken, or a
+        variant set or variant does not exist.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise CompileError([Diagnostic("no such scene file", str(path))])
+    try:
+        stage = Usd.Stage.Open(str(path), Usd.Stage.LoadAll)
+    except Tf.ErrorException as exc:
+        raise CompileError([Diagnostic(f"cannot read the layer: {_first_line(exc)}", str(path))]) from None
+    if stage is None:
+        raise CompileError([Diagnostic("cannot read the layer", str(path))])
+    if variants:
+        _select_variants(stage, path, variants)
+    errors = [
+        Diagnostic(f"composition error: {_first_line(err)}", str(path))
+        for err in stage.GetCompositionErrors()
+    ]
+    if errors:
+        raise CompileError(errors)
+    return stage
+
+
+def _select_variants(stage: Usd.Stage, path: Path, variants: dict[str, str]) -> None:
+    stage.SetEditTarget(Usd.EditTarget(stage.GetSessionLayer()))
+    remaining = dict(variants)
+    seen_sets: dict[str, set[str]] = {}
+    # A selection can reveal prims with more variant sets, so repeat until stable.
+    changed = True
+    while changed:
+        changed = False
+        for prim in stage.Traverse():
+            variant_sets = prim.GetVariantSets()
+            for set_name in variant_sets.GetNames():
+                names = variant_sets.GetVariantSet(set_name).GetVariantNames()
+                seen_sets.setdefault(set_name, set()).update(names)
+                if set_name in variants:
+                    wanted = variants[set_name]
+                    if wanted not in names:
+                        raise CompileError(
+                            [
+                                Diagnostic(
+                                    f"variant set {set_name!r} has no variant {wanted!r} "
+                                    f"(it has: {', '.join(sorted(names))})",
+                                    str(path),
+                                    str(prim.GetPath()),
+                                )
+                            ]
+                        )
+                    if variant_sets.GetVariantSelection(set_name) != wanted:
+                        variant_sets.SetSelection(set_name, wanted)
+                        changed = True
+                    remaining.pop(set_name, None)
+    if remaining:
+        known = ", ".join(f"{k} ({', '.join(sorted(v))})" for k, v in sorted(seen_sets.items())) or "none"
+        raise CompileError(
+            [
+                Diagnostic(f"no prim has a variant set named {name!r}; variant sets in this scene: {known}", str(path))
+                for name in remaining
+            ]
+        )
+
+
+def _first_line(exc: object) -> str:
+    """The useful part of a USD error: its message, without USD's own source location."""
+    text = str(exc).strip()
+    match = re.search(r"Error in '[^']*' at line \d+ in file [^:]*: '(.*)'", text, re.S)
+    if match:
+        text = match.group(1)
+    return next((line.strip() for line in text.splitlines() if line.strip()), text)
+
+
+__all__ = ["TIME", "open_stage", "parse_variant"]

@@ -1,0 +1,72 @@
+"""Primary rays: pixel samples on the view-plane window, from the eye.
+
+Pixel ``(x, y)`` is column ``x`` from the left and row ``y`` from the top;
+``(0, 0)`` is the top-left pixel. A sample at offset ``(sx, sy)`` in
+``[0, 1)^2`` inside the pixel lies at::
+
+    window_origin + (x + sx) / width * window_u + (y + sy) / height * window_v
+
+With one sample per pixel the offset is the pixel centre ``(0.5, 0.5)``.
+With ``spp`` samples the pixel is cut into an ``a x b`` grid (``a * b = spp``,
+as square as ``spp`` allows) and each stratum gets one uniformly jittered
+sample. The jitter of row ``y`` comes from a generator seeded with
+``(seed, y)``, so an image does not depend on how rows are split into tiles
+or workers.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .optics import normalize
+from .scene import RenderScene
+
+
+def strata(spp: int) -> tuple[int, int]:
+    """``(columns, rows)`` of the stratification grid for ``spp`` samples."""
+    columns = int(math.isqrt(spp))
+    while spp % columns:
+        columns -= 1
+    return columns, spp // columns
+
+
+def sample_offsets(seed: int, row: int, width: int, spp: int) -> np.ndarray:
+    """Sub-pixel offsets ``(width, spp, 2)`` in ``[0, 1)`` for every pixel of ``row``."""
+    if spp == 1:
+        return np.full((width, 1, 2), 0.5)
+    columns, rows = strata(spp)
+    jitter = np.random.default_rng([seed, row]).random((width, spp, 2))
+    index = np.arange(spp)
+    cell = np.stack([index % columns, index // columns], axis=1)  # (spp, 2)
+    return (cell[None] + jitter) / np.array([columns, rows])
+
+
+def rays_through(scene: RenderScene, x: np.ndarray, y: np.ndarray):
+    """Rays through continuous image positions ``x, y`` (pixels, from the top-left corner).
+
+    Returns ``(origins, directions)``, each ``(N, 3)`` in the scene's dtype.
+    """
+    s = scene.settings
+    fx = (np.asarray(x, dtype=scene.dtype) / s.width)[:, None]
+    fy = (np.asarray(y, dtype=scene.dtype) / s.height)[:, None]
+    on_window = scene.window_origin[None, :] + fx * scene.window_u[None, :] + fy * scene.window_v[None, :]
+    if scene.orthographic:
+        return on_window, np.broadcast_to(scene.camera_forward, on_window.shape).copy()
+    origins = np.broadcast_to(scene.camera_eye, on_window.shape).copy()
+    return origins, normalize(on_window - origins)
+
+
+def row_samples(scene: RenderScene, rows: range):
+    """Primary rays for every sample of every pixel of ``rows``, pixel-major.
+
+    Returns ``(origins, directions)`` of shape ``(len(rows) * width * spp, 3)``.
+    """
+    s = scene.settings
+    xs, ys = [], []
+    for row in rows:
+        offsets = sample_offsets(s.seed, row, s.width, s.samples_per_pixel)
+        xs.append((np.arange(s.width)[:, None] + offsets[..., 0]).ravel())
+        ys.append((row + offsets[..., 1]).ravel())
+    return rays_through(scene, np.concatenate(xs), np.concatenate(ys))

@@ -1,0 +1,176 @@
+"""Ray-primitive intersection, vectorized over all rays and all primitives of a kind.
+
+Rays are ``origins (N, 3)`` and unit ``directions (N, 3)``; a ray is
+``p(t) = o + t d`` with ``t`` in scene units. Each ``*_roots`` function returns
+``(N, P)`` arrays of ray parameters, ``+inf`` where a ray misses.
+
+The quadratics are solved without catastrophic cancellation: the discriminant
+is computed from the distance of the centre to the ray (``r**2 - |f|**2``, with
+``f`` the centre-to-ray offset) instead of ``b**2 - c``, and the two roots as
+``q`` and ``c / q`` (Press et al.; Haines et al., Ray Tracing Gems ch. 7).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .scene import EllipsoidArrays, PlaneArrays, RenderScene, SphereArrays
+
+
+def _quadratic_roots(a, b, c, disc):
+    """Roots of ``a t^2 + 2 b t + c = 0`` given ``disc = b^2 - a c``; ``(+inf, +inf)`` if ``disc < 0``."""
+    miss = disc < 0
+    root = np.sqrt(np.where(miss, 0, disc))
+    q = -(b + np.copysign(root, b))
+    safe_q = np.where(q == 0, 1, q)
+    t_a = q / a
+    t_b = np.where(q == 0, t_a, c / safe_q)
+    near = np.minimum(t_a, t_b)
+    far = np.maximum(t_a, t_b)
+    inf = np.asarray(np.inf, dtype=near.dtype)
+    return np.where(miss, inf, near), np.where(miss, inf, far)
+
+
+def sphere_roots(origins: np.ndarray, directions: np.ndarray, spheres: SphereArrays):
+    """Entry and exit parameters ``(t_near, t_far)``, each ``(N, P)``, for world-space spheres."""
+    oc = origins[:, None, :] - spheres.center[None, :, :]
+    b = np.einsum("npk,nk->np", oc, directions)
+    f = oc - b[..., None] * directions[:, None, :]
+    r2 = spheres.radius * spheres.radius
+    disc = r2[None, :] - np.einsum("npk,npk->np", f, f)
+    c = np.einsum("npk,npk->np", oc, oc) - r2[None, :]
+    return _quadratic_roots(np.ones_like(b), b, c, disc)
+
+
+def ellipsoid_object_rays(origins: np.ndarray, directions: np.ndarray, ellipsoids: EllipsoidArrays):
+    """Rays in each ellipsoid's object space (where it is the unit sphere): ``(N, P, 3)`` each.
+
+    The ray parameter ``t`` is the same in both spaces, because the map is
+    affine and the object-space direction is not renormalized.
+    """
+    o_obj = np.einsum("pij,nj->npi", ellipsoids.linear, origins) + ellipsoids.translation[None]
+    d_obj = np.einsum("pij,nj->npi", ellipsoids.linear, directions)
+    return o_obj, d_obj
+
+
+def ellipsoid_roots(origins: np.ndarray, directions: np.ndarray, ellipsoids: EllipsoidArrays):
+    """``(t_near, t_far)``, each ``(N, P)``, for transformed unit spheres."""
+    o_obj, d_obj = ellipsoid_object_rays(origins, directions, ellipsoids)
+    a = np.einsum("npk,npk->np", d_obj, d_obj)
+    b = np.einsum("npk,npk->np", o_obj, d_obj)
+    c = np.einsum("npk,npk->np", o_obj, o_obj) - 1
+    f = o_obj - (b / a)[..., None] * d_obj
+    disc = a * (1 - np.einsum("npk,npk->np", f, f))
+    return _quadratic_roots(a, b, c, disc)
+
+
+def plane_roots(origins: np.ndarray, directions: np.ndarray, planes: PlaneArrays):
+    """``(N, P)`` parameters of bounded-plane hits: the plane test, then the containment test."""
+    denom = directions @ planes.normal.T
+    offset = planes.center[None, :, :] - origins[:, None, :]
+    numer = np.einsum("npk,pk->np", offset, planes.normal)
+    parallel = denom == 0
+    t = numer / np.where(parallel, 1, denom)
+    point = origins[:, None, :] + t[..., None] * directions[:, None, :]
+    local = point - planes.center[None, :, :]
+    a = np.einsum("npk,pk->np", local, planes.dual_u)
+    b = np.einsum("npk,pk->np", local, planes.dual_v)
+    inside = (np.abs(a) <= 1) & (np.abs(b) <= 1) & ~parallel
+    return np.where(inside, t, np.asarray(np.inf, dtype=t.dtype))
+
+
+def _first_positive(t_near: np.ndarray, t_far: np.ndarray) -> np.ndarray:
+    """The nearest root in front of the origin (``t > 0``), per ray and primitive."""
+    inf = np.asarray(np.inf, dtype=t_near.dtype)
+    return np.where(t_near > 0, t_near, np.where(t_far > 0, t_far, inf))
+
+
+@dataclass
+class Hits:
+    """Nearest hits of N rays. ``primitive`` is a global id, ``-1`` for a miss."""
+
+    t: np.ndarray  # (N,)
+    primitive: np.ndarray  # (N,) int64
+
+    @property
+    def hit(self) -> np.ndarray:
+        return self.primitive >= 0
+
+
+def _candidates(scene: RenderScene, origins: np.ndarray, directions: np.ndarray):
+    """Per kind present: ``(kind, (N, P) parameter of the first hit in front)``."""
+    if scene.spheres is not None:
+        yield "spheres", _first_positive(*sphere_roots(origins, directions, scene.spheres))
+    if scene.ellipsoids is not None:
+        yield "ellipsoids", _first_positive(*ellipsoid_roots(origins, directions, scene.ellipsoids))
+    if scene.planes is not None:
+        t = plane_roots(origins, directions, scene.planes)
+        yield "planes", np.where(t > 0, t, np.asarray(np.inf, dtype=t.dtype))
+
+
+def nearest_hits(scene: RenderScene, origins: np.ndarray, directions: np.ndarray) -> Hits:
+    """The closest hit in front of each ray, over every primitive kind present."""
+    n = origins.shape[0]
+    best_t = np.full(n, np.inf, dtype=scene.dtype)
+    best = np.full(n, -1, dtype=np.int64)
+    for kind, t in _candidates(scene, origins, directions):
+        if t.shape[1] == 0:
+            continue
+        index = np.argmin(t, axis=1)
+        t_min = t[np.arange(n), index]
+        closer = t_min < best_t
+        best_t = np.where(closer, t_min, best_t)
+        best = np.where(closer, index + scene.kind_offsets[kind], best)
+    return Hits(best_t, best)
+
+
+def segment_blockers(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, t_max: np.ndarray):
+    """Per kind present: ``(kind, (N, P) bool)``, whether a primitive crosses ``0 < t < t_max``."""
+    limit = t_max[:, None]
+    if scene.spheres is not None:
+        near, far = sphere_roots(origins, directions, scene.spheres)
+        yield "spheres", ((near > 0) & (near < limit)) | ((far > 0) & (far < limit))
+    if scene.ellipsoids is not None:
+        near, far = ellipsoid_roots(origins, directions, scene.ellipsoids)
+        yield "ellipsoids", ((near > 0) & (near < limit)) | ((far > 0) & (far < limit))
+    if scene.planes is not None:
+        t = plane_roots(origins, directions, scene.planes)
+        yield "planes", (t > 0) & (t < limit)
+
+
+def surface_geometry(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, hits: Hits):
+    """Hit points and unit outward normals ``(N, 3)`` for rays that hit (``hits.hit`` all true).
+
+    Points are projected back onto the surface they hit, which removes most
+    of the rounding error of ``o + t d`` before secondary rays leave them.
+    """
+    point = origins + hits.t[:, None] * directions
+    normal = np.zeros_like(point)
+    for kind, first in scene.kind_offsets.items():
+        table = getattr(scene, kind)
+        count = len(table.center) if kind != "ellipsoids" else len(table.linear)
+        mask = (hits.primitive >= first) & (hits.primitive < first + count)
+        if not np.any(mask):
+            continue
+        index = hits.primitive[mask] - first
+        p = point[mask]
+        if kind == "spheres":
+            radial = p - table.center[index]
+            n = radial / np.linalg.norm(radial, axis=1, keepdims=True)
+            point[mask] = table.center[index] + table.radius[index, None] * n
+        elif kind == "ellipsoids":
+            linear = table.linear[index]
+            p_obj = np.einsum("nij,nj->ni", linear, p) + table.translation[index]
+            p_obj /= np.linalg.norm(p_obj, axis=1, keepdims=True)
+            # Back to world space through the inverse of the world-to-object map.
+            point[mask] = np.linalg.solve(linear, (p_obj - table.translation[index])[..., None])[..., 0]
+            n = np.einsum("nji,nj->ni", linear, p_obj)  # inverse transpose of object-to-world
+            n /= np.linalg.norm(n, axis=1, keepdims=True)
+        else:
+            n = table.normal[index]
+            height = np.einsum("nk,nk->n", p - table.center[index], n)
+            point[mask] = p - height[:, None] * n
+        normal[mask] = n
+    return point, normal

@@ -1,0 +1,116 @@
+"""Render a whole image: tiles of rows through the wavefront, optionally in worker processes."""
+
+from __future__ import annotations
+
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+import multiprocessing
+
+import numpy as np
+from tqdm import tqdm
+
+from whitted.ir import SceneIR
+
+from .camera import row_samples
+from .scene import RenderScene, build_render_scene
+from .wavefront import trace
+
+TILE_SAMPLES = 16384
+"""About this many primary samples go through the wavefront together (bounds memory)."""
+
+
+@dataclass
+class RenderResult:
+    """A rendered image and what it took."""
+
+    image: np.ndarray  # (height, width, 3) linear RGB, the scene's dtype
+    stats: dict = field(default_factory=dict)  # ray counts per kind, seconds, ...
+    seconds: float = 0.0
+    warnings: list[str] = field(default_factory=list)
+
+    def summary(self) -> str:
+        h, w, _ = self.image.shape
+        counts = ", ".join(f"{self.stats.get(k, 0):,} {k}" for k in ("primary", "reflected", "refracted", "shadow"))
+        return f"{w}x{h}, {self.stats.get('depth', '?')} deep, {self.stats.get('spp', '?')} spp: {counts} rays in {self.seconds:.2f} s"
+
+
+def tile_rows(width: int, height: int, spp: int) -> list[range]:
+    """Bands of whole rows holding about :data:`TILE_SAMPLES` samples each."""
+    rows_per_tile = max(1, TILE_SAMPLES // max(1, width * spp))
+    return [range(start, min(start + rows_per_tile, height)) for start in range(0, height, rows_per_tile)]
+
+
+def render_rows(scene: RenderScene, rows: range) -> tuple[np.ndarray, dict]:
+    """Linear RGB of ``rows`` (``(len(rows), width, 3)``), averaged over the pixel samples."""
+    s = scene.settings
+    stats: dict = {}
+    origins, directions = row_samples(scene, rows)
+    radiance = trace(scene, origins, directions, stats)
+    pixels = radiance.reshape(len(rows), s.width, s.samples_per_pixel, 3).mean(axis=2)
+    return pixels.astype(scene.dtype, copy=False), stats
+
+
+_WORKER_SCENE: RenderScene | None = None
+
+
+def _init_worker(scene: RenderScene) -> None:
+    global _WORKER_SCENE
+    _WORKER_SCENE = scene
+
+
+def _render_rows_in_worker(rows: range):
+    return render_rows(_WORKER_SCENE, rows)
+
+
+def _merge(total: dict, part: dict) -> None:
+    for key, value in part.items():
+        if isinstance(value, dict):
+            merged = total.setdefault(key, {})
+            for k, v in value.items():
+                merged[k] = merged.get(k, 0) + v
+        else:
+            total[key] = total.get(key, 0) + value
+
+
+def render(ir: SceneIR, *, precision: str = "float64", workers: int = 1, progress: bool = True) -> RenderResult:
+    """Render ``ir`` with its settings; the image is linear RGB in ``precision``.
+
+    The result is the same, bit for bit, for any ``workers``: tiles are whole
+    rows and each row's sample jitter is seeded from ``(seed, row)``.
+    Non-finite pixels (which the math should never produce) are set to 0 and
+    reported in ``warnings`` rather than written to a file.
+    """
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    started = time.perf_counter()
+    scene = build_render_scene(ir, precision)
+    s = scene.settings
+    tiles = tile_rows(s.width, s.height, s.samples_per_pixel)
+    image = np.zeros((s.height, s.width, 3), dtype=scene.dtype)
+    stats: dict = {}
+    bar = tqdm(total=len(tiles), desc="render", unit="tile", delay=1.0, disable=None if progress else True, file=sys.stderr)
+    try:
+        if workers == 1 or len(tiles) == 1:
+            results = (render_rows(scene, rows) for rows in tiles)
+            for rows, (pixels, tile_stats) in zip(tiles, results):
+                image[rows.start : rows.stop] = pixels
+                _merge(stats, tile_stats)
+                bar.update()
+        else:
+            context = multiprocessing.get_context("spawn")
+            with ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker, initargs=(scene,)) as pool:
+                for rows, (pixels, tile_stats) in zip(tiles, pool.map(_render_rows_in_worker, tiles)):
+                    image[rows.start : rows.stop] = pixels
+                    _merge(stats, tile_stats)
+                    bar.update()
+    finally:
+        bar.close()
+    warnings = []
+    bad = ~np.isfinite(image)
+    if np.any(bad):
+        warnings.append(f"{int(bad.any(axis=2).sum())} pixels were not finite and were set to 0")
+        image[bad] = 0
+    stats.update(depth=s.max_depth, spp=s.samples_per_pixel, precision=precision, workers=workers)
+    return RenderResult(image, stats, time.perf_counter() - started, warnings)

@@ -1,0 +1,184 @@
+"""The render-time scene: the IR's arrays cast to one precision, plus derived data.
+
+Everything the hot loop needs is built here, once, from a
+:class:`whitted.ir.SceneIR` (as pbrt builds its render objects in one place):
+arrays in the working dtype, plane dual vectors, one global numbering of the
+primitives, and the feature flags that let the tracer skip absent work.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from whitted.ir import FRESNEL_MODES, LIGHT_POINT, SceneIR, Settings
+
+PRECISIONS = {"float64": np.float64, "float32": np.float32}
+
+# Self-intersection offsets are relative to the magnitude of the coordinates:
+# a point's rounding error grows with |p|, so a fixed epsilon is too large for
+# tiny scenes and too small for large ones. These leave a wide margin over the
+# error of the stable intersection formulas (a few ulps).
+RELATIVE_OFFSET = {np.float64: 2.0**-32, np.float32: 2.0**-13}
+
+
+@dataclass(frozen=True)
+class SphereArrays:
+    center: np.ndarray  # (P, 3)
+    radius: np.ndarray  # (P,)
+
+
+@dataclass(frozen=True)
+class EllipsoidArrays:
+    linear: np.ndarray  # (P, 3, 3) world-to-object linear part
+    translation: np.ndarray  # (P, 3) world-to-object translation
+
+
+@dataclass(frozen=True)
+class PlaneArrays:
+    center: np.ndarray  # (P, 3)
+    normal: np.ndarray  # (P, 3) unit outward normal
+    dual_u: np.ndarray  # (P, 3) (p - center) . dual_u = a, the coordinate along half_u
+    dual_v: np.ndarray  # (P, 3)
+
+
+@dataclass(frozen=True)
+class MaterialArrays:
+    diffuse_color: np.ndarray  # (M, 3)
+    ka: np.ndarray
+    kd: np.ndarray
+    ks: np.ndarray
+    specular_exponent: np.ndarray
+    kr: np.ndarray
+    kt: np.ndarray
+    ior: np.ndarray
+    schlick: np.ndarray  # (M,) bool
+
+
+@dataclass(frozen=True)
+class LightArrays:
+    is_point: np.ndarray  # (L,) bool
+    position: np.ndarray  # (L, 3)
+    direction: np.ndarray  # (L, 3) towards the light (distant lights)
+    color: np.ndarray  # (L, 3)
+
+
+@dataclass(frozen=True)
+class RenderScene:
+    """An IR scene ready to trace. Build it with :func:`build_render_scene`."""
+
+    dtype: type
+    settings: Settings
+    camera_eye: np.ndarray
+    camera_forward: np.ndarray
+    window_origin: np.ndarray
+    window_u: np.ndarray
+    window_v: np.ndarray
+    orthographic: bool
+    spheres: SphereArrays | None
+    ellipsoids: EllipsoidArrays | None
+    planes: PlaneArrays | None
+    kind_offsets: dict  # kind -> first global primitive id
+    primitive_material: np.ndarray  # (NP,) material row of each global primitive
+    primitive_prim: np.ndarray  # (NP,) index into prim_paths
+    prim_paths: tuple
+    materials: MaterialArrays
+    lights: LightArrays | None
+    ambient: np.ndarray  # (3,)
+    background: np.ndarray  # (3,)
+    transmissive_shadows: bool
+    any_reflection: bool
+    any_refraction: bool
+    relative_offset: float
+
+
+def _plane_duals(half_u: np.ndarray, half_v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Dual basis of each parallelogram: ``dual_u . half_u = 1``, ``dual_u . half_v = 0``."""
+    n = np.cross(half_u, half_v)
+    dual_u = np.cross(half_v, n)
+    dual_v = np.cross(n, half_u)
+    dual_u /= np.einsum("ij,ij->i", dual_u, half_u)[:, None]
+    dual_v /= np.einsum("ij,ij->i", dual_v, half_v)[:, None]
+    return dual_u, dual_v
+
+
+def build_render_scene(ir: SceneIR, precision: str = "float64") -> RenderScene:
+    """Cast ``ir`` to ``precision`` (``"float64"`` or ``"float32"``) and derive render data."""
+    if precision not in PRECISIONS:
+        raise ValueError(f"precision must be one of {', '.join(PRECISIONS)}, got {precision!r}")
+    dtype = PRECISIONS[precision]
+
+    def cast(array) -> np.ndarray:
+        return np.ascontiguousarray(array, dtype=dtype)
+
+    offsets: dict[str, int] = {}
+    materials: list[np.ndarray] = []
+    prims: list[np.ndarray] = []
+    count = 0
+    for kind in ("spheres", "ellipsoids", "planes"):
+        table = getattr(ir, kind)
+        if table is not None:
+            offsets[kind] = count
+            count += len(table.material)
+            materials.append(table.material)
+            prims.append(table.prim)
+
+    spheres = ellipsoids = planes = None
+    if ir.spheres is not None:
+        spheres = SphereArrays(cast(ir.spheres.center), cast(ir.spheres.radius))
+    if ir.ellipsoids is not None:
+        w2o = ir.ellipsoids.world_to_object
+        ellipsoids = EllipsoidArrays(cast(w2o[:, :3, :3]), cast(w2o[:, :3, 3]))
+    if ir.planes is not None:
+        dual_u, dual_v = _plane_duals(ir.planes.half_u, ir.planes.half_v)
+        planes = PlaneArrays(cast(ir.planes.center), cast(ir.planes.normal), cast(dual_u), cast(dual_v))
+
+    m = ir.materials
+    used = ir.used_materials()
+    material_arrays = MaterialArrays(
+        diffuse_color=cast(m.diffuse_color),
+        ka=cast(m.ka),
+        kd=cast(m.kd),
+        ks=cast(m.ks),
+        specular_exponent=cast(m.specular_exponent),
+        kr=cast(m.kr),
+        kt=cast(m.kt),
+        ior=cast(m.ior),
+        schlick=m.fresnel == FRESNEL_MODES.index("schlick"),
+    )
+    lights = None
+    if ir.lights is not None:
+        lights = LightArrays(
+            is_point=ir.lights.kind == LIGHT_POINT,
+            position=cast(ir.lights.position),
+            direction=cast(ir.lights.direction),
+            color=cast(ir.lights.color),
+        )
+    camera = ir.camera
+    features = ir.features
+    return RenderScene(
+        dtype=dtype,
+        settings=ir.settings,
+        camera_eye=cast(camera.eye),
+        camera_forward=cast(camera.forward),
+        window_origin=cast(camera.window_origin),
+        window_u=cast(camera.window_u),
+        window_v=cast(camera.window_v),
+        orthographic=camera.projection == "orthographic",
+        spheres=spheres,
+        ellipsoids=ellipsoids,
+        planes=planes,
+        kind_offsets=offsets,
+        primitive_material=np.concatenate(materials) if materials else np.zeros(0, np.int32),
+        primitive_prim=np.concatenate(prims) if prims else np.zeros(0, np.int32),
+        prim_paths=ir.prim_paths,
+        materials=material_arrays,
+        lights=lights,
+        ambient=cast(ir.settings.ambient),
+        background=cast(ir.settings.background),
+        transmissive_shadows=ir.settings.shadow_rule == "transmissive",
+        any_reflection="reflection" in features,
+        any_refraction="refraction" in features and bool(np.any(m.kt[used] > 0)),
+        relative_offset=RELATIVE_OFFSET[dtype],
+    )

@@ -1,0 +1,97 @@
+"""Local illumination with shadow rays (see ``docs/illumination.md``).
+
+For a hit with facing normal N, view direction V (towards the ray's origin)
+and material (ka, kd, Od, ks, n)::
+
+    I_local = ka Ia Od + sum_l S_l Il_l (kd Od max(0, N.L) + ks max(0, R.V)^n)
+
+where R is L mirrored about N and S_l the shadow factor of light l: the
+transmittance of the segment from the point to the light (``opaque`` rule: 0
+if anything is in the way; ``transmissive``: the product of the occluders' kt).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .intersect import segment_blockers
+from .optics import dot
+from .scene import RenderScene
+
+
+def offset_origins(points: np.ndarray, normals: np.ndarray, side: np.ndarray, origins: np.ndarray, scene: RenderScene):
+    """Move new ray origins off the surface along ``side * normal``.
+
+    The offset scales with the magnitude of the coordinates involved (the hit
+    and the ray it came from), which bounds their rounding error; a fixed
+    epsilon would be too large for a scene in millimetres and too small for
+    one in kilometres.
+    """
+    magnitude = np.maximum(np.abs(points).max(axis=1), np.abs(origins).max(axis=1))
+    eps = scene.relative_offset * np.maximum(magnitude, np.finfo(scene.dtype).tiny)
+    return points + (side * eps)[:, None] * normals
+
+
+def transmittance(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, t_max: np.ndarray) -> np.ndarray:
+    """Fraction of light that passes each segment ``o + t d``, ``0 < t < t_max``: ``(N,)``."""
+    passed = np.ones(origins.shape[0], dtype=scene.dtype)
+    for kind, blocked in segment_blockers(scene, origins, directions, t_max):
+        if not scene.transmissive_shadows:
+            passed = np.where(blocked.any(axis=1), 0, passed)
+            continue
+        first = scene.kind_offsets[kind]
+        kt = scene.materials.kt[scene.primitive_material[first : first + blocked.shape[1]]]
+        passed = passed * np.prod(np.where(blocked, kt[None, :], 1), axis=1)
+    return passed
+
+
+def local_illumination(
+    scene: RenderScene,
+    points: np.ndarray,
+    normals: np.ndarray,
+    view: np.ndarray,
+    material: np.ndarray,
+    ray_origins: np.ndarray,
+    stats: dict,
+) -> np.ndarray:
+    """Ambient, diffuse and specular light at each hit, shadows included: ``(N, 3)``.
+
+    ``normals`` face the viewer (``N . V >= 0``); ``material`` indexes the
+    material table; ``ray_origins`` are the origins of the rays that hit
+    (for the shadow-ray offset). Shadow rays are counted in ``stats``.
+    """
+    m = scene.materials
+    od = m.diffuse_color[material]
+    color = m.ka[material][:, None] * scene.ambient[None, :] * od
+    lights = scene.lights
+    if lights is None:
+        return color
+    kd_od = m.kd[material][:, None] * od
+    ks = m.ks[material]
+    exponent = m.specular_exponent[material]
+    for light in range(len(lights.color)):
+        if lights.is_point[light]:
+            to_light = lights.position[light][None, :] - points
+            distance = np.linalg.norm(to_light, axis=1)
+            direction = to_light / np.where(distance == 0, 1, distance)[:, None]
+        else:
+            direction = np.broadcast_to(lights.direction[light], points.shape)
+            distance = np.full(points.shape[0], np.inf, dtype=scene.dtype)
+        n_dot_l = dot(normals, direction)
+        lit = np.nonzero(n_dot_l > 0)[0]
+        if lit.size == 0:
+            continue
+        start = offset_origins(points[lit], normals[lit], np.ones(lit.size, scene.dtype), ray_origins[lit], scene)
+        if lights.is_point[light]:
+            t_max = np.linalg.norm(lights.position[light][None, :] - start, axis=1)
+        else:
+            t_max = distance[lit]
+        shadow = transmittance(scene, start, direction[lit], t_max)
+        stats["shadow"] = stats.get("shadow", 0) + int(lit.size)
+        nl = n_dot_l[lit]
+        mirrored = 2 * nl[:, None] * normals[lit] - direction[lit]
+        r_dot_v = np.maximum(dot(mirrored, view[lit]), 0)
+        highlight = ks[lit] * r_dot_v ** exponent[lit]
+        contribution = kd_od[lit] * nl[:, None] + highlight[:, None]
+        color[lit] += (shadow[:, None] * lights.color[light][None, :]) * contribution
+    return color
