@@ -12,6 +12,8 @@ if anything is in the way; ``transmissive``: the product of the occluders' kt).
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from .intersect import segment_blockers
@@ -86,7 +88,10 @@ def local_illumination(
             t_max = np.linalg.norm(lights.position[light][None, :] - start, axis=1)
         else:
             t_max = distance[lit]
+        started = time.perf_counter()
         shadow = transmittance(scene, start, direction[lit], t_max)
+        by_kind = stats.setdefault("seconds_by_kind", {})
+        by_kind["shadow"] = by_kind.get("shadow", 0.0) + time.perf_counter() - started
         stats["shadow"] = stats.get("shadow", 0) + int(lit.size)
         nl = n_dot_l[lit]
         mirrored = 2 * nl[:, None] * normals[lit] - direction[lit]

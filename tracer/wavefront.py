@@ -79,6 +79,7 @@ def trace(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, stats
         for kind, count in kind_counts.items():
             stats[kind] = stats.get(kind, 0) + count
         hits = nearest_hits(scene, origins, directions)
+        _time_kinds(stats, kind_counts, time.perf_counter() - started)
         missed = ~hits.hit
         if np.any(missed):
             _accumulate(radiance, sample[missed], weight[missed] * scene.background[None, :])
@@ -125,6 +126,18 @@ def trace(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, stats
         weight = np.concatenate(next_w)
         sample = np.concatenate(next_s)
     return radiance
+
+
+def _time_kinds(stats: dict, kind_counts: dict, seconds: float) -> None:
+    """Split the intersection time of one generation over its ray kinds by ray count.
+
+    Reflected and refracted rays of a generation share one intersection call
+    with the same cost per ray, so the split by count is exact up to noise.
+    """
+    total = sum(kind_counts.values())
+    by_kind = stats.setdefault("seconds_by_kind", {})
+    for kind, count in kind_counts.items():
+        by_kind[kind] = by_kind.get(kind, 0.0) + seconds * count / total
 
 
 def _time_generation(stats: dict, depth: int, started: float) -> None:

@@ -85,6 +85,35 @@ class Camera:
         return dataclasses.replace(self, window_origin=center - 0.5 * (u + v), window_u=u, window_v=v)
 
 
+def look_at_camera(
+    eye, target, up=(0.0, 1.0, 0.0), vertical_fov_deg: float = 40.0, aspect: float = 4 / 3, distance: float = 1.0
+) -> Camera:
+    """A perspective camera at ``eye`` looking at ``target``, without USD.
+
+    The view plane sits ``distance`` in front of the eye and spans the
+    vertical field of view ``vertical_fov_deg`` (degrees) at width/height
+    ``aspect``.
+    """
+    eye = np.asarray(eye, dtype=np.float64)
+    forward = np.asarray(target, dtype=np.float64) - eye
+    forward /= np.linalg.norm(forward)
+    right = np.cross(forward, np.asarray(up, dtype=np.float64))
+    right /= np.linalg.norm(right)
+    true_up = np.cross(right, forward)
+    half_h = distance * np.tan(np.radians(vertical_fov_deg) / 2)
+    half_w = half_h * aspect
+    center = eye + distance * forward
+    return Camera(
+        projection="perspective",
+        eye=eye,
+        forward=forward,
+        up=true_up,
+        window_origin=center - half_w * right + half_h * true_up,
+        window_u=2 * half_w * right,
+        window_v=-2 * half_h * true_up,
+    )
+
+
 @dataclass(frozen=True)
 class Settings:
     """Render settings, all overridable from the command line."""

@@ -1,0 +1,176 @@
+"""Ray-primitive intersection math against hand-computed values and invariants."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from tracer.intersect import ellipsoid_roots, nearest_hits, plane_roots, sphere_roots, surface_geometry
+from tracer.scene import build_render_scene
+
+from conftest import make_ir
+
+
+def one_ray(origin, direction):
+    d = np.array([direction], dtype=np.float64)
+    return np.array([origin], dtype=np.float64), d / np.linalg.norm(d, axis=1, keepdims=True)
+
+
+def sphere_scene(center=(0, 0, 0), radius=1.0, precision="float64"):
+    return build_render_scene(make_ir(spheres=[(center, radius, 0)]), precision)
+
+
+def test_sphere_head_on_hits_both_surfaces():
+    scene = sphere_scene()
+    near, far = sphere_roots(*one_ray((0, 0, 5), (0, 0, -1)), scene.spheres)
+    assert near[0, 0] == pytest.approx(4.0) and far[0, 0] == pytest.approx(6.0)
+
+
+def test_sphere_miss_is_infinite():
+    scene = sphere_scene()
+    near, far = sphere_roots(*one_ray((0, 2, 5), (0, 0, -1)), scene.spheres)
+    assert np.isinf(near[0, 0]) and np.isinf(far[0, 0])
+
+
+def test_tangent_ray_touches_once():
+    scene = sphere_scene()
+    near, far = sphere_roots(*one_ray((0, 1, 5), (0, 0, -1)), scene.spheres)
+    assert near[0, 0] == pytest.approx(5.0) and far[0, 0] == pytest.approx(5.0)
+
+
+def test_ray_from_inside_hits_the_far_side():
+    scene = sphere_scene()
+    origins, directions = one_ray((0, 0, 0.25), (0, 0, -1))
+    hits = nearest_hits(scene, origins, directions)
+    assert hits.t[0] == pytest.approx(1.25)
+    _, normal = surface_geometry(scene, origins, directions, hits)
+    np.testing.assert_allclose(normal[0], (0, 0, -1), atol=1e-12)
+
+
+def test_sphere_behind_the_ray_is_not_hit():
+    scene = sphere_scene(center=(0, 0, 10))
+    hits = nearest_hits(scene, *one_ray((0, 0, 0), (0, 0, -1)))
+    assert hits.primitive[0] == -1
+
+
+def test_far_small_sphere_keeps_precision():
+    # b**2 - c loses every digit here (b**2 ~ 1e16, r**2 = 1e-6); the stable form does not.
+    scene = sphere_scene(center=(0, 0, -1e8), radius=1e-3)
+    near, far = sphere_roots(*one_ray((0, 0, 0), (0, 0, -1)), scene.spheres)
+    assert near[0, 0] == pytest.approx(1e8 - 1e-3, rel=1e-15)
+    # The naive form gives a chord of 0 (tangent); the stable one is right to a few ulps of 1e8.
+    assert far[0, 0] - near[0, 0] == pytest.approx(2e-3, abs=4 * np.spacing(1e8))
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.tuples(*[st.floats(-50, 50)] * 3),
+    st.floats(0.01, 20),
+    st.tuples(*[st.floats(-1, 1)] * 3).filter(lambda v: np.linalg.norm(v) > 1e-3),
+)
+def test_sphere_hits_lie_on_the_sphere(center, radius, aim_offset):
+    """Aim at a point inside the sphere from outside: both roots must lie on its surface."""
+    center = np.array(center)
+    scene = sphere_scene(center, radius)
+    origin = center + np.array([0, 0, radius * 3 + 1.0])
+    target = center + 0.5 * radius * np.array(aim_offset) / np.linalg.norm(aim_offset)
+    origins, directions = one_ray(origin, target - origin)
+    near, far = sphere_roots(origins, directions, scene.spheres)
+    for t in (near[0, 0], far[0, 0]):
+        point = origin + t * directions[0]
+        assert np.linalg.norm(point - center) == pytest.approx(radius, rel=1e-9, abs=1e-9)
+    assert near[0, 0] <= far[0, 0]
+
+
+def plane_scene(precision="float64"):
+    # A 2 x 1 rectangle in the z = 0 plane, facing +z.
+    ir = make_ir(planes=[((0, 0, 0), (1, 0, 0), (0, 0.5, 0), (0, 0, 1), 0)])
+    return build_render_scene(ir, precision)
+
+
+@pytest.mark.parametrize(
+    "x, y, inside",
+    [(0, 0, True), (0.999999, 0.499999, True), (1.0, 0.0, True), (1.000001, 0, False), (0, 0.500001, False), (-1.2, 0, False)],
+)
+def test_bounded_plane_containment_edges(x, y, inside):
+    scene = plane_scene()
+    t = plane_roots(*one_ray((x, y, 3), (0, 0, -1)), scene.planes)[0, 0]
+    assert (t == pytest.approx(3.0)) if inside else np.isinf(t)
+
+
+def test_bounded_plane_is_hit_from_behind_too():
+    scene = plane_scene()
+    origins, directions = one_ray((0.2, 0.1, -2), (0, 0, 1))
+    hits = nearest_hits(scene, origins, directions)
+    assert hits.t[0] == pytest.approx(2.0)
+    _, normal = surface_geometry(scene, origins, directions, hits)
+    np.testing.assert_allclose(normal[0], (0, 0, 1))  # outward normal, whichever side
+
+
+def test_ray_parallel_to_plane_misses():
+    scene = plane_scene()
+    assert np.isinf(plane_roots(*one_ray((0, 0, 0), (1, 0, 0)), scene.planes)[0, 0])
+
+
+def test_nearest_hit_picks_closest_across_kinds():
+    ir = make_ir(
+        spheres=[((0, 0, -5), 1.0, 0)],
+        planes=[((0, 0, -2), (3, 0, 0), (0, 3, 0), (0, 0, 1), 0)],
+    )
+    scene = build_render_scene(ir)
+    hits = nearest_hits(scene, *one_ray((0, 0, 0), (0, 0, -1)))
+    assert hits.t[0] == pytest.approx(2.0)
+    assert hits.primitive[0] == scene.kind_offsets["planes"]
+
+
+def ellipsoid_scene(a, b, c, rotation=np.eye(3), center=(0, 0, 0)):
+    m = np.eye(4)
+    m[:3, :3] = rotation @ np.diag([a, b, c])
+    m[:3, 3] = center
+    return build_render_scene(make_ir(ellipsoids=[(m, 0)]))
+
+
+def test_ellipsoid_axis_hits():
+    scene = ellipsoid_scene(3.0, 2.0, 0.5)
+    near, far = ellipsoid_roots(*one_ray((10, 0, 0), (-1, 0, 0)), scene.ellipsoids)
+    assert (near[0, 0], far[0, 0]) == pytest.approx((7.0, 13.0))
+    near, _ = ellipsoid_roots(*one_ray((0, 0, 10), (0, 0, -1)), scene.ellipsoids)
+    assert near[0, 0] == pytest.approx(9.5)
+
+
+def test_ellipsoid_normal_is_the_gradient():
+    """On x^2/a^2 + y^2/b^2 + z^2/c^2 = 1 the normal is proportional to (x/a^2, y/b^2, z/c^2)."""
+    a, b, c = 3.0, 2.0, 0.5
+    scene = ellipsoid_scene(a, b, c)
+    rng = np.random.default_rng(1)
+    origins = rng.normal(size=(50, 3)) * 0.2 + np.array([0, 0, 10])
+    targets = rng.uniform(-1, 1, size=(50, 3)) * np.array([1.5, 1.0, 0.25])  # inside the ellipsoid
+    directions = targets - origins
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    hits = nearest_hits(scene, origins, directions)
+    assert hits.hit.all()
+    points, normals = surface_geometry(scene, origins, directions, hits)
+    np.testing.assert_allclose((points**2 / np.array([a, b, c]) ** 2).sum(axis=1), 1.0, rtol=1e-10)
+    gradient = points / np.array([a, b, c]) ** 2
+    gradient /= np.linalg.norm(gradient, axis=1, keepdims=True)
+    np.testing.assert_allclose(normals, gradient, atol=1e-10)
+
+
+def test_rotated_ellipsoid_matches_rotated_ray():
+    angle = np.radians(30)
+    rot = np.array([[np.cos(angle), -np.sin(angle), 0], [np.sin(angle), np.cos(angle), 0], [0, 0, 1]])
+    scene = ellipsoid_scene(3.0, 1.0, 1.0, rotation=rot, center=(1, 2, 3))
+    direction = -(rot @ np.array([1.0, 0, 0]))
+    origin = np.array([1, 2, 3]) - 10 * direction
+    near, _ = ellipsoid_roots(*one_ray(origin, direction), scene.ellipsoids)
+    assert near[0, 0] == pytest.approx(7.0)
+
+
+def test_float32_intersection_stays_float32():
+    scene = sphere_scene(precision="float32")
+    origins, directions = (a.astype(np.float32) for a in one_ray((0, 0, 5), (0, 0, -1)))
+    near, far = sphere_roots(origins, directions, scene.spheres)
+    assert near.dtype == np.float32 and far.dtype == np.float32
+    hits = nearest_hits(scene, origins, directions)
+    assert hits.t.dtype == np.float32
+    points, normals = surface_geometry(scene, origins, directions, hits)
+    assert points.dtype == np.float32 and normals.dtype == np.float32
