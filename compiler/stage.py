@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
+import os
 import re
+import sys
+import tempfile
 from pathlib import Path
 
 from pxr import Tf, Usd
@@ -38,7 +42,8 @@ def open_stage(path: str | Path, variants: dict[str, str] | None = None) -> Usd.
     if not path.is_file():
         raise CompileError([Diagnostic("no such scene file", str(path))])
     try:
-        stage = Usd.Stage.Open(str(path), Usd.Stage.LoadAll)
+        with _usd_stderr_filtered():
+            stage = Usd.Stage.Open(str(path), Usd.Stage.LoadAll)
     except Tf.ErrorException as exc:
         raise CompileError([Diagnostic(f"cannot read the layer: {_first_line(exc)}", str(path))]) from None
     if stage is None:
@@ -52,6 +57,28 @@ def open_stage(path: str | Path, variants: dict[str, str] | None = None) -> Usd.
     if errors:
         raise CompileError(errors)
     return stage
+
+
+@contextlib.contextmanager
+def _usd_stderr_filtered():
+    """Drop USD's own printout of composition errors (we report them, with the file).
+
+    USD writes these from C++ straight to file descriptor 2, so Python's
+    ``sys.stderr`` cannot catch them; anything else it prints is passed on.
+    """
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile(mode="w+b") as capture:
+        os.dup2(capture.fileno(), 2)
+        try:
+            yield
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            capture.seek(0)
+            for line in capture.read().decode(errors="replace").splitlines():
+                if line.strip() and "_ReportErrors" not in line:
+                    print(line, file=sys.stderr)
 
 
 def _select_variants(stage: Usd.Stage, path: Path, variants: dict[str, str]) -> None:
