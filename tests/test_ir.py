@@ -113,3 +113,18 @@ def test_settings_override_keeps_aspect_or_expands_the_window():
     np.testing.assert_allclose(centre(square.camera), centre(scene.camera))
     with pytest.raises(ir.IRError, match="depth"):
         scene.with_settings(max_depth=0)
+
+
+def test_saved_files_get_normal_permissions_not_a_temp_files(tmp_path):
+    import os
+    import stat
+
+    old = os.umask(0o022)
+    try:
+        path = ir.save(make_ir(spheres=[((0, 0, 0), 1.0, 0)]), tmp_path / "s.npz")
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE(path.stat().st_mode) == 0o644
+    assert [p.name for p in tmp_path.iterdir()] == ["s.npz"]  # no temporary file left behind
+    with pytest.raises(ir.IRError, match="must end in .npz"):
+        ir.save(make_ir(spheres=[((0, 0, 0), 1.0, 0)]), tmp_path / "s.ir")

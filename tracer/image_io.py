@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from pathlib import Path
 
 import warnings
@@ -27,6 +26,7 @@ with warnings.catch_warnings():
     import colour
 
 from whitted import __version__
+from whitted.files import atomic_path
 
 FORMATS = (".png", ".exr")
 
@@ -67,21 +67,14 @@ def write_image(path: str | os.PathLike, linear: np.ndarray, *, bits: int = 8, m
     spec.attribute("Software", f"whitted {__version__}")
     for key, value in (metadata or {}).items():
         spec.attribute(key, value if isinstance(value, str) else json.dumps(value, sort_keys=True))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=suffix, dir=path.parent)
-    os.close(fd)
-    try:
-        out = oiio.ImageOutput.create(tmp)
-        if out is None or not out.open(tmp, spec):
+    with atomic_path(path) as tmp:
+        out = oiio.ImageOutput.create(str(tmp))
+        if out is None or not out.open(str(tmp), spec):
             raise OSError(f"{path}: cannot open for writing: {oiio.geterror()}")
         ok = out.write_image(pixels)
         out.close()
         if not ok:
             raise OSError(f"{path}: write failed: {out.geterror() or oiio.geterror()}")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
     return path
 
 

@@ -67,16 +67,19 @@ def ellipsoid_roots(origins: np.ndarray, directions: np.ndarray, ellipsoids: Ell
 
 
 def plane_roots(origins: np.ndarray, directions: np.ndarray, planes: PlaneArrays):
-    """``(N, P)`` parameters of bounded-plane hits: the plane test, then the containment test."""
+    """``(N, P)`` parameters of bounded-plane hits: the plane test, then the containment test.
+
+    The plane test solves ``(o + t d - c) . n = 0``; the containment test
+    expresses the hit in the parallelogram's own coordinates
+    ``a = (p - c) . dual_u``, ``b = (p - c) . dual_v`` and keeps ``|a|, |b| <= 1``.
+    Every dot product with a plane's vectors is one ``(N, 3) @ (3, P)`` product.
+    """
     denom = directions @ planes.normal.T
-    offset = planes.center[None, :, :] - origins[:, None, :]
-    numer = np.einsum("npk,pk->np", offset, planes.normal)
+    numer = planes.offset[None, :] - origins @ planes.normal.T
     parallel = denom == 0
     t = numer / np.where(parallel, 1, denom)
-    point = origins[:, None, :] + t[..., None] * directions[:, None, :]
-    local = point - planes.center[None, :, :]
-    a = np.einsum("npk,pk->np", local, planes.dual_u)
-    b = np.einsum("npk,pk->np", local, planes.dual_v)
+    a = origins @ planes.dual_u.T - planes.center_u[None, :] + t * (directions @ planes.dual_u.T)
+    b = origins @ planes.dual_v.T - planes.center_v[None, :] + t * (directions @ planes.dual_v.T)
     inside = (np.abs(a) <= 1) & (np.abs(b) <= 1) & ~parallel
     return np.where(inside, t, np.asarray(np.inf, dtype=t.dtype))
 

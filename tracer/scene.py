@@ -41,6 +41,9 @@ class PlaneArrays:
     normal: np.ndarray  # (P, 3) unit outward normal
     dual_u: np.ndarray  # (P, 3) (p - center) . dual_u = a, the coordinate along half_u
     dual_v: np.ndarray  # (P, 3)
+    offset: np.ndarray  # (P,) center . normal, the plane's distance from the origin
+    center_u: np.ndarray  # (P,) center . dual_u
+    center_v: np.ndarray  # (P,) center . dual_v
 
 
 @dataclass(frozen=True)
@@ -132,7 +135,16 @@ def build_render_scene(ir: SceneIR, precision: str = "float64") -> RenderScene:
         ellipsoids = EllipsoidArrays(cast(w2o[:, :3, :3]), cast(w2o[:, :3, 3]))
     if ir.planes is not None:
         dual_u, dual_v = _plane_duals(ir.planes.half_u, ir.planes.half_v)
-        planes = PlaneArrays(cast(ir.planes.center), cast(ir.planes.normal), cast(dual_u), cast(dual_v))
+        center, normal = ir.planes.center, ir.planes.normal
+        planes = PlaneArrays(
+            cast(center),
+            cast(normal),
+            cast(dual_u),
+            cast(dual_v),
+            offset=cast(np.einsum("ij,ij->i", center, normal)),
+            center_u=cast(np.einsum("ij,ij->i", center, dual_u)),
+            center_v=cast(np.einsum("ij,ij->i", center, dual_v)),
+        )
 
     m = ir.materials
     used = ir.used_materials()

@@ -24,11 +24,12 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from .files import atomic_path
 
 IR_VERSION = 1
 """Version of the array layout. Loading a file of another version fails."""
@@ -437,6 +438,9 @@ def make_scene(**fields) -> SceneIR:
 
 def save(scene: SceneIR, path: str | os.PathLike) -> Path:
     """Write ``scene`` to ``path`` (``.npz``) atomically; return the path."""
+    path = Path(path)
+    if path.suffix != ".npz":
+        raise IRError(f"{path}: an IR file must end in .npz")
     validate(scene)
     arrays: dict[str, np.ndarray] = {}
     for table_name, specs in _FIELD_SPECS.items():
@@ -457,17 +461,8 @@ def save(scene: SceneIR, path: str | os.PathLike) -> Path:
         "features": list(scene.features),
     }
     arrays["meta"] = np.array(json.dumps(meta, sort_keys=True))
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    # Write next to the target, then rename: a crash never leaves half a file.
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".npz", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as stream:
-            np.savez_compressed(stream, **arrays)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_path(path) as tmp:
+        np.savez_compressed(tmp, **arrays)
     return path
 
 
