@@ -40,14 +40,15 @@ def secondary_weights(scene: RenderScene, material: np.ndarray, d: np.ndarray, n
 
     ``normal`` is the facing normal (``d . normal <= 0``); ``entering`` marks
     rays that cross into the material (outside -> inside). Returns
-    ``(w_r, w_t, reflected, refracted)``.
+    ``(w_r, w_t, reflected, refracted, total)``, ``total`` marking total
+    internal reflection at a transmissive surface.
     """
     m = scene.materials
     kr = m.kr[material]
     kt = m.kt[material]
     reflected = reflect(d, normal)
     if not scene.any_refraction:
-        return kr, np.zeros_like(kt), reflected, None
+        return kr, np.zeros_like(kt), reflected, None, np.zeros(kr.shape, dtype=bool)
     ior = m.ior[material]
     n1 = np.where(entering, 1, ior)
     n2 = np.where(entering, ior, 1)
@@ -57,14 +58,15 @@ def secondary_weights(scene: RenderScene, material: np.ndarray, d: np.ndarray, n
     fresnel = np.where(total, 1, fresnel)
     w_r = kr + kt * fresnel
     w_t = kt * (1 - fresnel)
-    return w_r, w_t, reflected, refracted
+    return w_r, w_t, reflected, refracted, total & (kt > 0)
 
 
 def trace(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, stats: dict | None = None) -> np.ndarray:
     """Radiance ``(N, 3)`` (linear RGB) carried back along N primary rays.
 
     ``stats`` (optional) receives ray counts per kind (``primary``,
-    ``reflected``, ``refracted``, ``shadow``) and seconds per generation.
+    ``reflected``, ``refracted``, ``shadow``), the number of total internal
+    reflections, and seconds per kind and per generation.
     """
     stats = {} if stats is None else stats
     dtype = scene.dtype
@@ -99,7 +101,8 @@ def trace(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, stats
         if depth == max_depth or not (scene.any_reflection or scene.any_refraction):
             _time_generation(stats, depth, started)
             break
-        w_r, w_t, reflected, refracted = secondary_weights(scene, material, d, facing, entering)
+        w_r, w_t, reflected, refracted, total = secondary_weights(scene, material, d, facing, entering)
+        stats["total_internal_reflections"] = stats.get("total_internal_reflections", 0) + int(total.sum())
         next_o, next_d, next_w, next_s = [], [], [], []
         kind_counts = {}
         spawn_r = np.nonzero(w_r > 0)[0]
