@@ -64,7 +64,7 @@ def test_png_is_srgb_encoded_in_8_and_16_bits(small_ir, tmp_path, capsys):
     assert meta["Software"] == f"whitted {__version__}"
     settings = json.loads(meta["whitted:settings"])
     assert settings["max_depth"] == 5 and settings["precision"] == "float64"
-    assert exr_meta["oiio:ColorSpace"] == "lin_rec709"
+    assert exr_meta["oiio:ColorSpace"].startswith("lin_rec709")  # OIIO 3 names it lin_rec709_scene
     assert "rendered 64x48" in capsys.readouterr().out
 
 
