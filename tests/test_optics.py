@@ -58,8 +58,8 @@ def test_schlick_limits():
 def weights(fresnel, d, normal, entering, kr=0.1, kt=0.8):
     ir = make_ir(spheres=[((0, 0, 0), 1, 0)], materials=[dict(kr=kr, kt=kt, fresnel=fresnel)], max_depth=3)
     scene = build_render_scene(ir)
-    w_r, w_t, _, _, _ = secondary_weights(scene, np.zeros(1, np.int64), d, normal, np.array([entering]))
-    return w_r[0], w_t[0]
+    out = secondary_weights(scene, np.zeros(1, np.int64), d, normal, np.array([entering]))
+    return out.w_r[0], out.w_t[0]
 
 
 def test_constant_weights_without_fresnel():

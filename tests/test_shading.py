@@ -65,9 +65,26 @@ def test_opaque_rule_blocks_with_any_object():
     assert transmittance(scene, o, d, np.array([1.9]))[0] == 1  # the segment ends before the sphere
 
 
-def test_transmissive_rule_multiplies_kt_of_occluders():
+def test_transmissive_rule_applies_kt_per_surface_crossed():
     scene = occluded_scene("transmissive")
     o = np.zeros((1, 3))
     d = np.array([[0.0, 1.0, 0.0]])
-    assert transmittance(scene, o, d, np.array([10.0]))[0] == pytest.approx(0.5 * 0.2)
-    assert transmittance(scene, o, d, np.array([4.0]))[0] == pytest.approx(0.5)
+    # Through both spheres: two surfaces of each.
+    assert transmittance(scene, o, d, np.array([10.0]))[0] == pytest.approx(0.5**2 * 0.2**2)
+    assert transmittance(scene, o, d, np.array([4.5]))[0] == pytest.approx(0.5**2)
+    # Ending inside the first sphere crosses one surface.
+    assert transmittance(scene, o, d, np.array([3.0]))[0] == pytest.approx(0.5)
+
+
+def test_glass_sphere_and_glass_box_cast_the_same_transmissive_shadow():
+    kt = dict(kt=0.6)
+    light = [("point", (0, 10, 0), (1, 1, 1))]
+    box = [  # a closed 2 x 2 x 2 cube of planes around (0, 3, 0), normals outward
+        ((0, 4, 0), (1, 0, 0), (0, 0, 1), (0, 1, 0), 0), ((0, 2, 0), (1, 0, 0), (0, 0, 1), (0, -1, 0), 0),
+        ((1, 3, 0), (0, 1, 0), (0, 0, 1), (1, 0, 0), 0), ((-1, 3, 0), (0, 1, 0), (0, 0, 1), (-1, 0, 0), 0),
+        ((0, 3, 1), (1, 0, 0), (0, 1, 0), (0, 0, 1), 0), ((0, 3, -1), (1, 0, 0), (0, 1, 0), (0, 0, -1), 0),
+    ]
+    sphere = build_render_scene(make_ir(spheres=[((0, 3, 0), 1, 0)], lights=light, materials=[kt], shadow_rule="transmissive"))
+    cube = build_render_scene(make_ir(planes=box, lights=light, materials=[kt], shadow_rule="transmissive"))
+    o, d, t = np.zeros((1, 3)), np.array([[0.0, 1.0, 0.0]]), np.array([10.0])
+    assert transmittance(sphere, o, d, t)[0] == pytest.approx(transmittance(cube, o, d, t)[0]) == pytest.approx(0.36)

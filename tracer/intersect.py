@@ -129,18 +129,37 @@ def nearest_hits(scene: RenderScene, origins: np.ndarray, directions: np.ndarray
     return Hits(best_t, best)
 
 
-def segment_blockers(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, t_max: np.ndarray):
-    """Per kind present: ``(kind, (N, P) bool)``, whether a primitive crosses ``0 < t < t_max``."""
+def first_blockers(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, t_max: np.ndarray):
+    """The first primitive on each segment ``0 < t < t_max`` and its ``t``; ``(-1, inf)`` if none.
+
+    Used to explain shadow verdicts in ray trees; the verdict itself comes from
+    :func:`segment_crossings`.
+    """
+    hits = nearest_hits(scene, origins, directions)
+    inside = hits.hit & (hits.t < t_max)
+    inf = np.asarray(np.inf, dtype=hits.t.dtype)
+    return np.where(inside, hits.primitive, -1), np.where(inside, hits.t, inf)
+
+
+def segment_crossings(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, t_max: np.ndarray):
+    """Per kind present: ``(kind, (N, P) int8)``, how many surfaces of each primitive ``0 < t < t_max`` crosses.
+
+    A sphere or ellipsoid counts 2 when the segment passes through it and 1
+    when the segment starts or ends inside it; a bounded plane counts 1.
+    """
     limit = t_max[:, None]
-    if scene.spheres is not None:
-        near, far = sphere_roots(origins, directions, scene.spheres)
-        yield "spheres", ((near > 0) & (near < limit)) | ((far > 0) & (far < limit))
-    if scene.ellipsoids is not None:
-        near, far = ellipsoid_roots(origins, directions, scene.ellipsoids)
-        yield "ellipsoids", ((near > 0) & (near < limit)) | ((far > 0) & (far < limit))
+    for kind in ("spheres", "ellipsoids"):
+        table = getattr(scene, kind)
+        if table is None:
+            continue
+        roots = sphere_roots if kind == "spheres" else ellipsoid_roots
+        near, far = roots(origins, directions, table)
+        inside_near = (near > 0) & (near < limit)
+        inside_far = (far > 0) & (far < limit)
+        yield kind, inside_near.astype(np.int8) + inside_far.astype(np.int8)
     if scene.planes is not None:
         t = plane_roots(origins, directions, scene.planes)
-        yield "planes", (t > 0) & (t < limit)
+        yield "planes", ((t > 0) & (t < limit)).astype(np.int8)
 
 
 def surface_geometry(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, hits: Hits):

@@ -7,7 +7,7 @@ and material (ka, kd, Od, ks, n)::
 
 where R is L mirrored about N and S_l the shadow factor of light l: the
 transmittance of the segment from the point to the light (``opaque`` rule: 0
-if anything is in the way; ``transmissive``: the product of the occluders' kt).
+if anything is in the way; ``transmissive``: kt for every surface crossed).
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from .intersect import segment_blockers
+from .intersect import segment_crossings
 from .optics import dot
 from .scene import RenderScene
 
@@ -35,15 +35,21 @@ def offset_origins(points: np.ndarray, normals: np.ndarray, side: np.ndarray, or
 
 
 def transmittance(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, t_max: np.ndarray) -> np.ndarray:
-    """Fraction of light that passes each segment ``o + t d``, ``0 < t < t_max``: ``(N,)``."""
+    """Fraction of light that passes each segment ``o + t d``, ``0 < t < t_max``: ``(N,)``.
+
+    ``opaque`` rule: 0 if any surface is crossed. ``transmissive`` rule: a
+    factor kt for every surface crossed, so a glass sphere and a glass box
+    made of planes (two surfaces each along a segment through them) dim the
+    light alike.
+    """
     passed = np.ones(origins.shape[0], dtype=scene.dtype)
-    for kind, blocked in segment_blockers(scene, origins, directions, t_max):
+    for kind, crossings in segment_crossings(scene, origins, directions, t_max):
         if not scene.transmissive_shadows:
-            passed = np.where(blocked.any(axis=1), 0, passed)
+            passed = np.where(crossings.any(axis=1), 0, passed)
             continue
         first = scene.kind_offsets[kind]
-        kt = scene.materials.kt[scene.primitive_material[first : first + blocked.shape[1]]]
-        passed = passed * np.prod(np.where(blocked, kt[None, :], 1), axis=1)
+        kt = scene.materials.kt[scene.primitive_material[first : first + crossings.shape[1]]]
+        passed = passed * np.prod(kt[None, :] ** crossings, axis=1)
     return passed
 
 
@@ -55,12 +61,16 @@ def local_illumination(
     material: np.ndarray,
     ray_origins: np.ndarray,
     stats: dict,
+    shadow_log: list | None = None,
 ) -> np.ndarray:
     """Ambient, diffuse and specular light at each hit, shadows included: ``(N, 3)``.
 
     ``normals`` face the viewer (``N . V >= 0``); ``material`` indexes the
     material table; ``ray_origins`` are the origins of the rays that hit
-    (for the shadow-ray offset). Shadow rays are counted in ``stats``.
+    (for the shadow-ray offset). Shadow rays are counted in ``stats``; when
+    ``shadow_log`` is a list, each light's shadow rays are appended to it as
+    they were traced (rows of the hits, origins, directions, lengths, and the
+    transmittance used).
     """
     m = scene.materials
     od = m.diffuse_color[material]
@@ -93,6 +103,10 @@ def local_illumination(
         by_kind = stats.setdefault("seconds_by_kind", {})
         by_kind["shadow"] = by_kind.get("shadow", 0.0) + time.perf_counter() - started
         stats["shadow"] = stats.get("shadow", 0) + int(lit.size)
+        if shadow_log is not None:
+            shadow_log.append(
+                dict(rows=lit, light=light, origin=start, direction=direction[lit], length=t_max, transmittance=shadow)
+            )
         nl = n_dot_l[lit]
         mirrored = 2 * nl[:, None] * normals[lit] - direction[lit]
         r_dot_v = np.maximum(dot(mirrored, view[lit]), 0)

@@ -18,11 +18,13 @@ Energy at a dielectric (weights of the reflected and refracted rays):
 from __future__ import annotations
 
 import time
+from typing import NamedTuple
 
 import numpy as np
 
-from .intersect import nearest_hits, surface_geometry
+from .intersect import first_blockers, nearest_hits, surface_geometry
 from .optics import dot, reflect, refract, schlick
+from .raytree import PRIMARY, REFLECTED, REFRACTED, RayTreeRecorder
 from .scene import RenderScene
 from .shading import local_illumination, offset_origins
 
@@ -35,20 +37,30 @@ def _accumulate(radiance: np.ndarray, sample: np.ndarray, values: np.ndarray) ->
         )
 
 
-def secondary_weights(scene: RenderScene, material: np.ndarray, d: np.ndarray, normal: np.ndarray, entering):
+class Secondary(NamedTuple):
+    """What leaves a hit besides shadow rays."""
+
+    w_r: np.ndarray  # (N,) weight of the reflected ray
+    w_t: np.ndarray  # (N,) weight of the refracted ray
+    reflected: np.ndarray  # (N, 3) direction
+    refracted: np.ndarray | None  # (N, 3) direction (zero under total internal reflection)
+    fresnel: np.ndarray  # (N,) F: 0 without Fresnel, 1 under total internal reflection
+    total_internal: np.ndarray  # (N,) bool, at a transmissive surface
+
+
+def secondary_weights(scene: RenderScene, material: np.ndarray, d: np.ndarray, normal: np.ndarray, entering) -> Secondary:
     """Weights and directions of the reflected and refracted rays at each hit.
 
     ``normal`` is the facing normal (``d . normal <= 0``); ``entering`` marks
-    rays that cross into the material (outside -> inside). Returns
-    ``(w_r, w_t, reflected, refracted, total)``, ``total`` marking total
-    internal reflection at a transmissive surface.
+    rays that cross into the material (outside -> inside).
     """
     m = scene.materials
     kr = m.kr[material]
     kt = m.kt[material]
     reflected = reflect(d, normal)
     if not scene.any_refraction:
-        return kr, np.zeros_like(kt), reflected, None, np.zeros(kr.shape, dtype=bool)
+        none = np.zeros_like(kr)
+        return Secondary(kr, none, reflected, None, none, np.zeros(kr.shape, dtype=bool))
     ior = m.ior[material]
     n1 = np.where(entering, 1, ior)
     n2 = np.where(entering, ior, 1)
@@ -58,15 +70,23 @@ def secondary_weights(scene: RenderScene, material: np.ndarray, d: np.ndarray, n
     fresnel = np.where(total, 1, fresnel)
     w_r = kr + kt * fresnel
     w_t = kt * (1 - fresnel)
-    return w_r, w_t, reflected, refracted, total & (kt > 0)
+    return Secondary(w_r, w_t, reflected, refracted, fresnel, total & (kt > 0))
 
 
-def trace(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, stats: dict | None = None) -> np.ndarray:
+def trace(
+    scene: RenderScene,
+    origins: np.ndarray,
+    directions: np.ndarray,
+    stats: dict | None = None,
+    recorder: RayTreeRecorder | None = None,
+) -> np.ndarray:
     """Radiance ``(N, 3)`` (linear RGB) carried back along N primary rays.
 
     ``stats`` (optional) receives ray counts per kind (``primary``,
     ``reflected``, ``refracted``, ``shadow``), the number of total internal
-    reflections, and seconds per kind and per generation.
+    reflections, and seconds per kind and per generation. ``recorder``
+    (optional) receives every ray, hit and shadow ray of the trace (the
+    process simulation); recording changes no value that is computed.
     """
     stats = {} if stats is None else stats
     dtype = scene.dtype
@@ -75,13 +95,23 @@ def trace(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, stats
     sample = np.arange(n)
     weight = np.ones((n, 3), dtype=dtype)
     kind_counts = {"primary": n}
+    if recorder is not None:
+        ids = recorder.new_ids(n)
+        parent = np.full(n, -1)
+        kind = np.full(n, PRIMARY)
+        attenuation = np.ones(n)
     max_depth = scene.settings.max_depth
     for depth in range(1, max_depth + 1):
         started = time.perf_counter()
-        for kind, count in kind_counts.items():
-            stats[kind] = stats.get(kind, 0) + count
+        for name, count in kind_counts.items():
+            stats[name] = stats.get(name, 0) + count
         hits = nearest_hits(scene, origins, directions)
         _time_kinds(stats, kind_counts, time.perf_counter() - started)
+        if recorder is not None:
+            recorder.rays(
+                ids=ids, root=sample, parent=parent, kind=kind, depth=np.full(len(ids), depth), origin=origins,
+                direction=directions, weight=attenuation, t=hits.t, primitive=hits.primitive,
+            )
         missed = ~hits.hit
         if np.any(missed):
             _accumulate(radiance, sample[missed], weight[missed] * scene.background[None, :])
@@ -96,31 +126,33 @@ def trace(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, stats
         entering = cos_outward < 0
         facing = np.where(entering[:, None], outward, -outward)
         material = scene.primitive_material[hit_subset.primitive]
-        local = local_illumination(scene, points, facing, -d, material, o, stats)
+        shadow_log = [] if recorder is not None else None
+        local = local_illumination(scene, points, facing, -d, material, o, stats, shadow_log)
         _accumulate(radiance, s, w * local)
-        if depth == max_depth or not (scene.any_reflection or scene.any_refraction):
+        last = depth == max_depth or not (scene.any_reflection or scene.any_refraction)
+        secondary = None if last else secondary_weights(scene, material, d, facing, entering)
+        if recorder is not None:
+            _record_hits(recorder, scene, ids[keep], points, outward, entering, material, local, secondary, shadow_log)
+        if last:
             _time_generation(stats, depth, started)
             break
-        w_r, w_t, reflected, refracted, total = secondary_weights(scene, material, d, facing, entering)
-        stats["total_internal_reflections"] = stats.get("total_internal_reflections", 0) + int(total.sum())
-        next_o, next_d, next_w, next_s = [], [], [], []
+        stats["total_internal_reflections"] = stats.get("total_internal_reflections", 0) + int(secondary.total_internal.sum())
+        next_o, next_d, next_w, next_s, next_meta = [], [], [], [], []
         kind_counts = {}
-        spawn_r = np.nonzero(w_r > 0)[0]
-        if spawn_r.size:
-            next_o.append(offset_origins(points[spawn_r], facing[spawn_r], np.ones(spawn_r.size, dtype), o[spawn_r], scene))
-            next_d.append(reflected[spawn_r])
-            next_w.append(w[spawn_r] * w_r[spawn_r, None])
-            next_s.append(s[spawn_r])
-            kind_counts["reflected"] = int(spawn_r.size)
-        spawn_t = np.nonzero(w_t > 0)[0]
-        if spawn_t.size:
-            next_o.append(
-                offset_origins(points[spawn_t], facing[spawn_t], -np.ones(spawn_t.size, dtype), o[spawn_t], scene)
-            )
-            next_d.append(refracted[spawn_t])
-            next_w.append(w[spawn_t] * w_t[spawn_t, None])
-            next_s.append(s[spawn_t])
-            kind_counts["refracted"] = int(spawn_t.size)
+        for name, code, coefficient, direction, side in (
+            ("reflected", REFLECTED, secondary.w_r, secondary.reflected, 1),
+            ("refracted", REFRACTED, secondary.w_t, secondary.refracted, -1),
+        ):
+            spawn = np.nonzero(coefficient > 0)[0]
+            if spawn.size == 0:
+                continue
+            next_o.append(offset_origins(points[spawn], facing[spawn], np.full(spawn.size, side, dtype), o[spawn], scene))
+            next_d.append(direction[spawn])
+            next_w.append(w[spawn] * coefficient[spawn, None])
+            next_s.append(s[spawn])
+            kind_counts[name] = int(spawn.size)
+            if recorder is not None:
+                next_meta.append((ids[keep][spawn], np.full(spawn.size, code), coefficient[spawn]))
         _time_generation(stats, depth, started)
         if not next_o:
             break
@@ -128,7 +160,29 @@ def trace(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, stats
         directions = np.concatenate(next_d)
         weight = np.concatenate(next_w)
         sample = np.concatenate(next_s)
+        if recorder is not None:
+            parent = np.concatenate([m[0] for m in next_meta])
+            kind = np.concatenate([m[1] for m in next_meta])
+            attenuation = np.concatenate([m[2] for m in next_meta])
+            ids = recorder.new_ids(len(parent))
     return radiance
+
+
+def _record_hits(recorder, scene, ids, points, outward, entering, material, local, secondary, shadow_log) -> None:
+    """Hand one generation's hits and shadow rays to the recorder."""
+    zeros = np.zeros(len(ids))
+    recorder.hits(
+        ids=ids, point=points, normal=outward, entering=entering, material=material, local=local,
+        fresnel=zeros if secondary is None else secondary.fresnel,
+        total_internal=np.zeros(len(ids), bool) if secondary is None else secondary.total_internal,
+    )
+    for entry in shadow_log:
+        blocker, blocker_t = first_blockers(scene, entry["origin"], entry["direction"], entry["length"])
+        recorder.shadows(
+            ray=ids[entry["rows"]], light=np.full(len(entry["rows"]), entry["light"]), origin=entry["origin"],
+            direction=entry["direction"], length=entry["length"], transmittance=entry["transmittance"],
+            blocker=blocker, blocker_t=blocker_t,
+        )
 
 
 def _time_kinds(stats: dict, kind_counts: dict, seconds: float) -> None:

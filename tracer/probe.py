@@ -1,0 +1,64 @@
+"""Probing: the ray tree of a pixel, or of any ray, traced by the render's own code.
+
+A pixel probe traces exactly the samples the renderer traced for that pixel
+(same sub-pixel offsets, same seed) through :func:`tracer.wavefront.trace`
+with a recorder attached, so the tree's returned colour is the pixel's colour.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from whitted.ir import SceneIR
+
+from .camera import rays_through, sample_offsets
+from .raytree import RayTree, RayTreeRecorder
+from .scene import RenderScene, build_render_scene
+from .wavefront import trace
+
+
+@dataclass(frozen=True)
+class Probe:
+    """The trace of one pixel (all its samples) or of one arbitrary ray."""
+
+    label: str  # "px320_240" or "ray"
+    pixel: tuple[int, int] | None  # (x, y), x from the left, y from the top
+    tree: RayTree  # one root per sample
+    color: np.ndarray  # (3,) linear RGB: the mean of the roots' colours, the pixel's value
+
+
+def _probe(scene: RenderScene, label: str, pixel, origins: np.ndarray, directions: np.ndarray) -> Probe:
+    recorder = RayTreeRecorder(len(origins), scene.dtype)
+    trace(scene, origins, directions, recorder=recorder)
+    tree = recorder.build(scene.background)
+    return Probe(label, pixel, tree, tree.color[tree.roots()].mean(axis=0))
+
+
+def probe_pixels(ir: SceneIR, pixels, precision: str = "float64", scene: RenderScene | None = None) -> list[Probe]:
+    """Probe each ``(x, y)`` pixel; ``(0, 0)`` is the top-left pixel.
+
+    Raises ``ValueError`` for a pixel outside the image.
+    """
+    scene = scene or build_render_scene(ir, precision)
+    s = scene.settings
+    probes = []
+    for x, y in pixels:
+        if not (0 <= x < s.width and 0 <= y < s.height):
+            raise ValueError(f"pixel ({x}, {y}) is outside the {s.width}x{s.height} image")
+        offsets = sample_offsets(s.seed, y, s.width, s.samples_per_pixel)[x]
+        origins, directions = rays_through(scene, x + offsets[:, 0], y + offsets[:, 1])
+        probes.append(_probe(scene, f"px{x}_{y}", (int(x), int(y)), origins, directions))
+    return probes
+
+
+def probe_ray(ir: SceneIR, origin, direction, precision: str = "float64", scene: RenderScene | None = None) -> Probe:
+    """Probe one ray from ``origin`` along ``direction`` (world space; normalized here)."""
+    scene = scene or build_render_scene(ir, precision)
+    d = np.asarray(direction, dtype=np.float64)
+    length = np.linalg.norm(d)
+    if not np.isfinite(length) or length == 0:
+        raise ValueError(f"the ray direction must be a finite non-zero vector, got {tuple(direction)}")
+    o = np.asarray(origin, dtype=scene.dtype)[None, :]
+    return _probe(scene, "ray", None, o, (d / length).astype(scene.dtype)[None, :])
