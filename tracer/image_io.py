@@ -14,18 +14,11 @@ import json
 import os
 from pathlib import Path
 
-import warnings
-
 import numpy as np
 import OpenImageIO as oiio
 
-with warnings.catch_warnings():
-    # colour-science announces every optional dependency it lacks (SciPy,
-    # Matplotlib); whitted uses none of those features.
-    warnings.filterwarnings("ignore", message='".*" related API features are not available')
-    import colour
-
 from whitted import __version__
+from whitted.colours import srgb_encode
 from whitted.files import atomic_path
 
 FORMATS = (".png", ".exr")
@@ -35,7 +28,7 @@ def encode_srgb(linear: np.ndarray, bits: int = 8) -> np.ndarray:
     """Linear RGB -> sRGB-encoded unsigned integers of ``bits`` (8 or 16)."""
     if bits not in (8, 16):
         raise ValueError(f"PNG bit depth must be 8 or 16, got {bits}")
-    encoded = colour.cctf_encoding(np.clip(np.asarray(linear, dtype=np.float64), 0.0, 1.0), function="sRGB")
+    encoded = srgb_encode(linear)
     top = 2**bits - 1
     return np.round(encoded * top).astype(np.uint8 if bits == 8 else np.uint16)
 

@@ -70,16 +70,7 @@ def cmd_compile(args: argparse.Namespace) -> int:
 def cmd_render(args: argparse.Namespace) -> int:
     scene = load_scene(args.scene, _parse_variants(args.variant))
     _warn(scene.warnings)
-    scene = scene.with_settings(
-        width=args.width,
-        height=args.height,
-        samples_per_pixel=args.spp,
-        max_depth=args.depth,
-        seed=args.seed,
-        shadow_rule=args.shadow_rule,
-        background=tuple(args.background) if args.background else None,
-        ambient=tuple(args.ambient) if args.ambient else None,
-    )
+    scene = _apply_overrides(scene, args)
     output = Path(args.output or Path("out") / (Path(args.scene).stem + ".png"))
     if output.suffix.lower() not in (".png", ".exr"):
         raise BadInput(f"{output}: the output must end in .png or .exr")
@@ -97,6 +88,129 @@ def cmd_render(args: argparse.Namespace) -> int:
     write_image(output, result.image, bits=args.bits, metadata=metadata)
     print(f"rendered {result.summary()} -> {output}")
     return EXIT_OK
+
+
+def _apply_overrides(scene: SceneIR, args: argparse.Namespace) -> SceneIR:
+    return scene.with_settings(
+        width=getattr(args, "width", None),
+        height=getattr(args, "height", None),
+        samples_per_pixel=getattr(args, "spp", None),
+        max_depth=getattr(args, "depth", None),
+        seed=getattr(args, "seed", None),
+        shadow_rule=getattr(args, "shadow_rule", None),
+        background=tuple(args.background) if getattr(args, "background", None) else None,
+        ambient=tuple(args.ambient) if getattr(args, "ambient", None) else None,
+    )
+
+
+TRACE_FORMATS = ("json", "svg", "ply")
+
+
+def _trace_formats(text: str) -> list[str]:
+    formats = [f.strip().lower() for f in text.split(",") if f.strip()]
+    unknown = [f for f in formats if f not in TRACE_FORMATS]
+    if unknown or not formats:
+        raise BadInput(f"--format takes a comma-separated list of {', '.join(TRACE_FORMATS)}; got {text!r}")
+    return formats
+
+
+def _rendered_png(scene: SceneIR, args: argparse.Namespace, directory: Path, name: str) -> bytes:
+    """The image for the simulation's third panel: --image, or rendered now (and kept)."""
+    if args.image:
+        path = Path(args.image)
+        if not path.is_file():
+            raise BadInput(f"--image {path}: no such file")
+        return path.read_bytes()
+    from tracer import render, write_image
+
+    result = render(scene, precision=args.precision, progress=not args.quiet)
+    _warn(result.warnings)
+    path = write_image(directory / f"{name}.png", result.image, metadata={"ImageDescription": scene.source})
+    print(f"wrote {path} (rendered {result.summary()})")
+    return path.read_bytes()
+
+
+def cmd_trace(args: argparse.Namespace) -> int:
+    scene = _apply_overrides(load_scene(args.scene, _parse_variants(args.variant)), args)
+    _warn(scene.warnings)
+    formats = _trace_formats(args.format)
+    from tracer.probe import probe_pixels, probe_ray
+    from tracer.scene import build_render_scene
+    from tracer.snapshot import snapshot, write_snapshot
+    from whitted import trace_format
+    from whitted.simulation.ply import write_scene_ply, write_tree_ply
+    from whitted.simulation.svg import simulation_svg
+
+    s = scene.settings
+    pixels = [tuple(p) for p in args.pixel or []]
+    for x, y in pixels:
+        if not (0 <= x < s.width and 0 <= y < s.height):
+            raise BadInput(f"--pixel {x} {y} is outside the {s.width}x{s.height} image (0 0 is the top-left pixel)")
+    if args.grid:
+        pixels += [(x, y) for y in range(0, s.height, args.grid) for x in range(0, s.width, args.grid)]
+    if not pixels and not args.ray:
+        raise BadInput("say what to probe: --pixel X Y, --grid N or --ray OX OY OZ DX DY DZ")
+    directory = Path(args.output)
+    name = Path(args.scene).stem
+    render_scene = build_render_scene(scene, args.precision)
+    written: list[Path] = []
+    if args.grid:
+        probes = probe_pixels(scene, pixels, scene=render_scene)
+        written.append(write_snapshot(directory / f"{name}.grid{args.grid}.tree.json", scene, probes))
+        for path in written:
+            print(f"wrote {path} ({len(probes)} probes)")
+        return EXIT_OK
+    probes = probe_pixels(scene, pixels, scene=render_scene)
+    if args.ray:
+        try:
+            probes.append(probe_ray(scene, args.ray[:3], args.ray[3:], scene=render_scene))
+        except ValueError as exc:
+            raise BadInput(f"--ray: {exc}") from None
+    image_png = _rendered_png(scene, args, directory, name) if "svg" in formats else None
+    for probe in probes:
+        stem = directory / f"{name}.{probe.label}"
+        document = snapshot(scene, [probe])
+        if "json" in formats:
+            written.append(write_snapshot(stem.with_name(stem.name + ".tree.json"), scene, [probe]))
+        canonical = trace_format.loads(trace_format.dumps(document))  # draw exactly what the file says
+        if "svg" in formats:
+            text = simulation_svg(canonical, 0, scene, image_png, azimuth=args.observer[0], elevation=args.observer[1], animate=args.animate)
+            written.append(_write_text(stem.with_name(stem.name + ".svg"), text))
+        if "ply" in formats:
+            written.append(write_tree_ply(stem.with_name(stem.name + ".tree.ply"), canonical))
+    if args.with_scene:
+        written.append(write_scene_ply(directory / f"{name}.scene.ply", scene))
+    for path in written:
+        print(f"wrote {path}")
+    return EXIT_OK
+
+
+def _write_text(path: Path, text: str) -> Path:
+    from whitted.files import atomic_path
+
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
+    return path
+
+
+def cmd_validate_trace(args: argparse.Namespace) -> int:
+    from whitted import trace_format
+
+    bad = 0
+    for name in args.files:
+        try:
+            data = trace_format.load(name)
+        except trace_format.TraceFormatError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            bad += 1
+            continue
+        rays = sum(_count_rays(ray) for probe in data["probes"] for ray in probe["samples"])
+        print(f"{name}: valid ray-tree snapshot, version {data['version']} ({len(data['probes'])} probes, {rays} rays)")
+    return EXIT_BAD_INPUT if bad else EXIT_OK
+
+
+def _count_rays(ray: dict) -> int:
+    return 1 + sum(_count_rays(child) for child in ray["children"])
 
 
 def _positive_int(text: str) -> int:
@@ -156,6 +270,36 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     variant_option(p)
     p.set_defaults(run=cmd_render)
+
+    p = sub.add_parser(
+        "trace",
+        help="probe pixels or rays: ray trees as JSON snapshots, SVG drawings (the process simulation) and PLY",
+        description="Trace the ray tree of pixels (0 0 is the top-left pixel) or of any ray, with the render's own code.",
+    )
+    p.add_argument("scene", help="USD scene or compiled IR (.npz)")
+    p.add_argument("--pixel", type=int, nargs=2, action="append", metavar=("X", "Y"), help="probe pixel X Y (repeatable)")
+    p.add_argument("--ray", type=float, nargs=6, metavar=("OX", "OY", "OZ", "DX", "DY", "DZ"), help="probe one ray (world space)")
+    p.add_argument("--grid", type=_positive_int, metavar="N", help="probe every N-th pixel in both directions (one JSON snapshot)")
+    p.add_argument("-o", "--output", default="out", help="folder for the files (default: out)")
+    p.add_argument("--format", default="json,svg,ply", help="which files: any of json,svg,ply (default: all three)")
+    p.add_argument("--animate", action="store_true", help="SVG: draw the rays one generation at a time (SMIL)")
+    p.add_argument("--with-scene", action="store_true", help="also write SCENE.scene.ply: objects, frustum and view plane")
+    p.add_argument("--observer", type=float, nargs=2, default=(60.0, 25.0), metavar=("AZIMUTH", "ELEVATION"),
+                   help="SVG viewpoint in degrees around the camera (default 60 25; 0 0 is behind the camera)")
+    p.add_argument("--image", help="rendered image to show in the SVG (default: render it now)")
+    p.add_argument("--width", type=_positive_int, help="image width in pixels")
+    p.add_argument("--height", type=_positive_int, help="image height in pixels")
+    p.add_argument("--spp", type=_positive_int, help="samples per pixel")
+    p.add_argument("--depth", type=_positive_int, help="max recursion depth")
+    p.add_argument("--shadow-rule", choices=SHADOW_RULES)
+    p.add_argument("--precision", choices=("float64", "float32"), default="float64")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    variant_option(p)
+    p.set_defaults(run=cmd_trace)
+
+    p = sub.add_parser("validate-trace", help="check ray-tree snapshot files against the format (docs/trace-format.md)")
+    p.add_argument("files", nargs="+", help="snapshot files (.json)")
+    p.set_defaults(run=cmd_validate_trace)
     return parser
 
 

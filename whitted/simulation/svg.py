@@ -1,0 +1,457 @@
+"""The simulation view as SVG: the world seen from outside, the ray tree, the image.
+
+Panel 1 (left): the eye, the view-plane window with its pixel grid and the
+probed pixel, the frustum, the objects, the lights (yellow discs) and every
+ray of the probe, coloured by kind. Panel 2 (top right): the ray tree of the
+first sample as a node-link diagram, each node with the prim it hit and
+swatches of its local and returned colour, each edge with its attenuation.
+Panel 3 (bottom right): the rendered image with the probed pixel marked.
+With ``animate``, SMIL draws the rays one generation at a time.
+"""
+
+from __future__ import annotations
+
+import base64
+import math
+import xml.etree.ElementTree as ET
+
+import numpy as np
+
+from whitted.colours import srgb_hex
+from whitted.ir import SceneIR
+
+from .observer import DEFAULT_AZIMUTH, DEFAULT_ELEVATION, choose_observer
+
+WIDTH, HEIGHT = 1500, 860
+VIEW_PANEL = (0.0, 40.0, 960.0, 820.0)
+TREE_PANEL = (960.0, 40.0, 540.0, 470.0)
+IMAGE_PANEL = (960.0, 510.0, 540.0, 350.0)
+RAY_COLORS = {"primary": "#1f77b4", "reflected": "#2ca02c", "refracted": "#9467bd", "shadow": "#ff7f0e"}
+LIGHT_COLOR = "#ffd400"
+BLOCKED_COLOR = "#d62728"
+GENERATION_SECONDS = 0.8
+GRID_MAX_LINES = 16
+
+
+def _f(x: float) -> str:
+    return f"{x:.2f}"
+
+
+class _Svg:
+    def __init__(self, width: float, height: float):
+        self.root = ET.Element(
+            "svg",
+            xmlns="http://www.w3.org/2000/svg",
+            width=str(width),
+            height=str(height),
+            viewBox=f"0 0 {width} {height}",
+            **{"font-family": "DejaVu Sans, Arial, sans-serif"},
+        )
+
+    def add(self, parent, tag: str, **attrs):
+        attrs = {k.rstrip("_").replace("__", ":").replace("_", "-"): str(v) for k, v in attrs.items() if v is not None}
+        return ET.SubElement(parent, tag, attrs)
+
+    def text(self, parent, x, y, content: str, size=12, anchor="start", **attrs):
+        element = self.add(parent, "text", x=_f(x), y=_f(y), font_size=size, text_anchor=anchor, **attrs)
+        element.text = content
+        return element
+
+    def line(self, parent, a, b, **attrs):
+        return self.add(parent, "line", x1=_f(a[0]), y1=_f(a[1]), x2=_f(b[0]), y2=_f(b[1]), **attrs)
+
+    def tostring(self) -> str:
+        ET.indent(self.root)
+        return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(self.root, encoding="unicode") + "\n"
+
+
+# --------------------------------------------------------------------------- geometry to draw
+
+
+def _window_corners(camera: dict) -> np.ndarray:
+    o, u, v = (np.asarray(camera[k], dtype=float) for k in ("window_origin", "window_u", "window_v"))
+    return np.array([o, o + u, o + u + v, o + v])
+
+
+def _rays(probe: dict):
+    """Every ray of every sample: ``(ray, generation)`` in depth-first order."""
+    stack = [(ray, 1) for ray in reversed(probe["samples"])]
+    while stack:
+        ray, generation = stack.pop()
+        yield ray
+        stack.extend((child, generation + 1) for child in reversed(ray["children"]))
+
+
+def _objects(ir: SceneIR | None):
+    """Drawable objects: ``(kind, data, linear colour, prim path)``."""
+    if ir is None:
+        return []
+    colors = ir.materials.diffuse_color
+    out = []
+    if ir.spheres is not None:
+        for c, r, m, p in zip(ir.spheres.center, ir.spheres.radius, ir.spheres.material, ir.spheres.prim):
+            out.append(("sphere", (c, r), colors[m], ir.prim_paths[p]))
+    if ir.ellipsoids is not None:
+        for to_world, m, p in zip(ir.ellipsoids.object_to_world, ir.ellipsoids.material, ir.ellipsoids.prim):
+            out.append(("ellipsoid", to_world, colors[m], ir.prim_paths[p]))
+    if ir.planes is not None:
+        pl = ir.planes
+        for c, hu, hv, m, p in zip(pl.center, pl.half_u, pl.half_v, pl.material, pl.prim):
+            out.append(("plane", np.array([c - hu - hv, c + hu - hv, c + hu + hv, c - hu + hv]), colors[m], ir.prim_paths[p]))
+    return out
+
+
+def _object_points(objects) -> list[np.ndarray]:
+    points = []
+    for kind, data, _, _ in objects:
+        if kind == "sphere":
+            c, r = data
+            points.extend(c + r * np.eye(3))
+            points.extend(c - r * np.eye(3))
+        elif kind == "ellipsoid":
+            for axis in np.eye(3):
+                for sign in (1, -1):
+                    points.append((data @ np.append(sign * axis, 1.0))[:3])
+        else:
+            points.extend(data)
+    return points
+
+
+def _frame_points(snapshot: dict, probe: dict, objects) -> np.ndarray:
+    scene = snapshot["scene"]
+    camera = scene["camera"]
+    points = [np.asarray(camera["eye"], dtype=float), *_window_corners(camera)]
+    for ray in _rays(probe):
+        points.append(np.asarray(ray["origin"], dtype=float))
+        if ray["hit"] is not None:
+            points.append(np.asarray(ray["hit"]["point"], dtype=float))
+    for light in scene.get("lights", []):
+        if light["kind"] == "point":
+            points.append(np.asarray(light["position"], dtype=float))
+    points.extend(_object_points(objects))
+    return np.array(points)
+
+
+# --------------------------------------------------------------------------- panel 1
+
+
+def _draw_view(svg: _Svg, snapshot: dict, probe: dict, ir: SceneIR | None, azimuth: float, elevation: float, animate: bool):
+    scene = snapshot["scene"]
+    camera = scene["camera"]
+    objects = _objects(ir)
+    frame = _frame_points(snapshot, probe, objects)
+    observer = choose_observer(camera, frame, VIEW_PANEL, azimuth, elevation)
+    x0, y0, w, h = VIEW_PANEL
+    defs = svg.add(svg.root, "defs")
+    clip = svg.add(defs, "clipPath", id="view-clip")
+    svg.add(clip, "rect", x=x0, y=y0, width=w, height=h)
+    panel = svg.add(svg.root, "g", id="view", clip_path="url(#view-clip)")
+    svg.add(panel, "rect", x=x0, y=y0, width=w, height=h, fill="#f7f7f4")
+    reach = 4 * float(np.max(np.ptp(frame, axis=0))) + 1.0  # far enough to leave the panel
+
+    # Objects, farthest first (painter's order), translucent so rays show through.
+    group = svg.add(panel, "g", id="objects", fill_opacity="0.35", stroke_opacity="0.9")
+    order = sorted(objects, key=lambda o: -float(observer.depth(_object_points([o])).mean()))
+    for kind, data, color, prim in order:
+        fill, stroke = srgb_hex(color), srgb_hex(np.asarray(color) * 0.5)
+        if kind == "sphere":
+            (cx, cy), = observer.project(data[0])
+            svg.add(group, "circle", cx=_f(cx), cy=_f(cy), r=_f(data[1] * observer.scale), fill=fill, stroke=stroke)
+        elif kind == "ellipsoid":
+            (cx, cy), = observer.project(data[:3, 3])
+            axes = np.stack([observer.right, -observer.up]) @ data[:3, :3] * observer.scale  # (2, 3)
+            b = np.linalg.cholesky(axes @ axes.T + 1e-12 * np.eye(2))
+            svg.add(group, "circle", cx="0", cy="0", r="1", fill=fill, stroke=stroke, vector_effect="non-scaling-stroke",
+                    transform=f"matrix({b[0, 0]:.4f} {b[1, 0]:.4f} {b[0, 1]:.4f} {b[1, 1]:.4f} {cx:.2f} {cy:.2f})")
+        else:
+            pts = " ".join(f"{x:.2f},{y:.2f}" for x, y in observer.project(data))
+            svg.add(group, "polygon", points=pts, fill=fill, stroke=stroke)
+        group[-1].append(_title(prim))
+
+    # The frustum, the view-plane window, its pixel grid and the probed pixel.
+    eye = np.asarray(camera["eye"], dtype=float)
+    corners = _window_corners(camera)
+    forward = np.asarray(camera.get("forward") or np.cross(-np.asarray(camera["window_v"]), camera["window_u"]), dtype=float)
+    forward /= np.linalg.norm(forward)
+    far = max(float(((frame - eye) @ forward).max()), 1e-6)
+    frustum = svg.add(panel, "g", id="frustum", stroke="#555555", stroke_width="1", stroke_dasharray="6 4")
+    for corner in corners:
+        if camera["projection"] == "perspective":
+            end = eye + (corner - eye) * far / max(float((corner - eye) @ forward), 1e-9)
+        else:
+            end = corner + forward * far
+        start = eye if camera["projection"] == "perspective" else corner
+        svg.line(frustum, *observer.project([start, end]))
+    window = svg.add(panel, "g", id="view-plane")
+    svg.add(window, "polygon", points=" ".join(f"{x:.2f},{y:.2f}" for x, y in observer.project(corners)),
+            fill="#ffffff", fill_opacity="0.6", stroke="#222222", stroke_width="1.5")
+    _draw_pixel_grid(svg, window, observer, camera, scene["width"], scene["height"])
+    if "pixel" in probe:
+        px, py = probe["pixel"]
+        o, u, v = (np.asarray(camera[k], dtype=float) for k in ("window_origin", "window_u", "window_v"))
+        W, H = scene["width"], scene["height"]
+        quad = [o + (px + a) / W * u + (py + b) / H * v for a, b in ((0, 0), (1, 0), (1, 1), (0, 1))]
+        pts = observer.project(quad)
+        svg.add(window, "polygon", id="probed-pixel", points=" ".join(f"{x:.2f},{y:.2f}" for x, y in pts), fill=BLOCKED_COLOR)
+        (cx, cy) = pts.mean(axis=0)
+        svg.add(window, "circle", cx=_f(cx), cy=_f(cy), r="7", fill="none", stroke=BLOCKED_COLOR, stroke_width="2")
+    (ex, ey), = observer.project(eye)
+    svg.add(panel, "circle", id="eye", cx=_f(ex), cy=_f(ey), r="6", fill="#222222")
+    svg.text(panel, ex + 9, ey - 8, "eye", 13)
+
+    # Lights.
+    lights = {light["prim"]: light for light in scene.get("lights", [])}
+    centre = frame.mean(axis=0)
+    radius_world = float(np.max(np.linalg.norm(frame - centre, axis=1)))
+    light_points = {}
+    lights_group = svg.add(panel, "g", id="lights")
+    for prim, light in lights.items():
+        if light["kind"] == "point":
+            position = np.asarray(light["position"], dtype=float)
+        else:
+            position = centre + 0.95 * radius_world * np.asarray(light["direction"], dtype=float)
+        light_points[prim] = position
+        (lx, ly), = observer.project(position)
+        disc = svg.add(lights_group, "circle", cx=_f(lx), cy=_f(ly), r="11", fill=LIGHT_COLOR, stroke="#8a6d00", stroke_width="1.5")
+        disc.append(_title(prim))
+        svg.text(lights_group, lx + 14, ly + 4, prim.rsplit("/", 1)[-1], 12)
+
+    # Rays, one group per generation (the unit of the animation).
+    rays_group = svg.add(panel, "g", id="rays", stroke_width="2.2", stroke_linecap="round")
+    stack = [(ray, 1) for ray in reversed(probe["samples"])]
+    while stack:
+        ray, generation = stack.pop()
+        origin = np.asarray(ray["origin"], dtype=float)
+        direction = np.asarray(ray["direction"], dtype=float)
+        end = np.asarray(ray["hit"]["point"], dtype=float) if ray["hit"] else origin + reach * direction
+        a, b = observer.project([origin, end])
+        segment = svg.line(rays_group, a, b, stroke=RAY_COLORS[ray["kind"]], **{"class": f"ray {ray['kind']} generation-{generation}"})
+        segment.append(_title(f"{ray['kind']} ray, depth {ray['depth']}: " + (f"hit {ray['hit']['prim']} at t = {ray['hit']['t']:.4g}" if ray["hit"] else "escaped")))
+        if animate:
+            _animate_draw(svg, segment, float(np.linalg.norm(b - a)), generation)
+        if ray["hit"]:
+            svg.add(rays_group, "circle", cx=_f(b[0]), cy=_f(b[1]), r="3", fill=RAY_COLORS[ray["kind"]], stroke="none")
+            for shadow in ray["hit"]["shadows"]:
+                _draw_shadow(svg, rays_group, observer, ray, shadow, light_points, reach, generation, animate)
+        stack.extend((child, generation + 1) for child in reversed(ray["children"]))
+    _draw_legend(svg, panel)
+
+
+def _title(text: str):
+    element = ET.Element("title")
+    element.text = text
+    return element
+
+
+def _draw_pixel_grid(svg: _Svg, parent, observer, camera: dict, width: int, height: int) -> None:
+    """Every pixel line for small images, at most GRID_MAX_LINES per direction otherwise."""
+    o, u, v = (np.asarray(camera[k], dtype=float) for k in ("window_origin", "window_u", "window_v"))
+    grid = svg.add(parent, "g", id="pixel-grid", stroke="#999999", stroke_width="0.6")
+    for count, along, across in ((width, u, v), (height, v, u)):
+        stride = 1 if count <= 2 * GRID_MAX_LINES else math.ceil(count / GRID_MAX_LINES)
+        for i in range(0, count + 1, stride):
+            start = o + i / count * along
+            svg.line(grid, *observer.project([start, start + across]))
+    svg.text(parent, *(observer.project(o + v)[0] + (0, 16)), f"view plane: {width} x {height} pixels", 11)
+
+
+def _draw_shadow(svg, parent, observer, ray, shadow, light_points, reach, generation, animate) -> None:
+    origin = np.asarray(shadow.get("origin") or ray["hit"]["point"], dtype=float)
+    direction = np.asarray(shadow["direction"], dtype=float)
+    blocked = shadow["blocked_by"]
+    if blocked is not None:
+        end = origin + blocked["t"] * direction
+    elif shadow["length"] is not None:
+        end = light_points.get(shadow["light"], origin + shadow["length"] * direction)
+    else:
+        end = origin + reach * direction
+    a, b = observer.project([origin, end])
+    segment = svg.line(parent, a, b, stroke=RAY_COLORS["shadow"], stroke_width="1.5", stroke_dasharray="5 4",
+                       **{"class": f"ray shadow {'blocked' if blocked else 'lit'} generation-{generation}"})
+    verdict = f"blocked by {blocked['prim']} at t = {blocked['t']:.4g}" if blocked else f"lit (S = {shadow['transmittance']:.3g})"
+    segment.append(_title(f"shadow ray to {shadow['light']}: {verdict}"))
+    if animate:
+        _animate_appear(svg, segment, generation)
+    if blocked is not None:
+        mark = svg.add(parent, "g", stroke=BLOCKED_COLOR, stroke_width="2.5", **{"class": "blocked-mark"})
+        for dx, dy in ((6, 6), (6, -6)):
+            svg.line(mark, (b[0] - dx, b[1] - dy), (b[0] + dx, b[1] + dy))
+        if animate:
+            _animate_appear(svg, mark, generation)
+
+
+def _animate_draw(svg: _Svg, segment, length: float, generation: int) -> None:
+    """Draw a segment from its start, during its generation's time slot."""
+    length = max(length, 1.0)
+    segment.set("stroke-dasharray", _f(length))
+    segment.set("stroke-dashoffset", _f(length))
+    svg.add(segment, "animate", attributeName="stroke-dashoffset", from_=_f(length), to="0",
+            begin=f"{(generation - 1) * GENERATION_SECONDS:.2f}s", dur=f"{GENERATION_SECONDS:.2f}s", fill="freeze")
+
+
+def _animate_appear(svg: _Svg, element, generation: int) -> None:
+    element.set("opacity", "0")
+    svg.add(element, "set", attributeName="opacity", to="1", begin=f"{generation * GENERATION_SECONDS:.2f}s", fill="freeze")
+
+
+def _draw_legend(svg: _Svg, parent) -> None:
+    x0, y0, _, h = VIEW_PANEL
+    x, y = x0 + 16, y0 + h - 130
+    legend = svg.add(parent, "g", id="legend")
+    svg.add(legend, "rect", x=x - 8, y=y - 18, width=190, height=128, fill="#ffffff", stroke="#bbbbbb")
+    entries = [("primary", RAY_COLORS["primary"], None), ("reflected", RAY_COLORS["reflected"], None),
+               ("refracted", RAY_COLORS["refracted"], None), ("shadow (to a light)", RAY_COLORS["shadow"], "5 4")]
+    for i, (label, color, dash) in enumerate(entries):
+        svg.line(legend, (x, y + 20 * i - 4), (x + 34, y + 20 * i - 4), stroke=color, stroke_width="2.5", stroke_dasharray=dash)
+        svg.text(legend, x + 44, y + 20 * i, label, 12)
+    svg.add(legend, "circle", cx=_f(x + 17), cy=_f(y + 76), r="6", fill=LIGHT_COLOR, stroke="#8a6d00")
+    svg.text(legend, x + 44, y + 80, "light", 12)
+    mark = svg.add(legend, "g", stroke=BLOCKED_COLOR, stroke_width="2.5")
+    svg.line(mark, (x + 11, y + 90), (x + 23, y + 102))
+    svg.line(mark, (x + 11, y + 102), (x + 23, y + 90))
+    svg.text(legend, x + 44, y + 100, "shadow ray blocked", 12)
+
+
+# --------------------------------------------------------------------------- panel 2
+
+
+def _layout(ray: dict, depth: int, slots: list, positions: list) -> float:
+    """Tidy tree: leaves take consecutive slots, a parent sits over its children."""
+    if not ray["children"]:
+        x = float(len(slots))
+        slots.append(x)
+    else:
+        xs = [_layout(child, depth + 1, slots, positions) for child in ray["children"]]
+        x = sum(xs) / len(xs)
+    positions.append((ray, depth, x))
+    return x
+
+
+def _edge_label(child: dict, parent: dict) -> str:
+    material = (parent["hit"] or {}).get("material", {})
+    fresnel = (parent["hit"] or {}).get("fresnel", 0.0)
+    name = "kr" if child["kind"] == "reflected" else "kt"
+    base = material.get(name)
+    label = f"×{child['weight']:.3g}"
+    if base is not None and abs(base - child["weight"]) > 1e-6:
+        label += f" ({name} {base:.2g}, F {fresnel:.2g})"
+    elif base is not None:
+        label = f"{name} ×{child['weight']:.3g}"
+    return label
+
+
+def _draw_tree(svg: _Svg, probe: dict) -> None:
+    x0, y0, w, h = TREE_PANEL
+    panel = svg.add(svg.root, "g", id="tree")
+    svg.add(panel, "rect", x=x0, y=y0, width=w, height=h, fill="#ffffff", stroke="#cccccc")
+    title = "ray tree" + (f" (sample 1 of {len(probe['samples'])})" if len(probe["samples"]) > 1 else "")
+    svg.text(panel, x0 + 12, y0 + 20, title, 14, font_weight="bold")
+    positions: list = []
+    slots: list = []
+    _layout(probe["samples"][0], 0, slots, positions)
+    levels = max(depth for _, depth, _ in positions) + 1
+    leaves = max(len(slots), 1)
+    compact = leaves > 8
+    dx = (w - 40) / leaves
+    dy = min(90.0, (h - 70) / max(levels, 1))
+    where = {id(ray): (x0 + 20 + (x + 0.5) * dx, y0 + 50 + depth * dy) for ray, depth, x in positions}
+    for ray, depth, _ in positions:
+        px, py = where[id(ray)]
+        for child in ray["children"]:
+            cx, cy = where[id(child)]
+            svg.line(panel, (px, py), (cx, cy), stroke=RAY_COLORS[child["kind"]], stroke_width="2")
+            if not compact:
+                # Reflected children sit to the left, refracted to the right: label on the outer side.
+                left = child["kind"] == "reflected"
+                mx, my = px + 0.55 * (cx - px), py + 0.55 * (cy - py)
+                svg.text(panel, mx + (-6 if left else 6), my, _edge_label(child, ray), 10,
+                         anchor="end" if left else "start", fill="#333333")
+    for ray, depth, _ in positions:
+        cx, cy = where[id(ray)]
+        node = svg.add(panel, "g", **{"class": f"node {ray['kind']}"})
+        node.append(_title(_node_title(ray)))
+        size = 7 if compact else 10
+        svg.add(node, "circle", cx=_f(cx), cy=_f(cy), r=str(size), fill=RAY_COLORS[ray["kind"]], stroke="#222222")
+        if compact:
+            continue
+        label = ray["hit"]["prim"].rsplit("/", 1)[-1] if ray["hit"] else "escaped"
+        svg.text(node, cx, cy - 14, f"{ray['kind']}: {label}", 11, anchor="middle")
+        local = ray["hit"]["local"] if ray["hit"] else ray["color"]
+        svg.add(node, "rect", x=_f(cx - 22), y=_f(cy + 13), width="20", height="12", fill=srgb_hex(local), stroke="#444444")
+        svg.add(node, "rect", x=_f(cx + 2), y=_f(cy + 13), width="20", height="12", fill=srgb_hex(ray["color"]), stroke="#444444")
+        if ray["hit"]:
+            marks = " ".join("✓" if s["blocked_by"] is None else "✗" for s in ray["hit"]["shadows"])
+            if marks:
+                svg.text(node, cx + 26, cy + 23, f"shadows {marks}", 10, fill=RAY_COLORS["shadow"])
+    svg.text(panel, x0 + 12, y0 + h - 10, "node swatches: local colour | returned colour; edges: attenuation on the way up", 10, fill="#555555")
+
+
+def _node_title(ray: dict) -> str:
+    parts = [f"{ray['kind']} ray, depth {ray['depth']}"]
+    if ray["hit"]:
+        hit = ray["hit"]
+        parts.append(f"hit {hit['prim']} at t = {hit['t']:.4g} ({'entering' if hit['entering'] else 'exiting'})")
+        parts.append("local " + ", ".join(f"{c:.3f}" for c in hit["local"]))
+        for s in hit["shadows"]:
+            parts.append(f"shadow to {s['light']}: " + ("lit" if s["blocked_by"] is None else f"blocked by {s['blocked_by']['prim']}"))
+    else:
+        parts.append("escaped")
+    parts.append("returned " + ", ".join(f"{c:.3f}" for c in ray["color"]))
+    return "\n".join(parts)
+
+
+# --------------------------------------------------------------------------- panel 3
+
+
+def _draw_image(svg: _Svg, snapshot: dict, probe: dict, image_png: bytes | None) -> None:
+    x0, y0, w, h = IMAGE_PANEL
+    panel = svg.add(svg.root, "g", id="image")
+    svg.add(panel, "rect", x=x0, y=y0, width=w, height=h, fill="#ffffff", stroke="#cccccc")
+    svg.text(panel, x0 + 12, y0 + 20, "ray-traced image", 14, font_weight="bold")
+    if image_png is None:
+        svg.text(panel, x0 + w / 2, y0 + h / 2, "(no image given)", 12, anchor="middle", fill="#777777")
+        return
+    W, H = snapshot["scene"]["width"], snapshot["scene"]["height"]
+    scale = min((w - 24) / W, (h - 40) / H)
+    ix, iy = x0 + (w - W * scale) / 2, y0 + 30
+    href = "data:image/png;base64," + base64.b64encode(image_png).decode("ascii")
+    svg.add(panel, "image", x=_f(ix), y=_f(iy), width=_f(W * scale), height=_f(H * scale), href=href, preserveAspectRatio="none")
+    if "pixel" in probe:
+        px, py = probe["pixel"]
+        cx, cy = ix + (px + 0.5) * scale, iy + (py + 0.5) * scale
+        svg.add(panel, "circle", id="image-probe", cx=_f(cx), cy=_f(cy), r="6", fill="none", stroke=BLOCKED_COLOR, stroke_width="2")
+        svg.line(panel, (cx - 12, cy), (cx - 7, cy), stroke=BLOCKED_COLOR, stroke_width="2")
+        svg.line(panel, (cx + 7, cy), (cx + 12, cy), stroke=BLOCKED_COLOR, stroke_width="2")
+
+
+# --------------------------------------------------------------------------- entry point
+
+
+def simulation_svg(
+    snapshot: dict,
+    probe_index: int = 0,
+    ir: SceneIR | None = None,
+    image_png: bytes | None = None,
+    *,
+    azimuth: float = DEFAULT_AZIMUTH,
+    elevation: float = DEFAULT_ELEVATION,
+    animate: bool = False,
+) -> str:
+    """The three-panel SVG of one probe of ``snapshot`` (a validated snapshot dict).
+
+    ``ir`` supplies the objects to draw (without it only rays, eye, window and
+    lights are drawn); ``image_png`` is the rendered image for panel 3.
+    """
+    probe = snapshot["probes"][probe_index]
+    svg = _Svg(WIDTH, HEIGHT)
+    svg.add(svg.root, "rect", x="0", y="0", width=str(WIDTH), height=str(HEIGHT), fill="#ffffff")
+    scene = snapshot["scene"]
+    where = f"pixel ({probe['pixel'][0]}, {probe['pixel'][1]})" if "pixel" in probe else "ray"
+    color = ", ".join(f"{c:.3f}" for c in probe["color"])
+    svg.text(svg.root, 16, 26, f"{scene.get('name', '')}: {where}, depth {scene.get('max_depth', '?')}; returned colour (linear) {color}", 16, font_weight="bold")
+    swatch = svg.add(svg.root, "rect", x=str(WIDTH - 60), y="8", width="40", height="24", fill=srgb_hex(probe["color"]), stroke="#333333")
+    swatch.append(_title("the probe's colour"))
+    _draw_view(svg, snapshot, probe, ir, azimuth, elevation, animate)
+    _draw_tree(svg, probe)
+    _draw_image(svg, snapshot, probe, image_png)
+    return svg.tostring()

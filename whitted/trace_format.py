@@ -1,0 +1,171 @@
+"""The ray-tree snapshot format (version 1): canonical writing and safe validation.
+
+Snapshots are written by whitted's tracer and, for grading, by students' own
+tracers, so this module is shared and reads files as untrusted data: a size
+limit, a nesting limit, no NaN or Infinity, the JSON Schema
+(``schemas/ray-tree.schema.json``), then rules a schema cannot say. The
+format is documented in ``docs/trace-format.md``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+
+FORMAT = "whitted-ray-tree"
+VERSION = 1
+DECIMALS = 6
+"""Floats are rounded to this many decimal places (half to even) in canonical files."""
+MAX_BYTES = 64 * 1024 * 1024
+MAX_NESTING = 400  # 64 levels of rays, each a few JSON levels deep
+
+
+class TraceFormatError(ValueError):
+    """A snapshot that is not valid; ``problems`` lists each one with its JSON path."""
+
+    def __init__(self, source: str, problems: list[str]):
+        self.source = source
+        self.problems = problems
+        shown = "\n".join(f"  {p}" for p in problems[:20])
+        more = f"\n  ... and {len(problems) - 20} more" if len(problems) > 20 else ""
+        super().__init__(f"{source}: not a valid ray-tree snapshot:\n{shown}{more}")
+
+
+def canonical(value):
+    """``value`` with floats rounded to :data:`DECIMALS` and ``-0.0`` made ``0.0``."""
+    if isinstance(value, float):
+        rounded = round(value, DECIMALS)
+        return 0.0 if rounded == 0 else rounded
+    if isinstance(value, dict):
+        return {k: canonical(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [canonical(v) for v in value]
+    return value
+
+
+def dumps(snapshot: dict) -> str:
+    """Canonical text: rounded floats, sorted keys, two-space indent, trailing newline.
+
+    Two runs that trace the same rays write identical files, and a diff of two
+    snapshots shows only what changed.
+    """
+    text = json.dumps(canonical(snapshot), sort_keys=True, indent=2, allow_nan=False)
+    # A vector on one line ("[0.1, 0.2, 0.3]") reads and diffs better than one number a line.
+    text = _NUMBER_ARRAY.sub(lambda m: "[" + ", ".join(m.group(1).split()).replace(",,", ",") + "]", text)
+    return text + "\n"
+
+
+_NUMBER_ARRAY = re.compile(r"\[\s*((?:-?[\d.eE+-]+,?\s*)+)\]")
+
+
+@lru_cache(maxsize=1)
+def schema() -> dict:
+    """The JSON Schema of the format, shipped in the package."""
+    text = resources.files("whitted").joinpath("schemas/ray-tree.schema.json").read_text()
+    return json.loads(text)
+
+
+def _reject_constant(name: str):
+    raise ValueError(f"{name} is not a number in JSON")
+
+
+def _nesting(text: str) -> int:
+    depth = deepest = 0
+    in_string = escaped = False
+    for ch in text:
+        if in_string:
+            if escaped:
+                escaped = False
+            elif ch == "\\":
+                escaped = True
+            elif ch == '"':
+                in_string = False
+        elif ch == '"':
+            in_string = True
+        elif ch in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif ch in "]}":
+            depth -= 1
+    return deepest
+
+
+def load(path: str | Path) -> dict:
+    """Read and validate a snapshot file; raise :class:`TraceFormatError` naming every problem."""
+    path = Path(path)
+    source = str(path)
+    try:
+        size = path.stat().st_size
+    except OSError as exc:
+        raise TraceFormatError(source, [f"cannot read: {exc.strerror}"]) from None
+    if size > MAX_BYTES:
+        raise TraceFormatError(source, [f"file is {size} bytes; the limit is {MAX_BYTES}"])
+    with open(path, "rb") as stream:
+        raw = stream.read(MAX_BYTES + 1)
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise TraceFormatError(source, [f"not UTF-8 text ({exc.reason} at byte {exc.start})"]) from None
+    return loads(text, source)
+
+
+def loads(text: str, source: str = "<string>") -> dict:
+    """Parse and validate snapshot text (see :func:`load`)."""
+    if _nesting(text) > MAX_NESTING:
+        raise TraceFormatError(source, [f"nested deeper than {MAX_NESTING} levels"])
+    try:
+        data = json.loads(text, parse_constant=_reject_constant)
+    except ValueError as exc:
+        raise TraceFormatError(source, [f"not JSON: {exc}"]) from None
+    problems = validate(data)
+    if problems:
+        raise TraceFormatError(source, problems)
+    return data
+
+
+def validate(data) -> list[str]:
+    """Every problem of a parsed snapshot, as ``"$.probes[0].samples[0]...: message"`` strings."""
+    import jsonschema
+
+    validator = jsonschema.Draft202012Validator(schema())
+    problems = []
+    for error in sorted(validator.iter_errors(data), key=lambda e: list(map(str, e.absolute_path))):
+        problems.append(f"{_json_path(error.absolute_path)}: {error.message}")
+    if problems:
+        return problems
+    for p, probe in enumerate(data["probes"]):
+        for s, ray in enumerate(probe["samples"]):
+            _check_ray(ray, f"$.probes[{p}].samples[{s}]", None, problems)
+    return problems
+
+
+def _json_path(parts) -> str:
+    out = "$"
+    for part in parts:
+        out += f"[{part}]" if isinstance(part, int) else f".{part}"
+    return out
+
+
+def _check_ray(ray: dict, where: str, parent: dict | None, problems: list[str]) -> None:
+    if parent is None:
+        if ray["kind"] != "primary" or ray["depth"] != 1:
+            problems.append(f"{where}: a tree's root must be a primary ray of depth 1")
+    else:
+        if ray["kind"] == "primary":
+            problems.append(f"{where}: only a root can be a primary ray")
+        if ray["depth"] != parent["depth"] + 1:
+            problems.append(f"{where}: depth {ray['depth']} under a ray of depth {parent['depth']}")
+    length = math.sqrt(sum(c * c for c in ray["direction"]))
+    if abs(length - 1) > 1e-3:
+        problems.append(f"{where}.direction: must be a unit vector (length {length:.6g})")
+    if ray["hit"] is None and ray["children"]:
+        problems.append(f"{where}: an escaped ray (hit null) cannot have children")
+    kinds = [child["kind"] for child in ray["children"]]
+    if len(set(kinds)) != len(kinds):
+        problems.append(f"{where}.children: at most one reflected and one refracted ray")
+    for i, child in enumerate(ray["children"]):
+        _check_ray(child, f"{where}.children[{i}]", ray, problems)
