@@ -4,9 +4,19 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup demo test bench clean
+.PHONY: setup tools demo test bench clean
 
 setup: $(STAMP)
+
+# The SVG tests rasterize drawings with a real renderer: rsvg-convert (Debian's librsvg2-bin).
+tools:
+	@command -v rsvg-convert >/dev/null 2>&1 || { \
+	  if [ "$$(id -u)" = 0 ]; then \
+	    echo "installing rsvg-convert (librsvg2-bin) for the SVG tests"; \
+	    apt-get update -qq >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq librsvg2-bin >/dev/null; \
+	  else \
+	    echo "the SVG tests need rsvg-convert: sudo apt-get install librsvg2-bin" >&2; exit 1; \
+	  fi; }
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -16,8 +26,9 @@ $(STAMP): pyproject.toml
 
 demo: $(STAMP)
 	$(BIN)/whitted render scenes/whitted_1980.usda -o out/whitted_1980.png
+	$(BIN)/whitted trace scenes/whitted_1980.usda --pixel 400 230 --with-scene --image out/whitted_1980.png -o out
 
-test: $(STAMP)
+test: $(STAMP) tools
 	$(BIN)/python -m pytest -q
 
 bench: $(STAMP)

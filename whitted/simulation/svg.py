@@ -199,22 +199,16 @@ def _draw_view(svg: _Svg, snapshot: dict, probe: dict, ir: SceneIR | None, azimu
     svg.add(panel, "circle", id="eye", cx=_f(ex), cy=_f(ey), r="6", fill="#222222")
     svg.text(panel, ex + 9, ey - 8, "eye", 13)
 
-    # Lights.
+    # Light positions (distant lights at the edge of the frame, towards the light).
     lights = {light["prim"]: light for light in scene.get("lights", [])}
     centre = frame.mean(axis=0)
     radius_world = float(np.max(np.linalg.norm(frame - centre, axis=1)))
     light_points = {}
-    lights_group = svg.add(panel, "g", id="lights")
     for prim, light in lights.items():
         if light["kind"] == "point":
-            position = np.asarray(light["position"], dtype=float)
+            light_points[prim] = np.asarray(light["position"], dtype=float)
         else:
-            position = centre + 0.95 * radius_world * np.asarray(light["direction"], dtype=float)
-        light_points[prim] = position
-        (lx, ly), = observer.project(position)
-        disc = svg.add(lights_group, "circle", cx=_f(lx), cy=_f(ly), r="11", fill=LIGHT_COLOR, stroke="#8a6d00", stroke_width="1.5")
-        disc.append(_title(prim))
-        svg.text(lights_group, lx + 14, ly + 4, prim.rsplit("/", 1)[-1], 12)
+            light_points[prim] = centre + 0.95 * radius_world * np.asarray(light["direction"], dtype=float)
 
     # Rays, one group per generation (the unit of the animation).
     rays_group = svg.add(panel, "g", id="rays", stroke_width="2.2", stroke_linecap="round")
@@ -234,6 +228,13 @@ def _draw_view(svg: _Svg, snapshot: dict, probe: dict, ir: SceneIR | None, azimu
             for shadow in ray["hit"]["shadows"]:
                 _draw_shadow(svg, rays_group, observer, ray, shadow, light_points, reach, generation, animate)
         stack.extend((child, generation + 1) for child in reversed(ray["children"]))
+    # Lights on top of the shadow rays that end at them.
+    lights_group = svg.add(panel, "g", id="lights")
+    for prim, position in light_points.items():
+        (lx, ly), = observer.project(position)
+        disc = svg.add(lights_group, "circle", cx=_f(lx), cy=_f(ly), r="11", fill=LIGHT_COLOR, stroke="#8a6d00", stroke_width="1.5")
+        disc.append(_title(prim))
+        svg.text(lights_group, lx + 14, ly + 4, prim.rsplit("/", 1)[-1], 12)
     _draw_legend(svg, panel)
 
 
