@@ -193,6 +193,41 @@ def _write_text(path: Path, text: str) -> Path:
     return path
 
 
+def cmd_scan(args: argparse.Namespace) -> int:
+    scene = _apply_overrides(load_scene(args.scene, _parse_variants(args.variant)), args)
+    _warn(scene.warnings)
+    formats = [f.strip() for f in args.format.split(",") if f.strip()]
+    if not formats or any(f not in ("png", "svg") for f in formats):
+        raise BadInput(f"--format takes png, svg or png,svg; got {args.format!r}")
+    from tracer import render, write_image
+    from tracer.probe import probe_pixels
+    from tracer.snapshot import snapshot
+    from whitted import trace_format
+    from whitted.simulation.scan import current_pixels, default_stride, frame_images, scan_svg
+
+    s = scene.settings
+    stride = args.stride or default_stride(s.height)
+    directory = Path(args.output)
+    name = Path(args.scene).stem
+    result = render(scene, precision=args.precision, progress=not args.quiet)
+    _warn(result.warnings)
+    image_path = write_image(directory / f"{name}.png", result.image)
+    print(f"wrote {image_path} (rendered {result.summary()})")
+    if "png" in formats:
+        frames = directory / f"{name}.scan"
+        count = 0
+        for index, frame in frame_images(result.image, stride):
+            write_image(frames / f"frame_{index:04d}.png", frame)
+            count += 1
+        print(f"wrote {count} frames to {frames}/ ({stride} rows a frame)")
+    if "svg" in formats:
+        probes = probe_pixels(scene, current_pixels(s.width, s.height, stride))
+        document = trace_format.loads(trace_format.dumps(snapshot(scene, probes)))
+        path = _write_text(directory / f"{name}.scan.svg", scan_svg(document, image_path.read_bytes(), stride))
+        print(f"wrote {path} ({len(probes)} frames, {stride} rows a frame)")
+    return EXIT_OK
+
+
 def cmd_validate_trace(args: argparse.Namespace) -> int:
     from whitted import trace_format
 
@@ -296,6 +331,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     variant_option(p)
     p.set_defaults(run=cmd_trace)
+
+    p = sub.add_parser("scan", help="the image built up in scan-line order: PNG frames and an animated SVG with ray trees")
+    p.add_argument("scene", help="USD scene or compiled IR (.npz)")
+    p.add_argument("-o", "--output", default="out", help="folder for the files (default: out)")
+    p.add_argument("--stride", type=_positive_int, help="rows per frame (default: height / 24, rounded up)")
+    p.add_argument("--format", default="png,svg", help="png (frames), svg (animated) or both (default)")
+    p.add_argument("--width", type=_positive_int, help="image width in pixels")
+    p.add_argument("--height", type=_positive_int, help="image height in pixels")
+    p.add_argument("--spp", type=_positive_int, help="samples per pixel")
+    p.add_argument("--depth", type=_positive_int, help="max recursion depth")
+    p.add_argument("--precision", choices=("float64", "float32"), default="float64")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    variant_option(p)
+    p.set_defaults(run=cmd_scan)
 
     p = sub.add_parser("validate-trace", help="check ray-tree snapshot files against the format (docs/trace-format.md)")
     p.add_argument("files", nargs="+", help="snapshot files (.json)")

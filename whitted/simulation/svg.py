@@ -37,7 +37,7 @@ def _f(x: float) -> str:
     return f"{x:.2f}"
 
 
-class _Svg:
+class Svg:
     def __init__(self, width: float, height: float):
         self.root = ET.Element(
             "svg",
@@ -135,7 +135,7 @@ def _frame_points(snapshot: dict, probe: dict, objects) -> np.ndarray:
 # --------------------------------------------------------------------------- panel 1
 
 
-def _draw_view(svg: _Svg, snapshot: dict, probe: dict, ir: SceneIR | None, azimuth: float, elevation: float, animate: bool):
+def _draw_view(svg: Svg, snapshot: dict, probe: dict, ir: SceneIR | None, azimuth: float, elevation: float, animate: bool):
     scene = snapshot["scene"]
     camera = scene["camera"]
     objects = _objects(ir)
@@ -244,7 +244,7 @@ def _title(text: str):
     return element
 
 
-def _draw_pixel_grid(svg: _Svg, parent, observer, camera: dict, width: int, height: int) -> None:
+def _draw_pixel_grid(svg: Svg, parent, observer, camera: dict, width: int, height: int) -> None:
     """Every pixel line for small images, at most GRID_MAX_LINES per direction otherwise."""
     o, u, v = (np.asarray(camera[k], dtype=float) for k in ("window_origin", "window_u", "window_v"))
     grid = svg.add(parent, "g", id="pixel-grid", stroke="#999999", stroke_width="0.6")
@@ -281,7 +281,7 @@ def _draw_shadow(svg, parent, observer, ray, shadow, light_points, reach, genera
             _animate_appear(svg, mark, generation)
 
 
-def _animate_draw(svg: _Svg, segment, length: float, generation: int) -> None:
+def _animate_draw(svg: Svg, segment, length: float, generation: int) -> None:
     """Draw a segment from its start, during its generation's time slot."""
     length = max(length, 1.0)
     segment.set("stroke-dasharray", _f(length))
@@ -290,12 +290,12 @@ def _animate_draw(svg: _Svg, segment, length: float, generation: int) -> None:
             begin=f"{(generation - 1) * GENERATION_SECONDS:.2f}s", dur=f"{GENERATION_SECONDS:.2f}s", fill="freeze")
 
 
-def _animate_appear(svg: _Svg, element, generation: int) -> None:
+def _animate_appear(svg: Svg, element, generation: int) -> None:
     element.set("opacity", "0")
     svg.add(element, "set", attributeName="opacity", to="1", begin=f"{generation * GENERATION_SECONDS:.2f}s", fill="freeze")
 
 
-def _draw_legend(svg: _Svg, parent) -> None:
+def _draw_legend(svg: Svg, parent) -> None:
     x0, y0, _, h = VIEW_PANEL
     x, y = x0 + 16, y0 + h - 130
     legend = svg.add(parent, "g", id="legend")
@@ -341,11 +341,12 @@ def _edge_label(child: dict, parent: dict) -> str:
     return label
 
 
-def _draw_tree(svg: _Svg, probe: dict) -> None:
-    x0, y0, w, h = TREE_PANEL
-    panel = svg.add(svg.root, "g", id="tree")
+def draw_tree(svg: Svg, probe: dict, parent=None, area=TREE_PANEL, heading: str = "ray tree", **group_attrs):
+    """The node-link diagram of ``probe``'s first sample inside ``area`` = ``(x, y, width, height)``."""
+    x0, y0, w, h = area
+    panel = svg.add(svg.root if parent is None else parent, "g", **(group_attrs or {"id": "tree"}))
     svg.add(panel, "rect", x=x0, y=y0, width=w, height=h, fill="#ffffff", stroke="#cccccc")
-    title = "ray tree" + (f" (sample 1 of {len(probe['samples'])})" if len(probe["samples"]) > 1 else "")
+    title = heading + (f" (sample 1 of {len(probe['samples'])})" if len(probe["samples"]) > 1 else "")
     svg.text(panel, x0 + 12, y0 + 20, title, 14, font_weight="bold")
     positions: list = []
     slots: list = []
@@ -385,6 +386,7 @@ def _draw_tree(svg: _Svg, probe: dict) -> None:
             if marks:
                 svg.text(node, cx + 26, cy + 23, f"shadows {marks}", 10, fill=RAY_COLORS["shadow"])
     svg.text(panel, x0 + 12, y0 + h - 10, "node swatches: local colour | returned colour; edges: attenuation on the way up", 10, fill="#555555")
+    return panel
 
 
 def _node_title(ray: dict) -> str:
@@ -404,7 +406,7 @@ def _node_title(ray: dict) -> str:
 # --------------------------------------------------------------------------- panel 3
 
 
-def _draw_image(svg: _Svg, snapshot: dict, probe: dict, image_png: bytes | None) -> None:
+def _draw_image(svg: Svg, snapshot: dict, probe: dict, image_png: bytes | None) -> None:
     x0, y0, w, h = IMAGE_PANEL
     panel = svg.add(svg.root, "g", id="image")
     svg.add(panel, "rect", x=x0, y=y0, width=w, height=h, fill="#ffffff", stroke="#cccccc")
@@ -444,7 +446,7 @@ def simulation_svg(
     lights are drawn); ``image_png`` is the rendered image for panel 3.
     """
     probe = snapshot["probes"][probe_index]
-    svg = _Svg(WIDTH, HEIGHT)
+    svg = Svg(WIDTH, HEIGHT)
     svg.add(svg.root, "rect", x="0", y="0", width=str(WIDTH), height=str(HEIGHT), fill="#ffffff")
     scene = snapshot["scene"]
     where = f"pixel ({probe['pixel'][0]}, {probe['pixel'][1]})" if "pixel" in probe else "ray"
@@ -453,6 +455,6 @@ def simulation_svg(
     swatch = svg.add(svg.root, "rect", x=str(WIDTH - 60), y="8", width="40", height="24", fill=srgb_hex(probe["color"]), stroke="#333333")
     swatch.append(_title("the probe's colour"))
     _draw_view(svg, snapshot, probe, ir, azimuth, elevation, animate)
-    _draw_tree(svg, probe)
+    draw_tree(svg, probe)
     _draw_image(svg, snapshot, probe, image_png)
     return svg.tostring()
