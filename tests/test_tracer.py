@@ -170,3 +170,19 @@ def test_rendering_an_ir_file_never_imports_usd(tmp_path):
         "assert not [m for m in sys.modules if m == 'pxr' or m.startswith('pxr.')], 'pxr was imported'"
     ) % (str(path), str(tmp_path / "y.png"))
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
+
+
+def test_renders_run_with_one_blas_thread_and_malloc_keeping_memory():
+    from threadpoolctl import threadpool_info
+
+    from tracer.process import keep_freed_memory, render_settings
+
+    assert keep_freed_memory()  # glibc on every machine this project runs on
+    with render_settings():
+        blas = [pool for pool in threadpool_info() if pool["user_api"] == "blas"]
+        assert blas and all(pool["num_threads"] == 1 for pool in blas)
+
+
+def test_importing_the_renderer_does_not_load_the_image_writers():
+    code = "import sys, tracer.renderer; assert 'colour' not in sys.modules and 'OpenImageIO' not in sys.modules"
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)

@@ -1,7 +1,24 @@
-"""tracer: the NumPy wavefront ray tracer. Reads the scene IR only; never imports ``pxr``."""
+"""tracer: the NumPy wavefront ray tracer. Reads the scene IR only; never imports ``pxr``.
 
-from .image_io import read_image, write_image
-from .render import RenderResult, render
-from .scene import RenderScene, build_render_scene
+Names are imported on first use, so a render worker that needs only the
+wavefront does not pay for the image writers (and colour-science).
+"""
 
-__all__ = ["render", "RenderResult", "build_render_scene", "RenderScene", "write_image", "read_image"]
+import importlib
+
+_EXPORTS = {
+    "render": "renderer",
+    "RenderResult": "renderer",
+    "build_render_scene": "scene",
+    "RenderScene": "scene",
+    "write_image": "image_io",
+    "read_image": "image_io",
+}
+
+__all__ = list(_EXPORTS)
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
+    raise AttributeError(f"module 'tracer' has no attribute {name!r}")

@@ -14,6 +14,7 @@ from tqdm import tqdm
 from whitted.ir import SceneIR
 
 from .camera import row_samples
+from .process import render_settings
 from .scene import RenderScene, build_render_scene
 from .wavefront import trace
 
@@ -61,7 +62,8 @@ def _init_worker(scene: RenderScene) -> None:
 
 
 def _render_rows_in_worker(rows: range):
-    return render_rows(_WORKER_SCENE, rows)
+    with render_settings():
+        return render_rows(_WORKER_SCENE, rows)
 
 
 def _merge(total: dict, part: dict) -> None:
@@ -78,7 +80,9 @@ def render(ir: SceneIR, *, precision: str = "float64", workers: int = 1, progres
     """Render ``ir`` with its settings; the image is linear RGB in ``precision``.
 
     The result is the same, bit for bit, for any ``workers``: tiles are whole
-    rows and each row's sample jitter is seeded from ``(seed, row)``.
+    rows and each row's sample jitter is seeded from ``(seed, row)``. Renders
+    run with the settings of :mod:`tracer.process` (one BLAS thread; glibc
+    keeps freed memory).
     Non-finite pixels (which the math should never produce) are set to 0 and
     reported in ``warnings`` rather than written to a file.
     """
@@ -92,19 +96,20 @@ def render(ir: SceneIR, *, precision: str = "float64", workers: int = 1, progres
     stats: dict = {}
     bar = tqdm(total=len(tiles), desc="render", unit="tile", delay=1.0, disable=None if progress else True, file=sys.stderr)
     try:
-        if workers == 1 or len(tiles) == 1:
-            results = (render_rows(scene, rows) for rows in tiles)
-            for rows, (pixels, tile_stats) in zip(tiles, results):
-                image[rows.start : rows.stop] = pixels
-                _merge(stats, tile_stats)
-                bar.update()
-        else:
-            context = multiprocessing.get_context("spawn")
-            with ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker, initargs=(scene,)) as pool:
-                for rows, (pixels, tile_stats) in zip(tiles, pool.map(_render_rows_in_worker, tiles)):
+        with render_settings():
+            if workers == 1 or len(tiles) == 1:
+                results = (render_rows(scene, rows) for rows in tiles)
+                for rows, (pixels, tile_stats) in zip(tiles, results):
                     image[rows.start : rows.stop] = pixels
                     _merge(stats, tile_stats)
                     bar.update()
+            else:
+                context = multiprocessing.get_context("spawn")
+                with ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker, initargs=(scene,)) as pool:
+                    for rows, (pixels, tile_stats) in zip(tiles, pool.map(_render_rows_in_worker, tiles)):
+                        image[rows.start : rows.stop] = pixels
+                        _merge(stats, tile_stats)
+                        bar.update()
     finally:
         bar.close()
     warnings = []
