@@ -15,6 +15,7 @@ from pxr import Usd, UsdGeom, UsdLux
 from whitted.ir import SceneIR, make_scene
 
 from .camera import camera_from_prim, default_camera
+from .csg import add_csg, is_csg
 from .diagnostics import Collector, Diagnostic
 from .geometry import TRACED_GPRIMS, PrimitiveTables
 from .lights import add_light, build_lights
@@ -46,8 +47,13 @@ def compile_stage(stage: Usd.Stage, source: str = "") -> SceneIR:
     skipped: dict[str, list[str]] = defaultdict(list)
     cameras: list[Usd.Prim] = []
 
-    for prim in Usd.PrimRange(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies()):
-        if prim.IsA(UsdGeom.Camera):
+    prims = iter(Usd.PrimRange(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies()))
+    for prim in prims:
+        if is_csg(prim):
+            prims.PruneChildren()  # the children are the solid's operands, not prims of their own
+            if _renderable(prim):
+                add_csg(prim, tables, materials, collector)
+        elif prim.IsA(UsdGeom.Camera):
             cameras.append(prim)
         elif prim.IsA(UsdGeom.Gprim):
             if not _renderable(prim):

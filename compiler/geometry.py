@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pxr import Usd, UsdGeom
 
-from whitted.ir import Ellipsoids, Planes, Spheres
+from whitted.ir import Csg, Ellipsoids, Planes, Spheres
 
 from .diagnostics import Collector
 from .materials import MaterialTable
@@ -38,6 +38,9 @@ class PrimitiveTables:
     spheres: list[tuple] = field(default_factory=list)
     ellipsoids: list[tuple] = field(default_factory=list)
     planes: list[tuple] = field(default_factory=list)
+    csg_nodes: list[tuple] = field(default_factory=list)  # (op, left, right, leaf), post-order
+    csg_leaves: list[tuple] = field(default_factory=list)  # (object_to_world, world_to_object, material, prim)
+    csg_solids: list[tuple] = field(default_factory=list)  # (first node, root node, prim)
 
     def prim_index(self, prim: Usd.Prim) -> int:
         self.prim_paths.append(str(prim.GetPath()))
@@ -45,7 +48,7 @@ class PrimitiveTables:
 
     def build(self) -> dict[str, object]:
         """IR tables; a kind without rows is ``None`` (absent from the IR)."""
-        out: dict[str, object] = {"spheres": None, "ellipsoids": None, "planes": None}
+        out: dict[str, object] = {"spheres": None, "ellipsoids": None, "planes": None, "csg": None}
         if self.spheres:
             center, radius, material, prim = zip(*self.spheres)
             out["spheres"] = Spheres(
@@ -68,6 +71,23 @@ class PrimitiveTables:
                 *(np.array(column, dtype=np.float64) for column in (center, half_u, half_v, normal)),
                 np.array(material, dtype=np.int32),
                 np.array(prim, dtype=np.int32),
+            )
+        if self.csg_solids:
+            op, left, right, leaf = zip(*self.csg_nodes)
+            to_world, to_object, material, prim = zip(*self.csg_leaves)
+            first, root, solid_prim = zip(*self.csg_solids)
+            out["csg"] = Csg(
+                node_op=np.array(op, dtype=np.int8),
+                node_left=np.array(left, dtype=np.int32),
+                node_right=np.array(right, dtype=np.int32),
+                node_leaf=np.array(leaf, dtype=np.int32),
+                leaf_object_to_world=np.array(to_world, dtype=np.float64),
+                leaf_world_to_object=np.array(to_object, dtype=np.float64),
+                leaf_material=np.array(material, dtype=np.int32),
+                leaf_prim=np.array(prim, dtype=np.int32),
+                first_node=np.array(first, dtype=np.int32),
+                root=np.array(root, dtype=np.int32),
+                prim=np.array(solid_prim, dtype=np.int32),
             )
         return out
 

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .csg import boundaries_within, first_boundary, solid_spans
 from .scene import EllipsoidArrays, PlaneArrays, RenderScene, SphereArrays
 
 
@@ -92,14 +93,36 @@ def _first_positive(t_near: np.ndarray, t_far: np.ndarray) -> np.ndarray:
 
 @dataclass
 class Hits:
-    """Nearest hits of N rays. ``primitive`` is a global id, ``-1`` for a miss."""
+    """Nearest hits of N rays. ``primitive`` is a global id, ``-1`` for a miss.
+
+    For hits on CSG solids, ``leaf`` is the operand whose surface was hit and
+    ``flip`` whether the solid's outward normal is that surface's reversed
+    (``leaf`` is -1 elsewhere).
+    """
 
     t: np.ndarray  # (N,)
     primitive: np.ndarray  # (N,) int64
+    leaf: np.ndarray | None = None  # (N,) int64
+    flip: np.ndarray | None = None  # (N,) bool
 
     @property
     def hit(self) -> np.ndarray:
         return self.primitive >= 0
+
+    def subset(self, index) -> "Hits":
+        pick = lambda a: None if a is None else a[index]  # noqa: E731
+        return Hits(self.t[index], self.primitive[index], pick(self.leaf), pick(self.flip))
+
+
+def csg_leaf_roots(scene: RenderScene, origins: np.ndarray, directions: np.ndarray):
+    """``(near, far)`` of every CSG leaf, ``(N, L)``."""
+    return ellipsoid_roots(origins, directions, scene.csg.leaves)
+
+
+def csg_solid_spans(scene: RenderScene, origins: np.ndarray, directions: np.ndarray):
+    """Root spans of every CSG solid: a list of :class:`tracer.csg.Spans`."""
+    roots = csg_leaf_roots(scene, origins, directions)
+    return [solid_spans(scene.csg.table, solid, roots)[0] for solid in range(scene.kind_counts["csg"])]
 
 
 def _candidates(scene: RenderScene, origins: np.ndarray, directions: np.ndarray):
@@ -116,17 +139,38 @@ def _candidates(scene: RenderScene, origins: np.ndarray, directions: np.ndarray)
 def nearest_hits(scene: RenderScene, origins: np.ndarray, directions: np.ndarray) -> Hits:
     """The closest hit in front of each ray, over every primitive kind present."""
     n = origins.shape[0]
+    rows = np.arange(n)
     best_t = np.full(n, np.inf, dtype=scene.dtype)
     best = np.full(n, -1, dtype=np.int64)
     for kind, t in _candidates(scene, origins, directions):
         if t.shape[1] == 0:
             continue
         index = np.argmin(t, axis=1)
-        t_min = t[np.arange(n), index]
+        t_min = t[rows, index]
         closer = t_min < best_t
         best_t = np.where(closer, t_min, best_t)
         best = np.where(closer, index + scene.kind_offsets[kind], best)
-    return Hits(best_t, best)
+    if scene.csg is None:
+        return Hits(best_t, best)
+    leaf = np.full(n, -1, dtype=np.int64)
+    flip = np.zeros(n, dtype=bool)
+    for solid, spans in enumerate(csg_solid_spans(scene, origins, directions)):
+        t, solid_leaf, solid_flip, _ = first_boundary(spans)
+        closer = t < best_t
+        best_t = np.where(closer, t, best_t)
+        best = np.where(closer, scene.kind_offsets["csg"] + solid, best)
+        leaf = np.where(closer, solid_leaf, leaf)
+        flip = np.where(closer, solid_flip, flip)
+    return Hits(best_t, best, leaf, flip)
+
+
+def hit_materials(scene: RenderScene, hits: Hits) -> np.ndarray:
+    """Material row of each hit (all hits must be real); a CSG hit takes its leaf's."""
+    material = scene.primitive_material[hits.primitive]
+    if hits.leaf is not None:
+        on_csg = hits.leaf >= 0
+        material = np.where(on_csg, scene.csg.leaf_material[np.where(on_csg, hits.leaf, 0)], material)
+    return material
 
 
 def first_blockers(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, t_max: np.ndarray):
@@ -162,6 +206,12 @@ def segment_crossings(scene: RenderScene, origins: np.ndarray, directions: np.nd
         yield "planes", ((t > 0) & (t < limit)).astype(np.int8)
 
 
+def csg_crossings(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, t_max: np.ndarray):
+    """Per CSG solid: ``(mask (N, B), leaves (N, B))`` of its boundaries with ``0 < t < t_max``."""
+    for spans in csg_solid_spans(scene, origins, directions):
+        yield boundaries_within(spans, t_max)
+
+
 def surface_geometry(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, hits: Hits):
     """Hit points and unit outward normals ``(N, 3)`` for rays that hit (``hits.hit`` all true).
 
@@ -172,12 +222,16 @@ def surface_geometry(scene: RenderScene, origins: np.ndarray, directions: np.nda
     normal = np.zeros_like(point)
     for kind, first in scene.kind_offsets.items():
         table = getattr(scene, kind)
-        count = len(table.center) if kind != "ellipsoids" else len(table.linear)
-        mask = (hits.primitive >= first) & (hits.primitive < first + count)
+        mask = (hits.primitive >= first) & (hits.primitive < first + scene.kind_counts[kind])
         if not np.any(mask):
             continue
         index = hits.primitive[mask] - first
         p = point[mask]
+        if kind == "csg":
+            # The surface of the operand that bounds the span; reversed for subtracted operands.
+            index = hits.leaf[mask]
+            table = scene.csg.leaves
+            kind = "ellipsoids"
         if kind == "spheres":
             radial = p - table.center[index]
             n = radial / np.linalg.norm(radial, axis=1, keepdims=True)
@@ -190,6 +244,8 @@ def surface_geometry(scene: RenderScene, origins: np.ndarray, directions: np.nda
             point[mask] = np.linalg.solve(linear, (p_obj - table.translation[index])[..., None])[..., 0]
             n = np.einsum("nji,nj->ni", linear, p_obj)  # inverse transpose of object-to-world
             n /= np.linalg.norm(n, axis=1, keepdims=True)
+            if hits.leaf is not None:
+                n = np.where(hits.flip[mask][:, None], -n, n)
         else:
             n = table.normal[index]
             height = np.einsum("nk,nk->n", p - table.center[index], n)

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from whitted.ir import FRESNEL_MODES, LIGHT_POINT, SceneIR, Settings
+from whitted.ir import FRESNEL_MODES, LIGHT_POINT, PRIMITIVE_KINDS, SceneIR, Settings, primitive_count
 
 PRECISIONS = {"float64": np.float64, "float32": np.float32}
 
@@ -44,6 +44,15 @@ class PlaneArrays:
     offset: np.ndarray  # (P,) center . normal, the plane's distance from the origin
     center_u: np.ndarray  # (P,) center . dual_u
     center_v: np.ndarray  # (P,) center . dual_v
+
+
+@dataclass(frozen=True)
+class CsgArrays:
+    """The IR's CSG table plus its leaves as unit spheres, like :class:`EllipsoidArrays`."""
+
+    table: object  # whitted.ir.Csg (node structure, integer arrays)
+    leaves: EllipsoidArrays  # world-to-object maps of the leaves
+    leaf_material: np.ndarray  # (L,)
 
 
 @dataclass(frozen=True)
@@ -82,7 +91,9 @@ class RenderScene:
     spheres: SphereArrays | None
     ellipsoids: EllipsoidArrays | None
     planes: PlaneArrays | None
+    csg: CsgArrays | None
     kind_offsets: dict  # kind -> first global primitive id
+    kind_counts: dict  # kind -> number of primitives (a CSG solid counts once)
     primitive_material: np.ndarray  # (NP,) material row of each global primitive
     primitive_prim: np.ndarray  # (NP,) index into prim_paths
     prim_paths: tuple
@@ -116,15 +127,18 @@ def build_render_scene(ir: SceneIR, precision: str = "float64") -> RenderScene:
         return np.ascontiguousarray(array, dtype=dtype)
 
     offsets: dict[str, int] = {}
+    counts: dict[str, int] = {}
     materials: list[np.ndarray] = []
     prims: list[np.ndarray] = []
     count = 0
-    for kind in ("spheres", "ellipsoids", "planes"):
+    for kind in PRIMITIVE_KINDS:
         table = getattr(ir, kind)
         if table is not None:
             offsets[kind] = count
-            count += len(table.material)
-            materials.append(table.material)
+            counts[kind] = primitive_count(table)
+            count += counts[kind]
+            # A CSG hit takes the material of the leaf it hit (see hit_materials).
+            materials.append(table.material if kind != "csg" else table.leaf_material[table.node_leaf[table.first_node].clip(0)])
             prims.append(table.prim)
 
     spheres = ellipsoids = planes = None
@@ -145,6 +159,11 @@ def build_render_scene(ir: SceneIR, precision: str = "float64") -> RenderScene:
             center_u=cast(np.einsum("ij,ij->i", center, dual_u)),
             center_v=cast(np.einsum("ij,ij->i", center, dual_v)),
         )
+
+    csg = None
+    if ir.csg is not None:
+        w2o = ir.csg.leaf_world_to_object
+        csg = CsgArrays(ir.csg, EllipsoidArrays(cast(w2o[:, :3, :3]), cast(w2o[:, :3, 3])), ir.csg.leaf_material)
 
     m = ir.materials
     used = ir.used_materials()
@@ -181,7 +200,9 @@ def build_render_scene(ir: SceneIR, precision: str = "float64") -> RenderScene:
         spheres=spheres,
         ellipsoids=ellipsoids,
         planes=planes,
+        csg=csg,
         kind_offsets=offsets,
+        kind_counts=counts,
         primitive_material=np.concatenate(materials) if materials else np.zeros(0, np.int32),
         primitive_prim=np.concatenate(prims) if prims else np.zeros(0, np.int32),
         prim_paths=ir.prim_paths,

@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from .intersect import segment_crossings
+from .intersect import csg_crossings, segment_crossings
 from .optics import dot
 from .scene import RenderScene
 
@@ -50,6 +50,13 @@ def transmittance(scene: RenderScene, origins: np.ndarray, directions: np.ndarra
         first = scene.kind_offsets[kind]
         kt = scene.materials.kt[scene.primitive_material[first : first + crossings.shape[1]]]
         passed = passed * np.prod(kt[None, :] ** crossings, axis=1)
+    if scene.csg is not None:
+        for crossed, leaves in csg_crossings(scene, origins, directions, t_max):
+            if not scene.transmissive_shadows:
+                passed = np.where(crossed.any(axis=1), 0, passed)
+                continue
+            kt = scene.materials.kt[scene.csg.leaf_material[np.where(crossed, leaves, 0)]]
+            passed = passed * np.prod(np.where(crossed, kt, 1), axis=1)
     return passed
 
 

@@ -8,7 +8,7 @@ import numpy as np
 
 from whitted import __version__, trace_format
 from whitted.files import atomic_path
-from whitted.ir import FRESNEL_MODES, LIGHT_POINT, SceneIR
+from whitted.ir import FRESNEL_MODES, LIGHT_POINT, PRIMITIVE_KINDS, SceneIR
 
 from .probe import Probe
 from .raytree import RAY_KINDS, RayTree
@@ -56,7 +56,7 @@ class _TreeWriter:
         self.ir = ir
         self.tree = tree
         prims = []
-        for kind in ("spheres", "ellipsoids", "planes"):
+        for kind in PRIMITIVE_KINDS:
             table = getattr(ir, kind)
             if table is not None:
                 prims.extend(ir.prim_paths[i] for i in table.prim)

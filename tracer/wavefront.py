@@ -22,7 +22,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .intersect import first_blockers, nearest_hits, surface_geometry
+from .intersect import first_blockers, hit_materials, nearest_hits, surface_geometry
 from .optics import dot, reflect, refract, schlick
 from .raytree import PRIMARY, REFLECTED, REFRACTED, RayTreeRecorder
 from .scene import RenderScene
@@ -120,12 +120,12 @@ def trace(
             _time_generation(stats, depth, started)
             break
         o, d, w, s = origins[keep], directions[keep], weight[keep], sample[keep]
-        hit_subset = type(hits)(hits.t[keep], hits.primitive[keep])
+        hit_subset = hits.subset(keep)
         points, outward = surface_geometry(scene, o, d, hit_subset)
         cos_outward = dot(d, outward)
         entering = cos_outward < 0
         facing = np.where(entering[:, None], outward, -outward)
-        material = scene.primitive_material[hit_subset.primitive]
+        material = hit_materials(scene, hit_subset)
         shadow_log = [] if recorder is not None else None
         local = local_illumination(scene, points, facing, -d, material, o, stats, shadow_log)
         _accumulate(radiance, s, w * local)

@@ -202,7 +202,46 @@ class Planes:
     prim: np.ndarray  # (N,) int32
 
 
-PRIMITIVE_KINDS = ("spheres", "ellipsoids", "planes")
+CSG_LEAF, CSG_UNION, CSG_INTERSECTION, CSG_DIFFERENCE = range(4)
+CSG_OPERATIONS = ("leaf", "union", "intersection", "difference")
+
+
+@dataclass(frozen=True)
+class Csg:
+    """CSG solids: Boolean trees over unit spheres under affine maps (spheres, ellipsoids).
+
+    Nodes are stored in post-order, all solids in one table: a node is a leaf
+    (``node_leaf`` >= 0) or a binary operation on ``node_left`` and
+    ``node_right`` (``node_op``: CSG_UNION, CSG_INTERSECTION, CSG_DIFFERENCE,
+    left minus right). Solid ``i`` is the tree rooted at ``root[i]``, whose
+    nodes are ``first_node[i] .. root[i]``. Leaves carry their own material
+    (the operand's, or the CSG prim's when it has a binding) and prim.
+    """
+
+    node_op: np.ndarray  # (K,) int8
+    node_left: np.ndarray  # (K,) int32, -1 for leaves
+    node_right: np.ndarray  # (K,) int32, -1 for leaves
+    node_leaf: np.ndarray  # (K,) int32, -1 for operations
+    leaf_object_to_world: np.ndarray  # (L, 4, 4) unit sphere -> world
+    leaf_world_to_object: np.ndarray  # (L, 4, 4)
+    leaf_material: np.ndarray  # (L,) int32
+    leaf_prim: np.ndarray  # (L,) int32
+    first_node: np.ndarray  # (C,) int32
+    root: np.ndarray  # (C,) int32
+    prim: np.ndarray  # (C,) int32, the CsgBoolean prim of each solid
+
+    @property
+    def material(self) -> np.ndarray:
+        """Materials the solids use (for the IR's accounting)."""
+        return self.leaf_material
+
+
+PRIMITIVE_KINDS = ("spheres", "ellipsoids", "planes", "csg")
+
+
+def primitive_count(table) -> int:
+    """How many traced primitives a table holds (a CSG solid counts once)."""
+    return len(table.root) if isinstance(table, Csg) else len(table.material)
 _TABLES = {
     "camera": Camera,
     "materials": Materials,
@@ -210,6 +249,7 @@ _TABLES = {
     "spheres": Spheres,
     "ellipsoids": Ellipsoids,
     "planes": Planes,
+    "csg": Csg,
 }
 
 
@@ -224,6 +264,7 @@ class SceneIR:
     spheres: Spheres | None = None
     ellipsoids: Ellipsoids | None = None
     planes: Planes | None = None
+    csg: Csg | None = None
     prim_paths: tuple[str, ...] = ()
     source: str = ""
     warnings: tuple[str, ...] = ()
@@ -260,7 +301,7 @@ class SceneIR:
         return np.unique(np.concatenate(refs))
 
     def primitive_count(self) -> int:
-        return sum(len(getattr(self, k).material) for k in PRIMITIVE_KINDS if getattr(self, k) is not None)
+        return sum(primitive_count(getattr(self, k)) for k in PRIMITIVE_KINDS if getattr(self, k) is not None)
 
     def with_settings(self, **changes) -> "SceneIR":
         """A copy with render settings overridden; ``None`` values keep the scene's.
@@ -285,7 +326,9 @@ class SceneIR:
         s = self.settings
         lines = [f"scene: {self.source or '<memory>'} (IR version {self.version})"]
         kinds = ", ".join(
-            f"{len(getattr(self, k).material)} {k}" for k in PRIMITIVE_KINDS if getattr(self, k) is not None
+            f"{primitive_count(getattr(self, k))} {'csg solids' if k == 'csg' else k}"
+            for k in PRIMITIVE_KINDS
+            if getattr(self, k) is not None
         )
         lines.append(f"primitives: {kinds or 'none'}")
         lines.append(f"materials: {len(self.materials.names)} ({', '.join(self.materials.names)})")
@@ -354,6 +397,19 @@ _FIELD_SPECS: dict[str, dict[str, tuple[tuple, type]]] = {
         "material": ((None,), np.int32),
         "prim": ((None,), np.int32),
     },
+    "csg": {
+        "node_op": ((None,), np.int8),
+        "node_left": ((None,), np.int32),
+        "node_right": ((None,), np.int32),
+        "node_leaf": ((None,), np.int32),
+        "leaf_object_to_world": ((None, 4, 4), np.float64),
+        "leaf_world_to_object": ((None, 4, 4), np.float64),
+        "leaf_material": ((None,), np.int32),
+        "leaf_prim": ((None,), np.int32),
+        "first_node": ((None,), np.int32),
+        "root": ((None,), np.int32),
+        "prim": ((None,), np.int32),
+    },
     "planes": {
         "center": ((None, 3), np.float64),
         "half_u": ((None, 3), np.float64),
@@ -398,15 +454,18 @@ def validate(scene: SceneIR) -> SceneIR:
             if table_name in ("camera", "materials"):
                 raise IRError(f"{table_name}: required table is missing")
             continue
-        lengths = set()
+        groups: dict[str, set] = {}
         for field_name, (shape, dtype) in specs.items():
             array = _check_array(f"{table_name}.{field_name}", getattr(table, field_name), shape, dtype)
             if shape and shape[0] is None:
-                lengths.add(array.shape[0])
-        if len(lengths) > 1:
-            raise IRError(f"{table_name}: columns have different lengths {sorted(lengths)}")
-        if lengths == {0}:
-            raise IRError(f"{table_name}: an empty table must be absent (None), not zero-length")
+                # CSG columns come in three groups (node_*, leaf_*, per solid); others in one.
+                group = field_name.split("_")[0] if table_name == "csg" and field_name.startswith(("node_", "leaf_")) else ""
+                groups.setdefault(group, set()).add(array.shape[0])
+        for group, lengths in groups.items():
+            if len(lengths) > 1:
+                raise IRError(f"{table_name}: {group + '_* ' if group else ''}columns have different lengths {sorted(lengths)}")
+            if lengths == {0}:
+                raise IRError(f"{table_name}: an empty table must be absent (None), not zero-length")
     n_materials = len(scene.materials.names)
     if scene.materials.kd.shape[0] != n_materials:
         raise IRError("materials: names and columns have different lengths")
@@ -419,6 +478,8 @@ def validate(scene: SceneIR) -> SceneIR:
         table = getattr(scene, kind)
         if table is None:
             continue
+        if kind == "csg":
+            _validate_csg(table, len(scene.prim_paths))
         if kind != "lights" and np.any((table.material < 0) | (table.material >= n_materials)):
             raise IRError(f"{kind}.material: index out of range of the {n_materials} materials")
         if np.any((table.prim < 0) | (table.prim >= len(scene.prim_paths))):
@@ -431,6 +492,24 @@ def validate(scene: SceneIR) -> SceneIR:
 def make_scene(**fields) -> SceneIR:
     """Build and validate a :class:`SceneIR` (raises :class:`IRError`)."""
     return validate(SceneIR(**fields))
+
+
+def _validate_csg(csg: Csg, n_prims: int) -> None:
+    """Post-order trees: children before parents, indices in range, one tree per solid."""
+    k, n_leaves = len(csg.node_op), len(csg.leaf_material)
+    index = np.arange(k)
+    leaf = csg.node_op == CSG_LEAF
+    if np.any((csg.node_op < 0) | (csg.node_op >= len(CSG_OPERATIONS))):
+        raise IRError("csg.node_op: unknown operation")
+    if np.any(leaf & ((csg.node_leaf < 0) | (csg.node_leaf >= n_leaves))) or np.any(~leaf & (csg.node_leaf != -1)):
+        raise IRError("csg.node_leaf: leaves must name a leaf, operations -1")
+    for side in (csg.node_left, csg.node_right):
+        if np.any(~leaf & ((side < 0) | (side >= index))) or np.any(leaf & (side != -1)):
+            raise IRError("csg: operation children must be earlier nodes (post-order); leaves have none")
+    if np.any((csg.first_node < 0) | (csg.root < csg.first_node) | (csg.root >= k)):
+        raise IRError("csg.root: each solid's nodes must be first_node .. root")
+    if np.any((csg.leaf_prim < 0) | (csg.leaf_prim >= n_prims)):
+        raise IRError("csg.leaf_prim: index out of range of the prim paths")
 
 
 # --------------------------------------------------------------------------- files

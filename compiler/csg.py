@@ -1,0 +1,113 @@
+"""``CsgBoolean`` prims to the IR's CSG table.
+
+A ``CsgBoolean`` combines its children with ``whitted:operation``: ``union``
+and ``intersection`` of all of them, or ``difference``, the first child minus
+the others. Children are ``Sphere`` prims (under any transform: spheres or
+ellipsoids) and nested ``CsgBoolean`` prims, with transforms at every level.
+n-ary operations are folded into binary nodes from the left (for difference,
+``(a - b) - c``, which is ``a - (b u c)``). Solids are the only operands: a
+bounded plane (or any other gprim) is an error.
+
+Materials: an operand keeps its own material unless a ``CsgBoolean`` above it
+(within the solid) has a binding of its own; the nearest such binding wins.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pxr import Usd, UsdGeom, UsdShade
+
+from whitted.ir import CSG_DIFFERENCE, CSG_INTERSECTION, CSG_LEAF, CSG_OPERATIONS, CSG_UNION
+
+from .diagnostics import Collector
+from .geometry import PrimitiveTables, _positive_length
+from .materials import MaterialTable
+from .stage import TIME
+from .transforms import world_matrix
+
+CSG_TYPE = "CsgBoolean"
+_OPS = {"union": CSG_UNION, "intersection": CSG_INTERSECTION, "difference": CSG_DIFFERENCE}
+
+
+def is_csg(prim: Usd.Prim) -> bool:
+    return str(prim.GetTypeName()) == CSG_TYPE
+
+
+def _has_direct_binding(prim: Usd.Prim) -> bool:
+    return bool(UsdShade.MaterialBindingAPI(prim).GetDirectBinding().GetMaterial())
+
+
+def _visible(prim: Usd.Prim) -> bool:
+    imageable = UsdGeom.Imageable(prim)
+    return imageable.ComputeVisibility(TIME) != UsdGeom.Tokens.invisible and imageable.ComputePurpose() in (
+        UsdGeom.Tokens.default_,
+        UsdGeom.Tokens.render,
+    )
+
+
+class _SolidBuilder:
+    def __init__(self, tables: PrimitiveTables, materials: MaterialTable, collector: Collector):
+        self.tables = tables
+        self.materials = materials
+        self.collector = collector
+        self.ok = True
+
+    def node(self, prim: Usd.Prim, material_from: Usd.Prim | None) -> int | None:
+        """Append ``prim``'s subtree in post-order; return its node index."""
+        if is_csg(prim):
+            return self.operation(prim, prim if _has_direct_binding(prim) else material_from)
+        if prim.IsA(UsdGeom.Sphere):
+            return self.leaf(prim, material_from)
+        if prim.IsA(UsdGeom.Plane):
+            self.collector.error_at(prim, "a bounded plane is not a solid and cannot be a CSG operand; use spheres or CsgBoolean prims")
+        else:
+            self.collector.error_at(prim, f"a {prim.GetTypeName() or 'typeless'} prim cannot be a CSG operand; use spheres or CsgBoolean prims")
+        self.ok = False
+        return None
+
+    def operation(self, prim: Usd.Prim, material_from: Usd.Prim | None) -> int | None:
+        token = prim.GetAttribute("whitted:operation").Get(TIME)
+        if token not in _OPS:
+            allowed = ", ".join(CSG_OPERATIONS[1:])
+            self.collector.error_at(prim, f"unknown token (allowed: {allowed})", "whitted:operation", token)
+            self.ok = False
+            return None
+        operands = [c for c in prim.GetChildren() if c.IsA(UsdGeom.Imageable) and _visible(c)]
+        if not operands:
+            self.collector.error_at(prim, "a CsgBoolean needs at least one operand (a Sphere or CsgBoolean child)")
+            self.ok = False
+            return None
+        nodes = [self.node(child, material_from) for child in operands]
+        if any(n is None for n in nodes):
+            return None
+        result = nodes[0]
+        for right in nodes[1:]:
+            result = self._append(_OPS[token], result, right, -1)
+        return result
+
+    def leaf(self, prim: Usd.Prim, material_from: Usd.Prim | None) -> int | None:
+        radius = _positive_length(prim, "radius", self.collector)
+        matrix = world_matrix(prim, self.collector)
+        if radius is None or matrix is None:
+            self.ok = False
+            return None
+        to_world = matrix @ np.diag([radius, radius, radius, 1.0])
+        material = self.materials.index_for(material_from if material_from is not None else prim)
+        self.tables.csg_leaves.append((to_world, np.linalg.inv(to_world), material, self.tables.prim_index(prim)))
+        return self._append(CSG_LEAF, -1, -1, len(self.tables.csg_leaves) - 1)
+
+    def _append(self, op: int, left: int, right: int, leaf: int) -> int:
+        self.tables.csg_nodes.append((op, left, right, leaf))
+        return len(self.tables.csg_nodes) - 1
+
+
+def add_csg(prim: Usd.Prim, tables: PrimitiveTables, materials: MaterialTable, collector: Collector) -> None:
+    """Append the solid rooted at the ``CsgBoolean`` ``prim`` (its children are its operands)."""
+    first = len(tables.csg_nodes)
+    leaves = len(tables.csg_leaves)
+    builder = _SolidBuilder(tables, materials, collector)
+    root = builder.operation(prim, prim if _has_direct_binding(prim) else None)
+    if root is None or not builder.ok:
+        del tables.csg_nodes[first:], tables.csg_leaves[leaves:]
+        return
+    tables.csg_solids.append((first, root, tables.prim_index(prim)))
