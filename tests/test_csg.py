@@ -245,3 +245,34 @@ def test_csg_ir_round_trip(solids, tmp_path):
     loaded = ir.load(ir.save(solids, tmp_path / "s.npz"))
     np.testing.assert_array_equal(loaded.csg.node_op, solids.csg.node_op)
     np.testing.assert_array_equal(loaded.csg.leaf_world_to_object, solids.csg.leaf_world_to_object)
+
+
+def test_traces_through_csg_record_operand_and_combined_spans(solids):
+    from tracer.snapshot import snapshot
+    from whitted import trace_format
+
+    probe = probe_ray(solids, (10, 0, -10), (0, 0, 1))  # through the cup's wall, the hollow and the wall again
+    doc = trace_format.loads(trace_format.dumps(snapshot(solids, [probe])))
+    csg = doc["probes"][0]["samples"][0]["hit"]["csg"]
+    assert csg["solid"] == "/Cup" and csg["operand"] == "/Cup/Body"
+    spans = {o["prim"]: o["span"] for o in csg["operands"]}
+    assert spans["/Cup/Body"] == pytest.approx([8, 12])
+    assert spans["/Cup/Hollow/Inner"] == pytest.approx([8.5, 11.5])
+    assert spans["/Cup/Hollow/Mouth"] is None  # the ray misses this operand
+    assert csg["spans"] == pytest.approx([[8, 8.5], [11.5, 12]])  # Body minus (Inner u Mouth)
+
+
+def test_drawings_show_csg_operands(solids, tmp_path):
+    from plyfile import PlyData
+
+    from tracer.snapshot import snapshot
+    from whitted import trace_format
+    from whitted.simulation.ply import write_scene_ply
+    from whitted.simulation.svg import simulation_svg
+
+    probe = probe_ray(solids, (10, 0, -10), (0, 0, 1))
+    doc = trace_format.loads(trace_format.dumps(snapshot(solids, [probe])))
+    svg = simulation_svg(doc, 0, solids)
+    assert svg.count('stroke-dasharray="4 3"') == len(solids.csg.leaf_material)  # one dashed outline per operand
+    ply = PlyData.read(str(write_scene_ply(tmp_path / "s.ply", solids)))
+    assert len(ply["face"]) == len(solids.csg.leaf_material) * 12 * 24 * 2

@@ -164,6 +164,33 @@ def nearest_hits(scene: RenderScene, origins: np.ndarray, directions: np.ndarray
     return Hits(best_t, best, leaf, flip)
 
 
+def csg_span_records(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, hits: Hits) -> dict[int, dict]:
+    """For rays that hit a CSG solid: each operand's span and the solid's spans (for ray trees).
+
+    Returns ``{row: {"solid", "operand", "operands": [(leaf, t0, t1) or (leaf, None, None)],
+    "spans": [(t0, t1), ...]}}`` with ``solid`` the solid's index and leaves as leaf indices.
+    """
+    records: dict[int, dict] = {}
+    if scene.csg is None or hits.leaf is None:
+        return records
+    table = scene.csg.table
+    first = scene.kind_offsets["csg"]
+    for solid in np.unique(hits.primitive[hits.leaf >= 0]) - first:
+        rows = np.flatnonzero(hits.primitive == first + solid)
+        near, far = csg_leaf_roots(scene, origins[rows], directions[rows])
+        root, _ = solid_spans(table, int(solid), (near, far))
+        nodes = range(int(table.first_node[solid]), int(table.root[solid]) + 1)
+        leaves = [int(table.node_leaf[k]) for k in nodes if table.node_leaf[k] >= 0]
+        for i, row in enumerate(rows):
+            operands = [
+                (leaf, float(near[i, leaf]), float(far[i, leaf])) if np.isfinite(near[i, leaf]) else (leaf, None, None)
+                for leaf in leaves
+            ]
+            spans = [(float(a), float(b)) for a, b in zip(root.start[i], root.end[i]) if np.isfinite(a)]
+            records[int(row)] = {"solid": int(solid), "operand": int(hits.leaf[row]), "operands": operands, "spans": spans}
+    return records
+
+
 def hit_materials(scene: RenderScene, hits: Hits) -> np.ndarray:
     """Material row of each hit (all hits must be real); a CSG hit takes its leaf's."""
     material = scene.primitive_material[hits.primitive]

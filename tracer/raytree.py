@@ -37,6 +37,9 @@ class RayTree:
     (+inf for distant lights), ``shadow_transmittance`` (the factor S used),
     ``shadow_blocker`` (first primitive in the way, -1 if none) and
     ``shadow_blocker_t``.
+
+    ``csg`` maps the rows of rays that hit a CSG solid to the spans of each
+    operand and of the solid along that ray (the Boolean operation, visible).
     """
 
     root: np.ndarray
@@ -64,6 +67,7 @@ class RayTree:
     shadow_transmittance: np.ndarray
     shadow_blocker: np.ndarray
     shadow_blocker_t: np.ndarray
+    csg: dict  # ray row -> spans of a CSG hit (see tracer.intersect.csg_span_records)
 
     def __len__(self) -> int:
         return len(self.parent)
@@ -90,6 +94,7 @@ class RayTreeRecorder:
         self._rays: list[dict] = []
         self._hits: list[dict] = []
         self._shadows: list[dict] = []
+        self._csg: dict[int, dict] = {}
 
     def new_ids(self, count: int) -> np.ndarray:
         ids = np.arange(self._next, self._next + count)
@@ -107,6 +112,10 @@ class RayTreeRecorder:
     def shadows(self, **columns) -> None:
         """Shadow rays: ray, light, origin, direction, length, transmittance, blocker, blocker_t."""
         self._shadows.append(columns)
+
+    def csg(self, ray: int, record: dict) -> None:
+        """The operand spans and combined spans of a CSG hit of ``ray``."""
+        self._csg[ray] = record
 
     def build(self, background: np.ndarray) -> RayTree:
         n = self._next
@@ -141,6 +150,7 @@ class RayTreeRecorder:
             point=point, normal=normal, entering=entering, material=material, local=local,
             fresnel=fresnel, total_internal=total_internal, color=color,
             **{f"shadow_{key}": value[order] for key, value in shadow.items()},
+            csg=dict(self._csg),
         )
 
 

@@ -117,7 +117,21 @@ class _TreeWriter:
                 "material": self.material(int(t.material[row])),
                 "shadows": [self.shadow(s) for s in t.shadows_of(row)],
             }
+            if row in t.csg:
+                node["hit"]["csg"] = self.csg(t.csg[row])
         return node
+
+    def csg(self, record: dict) -> dict:
+        table = self.ir.csg
+        leaf_path = lambda leaf: self.ir.prim_paths[table.leaf_prim[leaf]]  # noqa: E731
+        return {
+            "solid": self.ir.prim_paths[table.prim[record["solid"]]],
+            "operand": leaf_path(record["operand"]),
+            "operands": [
+                {"prim": leaf_path(leaf), "span": None if t0 is None else [t0, t1]} for leaf, t0, t1 in record["operands"]
+            ],
+            "spans": [list(span) for span in record["spans"]],
+        }
 
 
 def probe_record(ir: SceneIR, probe: Probe) -> dict:

@@ -22,7 +22,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .intersect import first_blockers, hit_materials, nearest_hits, surface_geometry
+from .intersect import csg_span_records, first_blockers, hit_materials, nearest_hits, surface_geometry
 from .optics import dot, reflect, refract, schlick
 from .raytree import PRIMARY, REFLECTED, REFRACTED, RayTreeRecorder
 from .scene import RenderScene
@@ -133,6 +133,8 @@ def trace(
         secondary = None if last else secondary_weights(scene, material, d, facing, entering)
         if recorder is not None:
             _record_hits(recorder, scene, ids[keep], points, outward, entering, material, local, secondary, shadow_log)
+            for row, record in csg_span_records(scene, o, d, hit_subset).items():
+                recorder.csg(int(ids[keep][row]), record)
         if last:
             _time_generation(stats, depth, started)
             break

@@ -8,8 +8,8 @@ rays: white if lit, black if blocked). Escaped rays end one scene diameter
 away.
 
 Scene file: spheres and ellipsoids tessellated (UV spheres), bounded planes
-as two triangles, all coloured by their material, plus the camera frustum and
-the view-plane outline as edges.
+as two triangles, CSG solids as their operands, all coloured by their
+material, plus the camera frustum and the view-plane outline as edges.
 """
 
 from __future__ import annotations
@@ -121,6 +121,9 @@ def scene_elements(ir: SceneIR) -> list[PlyElement]:
             mesh(c + r * sphere_v, sphere_f, colors[m])
     if ir.ellipsoids is not None:
         for to_world, m in zip(ir.ellipsoids.object_to_world, ir.ellipsoids.material):
+            mesh(sphere_v @ to_world[:3, :3].T + to_world[:3, 3], sphere_f, colors[m])
+    if ir.csg is not None:  # a CSG solid appears as its operands
+        for to_world, m in zip(ir.csg.leaf_object_to_world, ir.csg.leaf_material):
             mesh(sphere_v @ to_world[:3, :3].T + to_world[:3, 3], sphere_f, colors[m])
     if ir.planes is not None:
         pl = ir.planes

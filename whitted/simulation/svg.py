@@ -94,6 +94,11 @@ def _objects(ir: SceneIR | None):
     if ir.ellipsoids is not None:
         for to_world, m, p in zip(ir.ellipsoids.object_to_world, ir.ellipsoids.material, ir.ellipsoids.prim):
             out.append(("ellipsoid", to_world, colors[m], ir.prim_paths[p]))
+    if ir.csg is not None:
+        # A CSG solid is drawn as its operands' outlines (dashed): what the spans are taken from.
+        csg = ir.csg
+        for to_world, m, p in zip(csg.leaf_object_to_world, csg.leaf_material, csg.leaf_prim):
+            out.append(("operand", to_world, colors[m], ir.prim_paths[p]))
     if ir.planes is not None:
         pl = ir.planes
         for c, hu, hv, m, p in zip(pl.center, pl.half_u, pl.half_v, pl.material, pl.prim):
@@ -108,7 +113,7 @@ def _object_points(objects) -> list[np.ndarray]:
             c, r = data
             points.extend(c + r * np.eye(3))
             points.extend(c - r * np.eye(3))
-        elif kind == "ellipsoid":
+        elif kind in ("ellipsoid", "operand"):
             for axis in np.eye(3):
                 for sign in (1, -1):
                     points.append((data @ np.append(sign * axis, 1.0))[:3])
@@ -157,12 +162,17 @@ def _draw_view(svg: Svg, snapshot: dict, probe: dict, ir: SceneIR | None, azimut
         if kind == "sphere":
             (cx, cy), = observer.project(data[0])
             svg.add(group, "circle", cx=_f(cx), cy=_f(cy), r=_f(data[1] * observer.scale), fill=fill, stroke=stroke)
-        elif kind == "ellipsoid":
-            (cx, cy), = observer.project(data[:3, 3])
+        elif kind in ("ellipsoid", "operand"):
+            # The outline of an ellipsoid under a parallel projection is an ellipse: the image of
+            # the unit circle under B, where B B^T is the projected covariance of the axes.
+            centre = observer.project(data[:3, 3])[0]
             axes = np.stack([observer.right, -observer.up]) @ data[:3, :3] * observer.scale  # (2, 3)
             b = np.linalg.cholesky(axes @ axes.T + 1e-12 * np.eye(2))
-            svg.add(group, "circle", cx="0", cy="0", r="1", fill=fill, stroke=stroke, vector_effect="non-scaling-stroke",
-                    transform=f"matrix({b[0, 0]:.4f} {b[1, 0]:.4f} {b[0, 1]:.4f} {b[1, 1]:.4f} {cx:.2f} {cy:.2f})")
+            angle = np.linspace(0, 2 * np.pi, 73)[:-1]
+            outline = centre + (b @ np.stack([np.cos(angle), np.sin(angle)])).T
+            operand = kind == "operand"
+            svg.add(group, "polygon", points=" ".join(f"{x:.2f},{y:.2f}" for x, y in outline), fill=fill, stroke=stroke,
+                    fill_opacity="0.15" if operand else None, stroke_dasharray="4 3" if operand else None)
         else:
             pts = " ".join(f"{x:.2f},{y:.2f}" for x, y in observer.project(data))
             svg.add(group, "polygon", points=pts, fill=fill, stroke=stroke)
