@@ -259,7 +259,7 @@ def test_traces_through_csg_record_operand_and_combined_spans(solids):
     assert spans["/Cup/Body"] == pytest.approx([8, 12])
     assert spans["/Cup/Hollow/Inner"] == pytest.approx([8.5, 11.5])
     assert spans["/Cup/Hollow/Mouth"] is None  # the ray misses this operand
-    assert csg["spans"] == pytest.approx([[8, 8.5], [11.5, 12]])  # Body minus (Inner u Mouth)
+    np.testing.assert_allclose(csg["spans"], [[8, 8.5], [11.5, 12]])  # Body minus (Inner u Mouth)
 
 
 def test_drawings_show_csg_operands(solids, tmp_path):
