@@ -79,10 +79,14 @@ def compile_stage(stage: Usd.Stage, source: str = "") -> SceneIR:
         camera = default_camera(stage, aspect)
     collector.raise_if_errors()
 
+    textures, material_textures = materials.textures.build()
+    collector.raise_if_errors()
     return make_scene(
         camera=camera,
         settings=settings,
         materials=materials.build(),
+        textures=textures,
+        material_textures=material_textures,
         lights=build_lights(light_rows),
         prim_paths=tuple(tables.prim_paths),
         source=source,

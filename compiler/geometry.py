@@ -107,7 +107,8 @@ def add_sphere(prim: Usd.Prim, tables: PrimitiveTables, materials: MaterialTable
         return
     material = materials.index_for(prim)
     scale = similarity_scale(matrix[:3, :3])
-    if scale is not None:
+    # A textured sphere keeps its full transform: its (u, v) turn with it.
+    if scale is not None and not materials.is_textured(material):
         tables.spheres.append((matrix[:3, 3].copy(), radius * scale, material, tables.prim_index(prim)))
         return
     to_world = matrix @ np.diag([radius, radius, radius, 1.0])

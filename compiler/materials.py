@@ -13,15 +13,15 @@ Three sources, in this order (see ``docs/scene-format.md``):
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
-from pxr import Sdf, Usd, UsdGeom, UsdShade
+from pxr import Usd, UsdGeom, UsdShade
 
 from whitted.ir import FRESNEL_MODES, Materials
 
 from .diagnostics import Collector
 from .stage import TIME
+from .textures import TextureTable
 
 MATERIAL_API = "WhittedMaterialAPI"
 COEFFICIENTS = ("ka", "kd", "ks", "specularExponent", "kr", "kt", "ior")
@@ -70,6 +70,7 @@ class MaterialTable:
 
     def __init__(self, collector: Collector):
         self._collector = collector
+        self.textures = TextureTable(collector)
         self._fallbacks = schema_fallbacks()
         self._rows: list[dict[str, object]] = []
         self._names: list[str] = []
@@ -94,6 +95,10 @@ class MaterialTable:
             self._add(key, row)
         return self._index[key]
 
+    def is_textured(self, row: int) -> bool:
+        """Whether a texture feeds a coefficient of material ``row``."""
+        return self.textures.is_textured(row)
+
     def _add(self, name: str, row: dict[str, object]) -> None:
         self._index[name] = len(self._rows)
         self._rows.append(row)
@@ -115,9 +120,11 @@ class MaterialTable:
 
     def _read_whitted(self, prim: Usd.Prim) -> dict[str, object]:
         row: dict[str, object] = {}
+        index = len(self._rows)  # the row this material is about to take
+        for slot, name in (("diffuse", "diffuseColor"), ("ks", "ks"), ("kr", "kr")):
+            self.textures.connect(index, slot, prim, prim.GetAttribute(f"whitted:{name}"))
         for name in ("diffuseColor",) + COEFFICIENTS + ("fresnel",):
             attribute = prim.GetAttribute(f"whitted:{name}")
-            self._check_texture_connection(prim, attribute)
             value = attribute.Get(TIME)
             row[name] = self._fallbacks[name] if value is None else value
         self._validate(prim, row, {name: f"whitted:{name}" for name in row})
@@ -125,39 +132,19 @@ class MaterialTable:
 
     def _read_preview_surface(self, material_prim: Usd.Prim, shader: UsdShade.Shader) -> dict[str, object]:
         inputs: dict[str, object] = {}
+        diffuse = shader.GetInput("diffuseColor")
+        if diffuse:
+            self.textures.connect(len(self._rows), "diffuse", shader.GetPrim(), diffuse.GetAttr())
         for name in ("diffuseColor", "metallic", "roughness", "opacity", "ior"):
             shade_input = shader.GetInput(name)
             if not shade_input:
                 continue
-            self._check_texture_connection(shader.GetPrim(), shade_input.GetAttr())
             value = shade_input.Get(TIME)
             if value is not None:
                 inputs[name] = value
         row = preview_surface_coefficients(inputs)
         self._validate(shader.GetPrim(), row, {"diffuseColor": "inputs:diffuseColor", "ior": "inputs:ior"})
         return row
-
-    def _check_texture_connection(self, prim: Usd.Prim, attribute: Usd.Attribute) -> None:
-        """A texture feeding a coefficient must exist; its value is not yet sampled."""
-        if not attribute or not attribute.HasAuthoredConnections():
-            return
-        for source_path in attribute.GetConnections():
-            source = prim.GetStage().GetPrimAtPath(source_path.GetPrimPath())
-            file_attr = source.GetAttribute("inputs:file") if source else None
-            if not file_attr:
-                continue
-            asset = file_attr.Get(TIME)
-            resolved = asset.resolvedPath if isinstance(asset, Sdf.AssetPath) else ""
-            if not resolved or not Path(resolved).is_file():
-                self._collector.error_at(
-                    source, "texture file not found", "inputs:file", getattr(asset, "path", asset)
-                )
-            else:
-                self._collector.warn_at(
-                    prim,
-                    "image textures are not sampled by this version; the attribute's own value is used",
-                    attribute.GetName(),
-                )
 
     def _validate(self, prim: Usd.Prim, row: dict[str, object], checked: dict[str, str]) -> None:
         """Report every out-of-range value of one material.

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .texture import TextureArrays
 from whitted.ir import FRESNEL_MODES, LIGHT_POINT, PRIMITIVE_KINDS, SceneIR, Settings, primitive_count
 
 PRECISIONS = {"float64": np.float64, "float32": np.float32}
@@ -105,6 +106,10 @@ class RenderScene:
     any_reflection: bool
     any_refraction: bool
     relative_offset: float
+    textures: object = None  # tracer.texture.TextureArrays, if the scene has textures
+    material_textures: object = None  # whitted.ir.MaterialTextures
+    cone_spread: float = 0.0  # ray-cone widening per unit distance (pixel size over eye distance)
+    cone_width: float = 0.0  # ray-cone width at the primary rays' origin
 
 
 def _plane_duals(half_u: np.ndarray, half_v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -188,6 +193,12 @@ def build_render_scene(ir: SceneIR, precision: str = "float64") -> RenderScene:
         )
     camera = ir.camera
     features = ir.features
+    pixel = float(np.linalg.norm(camera.window_u)) / ir.settings.width
+    if camera.projection == "orthographic":
+        cone_spread, cone_width = 0.0, pixel
+    else:
+        centre = camera.window_origin + 0.5 * (camera.window_u + camera.window_v)
+        cone_spread, cone_width = pixel / float(np.linalg.norm(centre - camera.eye)), 0.0
     return RenderScene(
         dtype=dtype,
         settings=ir.settings,
@@ -214,4 +225,8 @@ def build_render_scene(ir: SceneIR, precision: str = "float64") -> RenderScene:
         any_reflection="reflection" in features,
         any_refraction="refraction" in features and bool(np.any(m.kt[used] > 0)),
         relative_offset=RELATIVE_OFFSET[dtype],
+        textures=None if ir.textures is None else TextureArrays.build(ir.textures),
+        material_textures=ir.material_textures,
+        cone_spread=cone_spread,
+        cone_width=cone_width,
     )

@@ -69,6 +69,8 @@ def local_illumination(
     ray_origins: np.ndarray,
     stats: dict,
     shadow_log: list | None = None,
+    od: np.ndarray | None = None,
+    ks: np.ndarray | None = None,
 ) -> np.ndarray:
     """Ambient, diffuse and specular light at each hit, shadows included: ``(N, 3)``.
 
@@ -77,16 +79,17 @@ def local_illumination(
     (for the shadow-ray offset). Shadow rays are counted in ``stats``; when
     ``shadow_log`` is a list, each light's shadow rays are appended to it as
     they were traced (rows of the hits, origins, directions, lengths, and the
-    transmittance used).
+    transmittance used). ``od`` and ``ks`` replace the material's values per
+    hit where textures feed them.
     """
     m = scene.materials
-    od = m.diffuse_color[material]
+    od = m.diffuse_color[material] if od is None else od
     color = m.ka[material][:, None] * scene.ambient[None, :] * od
     lights = scene.lights
     if lights is None:
         return color
     kd_od = m.kd[material][:, None] * od
-    ks = m.ks[material]
+    ks = m.ks[material] if ks is None else ks
     exponent = m.specular_exponent[material]
     for light in range(len(lights.color)):
         if lights.is_point[light]:

@@ -27,6 +27,7 @@ from .optics import dot, reflect, refract, schlick
 from .raytree import PRIMARY, REFLECTED, REFRACTED, RayTreeRecorder
 from .scene import RenderScene
 from .shading import local_illumination, offset_origins
+from .surface import footprint_widths, textured_coefficients
 
 
 def _accumulate(radiance: np.ndarray, sample: np.ndarray, values: np.ndarray) -> None:
@@ -48,14 +49,14 @@ class Secondary(NamedTuple):
     total_internal: np.ndarray  # (N,) bool, at a transmissive surface
 
 
-def secondary_weights(scene: RenderScene, material: np.ndarray, d: np.ndarray, normal: np.ndarray, entering) -> Secondary:
+def secondary_weights(scene: RenderScene, material: np.ndarray, d: np.ndarray, normal: np.ndarray, entering, kr=None) -> Secondary:
     """Weights and directions of the reflected and refracted rays at each hit.
 
     ``normal`` is the facing normal (``d . normal <= 0``); ``entering`` marks
     rays that cross into the material (outside -> inside).
     """
     m = scene.materials
-    kr = m.kr[material]
+    kr = m.kr[material] if kr is None else kr
     kt = m.kt[material]
     reflected = reflect(d, normal)
     if not scene.any_refraction:
@@ -95,6 +96,9 @@ def trace(
     sample = np.arange(n)
     weight = np.ones((n, 3), dtype=dtype)
     kind_counts = {"primary": n}
+    textured = scene.textures is not None
+    if textured:
+        cone = np.full(n, scene.cone_width, dtype=dtype)  # ray-cone width at each ray's origin
     if recorder is not None:
         ids = recorder.new_ids(n)
         parent = np.full(n, -1)
@@ -126,11 +130,15 @@ def trace(
         entering = cos_outward < 0
         facing = np.where(entering[:, None], outward, -outward)
         material = hit_materials(scene, hit_subset)
+        od = ks = kr = None
+        if textured:
+            widths = footprint_widths(scene, cone[keep], hit_subset.t)
+            od, ks, kr = textured_coefficients(scene, material, hit_subset, points, outward, d, widths)
         shadow_log = [] if recorder is not None else None
-        local = local_illumination(scene, points, facing, -d, material, o, stats, shadow_log)
+        local = local_illumination(scene, points, facing, -d, material, o, stats, shadow_log, od, ks)
         _accumulate(radiance, s, w * local)
         last = depth == max_depth or not (scene.any_reflection or scene.any_refraction)
-        secondary = None if last else secondary_weights(scene, material, d, facing, entering)
+        secondary = None if last else secondary_weights(scene, material, d, facing, entering, kr)
         if recorder is not None:
             _record_hits(recorder, scene, ids[keep], points, outward, entering, material, local, secondary, shadow_log)
             for row, record in csg_span_records(scene, o, d, hit_subset).items():
@@ -139,7 +147,7 @@ def trace(
             _time_generation(stats, depth, started)
             break
         stats["total_internal_reflections"] = stats.get("total_internal_reflections", 0) + int(secondary.total_internal.sum())
-        next_o, next_d, next_w, next_s, next_meta = [], [], [], [], []
+        next_o, next_d, next_w, next_s, next_meta, next_cone = [], [], [], [], [], []
         kind_counts = {}
         for name, code, coefficient, direction, side in (
             ("reflected", REFLECTED, secondary.w_r, secondary.reflected, 1),
@@ -152,6 +160,8 @@ def trace(
             next_d.append(direction[spawn])
             next_w.append(w[spawn] * coefficient[spawn, None])
             next_s.append(s[spawn])
+            if textured:
+                next_cone.append(widths[spawn])
             kind_counts[name] = int(spawn.size)
             if recorder is not None:
                 next_meta.append((ids[keep][spawn], np.full(spawn.size, code), coefficient[spawn]))
@@ -162,6 +172,8 @@ def trace(
         directions = np.concatenate(next_d)
         weight = np.concatenate(next_w)
         sample = np.concatenate(next_s)
+        if textured:
+            cone = np.concatenate(next_cone)
         if recorder is not None:
             parent = np.concatenate([m[0] for m in next_meta])
             kind = np.concatenate([m[1] for m in next_meta])

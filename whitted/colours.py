@@ -18,6 +18,12 @@ def srgb_encode(linear) -> np.ndarray:
     return colour.cctf_encoding(np.clip(np.asarray(linear, dtype=np.float64), 0.0, 1.0), function="sRGB")
 
 
+def srgb_decode(encoded) -> np.ndarray:
+    """sRGB-encoded values in [0, 1] -> linear RGB (float32 in, float32 out)."""
+    values = np.asarray(encoded)
+    return colour.cctf_decoding(np.clip(values, 0.0, 1.0).astype(np.float64), function="sRGB").astype(values.dtype)
+
+
 def srgb_hex(linear) -> str:
     """``#rrggbb`` of one linear RGB colour."""
     r, g, b = (int(round(v * 255)) for v in srgb_encode(linear))

@@ -127,6 +127,7 @@ class Settings:
     background: tuple[float, float, float] = (0.0, 0.0, 0.0)  # linear RGB
     ambient: tuple[float, float, float] = (1.0, 1.0, 1.0)  # Ia, linear RGB
     shadow_rule: str = "opaque"
+    texture_filter: str = ""  # "" = each texture's own filter; or one of TEXTURE_FILTERS for all
 
     def replace(self, **changes) -> "Settings":
         """A copy with the given fields changed (``None`` values are ignored)."""
@@ -236,6 +237,53 @@ class Csg:
         return self.leaf_material
 
 
+TEXTURE_KINDS = ("image", "checker", "stripes", "bricks", "noise")
+WRAP_MODES = ("repeat", "mirror", "clamp", "black")
+TEXTURE_FILTERS = ("nearest", "bilinear", "area")
+TEXTURE_SPACES = ("st", "object", "world")
+TEXTURE_SLOTS = ("diffuse", "ks", "kr")
+TEXTURE_CHANNELS = ("r", "g", "b", "a", "rgb")
+TEXTURE_PARAMS = 16
+
+
+@dataclass(frozen=True)
+class Textures:
+    """Textures, image or procedural, as pure functions of texture coordinates (s, t).
+
+    ``st = st_transform @ [u, v, 1]`` maps the surface's (u, v) to (s, t)
+    (UsdTransform2d: scale, then rotation, then translation). Image texels are
+    linear RGBA float32 (sRGB sources are decoded once, by the compiler),
+    rows from the top of the image; texture ``i`` is
+    ``texels[image_offset[i] : image_offset[i] + h * w].reshape(h, w, 4)``
+    with ``(h, w) = image_shape[i]`` (0 x 0 for procedurals). ``params``
+    holds each kind's parameters, in the layout of ``docs/scene-format.md``.
+    ``scale`` and ``bias`` (RGBA) apply to the result: ``value * scale + bias``.
+    """
+
+    kind: np.ndarray  # (T,) int8, index into TEXTURE_KINDS
+    st_transform: np.ndarray  # (T, 2, 3)
+    wrap: np.ndarray  # (T, 2) int8, index into WRAP_MODES (s, t)
+    filter: np.ndarray  # (T,) int8, index into TEXTURE_FILTERS
+    space: np.ndarray  # (T,) int8, index into TEXTURE_SPACES
+    params: np.ndarray  # (T, TEXTURE_PARAMS)
+    scale: np.ndarray  # (T, 4)
+    bias: np.ndarray  # (T, 4)
+    image_offset: np.ndarray  # (T,) int64, in texels
+    image_shape: np.ndarray  # (T, 2) int32, (height, width)
+    texels: np.ndarray  # (X, 4) float32, all images
+    names: tuple[str, ...] = ()  # USD path of each texture shader
+
+
+@dataclass(frozen=True)
+class MaterialTextures:
+    """Which texture feeds which material coefficient (slot), and from which channel."""
+
+    material: np.ndarray  # (B,) int32
+    slot: np.ndarray  # (B,) int8, index into TEXTURE_SLOTS
+    texture: np.ndarray  # (B,) int32
+    channel: np.ndarray  # (B,) int8, index into TEXTURE_CHANNELS
+
+
 PRIMITIVE_KINDS = ("spheres", "ellipsoids", "planes", "csg")
 
 
@@ -250,6 +298,8 @@ _TABLES = {
     "ellipsoids": Ellipsoids,
     "planes": Planes,
     "csg": Csg,
+    "textures": Textures,
+    "material_textures": MaterialTextures,
 }
 
 
@@ -265,6 +315,8 @@ class SceneIR:
     ellipsoids: Ellipsoids | None = None
     planes: Planes | None = None
     csg: Csg | None = None
+    textures: Textures | None = None
+    material_textures: MaterialTextures | None = None
     prim_paths: tuple[str, ...] = ()
     source: str = ""
     warnings: tuple[str, ...] = ()
@@ -291,6 +343,8 @@ class SceneIR:
                 found.append("refraction")
         if np.any(self.materials.fresnel[used] == FRESNEL_MODES.index("schlick")):
             found.append("fresnel_schlick")
+        if self.material_textures is not None and np.any(np.isin(self.material_textures.material, used)):
+            found.append("textures")
         return tuple(found)
 
     def used_materials(self) -> np.ndarray:
@@ -410,6 +464,25 @@ _FIELD_SPECS: dict[str, dict[str, tuple[tuple, type]]] = {
         "root": ((None,), np.int32),
         "prim": ((None,), np.int32),
     },
+    "textures": {
+        "kind": ((None,), np.int8),
+        "st_transform": ((None, 2, 3), np.float64),
+        "wrap": ((None, 2), np.int8),
+        "filter": ((None,), np.int8),
+        "space": ((None,), np.int8),
+        "params": ((None, TEXTURE_PARAMS), np.float64),
+        "scale": ((None, 4), np.float64),
+        "bias": ((None, 4), np.float64),
+        "image_offset": ((None,), np.int64),
+        "image_shape": ((None, 2), np.int32),
+        "texels": ((None, 4), np.float32),
+    },
+    "material_textures": {
+        "material": ((None,), np.int32),
+        "slot": ((None,), np.int8),
+        "texture": ((None,), np.int32),
+        "channel": ((None,), np.int8),
+    },
     "planes": {
         "center": ((None, 3), np.float64),
         "half_u": ((None, 3), np.float64),
@@ -437,6 +510,8 @@ def validate_settings(s: Settings) -> None:
         value = getattr(s, name)
         if len(value) != 3 or not all(np.isfinite(v) and v >= 0 for v in value):
             raise IRError(f"settings: {name} must be three finite non-negative numbers, got {value}")
+    if s.texture_filter not in ("",) + TEXTURE_FILTERS:
+        raise IRError(f"settings: texture filter must be one of {', '.join(TEXTURE_FILTERS)}, got {s.texture_filter!r}")
     if s.shadow_rule not in SHADOW_RULES:
         raise IRError(f"settings: shadow rule must be one of {', '.join(SHADOW_RULES)}, got {s.shadow_rule!r}")
 
@@ -459,12 +534,17 @@ def validate(scene: SceneIR) -> SceneIR:
             array = _check_array(f"{table_name}.{field_name}", getattr(table, field_name), shape, dtype)
             if shape and shape[0] is None:
                 # CSG columns come in three groups (node_*, leaf_*, per solid); others in one.
-                group = field_name.split("_")[0] if table_name == "csg" and field_name.startswith(("node_", "leaf_")) else ""
+                if table_name == "csg" and field_name.startswith(("node_", "leaf_")):
+                    group = field_name.split("_")[0]
+                elif table_name == "textures" and field_name == "texels":
+                    group = "texels"
+                else:
+                    group = ""
                 groups.setdefault(group, set()).add(array.shape[0])
         for group, lengths in groups.items():
             if len(lengths) > 1:
                 raise IRError(f"{table_name}: {group + '_* ' if group else ''}columns have different lengths {sorted(lengths)}")
-            if lengths == {0}:
+            if lengths == {0} and group != "texels":
                 raise IRError(f"{table_name}: an empty table must be absent (None), not zero-length")
     n_materials = len(scene.materials.names)
     if scene.materials.kd.shape[0] != n_materials:
@@ -484,6 +564,10 @@ def validate(scene: SceneIR) -> SceneIR:
             raise IRError(f"{kind}.material: index out of range of the {n_materials} materials")
         if np.any((table.prim < 0) | (table.prim >= len(scene.prim_paths))):
             raise IRError(f"{kind}.prim: index out of range of the {len(scene.prim_paths)} prim paths")
+    if (scene.textures is None) != (scene.material_textures is None):
+        raise IRError("textures and material_textures come together")
+    if scene.textures is not None:
+        _validate_textures(scene.textures, scene.material_textures, n_materials)
     if scene.spheres is not None and np.any(scene.spheres.radius <= 0):
         raise IRError("spheres.radius: must be > 0")
     return scene
@@ -492,6 +576,24 @@ def validate(scene: SceneIR) -> SceneIR:
 def make_scene(**fields) -> SceneIR:
     """Build and validate a :class:`SceneIR` (raises :class:`IRError`)."""
     return validate(SceneIR(**fields))
+
+
+def _validate_textures(t: Textures, bindings: MaterialTextures, n_materials: int) -> None:
+    n = len(t.kind)
+    checks = [
+        (t.kind, TEXTURE_KINDS, "kind"), (t.wrap, WRAP_MODES, "wrap"), (t.filter, TEXTURE_FILTERS, "filter"),
+        (t.space, TEXTURE_SPACES, "space"), (bindings.slot, TEXTURE_SLOTS, "slot"), (bindings.channel, TEXTURE_CHANNELS, "channel"),
+    ]
+    for values, names, label in checks:
+        if np.any((values < 0) | (values >= len(names))):
+            raise IRError(f"textures: unknown {label} index")
+    sizes = t.image_shape.astype(np.int64).prod(axis=1)
+    if np.any(t.image_shape < 0) or np.any(t.image_offset < 0) or np.any(t.image_offset + sizes > len(t.texels)):
+        raise IRError("textures: image offsets and shapes run past the texels")
+    if np.any((t.kind == TEXTURE_KINDS.index("image")) & (sizes == 0)):
+        raise IRError("textures: an image texture needs texels")
+    if np.any((bindings.texture < 0) | (bindings.texture >= n)) or np.any((bindings.material < 0) | (bindings.material >= n_materials)):
+        raise IRError("material_textures: index out of range")
 
 
 def _validate_csg(csg: Csg, n_prims: int) -> None:
@@ -534,6 +636,7 @@ def save(scene: SceneIR, path: str | os.PathLike) -> Path:
         "camera": {"projection": scene.camera.projection, "prim": scene.camera.prim},
         "settings": dataclasses.asdict(scene.settings),
         "material_names": list(scene.materials.names),
+        "texture_names": list(scene.textures.names) if scene.textures is not None else [],
         "prim_paths": list(scene.prim_paths),
         "source": scene.source,
         "warnings": list(scene.warnings),
@@ -579,6 +682,8 @@ def load(path: str | os.PathLike) -> SceneIR:
             columns.update(meta["camera"])
         if table_name == "materials":
             columns["names"] = tuple(meta["material_names"])
+        if table_name == "textures":
+            columns["names"] = tuple(meta.get("texture_names", ()))
         tables[table_name] = cls(**columns)
     settings = meta["settings"]
     settings["background"] = tuple(settings["background"])

@@ -1,0 +1,261 @@
+"""Texture shaders to the IR's texture table.
+
+A material coefficient (``whitted:diffuseColor``, ``whitted:ks``,
+``whitted:kr``, or a UsdPreviewSurface's ``inputs:diffuseColor``) may be
+connected to the output of a texture shader:
+
+* ``UsdUVTexture``: an image read by OpenImageIO (any format it reads), with
+  ``wrapS``/``wrapT`` (``repeat``, ``mirror``, ``clamp``, ``black``;
+  ``useMetadata`` reads the file's wrap modes, else ``black``),
+  ``sourceColorSpace`` (``sRGB`` decoded to linear here, once; ``raw``;
+  ``auto``: sRGB for 8- and 16-bit integer files), ``scale`` and ``bias``;
+* whitted's procedural shaders, ``info:id`` = ``whitted:checker``,
+  ``whitted:stripes``, ``whitted:bricks``, ``whitted:noise``.
+
+Either may take ``inputs:st`` from a ``UsdTransform2d`` (scale, rotation in
+degrees, translation: the linear map ``u = A s + B`` of the course text) and
+an extra ``inputs:filter`` token (``nearest``, ``bilinear``, ``area``, the
+default). A ``UsdPrimvarReader_float2`` feeding ``st`` is accepted; the
+coordinates always come from the primitive's own parameterization.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+from pxr import Sdf, Usd, UsdShade
+
+from whitted.ir import TEXTURE_CHANNELS, TEXTURE_FILTERS, TEXTURE_KINDS, TEXTURE_PARAMS, TEXTURE_SPACES, WRAP_MODES, MaterialTextures, Textures
+
+from .diagnostics import Collector
+from .stage import TIME
+
+MAX_TEXTURE_SIDE = 8192
+PROCEDURAL_IDS = {f"whitted:{kind}": kind for kind in TEXTURE_KINDS if kind != "image"}
+OIIO_WRAPS = {"black": "black", "clamp": "clamp", "periodic": "repeat", "mirror": "mirror"}
+
+# Inputs of the procedural shaders: (name, USD type, default, params slice start).
+PROCEDURAL_INPUTS = {
+    "checker": [("colorA", (0.9, 0.9, 0.9), 0), ("colorB", (0.1, 0.1, 0.1), 3)],
+    "stripes": [("colorA", (0.9, 0.9, 0.9), 0), ("colorB", (0.1, 0.1, 0.1), 3), ("width", 0.5, 6)],
+    "bricks": [
+        ("brickColor", (0.55, 0.18, 0.1), 0),
+        ("mortarColor", (0.8, 0.78, 0.72), 3),
+        ("brickSize", (0.5, 0.25), 6),
+        ("mortarWidth", 0.02, 8),
+        ("rowOffset", 0.5, 9),
+    ],
+    "noise": [("colorA", (0.1, 0.1, 0.1), 0), ("colorB", (0.9, 0.9, 0.9), 3), ("frequency", 4.0, 6), ("octaves", 4, 7), ("seed", 0, 8)],
+}
+
+
+def _input(shader: UsdShade.Shader, name: str, default=None):
+    shade_input = shader.GetInput(name)
+    if not shade_input:
+        return default
+    value = shade_input.Get(TIME)
+    return default if value is None else value
+
+
+class TextureTable:
+    """Builds the IR texture table, one row per texture shader used."""
+
+    def __init__(self, collector: Collector):
+        self._collector = collector
+        self._rows: list[dict] = []
+        self._index: dict[str, int] = {}
+        self._bindings: list[tuple[int, int, int, int]] = []
+
+    def connect(self, material_row: int, slot: str, prim: Usd.Prim, attribute: Usd.Attribute) -> bool:
+        """If ``attribute`` is fed by a texture, bind it to ``slot`` of ``material_row``; return whether it is."""
+        if not attribute or not attribute.HasAuthoredConnections():
+            return False
+        source_path = attribute.GetConnections()[0]
+        source = prim.GetStage().GetPrimAtPath(source_path.GetPrimPath())
+        output = source_path.name.split(":", 1)[-1] if source_path.IsPropertyPath() else "rgb"
+        shader = UsdShade.Shader(source) if source else None
+        shader_id = shader.GetShaderId() if shader else None
+        if shader_id != "UsdUVTexture" and shader_id not in PROCEDURAL_IDS:
+            self._collector.warn_at(
+                prim, f"connected to {source_path}, which is not a texture whitted knows; the attribute's own value is used",
+                attribute.GetName(),
+            )
+            return False
+        if output not in TEXTURE_CHANNELS:
+            self._collector.error_at(
+                source, f"unknown texture output (allowed: outputs:{', outputs:'.join(TEXTURE_CHANNELS)})", str(source_path.name)
+            )
+            return False
+        key = str(source.GetPath())
+        if key not in self._index:
+            row = self._read(shader, shader_id)
+            if row is None:
+                return False
+            self._index[key] = len(self._rows)
+            self._rows.append(row)
+        self._bindings.append((material_row, ("diffuse", "ks", "kr").index(slot), self._index[key], TEXTURE_CHANNELS.index(output)))
+        return True
+
+    def is_textured(self, material_row: int) -> bool:
+        return any(b[0] == material_row for b in self._bindings)
+
+    # ----------------------------------------------------------------- reading shaders
+
+    def _read(self, shader: UsdShade.Shader, shader_id: str) -> dict | None:
+        prim = shader.GetPrim()
+        row = {
+            "name": str(prim.GetPath()),
+            "st_transform": self._st_transform(shader),
+            "filter": self._token(prim, "inputs:filter", TEXTURE_FILTERS, "area"),
+            "scale": self._float4(shader, "scale", (1.0, 1.0, 1.0, 1.0)),
+            "bias": self._float4(shader, "bias", (0.0, 0.0, 0.0, 0.0)),
+            "params": np.zeros(TEXTURE_PARAMS),
+            "space": "st",
+            "texels": np.zeros((0, 4), np.float32),
+            "shape": (0, 0),
+            "wrap": ("repeat", "repeat"),
+        }
+        if shader_id == "UsdUVTexture":
+            row["kind"] = "image"
+            return self._read_image(shader, row)
+        kind = PROCEDURAL_IDS[shader_id]
+        row["kind"] = kind
+        for name, default, start in PROCEDURAL_INPUTS[kind]:
+            value = np.atleast_1d(np.asarray(_input(shader, name, default), dtype=np.float64))
+            if not np.all(np.isfinite(value)):
+                self._collector.error_at(prim, "must be finite", f"inputs:{name}", tuple(value))
+            row["params"][start : start + len(value)] = value
+        if kind == "stripes":
+            row["params"][7] = ("s", "t").index(self._token(prim, "inputs:direction", ("s", "t"), "s"))
+        if kind == "bricks" and (np.any(row["params"][6:8] <= 0) or row["params"][8] < 0):
+            self._collector.error_at(prim, "brickSize must be > 0 and mortarWidth >= 0", "inputs:brickSize")
+        if kind == "noise":
+            row["space"] = self._token(prim, "inputs:space", TEXTURE_SPACES, "st")
+            if not 1 <= row["params"][7] <= 12:
+                self._collector.error_at(prim, "octaves must be from 1 to 12", "inputs:octaves", row["params"][7])
+        return row
+
+    def _token(self, prim: Usd.Prim, name: str, allowed, default: str) -> str:
+        attribute = prim.GetAttribute(name)
+        value = attribute.Get(TIME) if attribute else None
+        if value is None:
+            return default
+        if str(value) not in allowed:
+            self._collector.error_at(prim, f"unknown token (allowed: {', '.join(allowed)})", name, str(value))
+            return default
+        return str(value)
+
+    def _float4(self, shader: UsdShade.Shader, name: str, default) -> tuple:
+        value = tuple(float(v) for v in _input(shader, name, default))
+        if not all(math.isfinite(v) for v in value):
+            self._collector.error_at(shader.GetPrim(), "must be finite", f"inputs:{name}", value)
+            return default
+        return value
+
+    def _st_transform(self, shader: UsdShade.Shader) -> np.ndarray:
+        """The 2 x 3 map of UsdTransform2d feeding ``inputs:st`` (identity without one)."""
+        matrix = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+        st = shader.GetInput("st")
+        if not st or not st.GetAttr().HasAuthoredConnections():
+            return matrix
+        source_path = st.GetAttr().GetConnections()[0].GetPrimPath()
+        source = UsdShade.Shader(shader.GetPrim().GetStage().GetPrimAtPath(source_path))
+        if not source or source.GetShaderId() != "UsdTransform2d":
+            return matrix  # a primvar reader: the primitive's own (u, v)
+        scale = np.array(_input(source, "scale", (1.0, 1.0)), dtype=np.float64)
+        angle = math.radians(float(_input(source, "rotation", 0.0)))
+        translation = np.array(_input(source, "translation", (0.0, 0.0)), dtype=np.float64)
+        values = np.concatenate([scale, [angle], translation])
+        if not np.all(np.isfinite(values)):
+            self._collector.error_at(source.GetPrim(), "scale, rotation and translation must be finite", "inputs:scale")
+            return matrix
+        rotation = np.array([[math.cos(angle), -math.sin(angle)], [math.sin(angle), math.cos(angle)]])
+        matrix[:, :2] = rotation @ np.diag(scale)
+        matrix[:, 2] = translation
+        return matrix
+
+    def _read_image(self, shader: UsdShade.Shader, row: dict) -> dict | None:
+        import OpenImageIO as oiio
+
+        prim = shader.GetPrim()
+        asset = _input(shader, "file")
+        resolved = asset.resolvedPath if isinstance(asset, Sdf.AssetPath) else ""
+        if not resolved or not Path(resolved).is_file():
+            self._collector.error_at(prim, "texture file not found", "inputs:file", getattr(asset, "path", asset))
+            return None
+        image = oiio.ImageInput.open(resolved)
+        if image is None:
+            self._collector.error_at(prim, f"cannot read the texture: {oiio.geterror()}", "inputs:file", asset.path)
+            return None
+        try:
+            spec = image.spec()
+            if max(spec.width, spec.height) > MAX_TEXTURE_SIDE:
+                self._collector.error_at(
+                    prim, f"texture is {spec.width}x{spec.height}; the limit is {MAX_TEXTURE_SIDE} a side", "inputs:file", asset.path
+                )
+                return None
+            pixels = image.read_image(oiio.FLOAT)
+            integer_format = spec.format.basetype in (oiio.UINT8, oiio.UINT16)
+            metadata_wraps = str(spec.getattribute("wrapmodes") or "")
+        finally:
+            image.close()
+        if pixels is None:
+            self._collector.error_at(prim, f"cannot read the texture: {oiio.geterror()}", "inputs:file", asset.path)
+            return None
+        rgba = _to_rgba(np.asarray(pixels, dtype=np.float32).reshape(spec.height, spec.width, -1))
+        space = self._token(prim, "inputs:sourceColorSpace", ("auto", "raw", "sRGB"), "auto")
+        if space == "sRGB" or (space == "auto" and integer_format):
+            from whitted.colours import srgb_decode
+
+            rgba[..., :3] = srgb_decode(rgba[..., :3])
+        row["texels"] = rgba.reshape(-1, 4)
+        row["shape"] = (spec.height, spec.width)
+        wraps = []
+        for axis, name in enumerate(("wrapS", "wrapT")):
+            token = self._token(prim, f"inputs:{name}", WRAP_MODES + ("useMetadata",), "useMetadata")
+            if token == "useMetadata":
+                modes = [m.strip() for m in metadata_wraps.split(",") if m.strip()]
+                token = OIIO_WRAPS.get(modes[min(axis, len(modes) - 1)], "black") if modes else "black"
+            wraps.append(token)
+        row["wrap"] = tuple(wraps)
+        return row
+
+    # ----------------------------------------------------------------- the IR tables
+
+    def build(self) -> tuple[Textures | None, MaterialTextures | None]:
+        if not self._bindings:
+            return None, None
+        offsets = np.cumsum([0] + [len(r["texels"]) for r in self._rows[:-1]]).astype(np.int64)
+        textures = Textures(
+            kind=np.array([TEXTURE_KINDS.index(r["kind"]) for r in self._rows], dtype=np.int8),
+            st_transform=np.array([r["st_transform"] for r in self._rows], dtype=np.float64),
+            wrap=np.array([[WRAP_MODES.index(w) for w in r["wrap"]] for r in self._rows], dtype=np.int8),
+            filter=np.array([TEXTURE_FILTERS.index(r["filter"]) for r in self._rows], dtype=np.int8),
+            space=np.array([TEXTURE_SPACES.index(r["space"]) for r in self._rows], dtype=np.int8),
+            params=np.array([r["params"] for r in self._rows], dtype=np.float64),
+            scale=np.array([r["scale"] for r in self._rows], dtype=np.float64),
+            bias=np.array([r["bias"] for r in self._rows], dtype=np.float64),
+            image_offset=offsets,
+            image_shape=np.array([r["shape"] for r in self._rows], dtype=np.int32),
+            texels=np.concatenate([r["texels"] for r in self._rows]).astype(np.float32),
+            names=tuple(r["name"] for r in self._rows),
+        )
+        material, slot, texture, channel = zip(*self._bindings)
+        bindings = MaterialTextures(
+            np.array(material, dtype=np.int32), np.array(slot, dtype=np.int8),
+            np.array(texture, dtype=np.int32), np.array(channel, dtype=np.int8),
+        )
+        return textures, bindings
+
+
+def _to_rgba(pixels: np.ndarray) -> np.ndarray:
+    channels = pixels.shape[2]
+    if channels == 1:
+        return np.concatenate([np.repeat(pixels, 3, axis=2), np.ones_like(pixels)], axis=2)
+    if channels == 2:
+        return np.concatenate([np.repeat(pixels[..., :1], 3, axis=2), pixels[..., 1:2]], axis=2)
+    if channels == 3:
+        return np.concatenate([pixels, np.ones_like(pixels[..., :1])], axis=2)
+    return np.ascontiguousarray(pixels[..., :4])

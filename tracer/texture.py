@@ -1,0 +1,275 @@
+"""Texture evaluation: procedural patterns and images, with three filters.
+
+Texture coordinates (s, t) have their origin at the image's bottom-left
+corner (t up), as in USD. Every function takes ``(N, 2)`` coordinates and
+returns ``(N, 4)`` linear RGBA.
+
+Filters:
+
+* ``nearest``: the texel under (s, t) (the course text: "do not worry about
+  aliasing");
+* ``bilinear``: the four nearest texels, weighted;
+* ``area``: the average over the ray's footprint, a square of side ``f`` (in
+  (s, t) units) around (s, t). Images use a summed-area table built once per
+  texture (exact box integrals, including across tile edges for ``repeat`` and
+  ``mirror``); procedural patterns average a 4 x 4 stratified grid over the
+  footprint. Footprints under a texel fall back to bilinear.
+
+Wrap modes apply to images; procedural patterns are infinite.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from whitted.ir import TEXTURE_FILTERS, TEXTURE_KINDS, TEXTURE_SPACES, WRAP_MODES, Textures
+
+NEAREST, BILINEAR, AREA = (TEXTURE_FILTERS.index(f) for f in TEXTURE_FILTERS)
+REPEAT, MIRROR, CLAMP, BLACK = (WRAP_MODES.index(w) for w in WRAP_MODES)
+SUPERSAMPLE = (np.stack(np.meshgrid(np.arange(4), np.arange(4)), axis=-1).reshape(-1, 2) + 0.5) / 4 - 0.5
+
+
+# --------------------------------------------------------------------------- procedural patterns
+
+
+def checker(st: np.ndarray, params: np.ndarray) -> np.ndarray:
+    """Squares of side 1/2: colour A where floor(2s) + floor(2t) is even."""
+    even = (np.floor(2 * st[:, 0]) + np.floor(2 * st[:, 1])) % 2 == 0
+    return np.where(even[:, None], params[0:3], params[3:6])
+
+
+def stripes(st: np.ndarray, params: np.ndarray) -> np.ndarray:
+    """Period-1 stripes across s (or t): colour A on the first ``width`` of each period."""
+    coordinate = st[:, int(params[7])]
+    return np.where(((coordinate % 1.0) < params[6])[:, None], params[0:3], params[3:6])
+
+
+def bricks(st: np.ndarray, params: np.ndarray) -> np.ndarray:
+    """Bricks of ``brickSize`` (s, t) in running bond: rows shifted by ``rowOffset`` of a brick."""
+    width, height, mortar, offset = params[6], params[7], params[8], params[9]
+    row = np.floor(st[:, 1] / height)
+    x = (st[:, 0] + row * offset * width) % width
+    y = st[:, 1] % height
+    is_mortar = (x < mortar) | (y < mortar)
+    return np.where(is_mortar[:, None], params[3:6], params[0:3])
+
+
+_PERMUTATION_CACHE: dict[int, np.ndarray] = {}
+
+
+def _permutation(seed: int) -> np.ndarray:
+    if seed not in _PERMUTATION_CACHE:
+        p = np.random.default_rng(seed).permutation(256)
+        _PERMUTATION_CACHE[seed] = np.concatenate([p, p])
+    return _PERMUTATION_CACHE[seed]
+
+
+def _fade(t):
+    return t * t * t * (t * (t * 6 - 15) + 10)
+
+
+_GRADIENTS = np.array(
+    [[1, 1, 0], [-1, 1, 0], [1, -1, 0], [-1, -1, 0], [1, 0, 1], [-1, 0, 1], [1, 0, -1], [-1, 0, -1],
+     [0, 1, 1], [0, -1, 1], [0, 1, -1], [0, -1, -1], [1, 1, 0], [-1, 1, 0], [0, -1, 1], [0, -1, -1]],
+    dtype=np.float64,
+)
+
+
+def perlin(points: np.ndarray, seed: int = 0) -> np.ndarray:
+    """Ken Perlin's improved gradient noise (2002) at ``(N, 3)`` points, in about [-1, 1]."""
+    perm = _permutation(seed)
+    cell = np.floor(points).astype(np.int64)
+    f = points - cell
+    cell &= 255
+    u, v, w = (_fade(f[:, k]) for k in range(3))
+    total = np.zeros(points.shape[0])
+    corners = {}
+    for dx in (0, 1):
+        for dy in (0, 1):
+            for dz in (0, 1):
+                h = perm[perm[perm[cell[:, 0] + dx] + cell[:, 1] + dy] + cell[:, 2] + dz] & 15
+                corners[dx, dy, dz] = np.einsum("nk,nk->n", _GRADIENTS[h], f - np.array([dx, dy, dz]))
+    lerp = lambda a, b, t: a + t * (b - a)  # noqa: E731
+    x00 = lerp(corners[0, 0, 0], corners[1, 0, 0], u)
+    x10 = lerp(corners[0, 1, 0], corners[1, 1, 0], u)
+    x01 = lerp(corners[0, 0, 1], corners[1, 0, 1], u)
+    x11 = lerp(corners[0, 1, 1], corners[1, 1, 1], u)
+    total = lerp(lerp(x00, x10, v), lerp(x01, x11, v), w)
+    return total
+
+
+def noise(points: np.ndarray, params: np.ndarray) -> np.ndarray:
+    """Fractal sum of Perlin noise (``octaves``, doubling frequency), mixing colour A into B."""
+    frequency, octaves, seed = params[6], int(params[7]), int(params[8])
+    value = np.zeros(points.shape[0])
+    amplitude, norm = 1.0, 0.0
+    for octave in range(octaves):
+        value += amplitude * perlin(points * frequency * 2**octave, seed + octave)
+        norm += amplitude
+        amplitude *= 0.5
+    mix = np.clip(0.5 + 0.5 * value / norm * 1.5, 0, 1)[:, None]
+    return params[0:3] + mix * (params[3:6] - params[0:3])
+
+
+PROCEDURALS = {"checker": checker, "stripes": stripes, "bricks": bricks}
+
+
+# --------------------------------------------------------------------------- images
+
+
+def _wrap_index(i: np.ndarray, size: int, mode: int):
+    """Integer texel indices under a wrap mode; returns ``(index, valid)`` (``valid`` false for black)."""
+    if mode == REPEAT:
+        return i % size, np.ones(i.shape, bool)
+    if mode == MIRROR:
+        period = i % (2 * size)
+        return np.where(period < size, period, 2 * size - 1 - period), np.ones(i.shape, bool)
+    if mode == CLAMP:
+        return np.clip(i, 0, size - 1), np.ones(i.shape, bool)
+    return np.clip(i, 0, size - 1), (i >= 0) & (i < size)
+
+
+@dataclass(frozen=True)
+class Image:
+    texels: np.ndarray  # (H, W, 4) float64, row 0 at the top
+    wrap: tuple[int, int]  # (s, t) modes
+    sat: np.ndarray  # (H' + 1, W' + 1, 4) summed-area table of one period (mirror: the 2x2 mirrored tile)
+
+    @classmethod
+    def build(cls, texels: np.ndarray, wrap) -> "Image":
+        tile = np.asarray(texels, dtype=np.float64)
+        if wrap[0] == MIRROR:
+            tile = np.concatenate([tile, tile[:, ::-1]], axis=1)
+        if wrap[1] == MIRROR:
+            tile = np.concatenate([tile, tile[::-1]], axis=0)
+        sat = np.zeros((tile.shape[0] + 1, tile.shape[1] + 1, 4))
+        sat[1:, 1:] = tile.cumsum(axis=0).cumsum(axis=1)
+        return cls(np.asarray(texels, dtype=np.float64), (int(wrap[0]), int(wrap[1])), sat)
+
+    def _texel(self, ix, iy):
+        h, w, _ = self.texels.shape
+        x, vx = _wrap_index(ix, w, self.wrap[0])
+        y, vy = _wrap_index(iy, h, self.wrap[1])
+        return np.where((vx & vy)[:, None], self.texels[y, x], 0.0)
+
+    def nearest(self, st: np.ndarray) -> np.ndarray:
+        h, w, _ = self.texels.shape
+        return self._texel(np.floor(st[:, 0] * w).astype(np.int64), np.floor((1 - st[:, 1]) * h).astype(np.int64))
+
+    def bilinear(self, st: np.ndarray) -> np.ndarray:
+        h, w, _ = self.texels.shape
+        x = st[:, 0] * w - 0.5
+        y = (1 - st[:, 1]) * h - 0.5
+        x0, y0 = np.floor(x).astype(np.int64), np.floor(y).astype(np.int64)
+        fx, fy = (x - x0)[:, None], (y - y0)[:, None]
+        return (
+            (1 - fx) * (1 - fy) * self._texel(x0, y0) + fx * (1 - fy) * self._texel(x0 + 1, y0)
+            + (1 - fx) * fy * self._texel(x0, y0 + 1) + fx * fy * self._texel(x0 + 1, y0 + 1)
+        )
+
+    def _integral(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Integral of the periodically extended tile over ``[0, x] x [0, y]`` (texel units)."""
+        ph, pw = self.sat.shape[0] - 1, self.sat.shape[1] - 1
+        qx, rx = np.floor(x / pw), x - np.floor(x / pw) * pw
+        qy, ry = np.floor(y / ph), y - np.floor(y / ph) * ph
+
+        def table(cx, cy):  # the SAT at continuous coordinates: bilinear between its entries
+            x0 = np.clip(np.floor(cx).astype(np.int64), 0, pw - 1)
+            y0 = np.clip(np.floor(cy).astype(np.int64), 0, ph - 1)
+            fx, fy = (cx - x0)[:, None], (cy - y0)[:, None]
+            s = self.sat
+            return (1 - fx) * (1 - fy) * s[y0, x0] + fx * (1 - fy) * s[y0, x0 + 1] + (1 - fx) * fy * s[y0 + 1, x0] + fx * fy * s[y0 + 1, x0 + 1]
+
+        full_x = np.full_like(x, pw)
+        full_y = np.full_like(y, ph)
+        return (
+            (qx * qy)[:, None] * table(full_x, full_y)
+            + qx[:, None] * table(full_x, ry)
+            + qy[:, None] * table(rx, full_y)
+            + table(rx, ry)
+        )
+
+    def area(self, st: np.ndarray, footprint: np.ndarray) -> np.ndarray:
+        """Mean over the square of side ``footprint`` (st units) around each point."""
+        h, w, _ = self.texels.shape
+        half_x = np.maximum(footprint * w, 1.0) / 2
+        half_y = np.maximum(footprint * h, 1.0) / 2
+        cx, cy = st[:, 0] * w, (1 - st[:, 1]) * h
+        x0, x1, y0, y1 = cx - half_x, cx + half_x, cy - half_y, cy + half_y
+        periodic = all(mode in (REPEAT, MIRROR) for mode in self.wrap)
+        if not periodic:  # clamp or black: integrate over the part of the box inside the image
+            x0c, x1c = np.clip(x0, 0, w), np.clip(x1, 0, w)
+            y0c, y1c = np.clip(y0, 0, h), np.clip(y1, 0, h)
+        else:
+            x0c, x1c, y0c, y1c = x0, x1, y0, y1
+        box = self._integral(x1c, y1c) - self._integral(x0c, y1c) - self._integral(x1c, y0c) + self._integral(x0c, y0c)
+        inside = ((x1c - x0c) * (y1c - y0c))[:, None]
+        if periodic:
+            return box / inside
+        if all(mode == BLACK for mode in self.wrap):
+            return box / ((x1 - x0) * (y1 - y0))[:, None]
+        # Clamp: the box's mean over the image part; if the box lies wholly outside, the edge texel.
+        return np.where(inside > 1e-12, box / np.maximum(inside, 1e-12), self.bilinear(st))
+
+
+# --------------------------------------------------------------------------- the scene's textures
+
+
+@dataclass(frozen=True)
+class TextureArrays:
+    """Textures ready to evaluate; built once per render from the IR."""
+
+    ir: Textures
+    images: dict  # texture index -> Image
+    st_scale: np.ndarray  # (T,) how much the st transform magnifies (sqrt |det|)
+
+    @classmethod
+    def build(cls, textures: Textures) -> "TextureArrays":
+        images = {}
+        for i, kind in enumerate(textures.kind):
+            if TEXTURE_KINDS[kind] == "image":
+                h, w = textures.image_shape[i]
+                start = textures.image_offset[i]
+                texels = textures.texels[start : start + h * w].reshape(h, w, 4)
+                images[i] = Image.build(texels, tuple(textures.wrap[i]))
+        st_scale = np.sqrt(np.abs(np.linalg.det(textures.st_transform[:, :, :2])))
+        return cls(textures, images, st_scale)
+
+    def evaluate(self, i: int, uv: np.ndarray, footprint_uv: np.ndarray, object_point: np.ndarray, world_point: np.ndarray, filter_override: str = "") -> np.ndarray:
+        """RGBA ``(N, 4)`` of texture ``i`` at surface coordinates ``uv`` with footprints in uv units."""
+        t = self.ir
+        st = uv @ t.st_transform[i][:, :2].T + t.st_transform[i][:, 2]
+        footprint = footprint_uv * self.st_scale[i]
+        chosen = TEXTURE_FILTERS.index(filter_override) if filter_override else int(t.filter[i])
+        kind = TEXTURE_KINDS[t.kind[i]]
+        if kind == "image":
+            image = self.images[i]
+            if chosen == NEAREST:
+                value = image.nearest(st)
+            elif chosen == BILINEAR:
+                value = image.bilinear(st)
+            else:
+                value = image.area(st, footprint)
+        else:
+            value = np.ones((st.shape[0], 4))
+            value[:, :3] = self._procedural(i, kind, st, footprint, object_point, world_point, chosen == AREA)
+        return value * t.scale[i] + t.bias[i]
+
+    def _procedural(self, i, kind, st, footprint, object_point, world_point, area: bool) -> np.ndarray:
+        params = self.ir.params[i]
+        if kind == "noise":
+            space = TEXTURE_SPACES[self.ir.space[i]]
+            points = {"st": np.concatenate([st, np.zeros((st.shape[0], 1))], axis=1), "object": object_point, "world": world_point}[space]
+            if not area:
+                return noise(points, params)
+            # A solid texture's footprint is in scene units for object/world space.
+            offsets = np.concatenate([SUPERSAMPLE, np.zeros((len(SUPERSAMPLE), 1))], axis=1)
+            samples = points[:, None, :] + offsets[None] * footprint[:, None, None]
+            return noise(samples.reshape(-1, 3), params).reshape(len(points), -1, 3).mean(axis=1)
+        pattern = PROCEDURALS[kind]
+        if not area:
+            return pattern(st, params)
+        samples = st[:, None, :] + SUPERSAMPLE[None] * footprint[:, None, None]
+        return pattern(samples.reshape(-1, 2), params).reshape(len(st), -1, 3).mean(axis=1)

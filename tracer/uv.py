@@ -1,0 +1,72 @@
+"""Surface parameterizations (u, v) in [0, 1]^2, per primitive kind.
+
+* **Bounded plane**: from its own axes over its extent: with the hit at
+  ``center + a half_u + b half_v`` (``|a|, |b| <= 1``), ``u = (a + 1) / 2``
+  along the width and ``v = (b + 1) / 2`` along the length.
+* **Sphere and ellipsoid**: longitude and latitude of the point on the
+  object-space unit sphere ``q``, with the poles on its Y axis:
+  ``u = 0.5 + atan2(q.x, q.z) / (2 pi)``, ``v = 0.5 + asin(q.y) / pi``.
+  A textured sphere is compiled as an ellipsoid, so it keeps its rotation.
+* **CSG**: the parameterization of the operand that was hit.
+
+Each also gives ``uv_per_world``, the rate of change of (u, v) per scene unit
+on the surface (an average over both directions), used to turn a ray's
+footprint into texture space.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .intersect import Hits
+from .scene import EllipsoidArrays, RenderScene
+
+
+def _ellipsoid_uv(table: EllipsoidArrays, index: np.ndarray, points: np.ndarray):
+    linear = table.linear[index]
+    q = np.einsum("nij,nj->ni", linear, points) + table.translation[index]
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    u = 0.5 + np.arctan2(q[:, 0], q[:, 2]) / (2 * np.pi)
+    v = 0.5 + np.arcsin(np.clip(q[:, 1], -1, 1)) / np.pi
+    # World scale of the unit sphere: the cube root of the object-to-world volume factor.
+    world_scale = 1 / np.cbrt(np.abs(np.linalg.det(linear)))
+    uv_per_world = (1 / (2 * np.pi) + 1 / np.pi) / 2 / world_scale
+    return np.stack([u, v], axis=1), uv_per_world, q
+
+
+def surface_uv(scene: RenderScene, hits: Hits, points: np.ndarray):
+    """``(uv (N, 2), uv_per_world (N,), object_point (N, 3))`` for real hits.
+
+    ``object_point`` is the point in the primitive's object space (the unit
+    sphere for spheres, ellipsoids and CSG operands; the plane's ``(a, b, 0)``),
+    used by solid textures.
+    """
+    n = points.shape[0]
+    uv = np.zeros((n, 2), dtype=points.dtype)
+    rate = np.ones(n, dtype=points.dtype)
+    object_point = np.zeros_like(points)
+    for kind, first in scene.kind_offsets.items():
+        mask = (hits.primitive >= first) & (hits.primitive < first + scene.kind_counts[kind])
+        if not np.any(mask):
+            continue
+        index = hits.primitive[mask] - first
+        p = points[mask]
+        if kind == "planes":
+            local = p - scene.planes.center[index]
+            a = np.einsum("nk,nk->n", local, scene.planes.dual_u[index])
+            b = np.einsum("nk,nk->n", local, scene.planes.dual_v[index])
+            uv[mask] = np.stack([(a + 1) / 2, (b + 1) / 2], axis=1)
+            # |dual_u| is 1 / |half_u| for a rectangle: (u, v) change by 1/2 of that per unit.
+            rate[mask] = (np.linalg.norm(scene.planes.dual_u[index], axis=1) + np.linalg.norm(scene.planes.dual_v[index], axis=1)) / 4
+            object_point[mask] = np.stack([a, b, np.zeros_like(a)], axis=1)
+        elif kind in ("ellipsoids", "csg"):
+            table = scene.ellipsoids if kind == "ellipsoids" else scene.csg.leaves
+            leaf_index = index if kind == "ellipsoids" else hits.leaf[mask]
+            uv[mask], rate[mask], object_point[mask] = _ellipsoid_uv(table, leaf_index, p)
+        else:  # untextured spheres: the compiler sends textured ones to the ellipsoid table
+            radial = p - scene.spheres.center[index]
+            q = radial / np.linalg.norm(radial, axis=1, keepdims=True)
+            uv[mask] = np.stack([0.5 + np.arctan2(q[:, 0], q[:, 2]) / (2 * np.pi), 0.5 + np.arcsin(np.clip(q[:, 1], -1, 1)) / np.pi], axis=1)
+            rate[mask] = (1 / (2 * np.pi) + 1 / np.pi) / 2 / scene.spheres.radius[index]
+            object_point[mask] = q
+    return uv, rate, object_point
