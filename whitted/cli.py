@@ -15,7 +15,7 @@ from pathlib import Path
 
 from whitted import __version__
 from whitted.diagnostics import CompileError
-from whitted.ir import SHADOW_RULES, IRError, SceneIR
+from whitted.ir import SHADOW_RULES, TEXTURE_FILTERS, IRError, SceneIR
 
 EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT = 0, 1, 2
 USD_SUFFIXES = (".usd", ".usda", ".usdc", ".usdz")
@@ -100,6 +100,7 @@ def _apply_overrides(scene: SceneIR, args: argparse.Namespace) -> SceneIR:
         shadow_rule=getattr(args, "shadow_rule", None),
         background=tuple(args.background) if getattr(args, "background", None) else None,
         ambient=tuple(args.ambient) if getattr(args, "ambient", None) else None,
+        texture_filter=getattr(args, "texture_filter", None),
     )
 
 
@@ -300,6 +301,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--background", type=_non_negative_float, nargs=3, metavar=("R", "G", "B"), help="linear RGB of escaped rays")
     p.add_argument("--ambient", type=_non_negative_float, nargs=3, metavar=("R", "G", "B"), help="ambient light Ia, linear RGB")
     p.add_argument("--precision", choices=("float64", "float32"), default="float64", help="floating-point precision (default float64)")
+    p.add_argument("--texture-filter", choices=TEXTURE_FILTERS, help="filter every texture this way (default: each texture's own, area unless set)")
     p.add_argument("--workers", type=_positive_int, default=1, help="worker processes (the image is identical for any number)")
     p.add_argument("--bits", type=int, choices=(8, 16), default=8, help="PNG bit depth (default 8)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -328,6 +330,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--depth", type=_positive_int, help="max recursion depth")
     p.add_argument("--shadow-rule", choices=SHADOW_RULES)
     p.add_argument("--precision", choices=("float64", "float32"), default="float64")
+    p.add_argument("--texture-filter", choices=TEXTURE_FILTERS, help="filter every texture this way")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     variant_option(p)
     p.set_defaults(run=cmd_trace)
@@ -342,6 +345,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--spp", type=_positive_int, help="samples per pixel")
     p.add_argument("--depth", type=_positive_int, help="max recursion depth")
     p.add_argument("--precision", choices=("float64", "float32"), default="float64")
+    p.add_argument("--texture-filter", choices=TEXTURE_FILTERS, help="filter every texture this way")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     variant_option(p)
     p.set_defaults(run=cmd_scan)
