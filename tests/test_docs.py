@@ -38,3 +38,24 @@ def test_trace_format_example_is_a_valid_snapshot(tmp_path):
     child = root["children"][0]
     expected = np.array(root["hit"]["local"]) + child["weight"] * np.array(child["color"])
     np.testing.assert_allclose(root["color"], expected)
+
+
+def test_scene_format_csg_and_texture_snippets_compile(tmp_path):
+    text = (ROOT / "docs" / "scene-format.md").read_text()
+    blocks = re.findall(r"```\n(.*?)```", text, re.S)
+    lens = next(b for b in blocks if "CsgBoolean" in b)
+    brick = next(b for b in blocks if "UsdUVTexture" in b)
+    (tmp_path / "textures").mkdir()
+    (tmp_path / "textures" / "bricks.png").write_bytes((ROOT / "scenes" / "textures" / "bricks.png").read_bytes())
+    layer = (
+        '#usda 1.0\ndef Xform "World"\n{\n    def Scope "Looks"\n    {\n'
+        + "\n".join("        " + line for line in (brick + 'def Material "Glass"\n{\n}\n').splitlines())
+        + "\n    }\n"
+        + "\n".join("    " + line for line in lens.splitlines())
+        + '\n    def Plane "Wall" (prepend apiSchemas = ["MaterialBindingAPI"])\n    {\n        rel material:binding = </World/Looks/Brick>\n    }\n}\n'
+    )
+    path = tmp_path / "snippets.usda"
+    path.write_text(layer)
+    scene = compile_file(path)
+    assert {"csg", "textures"} <= set(scene.features)
+    assert scene.textures.st_transform[0][0, 0] == 6
