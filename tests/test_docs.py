@@ -42,7 +42,7 @@ def test_trace_format_example_is_a_valid_snapshot(tmp_path):
 
 def test_scene_format_csg_and_texture_snippets_compile(tmp_path):
     text = (ROOT / "docs" / "scene-format.md").read_text()
-    blocks = re.findall(r"```\n(.*?)```", text, re.S)
+    blocks = [body for lang, body in re.findall(r"^```(\w*)\n(.*?)^```", text, re.S | re.M) if not lang]
     lens = next(b for b in blocks if "CsgBoolean" in b)
     brick = next(b for b in blocks if "UsdUVTexture" in b)
     (tmp_path / "textures").mkdir()
