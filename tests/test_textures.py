@@ -256,3 +256,18 @@ def test_texture_ir_round_trip(room, tmp_path):
     np.testing.assert_array_equal(loaded.textures.texels, room.textures.texels)
     assert loaded.textures.names == room.textures.names
     assert "textures" in loaded.features
+
+
+def test_float32_path_with_textures_and_csg(room):
+    from tracer.intersect import nearest_hits
+
+    scene = room.with_settings(width=64)
+    image32 = render(scene, precision="float32", progress=False).image
+    image64 = render(scene, progress=False).image
+    assert image32.dtype == np.float32
+    assert np.mean(np.abs(image32 - image64).max(axis=2) < 1e-3) > 0.99
+    lens = compile_file(SCENES / "csg_showcase.usda") if (SCENES / "csg_showcase.usda").exists() else None
+    if lens is not None:
+        rs = build_render_scene(lens, "float32")
+        hits = nearest_hits(rs, np.array([[0, 1, 10]], np.float32), np.array([[0, 0, -1]], np.float32))
+        assert hits.t.dtype == np.float32
