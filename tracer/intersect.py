@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .csg import boundaries_within, first_boundary, solid_spans
-from .scene import EllipsoidArrays, PlaneArrays, RenderScene, SphereArrays
+from .scene import EllipsoidArrays, PlaneArrays, RenderScene, SphereArrays, hits_by_kind
 
 
 def _quadratic_roots(a, b, c, disc):
@@ -247,12 +247,8 @@ def surface_geometry(scene: RenderScene, origins: np.ndarray, directions: np.nda
     """
     point = origins + hits.t[:, None] * directions
     normal = np.zeros_like(point)
-    for kind, first in scene.kind_offsets.items():
+    for kind, mask, index in hits_by_kind(scene, hits.primitive):
         table = getattr(scene, kind)
-        mask = (hits.primitive >= first) & (hits.primitive < first + scene.kind_counts[kind])
-        if not np.any(mask):
-            continue
-        index = hits.primitive[mask] - first
         p = point[mask]
         if kind == "csg":
             # The surface of the operand that bounds the span; reversed for subtracted operands.

@@ -112,6 +112,14 @@ class RenderScene:
     cone_width: float = 0.0  # ray-cone width at the primary rays' origin
 
 
+def hits_by_kind(scene: "RenderScene", primitive: np.ndarray):
+    """Yield ``(kind, mask, index)`` for each kind with hits: which rows, and their index within the kind."""
+    for kind, first in scene.kind_offsets.items():
+        mask = (primitive >= first) & (primitive < first + scene.kind_counts[kind])
+        if np.any(mask):
+            yield kind, mask, primitive[mask] - first
+
+
 def _plane_duals(half_u: np.ndarray, half_v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Dual basis of each parallelogram: ``dual_u . half_u = 1``, ``dual_u . half_v = 0``."""
     n = np.cross(half_u, half_v)

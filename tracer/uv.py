@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from .intersect import Hits
-from .scene import EllipsoidArrays, RenderScene
+from .scene import EllipsoidArrays, RenderScene, hits_by_kind
 
 
 def _ellipsoid_uv(table: EllipsoidArrays, index: np.ndarray, points: np.ndarray):
@@ -45,11 +45,7 @@ def surface_uv(scene: RenderScene, hits: Hits, points: np.ndarray):
     uv = np.zeros((n, 2), dtype=points.dtype)
     rate = np.ones(n, dtype=points.dtype)
     object_point = np.zeros_like(points)
-    for kind, first in scene.kind_offsets.items():
-        mask = (hits.primitive >= first) & (hits.primitive < first + scene.kind_counts[kind])
-        if not np.any(mask):
-            continue
-        index = hits.primitive[mask] - first
+    for kind, mask, index in hits_by_kind(scene, hits.primitive):
         p = points[mask]
         if kind == "planes":
             local = p - scene.planes.center[index]
