@@ -17,7 +17,10 @@ WIDTH = 96
 
 
 def test_the_issue_scenes_are_all_there():
-    assert {"whitted_1980.usda", "cornell_room.usda", "shadows.usda", "refraction.usda", "depth_ladder.usda", "ellipsoids.usda"} <= set(ALL_SCENES)
+    assert {
+        "whitted_1980.usda", "cornell_room.usda", "shadows.usda", "refraction.usda", "depth_ladder.usda",
+        "ellipsoids.usda", "csg_lens.usda", "csg_showcase.usda", "textured_room.usda", "aliasing.usda",
+    } <= set(ALL_SCENES)
 
 
 @pytest.mark.parametrize("name", ALL_SCENES)
@@ -88,3 +91,31 @@ def test_ellipsoids_scene_mixes_spheres_and_ellipsoids_on_screen():
     first = rs.kind_offsets["ellipsoids"]
     on_ellipsoids = (hits.primitive >= first) & (hits.primitive < first + len(scene.ellipsoids.material))
     assert on_ellipsoids.mean() > 0.05
+
+
+def test_csg_lens_refracts_in_and_out_through_its_spans():
+    from tracer.probe import probe_pixels
+
+    scene = small("csg_lens.usda")
+    rs = build_render_scene(scene)
+    s = scene.settings
+    y, x = np.mgrid[0 : s.height, 0 : s.width]
+    hits = nearest_hits(rs, *rays_through(rs, x.ravel() + 0.5, y.ravel() + 0.5))
+    on_lens = np.flatnonzero(hits.primitive == rs.kind_offsets["csg"])
+    assert on_lens.size > 0.05 * s.width * s.height
+    centre = on_lens[len(on_lens) // 2]
+    tree = probe_pixels(scene, [(int(centre % s.width), int(centre // s.width))])[0].tree
+    inside = tree.children(0)[-1]
+    assert tree.entering[0] and tree.kind[inside] == 2 and not tree.entering[inside]  # in, then out
+    assert 0 in tree.csg and inside in tree.csg
+
+
+def test_csg_showcase_has_every_operation_and_a_nested_solid():
+    scene = small("csg_showcase.usda")
+    ops = set(scene.csg.node_op.tolist())
+    assert {1, 2, 3} <= ops
+    depth = np.zeros(len(scene.csg.node_op), int)
+    for k in range(len(depth)):  # post-order: children come first
+        if scene.csg.node_op[k]:
+            depth[k] = 1 + max(depth[scene.csg.node_left[k]], depth[scene.csg.node_right[k]])
+    assert depth.max() >= 2  # an operation whose operand is itself an operation

@@ -266,8 +266,9 @@ def test_float32_path_with_textures_and_csg(room):
     image64 = render(scene, progress=False).image
     assert image32.dtype == np.float32
     assert np.mean(np.abs(image32 - image64).max(axis=2) < 1e-3) > 0.99
-    lens = compile_file(SCENES / "csg_showcase.usda") if (SCENES / "csg_showcase.usda").exists() else None
-    if lens is not None:
-        rs = build_render_scene(lens, "float32")
-        hits = nearest_hits(rs, np.array([[0, 1, 10]], np.float32), np.array([[0, 0, -1]], np.float32))
-        assert hits.t.dtype == np.float32
+    solids = compile_file(SCENES / "csg_showcase.usda")
+    rs = build_render_scene(solids, "float32")
+    hits = nearest_hits(rs, np.array([[0, 1, 10]], np.float32), np.array([[0, 0, -1]], np.float32))
+    assert hits.t.dtype == np.float32
+    image = render(solids.with_settings(width=48), precision="float32", progress=False).image
+    assert image.dtype == np.float32 and np.all(np.isfinite(image))
