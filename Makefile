@@ -33,6 +33,7 @@ test: $(STAMP) tools
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_render.py --output benchmarks/results.md
+	$(BIN)/python benchmarks/bench_textures.py --output benchmarks/texture_filters.md
 
 clean:
 	rm -rf $(VENV) out .pytest_cache
