@@ -92,28 +92,30 @@ def test_bilinear_blends_neighbours_and_wraps():
     assert v[1, 0] == pytest.approx(1.5)  # halfway between texel 3 and texel 0 of the next tile
 
 
-@pytest.mark.parametrize("mode", [REPEAT, MIRROR])
-def test_area_filter_is_the_exact_box_mean_across_tile_edges(mode):
+def wrapped_index(i, size, mode):
+    if mode == REPEAT:
+        return i % size, True
+    if mode == MIRROR:
+        p = i % (2 * size)
+        return np.where(p < size, p, 2 * size - 1 - p), True
+    return np.clip(i, 0, size - 1), (i >= 0) & (i < size) if mode == BLACK else True
+
+
+@pytest.mark.parametrize("wrap", [(REPEAT, REPEAT), (MIRROR, MIRROR), (REPEAT, CLAMP), (MIRROR, BLACK), (CLAMP, CLAMP), (BLACK, REPEAT)])
+def test_area_filter_is_the_exact_box_mean_under_every_wrap_mode(wrap):
     rng = np.random.default_rng(1)
     texels = rng.random((6, 8, 4))
-    image = Image.build(texels, (mode, mode))
+    image = Image.build(texels, wrap)
     h, w = 6, 8
+    grid = (np.arange(400) + 0.5) / 400 - 0.5
     for _ in range(20):
         s, t, f = rng.uniform(-2, 3), rng.uniform(-2, 3), rng.uniform(0.2, 1.7)
         got = image.area(np.array([[s, t]]), np.array([f]))[0]
-        # Brute force: average the wrapped image over a fine grid of the box.
-        grid = (np.arange(400) + 0.5) / 400 - 0.5
-        xs = (s * w + grid * f * w)
-        ys = ((1 - t) * h + grid * f * h)
-        ix = np.floor(xs).astype(int)
-        iy = np.floor(ys).astype(int)
-        if mode == REPEAT:
-            ix, iy = ix % w, iy % h
-        else:
-            ix = np.where(ix % (2 * w) < w, ix % (2 * w), 2 * w - 1 - ix % (2 * w))
-            iy = np.where(iy % (2 * h) < h, iy % (2 * h), 2 * h - 1 - iy % (2 * h))
-        expected = texels[iy[:, None], ix[None, :]].mean(axis=(0, 1))
-        np.testing.assert_allclose(got, expected, atol=5e-3)
+        # Brute force: the wrapped image on a fine grid over the box.
+        ix, valid_x = wrapped_index(np.floor(s * w + grid * f * w).astype(int), w, wrap[0])
+        iy, valid_y = wrapped_index(np.floor((1 - t) * h + grid * f * h).astype(int), h, wrap[1])
+        values = texels[iy[:, None], ix[None, :]] * (np.asarray(valid_y)[..., None] & np.asarray(valid_x))[..., None]
+        np.testing.assert_allclose(got, values.mean(axis=(0, 1)), atol=5e-3)
 
 
 def test_area_filter_of_a_tiny_footprint_is_bilinear():

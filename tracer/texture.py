@@ -10,10 +10,11 @@ Filters:
   aliasing");
 * ``bilinear``: the four nearest texels, weighted;
 * ``area``: the average over the ray's footprint, a square of side ``f`` (in
-  (s, t) units) around (s, t). Images use a summed-area table built once per
-  texture (exact box integrals, including across tile edges for ``repeat`` and
-  ``mirror``); procedural patterns average a 4 x 4 stratified grid over the
-  footprint. Footprints under a texel fall back to bilinear.
+  (s, t) units) around (s, t). Images use a summed-area table of the image,
+  built once per texture: box integrals are exact under every wrap mode (a
+  mix per axis too), across tile edges and beyond clamped or black edges.
+  Procedural patterns average a 4 x 4 stratified grid over the footprint.
+  Footprints under a texel are widened to one texel.
 
 Wrap modes apply to images; procedural patterns are infinite.
 """
@@ -131,22 +132,54 @@ def _wrap_index(i: np.ndarray, size: int, mode: int):
     return np.clip(i, 0, size - 1), (i >= 0) & (i < size)
 
 
-@dataclass(frozen=True)
+def _axis_pieces(x: np.ndarray, size: int, mode: int):
+    """The integral over ``[0, x]`` of one axis of the wrapped image, as weighted texel intervals.
+
+    Returns a list of ``(low, high, weight)`` arrays: the wrapped integral is
+    ``sum(weight * integral over [low, high] of the tile)``. For ``repeat`` it
+    is ``q`` whole tiles plus ``[0, r]``; for ``mirror`` (period ``2 size``)
+    ``2 q`` tiles, ``[0, min(r, size)]`` and the reflected ``[2 size - r, size]``;
+    ``clamp`` continues with the edge texels' value outside; ``black`` with 0.
+    """
+    zero = np.zeros_like(x)
+    full = np.full_like(x, size)
+    if mode == REPEAT:
+        q = np.floor(x / size)
+        return [(zero, full, q), (zero, x - q * size, np.ones_like(x))]
+    if mode == MIRROR:
+        q = np.floor(x / (2 * size))
+        r = x - q * 2 * size
+        back = r > size
+        return [(zero, full, 2 * q), (zero, np.minimum(r, size), np.ones_like(x)),
+                (np.where(back, 2 * size - r, size), full, back.astype(x.dtype))]
+    inside = [(zero, np.clip(x, 0, size), np.ones_like(x))]
+    if mode == BLACK:
+        return inside
+    # Clamp: beyond the right edge the last texel repeats, left of 0 the first one (a negative length).
+    return inside + [(full - 1, full, np.maximum(x - size, 0)), (zero, np.ones_like(x), np.minimum(x, 0))]
+
+
+@dataclass
 class Image:
-    texels: np.ndarray  # (H, W, 4) float64, row 0 at the top
-    wrap: tuple[int, int]  # (s, t) modes
-    sat: np.ndarray  # (H' + 1, W' + 1, 4) summed-area table of one period (mirror: the 2x2 mirrored tile)
+    """An image texture: texels ``(H, W, 4)`` with row 0 at the top, and wrap modes for s and t."""
+
+    texels: np.ndarray
+    wrap: tuple[int, int]
+    _sat: np.ndarray | None = None  # summed-area table of the tile, built on the first area lookup
 
     @classmethod
     def build(cls, texels: np.ndarray, wrap) -> "Image":
-        tile = np.asarray(texels, dtype=np.float64)
-        if wrap[0] == MIRROR:
-            tile = np.concatenate([tile, tile[:, ::-1]], axis=1)
-        if wrap[1] == MIRROR:
-            tile = np.concatenate([tile, tile[::-1]], axis=0)
-        sat = np.zeros((tile.shape[0] + 1, tile.shape[1] + 1, 4))
-        sat[1:, 1:] = tile.cumsum(axis=0).cumsum(axis=1)
-        return cls(np.asarray(texels, dtype=np.float64), (int(wrap[0]), int(wrap[1])), sat)
+        return cls(np.asarray(texels, dtype=np.float64), (int(wrap[0]), int(wrap[1])))
+
+    @property
+    def sat(self) -> np.ndarray:
+        """``(H + 1, W + 1, 4)``: ``sat[y, x]`` is the sum of the texels above and left of (x, y)."""
+        if self._sat is None:
+            h, w, _ = self.texels.shape
+            sat = np.zeros((h + 1, w + 1, 4))
+            sat[1:, 1:] = self.texels.cumsum(axis=0).cumsum(axis=1)
+            self._sat = sat
+        return self._sat
 
     def _texel(self, ix, iy):
         h, w, _ = self.texels.shape
@@ -169,49 +202,38 @@ class Image:
             + (1 - fx) * fy * self._texel(x0, y0 + 1) + fx * fy * self._texel(x0 + 1, y0 + 1)
         )
 
+    def _table(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """The summed-area table at continuous coordinates in ``[0, W] x [0, H]`` (exact: bilinear in a cell)."""
+        sat = self.sat
+        h, w = sat.shape[0] - 1, sat.shape[1] - 1
+        x0 = np.clip(np.floor(x).astype(np.int64), 0, w - 1)
+        y0 = np.clip(np.floor(y).astype(np.int64), 0, h - 1)
+        fx, fy = (x - x0)[:, None], (y - y0)[:, None]
+        return (1 - fx) * (1 - fy) * sat[y0, x0] + fx * (1 - fy) * sat[y0, x0 + 1] + (1 - fx) * fy * sat[y0 + 1, x0] + fx * fy * sat[y0 + 1, x0 + 1]
+
     def _integral(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """Integral of the periodically extended tile over ``[0, x] x [0, y]`` (texel units)."""
-        ph, pw = self.sat.shape[0] - 1, self.sat.shape[1] - 1
-        qx, rx = np.floor(x / pw), x - np.floor(x / pw) * pw
-        qy, ry = np.floor(y / ph), y - np.floor(y / ph) * ph
-
-        def table(cx, cy):  # the SAT at continuous coordinates: bilinear between its entries
-            x0 = np.clip(np.floor(cx).astype(np.int64), 0, pw - 1)
-            y0 = np.clip(np.floor(cy).astype(np.int64), 0, ph - 1)
-            fx, fy = (cx - x0)[:, None], (cy - y0)[:, None]
-            s = self.sat
-            return (1 - fx) * (1 - fy) * s[y0, x0] + fx * (1 - fy) * s[y0, x0 + 1] + (1 - fx) * fy * s[y0 + 1, x0] + fx * fy * s[y0 + 1, x0 + 1]
-
-        full_x = np.full_like(x, pw)
-        full_y = np.full_like(y, ph)
-        return (
-            (qx * qy)[:, None] * table(full_x, full_y)
-            + qx[:, None] * table(full_x, ry)
-            + qy[:, None] * table(rx, full_y)
-            + table(rx, ry)
-        )
+        """Integral of the wrapped image over ``[0, x] x [0, y]`` (texel units)."""
+        h, w, _ = self.texels.shape
+        total = np.zeros((x.shape[0], 4))
+        for x_lo, x_hi, x_weight in _axis_pieces(x, w, self.wrap[0]):
+            for y_lo, y_hi, y_weight in _axis_pieces(y, h, self.wrap[1]):
+                rectangle = self._table(x_hi, y_hi) - self._table(x_lo, y_hi) - self._table(x_hi, y_lo) + self._table(x_lo, y_lo)
+                total += (x_weight * y_weight)[:, None] * rectangle
+        return total
 
     def area(self, st: np.ndarray, footprint: np.ndarray) -> np.ndarray:
-        """Mean over the square of side ``footprint`` (st units) around each point."""
+        """Mean of the wrapped image over the square of side ``footprint`` (st units) around each point.
+
+        Boxes smaller than a texel are widened to one texel (then the mean is
+        the bilinear value at the centre, for repeat and mirror).
+        """
         h, w, _ = self.texels.shape
         half_x = np.maximum(footprint * w, 1.0) / 2
         half_y = np.maximum(footprint * h, 1.0) / 2
         cx, cy = st[:, 0] * w, (1 - st[:, 1]) * h
         x0, x1, y0, y1 = cx - half_x, cx + half_x, cy - half_y, cy + half_y
-        periodic = all(mode in (REPEAT, MIRROR) for mode in self.wrap)
-        if not periodic:  # clamp or black: integrate over the part of the box inside the image
-            x0c, x1c = np.clip(x0, 0, w), np.clip(x1, 0, w)
-            y0c, y1c = np.clip(y0, 0, h), np.clip(y1, 0, h)
-        else:
-            x0c, x1c, y0c, y1c = x0, x1, y0, y1
-        box = self._integral(x1c, y1c) - self._integral(x0c, y1c) - self._integral(x1c, y0c) + self._integral(x0c, y0c)
-        inside = ((x1c - x0c) * (y1c - y0c))[:, None]
-        if periodic:
-            return box / inside
-        if all(mode == BLACK for mode in self.wrap):
-            return box / ((x1 - x0) * (y1 - y0))[:, None]
-        # Clamp: the box's mean over the image part; if the box lies wholly outside, the edge texel.
-        return np.where(inside > 1e-12, box / np.maximum(inside, 1e-12), self.bilinear(st))
+        box = self._integral(x1, y1) - self._integral(x0, y1) - self._integral(x1, y0) + self._integral(x0, y0)
+        return box / ((x1 - x0) * (y1 - y0))[:, None]
 
 
 # --------------------------------------------------------------------------- the scene's textures

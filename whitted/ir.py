@@ -337,7 +337,10 @@ class SceneIR:
         if self.settings.max_depth > 1:
             # Transmissive materials reflect too: Fresnel and total internal
             # reflection send part of kt into the reflected ray.
-            if np.any(self.materials.kr[used] > 0) or np.any(self.materials.kt[used] > 0):
+            textured_kr = self.material_textures is not None and np.any(
+                np.isin(self.material_textures.material[self.material_textures.slot == TEXTURE_SLOTS.index("kr")], used)
+            )
+            if np.any(self.materials.kr[used] > 0) or np.any(self.materials.kt[used] > 0) or textured_kr:
                 found.append("reflection")
             if np.any(self.materials.kt[used] > 0):
                 found.append("refraction")
@@ -372,7 +375,12 @@ class SceneIR:
             changes["width"] = max(1, round(height * s.width / s.height))
         settings = s.replace(**changes)
         validate_settings(settings)
-        camera = self.camera.conformed(settings.width / settings.height)
+        camera = self.camera
+        if (settings.width, settings.height) != (s.width, s.height):
+            # The window already holds the scene's pixel aspect ratio; change it by the
+            # ratio of the image aspects only, so non-square pixels stay non-square.
+            window_aspect = float(np.linalg.norm(camera.window_u) / np.linalg.norm(camera.window_v))
+            camera = camera.conformed(window_aspect * (settings.width / settings.height) / (s.width / s.height))
         return dataclasses.replace(self, settings=settings, camera=camera)
 
     def summary(self) -> str:
@@ -570,6 +578,13 @@ def validate(scene: SceneIR) -> SceneIR:
         _validate_textures(scene.textures, scene.material_textures, n_materials)
     if scene.spheres is not None and np.any(scene.spheres.radius <= 0):
         raise IRError("spheres.radius: must be > 0")
+    if scene.planes is not None:
+        area = np.linalg.norm(np.cross(scene.planes.half_u, scene.planes.half_v), axis=1)
+        if np.any(area <= 0) or not np.allclose(np.linalg.norm(scene.planes.normal, axis=1), 1):
+            raise IRError("planes: half_u and half_v must span a parallelogram, and normals must be unit vectors")
+    c = scene.camera
+    if np.linalg.norm(np.cross(c.window_u, c.window_v)) <= 0 or np.linalg.norm(c.forward) == 0:
+        raise IRError("camera: the view-plane window must have a non-zero width and height")
     return scene
 
 
@@ -662,13 +677,24 @@ def load(path: str | os.PathLike) -> SceneIR:
         meta = json.loads(str(arrays.pop("meta")))
     except (KeyError, json.JSONDecodeError):
         raise IRError(f"{path}: not a whitted IR file (no metadata)") from None
-    if meta.get("format") != "whitted-scene-ir":
+    if not isinstance(meta, dict) or meta.get("format") != "whitted-scene-ir":
         raise IRError(f"{path}: not a whitted IR file")
     if meta.get("version") != IR_VERSION:
         raise IRError(
             f"{path}: IR version {meta.get('version')} is not supported (this whitted reads version {IR_VERSION}); "
             "compile the scene again"
         )
+    try:
+        return _build_loaded(path, arrays, meta)
+    except IRError:
+        raise
+    except (TypeError, AttributeError, KeyError, ValueError, ZeroDivisionError) as exc:
+        raise IRError(f"{path}: not a valid whitted IR file ({type(exc).__name__}: {exc})") from None
+
+
+def _build_loaded(path: Path, arrays: dict, meta) -> SceneIR:
+    if not isinstance(meta, dict):
+        raise IRError(f"{path}: not a whitted IR file (metadata is not an object)")
     tables: dict[str, object] = {}
     for table_name, cls in _TABLES.items():
         columns = {key.split(".", 1)[1]: value for key, value in arrays.items() if key.startswith(table_name + ".")}
