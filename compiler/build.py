@@ -49,23 +49,11 @@ def compile_stage(stage: Usd.Stage, source: str = "") -> SceneIR:
 
     prims = iter(Usd.PrimRange(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies()))
     for prim in prims:
-        if is_csg(prim):
-            prims.PruneChildren()  # the children are the solid's operands, not prims of their own
-            if _renderable(prim):
-                add_csg(prim, tables, materials, collector)
-        elif prim.IsA(UsdGeom.Camera):
-            cameras.append(prim)
-        elif prim.IsA(UsdGeom.Gprim):
-            if not _renderable(prim):
-                continue
-            add = TRACED_GPRIMS.get(str(prim.GetTypeName()))
-            if add is None:
-                skipped[str(prim.GetTypeName())].append(str(prim.GetPath()))
-            else:
-                add(prim, tables, materials, collector)
-        elif prim.HasAPI(UsdLux.LightAPI):
-            if not add_light(prim, light_rows, tables, collector):
-                skipped[str(prim.GetTypeName())].append(str(prim.GetPath()))
+        try:
+            _compile_prim(prim, prims, tables, materials, light_rows, skipped, cameras, collector)
+        except (TypeError, ValueError, OverflowError, ArithmeticError) as exc:
+            # A value of a shape no check above expected: still the scene's problem, not whitted's.
+            collector.error_at(prim, f"cannot read this prim: {exc}")
 
     for type_name, paths in sorted(skipped.items()):
         shown = ", ".join(paths[:10]) + (f" and {len(paths) - 10} more" if len(paths) > 10 else "")
@@ -93,6 +81,27 @@ def compile_stage(stage: Usd.Stage, source: str = "") -> SceneIR:
         warnings=tuple(str(w) for w in collector.warnings),
         **tables.build(),
     )
+
+
+def _compile_prim(prim, prims, tables, materials, light_rows, skipped, cameras, collector) -> None:
+    """Add one prim of the traversal to the tables (or note it as a camera or a skipped type)."""
+    if is_csg(prim):
+        prims.PruneChildren()  # the children are the solid's operands, not prims of their own
+        if _renderable(prim):
+            add_csg(prim, tables, materials, collector)
+    elif prim.IsA(UsdGeom.Camera):
+        cameras.append(prim)
+    elif prim.IsA(UsdGeom.Gprim):
+        if not _renderable(prim):
+            return
+        add = TRACED_GPRIMS.get(str(prim.GetTypeName()))
+        if add is None:
+            skipped[str(prim.GetTypeName())].append(str(prim.GetPath()))
+        else:
+            add(prim, tables, materials, collector)
+    elif prim.HasAPI(UsdLux.LightAPI):
+        if not add_light(prim, light_rows, tables, collector):
+            skipped[str(prim.GetTypeName())].append(str(prim.GetPath()))
 
 
 def _choose_camera(stage: Usd.Stage, wanted: str | None, cameras: list[Usd.Prim], collector: Collector):

@@ -19,6 +19,7 @@ from whitted.ir import Camera
 
 from .diagnostics import Collector
 from .stage import TIME
+from .values import read
 
 LENS_UNIT = 0.1  # USD: focal length and aperture are in tenths of a scene unit
 DEFAULT_VERTICAL_FOV_DEG = 40.0
@@ -58,9 +59,12 @@ def camera_from_prim(prim: Usd.Prim, aspect: float, policy: str, collector: Coll
     """The IR camera for a ``UsdGeomCamera`` prim and an image ``aspect`` (width / height)."""
     usd_camera = UsdGeom.Camera(prim)
     for name in ("focalLength", "horizontalAperture", "verticalAperture"):
-        value = prim.GetAttribute(name).Get(TIME)
-        if value is None or not math.isfinite(value) or value <= 0:
+        value = read(prim, name, "float", collector)
+        if value is None or value <= 0:
             collector.error_at(prim, f"{name} must be a finite number > 0", name, value)
+            return None
+    for name in ("horizontalApertureOffset", "verticalApertureOffset"):
+        if read(prim, name, "float", collector, 0.0) is None:
             return None
     gf_camera = usd_camera.GetCamera(TIME)
     frustum = gf_camera.frustum

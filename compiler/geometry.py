@@ -8,7 +8,6 @@ plane of ``width`` by ``length`` centred at its origin (see ``docs/ir.md``).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -20,6 +19,7 @@ from .diagnostics import Collector
 from .materials import MaterialTable
 from .stage import TIME
 from .transforms import similarity_scale, transform_normal, world_matrix
+from .values import read
 
 # USD's Plane: for each axis token, the object-space (width direction, length
 # direction, normal). See the UsdGeomPlane documentation of width and length.
@@ -93,11 +93,15 @@ class PrimitiveTables:
 
 
 def _positive_length(prim: Usd.Prim, name: str, collector: Collector) -> float | None:
-    value = prim.GetAttribute(name).Get(TIME)
-    if value is None or not math.isfinite(value) or value <= 0:
+    value = read(prim, name, "float", collector)
+    if value is None:
+        if prim.GetAttribute(name).Get(TIME) is None:
+            collector.error_at(prim, f"{name} must be a finite number > 0", name, None)
+        return None
+    if value <= 0:
         collector.error_at(prim, f"{name} must be a finite number > 0", name, value)
         return None
-    return float(value)
+    return value
 
 
 def add_sphere(prim: Usd.Prim, tables: PrimitiveTables, materials: MaterialTable, collector: Collector) -> None:

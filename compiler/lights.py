@@ -12,8 +12,6 @@ times the blackbody colour of ``colorTemperature`` when
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from pxr import Usd, UsdLux
 
@@ -21,32 +19,30 @@ from whitted.ir import LIGHT_DISTANT, LIGHT_POINT, Lights
 
 from .diagnostics import Collector
 from .geometry import PrimitiveTables
-from .stage import TIME
+from .values import read
 from .transforms import similarity_scale, world_matrix
 
 
 def light_intensity(prim: Usd.Prim, collector: Collector) -> np.ndarray | None:
     """Linear RGB intensity Il of a UsdLux light, or ``None`` after an error."""
-    light = UsdLux.LightAPI(prim)
-    intensity = light.GetIntensityAttr().Get(TIME)
-    exposure = light.GetExposureAttr().Get(TIME)
-    color = light.GetColorAttr().Get(TIME)
-    ok = True
-    for name, value in (("inputs:intensity", intensity), ("inputs:exposure", exposure)):
-        if value is None or not math.isfinite(value):
-            collector.error_at(prim, "must be a finite number", name, value)
-            ok = False
-    if intensity is not None and math.isfinite(intensity) and intensity < 0:
-        collector.error_at(prim, "must be >= 0", "inputs:intensity", intensity)
-        ok = False
-    rgb = np.array(color, dtype=np.float64)
-    if rgb.shape != (3,) or not np.all(np.isfinite(rgb)) or np.any(rgb < 0):
-        collector.error_at(prim, "colour must be three finite values >= 0", "inputs:color", tuple(color))
-        ok = False
-    if not ok:
+    intensity = read(prim, "inputs:intensity", "float", collector, 1.0)
+    exposure = read(prim, "inputs:exposure", "float", collector, 0.0)
+    color = read(prim, "inputs:color", "color3", collector, (1.0, 1.0, 1.0))
+    if intensity is None or exposure is None or color is None:
         return None
-    if light.GetEnableColorTemperatureAttr().Get(TIME):
-        kelvin = light.GetColorTemperatureAttr().Get(TIME)
+    if intensity < 0 or any(c < 0 for c in color):
+        collector.error_at(prim, "intensity and colour must be >= 0", "inputs:intensity", intensity)
+        return None
+    if not -64 <= exposure <= 64:
+        collector.error_at(prim, "exposure must be from -64 to 64 (stops)", "inputs:exposure", exposure)
+        return None
+    rgb = np.array(color, dtype=np.float64)
+    if read(prim, "inputs:enableColorTemperature", "bool", collector, False):
+        kelvin = read(prim, "inputs:colorTemperature", "float", collector, 6500.0)
+        if kelvin is None or not 500 <= kelvin <= 50000:
+            if kelvin is not None:
+                collector.error_at(prim, "colour temperature must be from 500 to 50000 kelvin", "inputs:colorTemperature", kelvin)
+            return None
         rgb = rgb * np.array(UsdLux.BlackbodyTemperatureAsRgb(kelvin), dtype=np.float64)
     return rgb * intensity * 2.0**exposure
 
@@ -68,7 +64,7 @@ def add_light(prim: Usd.Prim, rows: list[tuple], tables: PrimitiveTables, collec
     radius = 0.0
     if kind == LIGHT_POINT:
         position = matrix[:3, 3].copy()
-        radius = float(UsdLux.SphereLight(prim).GetRadiusAttr().Get(TIME) or 0.0)
+        radius = read(prim, "inputs:radius", "float", collector, 0.0) or 0.0
         radius *= similarity_scale(matrix[:3, :3]) or float(np.cbrt(abs(np.linalg.det(matrix[:3, :3]))))
     else:
         towards = matrix[:3, :3] @ np.array([0.0, 0.0, 1.0])

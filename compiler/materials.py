@@ -22,6 +22,7 @@ from whitted.ir import FRESNEL_MODES, Materials
 from .diagnostics import Collector
 from .stage import TIME
 from .textures import TextureTable
+from .values import check_value, read
 
 MATERIAL_API = "WhittedMaterialAPI"
 COEFFICIENTS = ("ka", "kd", "ks", "specularExponent", "kr", "kt", "ior")
@@ -45,9 +46,10 @@ def preview_surface_coefficients(inputs: dict[str, object]) -> dict[str, object]
     roughness)``), roughness becomes the Phong exponent of the highlight
     (``n = 2 / roughness**4 - 2``, the Blinn-Phong match of a Beckmann lobe),
     and ``1 - opacity`` becomes transmission with Schlick's Fresnel at the
-    surface's ``ior``.
+    surface's ``ior``. metallic, roughness and opacity are clamped to [0, 1]
+    (roughness to at least 0.02), as UsdPreviewSurface defines them.
     """
-    metallic = float(inputs.get("metallic", 0.0))
+    metallic = min(max(float(inputs.get("metallic", 0.0)), 0.0), 1.0)
     roughness = min(max(float(inputs.get("roughness", 0.5)), 0.02), 1.0)
     opacity = min(max(float(inputs.get("opacity", 1.0)), 0.0), 1.0)
     kr = metallic * (1.0 - roughness)
@@ -124,8 +126,8 @@ class MaterialTable:
         for slot, name in (("diffuse", "diffuseColor"), ("ks", "ks"), ("kr", "kr")):
             self.textures.connect(index, slot, prim, prim.GetAttribute(f"whitted:{name}"))
         for name in ("diffuseColor",) + COEFFICIENTS + ("fresnel",):
-            attribute = prim.GetAttribute(f"whitted:{name}")
-            value = attribute.Get(TIME)
+            kind = "color3" if name == "diffuseColor" else "token" if name == "fresnel" else "float"
+            value = read(prim, f"whitted:{name}", kind, self._collector, self._fallbacks[name])
             row[name] = self._fallbacks[name] if value is None else value
         self._validate(prim, row, {name: f"whitted:{name}" for name in row})
         return row
@@ -136,14 +138,11 @@ class MaterialTable:
         if diffuse:
             self.textures.connect(len(self._rows), "diffuse", shader.GetPrim(), diffuse.GetAttr())
         for name in ("diffuseColor", "metallic", "roughness", "opacity", "ior"):
-            shade_input = shader.GetInput(name)
-            if not shade_input:
-                continue
-            value = shade_input.Get(TIME)
+            value = read(shader.GetPrim(), f"inputs:{name}", "color3" if name == "diffuseColor" else "float", self._collector)
             if value is not None:
                 inputs[name] = value
         row = preview_surface_coefficients(inputs)
-        self._validate(shader.GetPrim(), row, {"diffuseColor": "inputs:diffuseColor", "ior": "inputs:ior"})
+        self._validate(shader.GetPrim(), row, {"diffuseColor": "inputs:diffuseColor", "ior": "inputs:ior", "kd": "inputs:metallic"})
         return row
 
     def _validate(self, prim: Usd.Prim, row: dict[str, object], checked: dict[str, str]) -> None:
@@ -195,10 +194,12 @@ class MaterialTable:
 
 
 def _display_color(gprim: Usd.Prim) -> tuple[float, float, float] | None:
+    """The first ``primvars:displayColor`` value, if authored and a valid colour (negatives clamp to 0)."""
     primvar = UsdGeom.PrimvarsAPI(gprim).GetPrimvar("displayColor")
     if not primvar or not primvar.HasAuthoredValue():
         return None
     value = primvar.Get(TIME)
     if value is None or len(value) == 0:
         return None
-    return tuple(float(c) for c in value[0])
+    ok, color = check_value(value[0], "color3")
+    return tuple(max(c, 0.0) for c in color) if ok else None

@@ -17,6 +17,7 @@ from whitted.ir import SHADOW_RULES, Settings
 
 from .diagnostics import Collector
 from .stage import TIME
+from .values import read
 
 SETTINGS_API = "WhittedRenderSettingsAPI"
 DEFAULT_RESOLUTION = (640, 480)
@@ -65,11 +66,16 @@ def read_settings(stage: Usd.Stage, collector: Collector) -> RenderSettingsPrim:
     policy = "expandAperture"
     pixel_aspect = 1.0
     if prim is not None:
+        kinds = {"max_depth": "int", "samples_per_pixel": "int", "seed": "int", "background": "color3", "ambient": "color3", "shadow_rule": "token"}
+        typed_ok = True
         for field, attr_name in _WHITTED_ATTRIBUTES.items():
-            value = prim.GetAttribute(attr_name).Get(TIME)
-            if value is not None:
+            value = read(prim, attr_name, kinds[field], collector, values[field])
+            if value is None:
+                typed_ok = False
+            else:
                 values[field] = value
-        _check_whitted_values(prim, values, collector)
+        if typed_ok:
+            _check_whitted_values(prim, values, collector)
         settings = UsdRender.Settings(prim)
         resolution_attr = settings.GetResolutionAttr()
         if resolution_attr.HasAuthoredValue():
@@ -83,8 +89,8 @@ def read_settings(stage: Usd.Stage, collector: Collector) -> RenderSettingsPrim:
                 prim, f"aspect-ratio policy {policy!r} is not supported; using expandAperture", "aspectRatioConformPolicy"
             )
             policy = "expandAperture"
-        pixel_aspect = float(settings.GetPixelAspectRatioAttr().Get(TIME))
-        if not math.isfinite(pixel_aspect) or pixel_aspect <= 0:
+        pixel_aspect = read(prim, "pixelAspectRatio", "float", collector, 1.0)
+        if pixel_aspect is None or pixel_aspect <= 0:
             collector.error_at(prim, "must be a finite number > 0", "pixelAspectRatio", pixel_aspect)
             pixel_aspect = 1.0
         targets = settings.GetCameraRel().GetForwardedTargets()

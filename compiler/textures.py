@@ -31,6 +31,7 @@ from whitted.ir import TEXTURE_CHANNELS, TEXTURE_FILTERS, TEXTURE_KINDS, TEXTURE
 
 from .diagnostics import Collector
 from .stage import TIME
+from .values import read
 
 MAX_TEXTURE_SIDE = 8192
 PROCEDURAL_IDS = {f"whitted:{kind}": kind for kind in TEXTURE_KINDS if kind != "image"}
@@ -123,9 +124,13 @@ class TextureTable:
         kind = PROCEDURAL_IDS[shader_id]
         row["kind"] = kind
         for name, default, start in PROCEDURAL_INPUTS[kind]:
-            value = np.atleast_1d(np.asarray(_input(shader, name, default), dtype=np.float64))
-            if not np.all(np.isfinite(value)):
-                self._collector.error_at(prim, "must be finite", f"inputs:{name}", tuple(value))
+            value_kind = f"color{len(default)}" if isinstance(default, tuple) and len(default) == 3 else (
+                f"float{len(default)}" if isinstance(default, tuple) else "int" if isinstance(default, int) else "float"
+            )
+            value = read(prim, f"inputs:{name}", value_kind, self._collector, default)
+            if value is None:
+                return None
+            value = np.atleast_1d(np.asarray(value, dtype=np.float64))
             row["params"][start : start + len(value)] = value
         if kind == "stripes":
             row["params"][7] = ("s", "t").index(self._token(prim, "inputs:direction", ("s", "t"), "s"))
@@ -133,8 +138,13 @@ class TextureTable:
             self._collector.error_at(prim, "brickSize must be > 0 and mortarWidth >= 0", "inputs:brickSize")
         if kind == "noise":
             row["space"] = self._token(prim, "inputs:space", TEXTURE_SPACES, "st")
-            if not 1 <= row["params"][7] <= 12:
-                self._collector.error_at(prim, "octaves must be from 1 to 12", "inputs:octaves", row["params"][7])
+            frequency, octaves, seed = row["params"][6:9]
+            if not 1 <= octaves <= 12:
+                self._collector.error_at(prim, "octaves must be from 1 to 12", "inputs:octaves", int(octaves))
+            if not 0 < frequency <= 1e4:
+                self._collector.error_at(prim, "frequency must be > 0 and at most 10000", "inputs:frequency", frequency)
+            if not 0 <= seed < 2**31:
+                self._collector.error_at(prim, "seed must be a whole number from 0 to 2**31 - 1", "inputs:seed", int(seed))
         return row
 
     def _token(self, prim: Usd.Prim, name: str, allowed, default: str) -> str:
@@ -148,11 +158,8 @@ class TextureTable:
         return str(value)
 
     def _float4(self, shader: UsdShade.Shader, name: str, default) -> tuple:
-        value = tuple(float(v) for v in _input(shader, name, default))
-        if not all(math.isfinite(v) for v in value):
-            self._collector.error_at(shader.GetPrim(), "must be finite", f"inputs:{name}", value)
-            return default
-        return value
+        value = read(shader.GetPrim(), f"inputs:{name}", "float4", self._collector, default)
+        return default if value is None else value
 
     def _st_transform(self, shader: UsdShade.Shader) -> np.ndarray:
         """The 2 x 3 map of UsdTransform2d feeding ``inputs:st`` (identity without one)."""
@@ -164,13 +171,13 @@ class TextureTable:
         source = UsdShade.Shader(shader.GetPrim().GetStage().GetPrimAtPath(source_path))
         if not source or source.GetShaderId() != "UsdTransform2d":
             return matrix  # a primvar reader: the primitive's own (u, v)
-        scale = np.array(_input(source, "scale", (1.0, 1.0)), dtype=np.float64)
-        angle = math.radians(float(_input(source, "rotation", 0.0)))
-        translation = np.array(_input(source, "translation", (0.0, 0.0)), dtype=np.float64)
-        values = np.concatenate([scale, [angle], translation])
-        if not np.all(np.isfinite(values)):
-            self._collector.error_at(source.GetPrim(), "scale, rotation and translation must be finite", "inputs:scale")
+        prim = source.GetPrim()
+        scale = read(prim, "inputs:scale", "float2", self._collector, (1.0, 1.0))
+        rotation = read(prim, "inputs:rotation", "float", self._collector, 0.0)
+        translation = read(prim, "inputs:translation", "float2", self._collector, (0.0, 0.0))
+        if scale is None or rotation is None or translation is None:
             return matrix
+        scale, translation, angle = np.array(scale), np.array(translation), math.radians(rotation)
         rotation = np.array([[math.cos(angle), -math.sin(angle)], [math.sin(angle), math.cos(angle)]])
         matrix[:, :2] = rotation @ np.diag(scale)
         matrix[:, 2] = translation

@@ -176,3 +176,55 @@ def test_subprocess_exit_code_for_a_bad_scene(usda):
     )
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert f"error: {path}: /Ball.radius = -1.0: radius must be a finite number > 0" in proc.stderr
+
+
+WRONG_TYPES = {
+    "string radius": ('def Sphere "S"\n{\n    string radius = "big"\n}\n', "/S.radius = 'big': must be a finite number"),
+    "float colour": (
+        GOOD_SPHERE + 'def RenderSettings "R" (prepend apiSchemas = ["WhittedRenderSettingsAPI"])\n{\n    float whitted:backgroundColor = 2\n}\n',
+        "/R.whitted:backgroundColor = 2.0: must be three finite numbers",
+    ),
+    "fractional depth": (
+        GOOD_SPHERE + 'def RenderSettings "R" (prepend apiSchemas = ["WhittedRenderSettingsAPI"])\n{\n    float whitted:maxDepth = 2.5\n}\n',
+        "/R.whitted:maxDepth = 2.5: must be a whole number",
+    ),
+    "string light colour": (GOOD_SPHERE + 'def SphereLight "L"\n{\n    string inputs:color = "white"\n}\n', "/L.inputs:color = 'white'"),
+    "huge exposure": (GOOD_SPHERE + 'def SphereLight "L"\n{\n    float inputs:exposure = 2000\n}\n', "exposure must be from -64 to 64"),
+    "nan colour temperature": (
+        GOOD_SPHERE + 'def SphereLight "L"\n{\n    bool inputs:enableColorTemperature = 1\n    float inputs:colorTemperature = nan\n}\n',
+        "/L.inputs:colorTemperature = nan: must be a finite number",
+    ),
+    "nan roughness": (
+        'def Sphere "S" (prepend apiSchemas = ["MaterialBindingAPI"])\n{\n    rel material:binding = </M>\n}\n'
+        'def Material "M"\n{\n    token outputs:surface.connect = </M/P.outputs:surface>\n    def Shader "P"\n    {\n'
+        '        uniform token info:id = "UsdPreviewSurface"\n        float inputs:roughness = nan\n        token outputs:surface\n    }\n}\n',
+        "/M/P.inputs:roughness = nan",
+    ),
+    "nan aperture offset": ('def Camera "C"\n{\n    float horizontalApertureOffset = nan\n}\n' + GOOD_SPHERE, "/C.horizontalApertureOffset = nan"),
+    "string texture colour": (
+        'def Material "M" (prepend apiSchemas = ["WhittedMaterialAPI"])\n{\n    color3f whitted:diffuseColor.connect = </M/T.outputs:rgb>\n'
+        '    def Shader "T"\n    {\n        uniform token info:id = "whitted:checker"\n        string inputs:colorA = "red"\n        float3 outputs:rgb\n    }\n}\n'
+        'def Plane "P" (prepend apiSchemas = ["MaterialBindingAPI"])\n{\n    rel material:binding = </M>\n}\n',
+        "/M/T.inputs:colorA = 'red': must be three finite numbers",
+    ),
+}
+
+
+@pytest.mark.parametrize("kind", list(WRONG_TYPES))
+def test_wrong_types_and_extreme_values_are_bad_input(kind, usda, capsys):
+    text, message = WRONG_TYPES[kind]
+    err = compile_errors(capsys, usda(text))
+    assert message in err, err
+
+
+def test_out_of_range_preview_surface_inputs_are_clamped(usda):
+    from compiler import compile_file
+
+    path = usda(
+        'def Sphere "S" (prepend apiSchemas = ["MaterialBindingAPI"])\n{\n    rel material:binding = </M>\n}\n'
+        'def Material "M"\n{\n    token outputs:surface.connect = </M/P.outputs:surface>\n    def Shader "P"\n    {\n'
+        '        uniform token info:id = "UsdPreviewSurface"\n        float inputs:metallic = 2\n        token outputs:surface\n    }\n}\n'
+        'def Sphere "T"\n{\n    color3f[] primvars:displayColor = [(-1, 0.5, 0.5)]\n}\n'
+    )
+    m = compile_file(path).materials
+    assert (m.kd >= 0).all() and (m.kr >= 0).all() and (m.diffuse_color >= 0).all()

@@ -21,7 +21,8 @@ class Diagnostic:
     def __str__(self) -> str:
         where = self.prim + (f".{self.attribute}" if self.attribute else "")
         if self.value is not None:
-            where = f"{where} = {self.value!r}" if where else repr(self.value)
+            value = self.value.item() if hasattr(self.value, "item") and callable(self.value.item) else self.value
+            where = f"{where} = {value!r}" if where else repr(value)
         return ": ".join(part for part in (self.layer, where, self.message) if part)
 
 
