@@ -23,7 +23,7 @@ TEXTURES = SCENES / "textures"
 def test_plane_uv_spans_its_extent():
     scene = build_render_scene(make_ir(planes=[((1, 0, 0), (2, 0, 0), (0, 0, 1), (0, 1, 0), 0)]))
     points = np.array([[-1, 0, -1], [3, 0, 1], [1, 0, 0], [2, 0, 0.5]], float)
-    uv, rate, _ = surface_uv(scene, Hits(np.ones(4), np.zeros(4, np.int64)), points)
+    uv, rate, _, _ = surface_uv(scene, Hits(np.ones(4), np.zeros(4, np.int64)), points)
     np.testing.assert_allclose(uv, [[0, 0], [1, 1], [0.5, 0.5], [0.75, 0.75]])
     assert rate[0] == pytest.approx((1 / 2 + 1 / 1) / 4)  # (u, v) change by 1/4 and 1/2 per unit
 
@@ -33,7 +33,8 @@ def test_sphere_uv_is_longitude_and_latitude():
     m[:3, 3] = (0, 5, 0)
     scene = build_render_scene(make_ir(ellipsoids=[(m @ np.diag([2.0, 2.0, 2.0, 1.0]), 0)]))
     points = np.array([[0, 7, 0], [0, 3, 0], [0, 5, 2], [2, 5, 0], [1e-9, 5, -2], [-2, 5, 0]], float)
-    uv, _, q = surface_uv(scene, Hits(np.ones(6), np.zeros(6, np.int64)), points)
+    uv, _, q, object_rate = surface_uv(scene, Hits(np.ones(6), np.zeros(6, np.int64)), points)
+    np.testing.assert_allclose(object_rate, 0.5)  # radius 2: object units are twice as small
     assert uv[0, 1] == pytest.approx(1) and uv[1, 1] == pytest.approx(0)  # poles on +Y and -Y
     np.testing.assert_allclose(uv[2], (0.5, 0.5))  # +Z: longitude 0, the equator
     np.testing.assert_allclose(uv[3], (0.75, 0.5))  # +X: a quarter turn
@@ -274,3 +275,25 @@ def test_float32_path_with_textures_and_csg(room):
     assert hits.t.dtype == np.float32
     image = render(solids.with_settings(width=48), precision="float32", progress=False).image
     assert image.dtype == np.float32 and np.all(np.isfinite(image))
+
+
+def test_solid_noise_is_averaged_over_its_own_footprint(usda):
+    """World-space noise on a large floor: far away, area filtering must smooth it as much as many samples."""
+    path = usda(
+        'def Material "M" (prepend apiSchemas = ["WhittedMaterialAPI"])\n{\n    color3f whitted:diffuseColor.connect = </M/N.outputs:rgb>\n'
+        '    def Shader "N"\n    {\n        uniform token info:id = "whitted:noise"\n        token inputs:space = "world"\n'
+        '        float inputs:frequency = 3\n        float3 outputs:rgb\n    }\n}\n'
+        'def Plane "Floor" (prepend apiSchemas = ["MaterialBindingAPI"])\n{\n    rel material:binding = </M>\n    uniform token axis = "Y"\n'
+        '    double width = 200\n    double length = 200\n}\n'
+        'def Camera "C"\n{\n    double3 xformOp:translate = (0, 1, 8)\n    float xformOp:rotateX = -4\n'
+        '    uniform token[] xformOpOrder = ["xformOp:translate", "xformOp:rotateX"]\n}\n'
+        'def RenderSettings "R" (prepend apiSchemas = ["WhittedRenderSettingsAPI"])\n{\n    uniform int2 resolution = (64, 48)\n'
+        '    int whitted:maxDepth = 1\n}\n'
+    )
+    scene = compile_file(path)
+    far = slice(22, 26)  # rows just below the horizon
+    reference = render(scene.with_settings(samples_per_pixel=64, texture_filter="nearest"), progress=False).image[far]
+    nearest = render(scene.with_settings(texture_filter="nearest"), progress=False).image[far]
+    area = render(scene.with_settings(texture_filter="area"), progress=False).image[far]
+    error = lambda image: float(np.mean((image - reference) ** 2))  # noqa: E731
+    assert error(area) < 0.6 * error(nearest), (error(area), error(nearest))

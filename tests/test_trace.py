@@ -116,7 +116,7 @@ def broken(doc_text, change):
         (lambda d: d["probes"][0]["samples"][0].update(depth=2), "root must be a primary ray of depth 1"),
         (lambda d: d["probes"][0]["samples"][0]["children"][0].update(depth=5), "depth 5 under a ray of depth 1"),
         (lambda d: d["probes"][0]["samples"][0].update(direction=[1, 1, 0]), "unit vector"),
-        (lambda d: d["probes"][0]["samples"][0]["hit"].update(t=-1), "t"),
+        (lambda d: d["probes"][0]["samples"][0]["hit"].update(t=-1), "-1 is less than or equal to the minimum of 0"),
         (lambda d: d["probes"][0]["samples"][0].pop("color"), "'color' is a required property"),
         (lambda d: d["probes"][0]["samples"][0]["children"][0].update(kind="refracted"), "at most one reflected"),
     ],
@@ -187,3 +187,49 @@ def test_validate_trace_cli_reports_bad_files(tmp_path, capsys):
     assert main(["validate-trace", str(path)]) == 2
     err = capsys.readouterr().err
     assert str(path) in err and "whitted-ray-tree" in err
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ('{"format": "whitted-ray-tree", "version": 1, "probes": [{"label": "x", "color": [1e400, 0, 0], "samples": []}]}', "too large for a number"),
+        ('{"format": "whitted-ray-tree", "version": 1, "probes": [{"label": "x", "color": [1' + "0" * 400 + ', 0, 0], "samples": []}]}', "too large for a whole number"),
+    ],
+)
+def test_validation_refuses_numbers_json_cannot_hold(text, message, tmp_path):
+    path = tmp_path / "x.json"
+    path.write_text(text)
+    with pytest.raises(trace_format.TraceFormatError, match=message):
+        trace_format.load(path)
+
+
+def test_validate_trace_of_a_folder_is_bad_input(tmp_path, capsys):
+    assert main(["validate-trace", str(tmp_path)]) == 2
+    assert "not a file" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (["--ray", "nan", "0", "0", "0", "0", "-1"], "must be a finite number"),
+        (["--pixel", "1", "1", "--observer", "inf", "0"], "must be a finite number"),
+        (["--grid", "1"], "at most 10000: use a larger N"),
+    ],
+)
+def test_trace_refuses_non_finite_and_oversized_requests(extra, message, tmp_path):
+    import subprocess
+    import sys
+
+    proc = subprocess.run(
+        [sys.executable, "-m", "whitted.cli", "trace", str(SCENES / "shadows.usda"), "-o", str(tmp_path), "--quiet", *extra],
+        capture_output=True, text=True,
+    )
+    assert proc.returncode == 2 and message in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_unwritable_output_is_reported_before_rendering(tmp_path, capsys):
+    blocker = tmp_path / "afile"
+    blocker.write_text("")
+    assert main(["render", str(SCENES / "shadows.usda"), "-o", str(blocker / "x.png"), "--quiet"]) == 2
+    err = capsys.readouterr()
+    assert "cannot write into" in err.err and "rendered" not in err.out

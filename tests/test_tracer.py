@@ -77,7 +77,11 @@ def glass_scene(**settings):
 def test_same_seed_same_bytes_and_any_workers(tmp_path):
     from tracer import write_image
 
-    scene = glass_scene(samples_per_pixel=4, seed=7)
+    # 160 x 120 at 4 spp is several tiles, so two workers really split the image.
+    scene = glass_scene(samples_per_pixel=4, seed=7).with_settings(width=160, height=120)
+    from tracer.renderer import tile_rows
+
+    assert len(tile_rows(160, 120, 4)) >= 4
     paths = []
     for i, workers in enumerate((1, 1, 2)):
         result = render(scene, progress=False, workers=workers)

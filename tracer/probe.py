@@ -56,6 +56,8 @@ def probe_pixels(ir: SceneIR, pixels, precision: str = "float64", scene: RenderS
 def probe_ray(ir: SceneIR, origin, direction, precision: str = "float64", scene: RenderScene | None = None) -> Probe:
     """Probe one ray from ``origin`` along ``direction`` (world space; normalized here)."""
     scene = scene or build_render_scene(ir, precision)
+    if not np.all(np.isfinite(np.asarray(origin, dtype=np.float64))):
+        raise ValueError(f"the ray origin must be finite, got {tuple(origin)}")
     d = np.asarray(direction, dtype=np.float64)
     length = np.linalg.norm(d)
     if not np.isfinite(length) or length == 0:

@@ -41,15 +41,17 @@ def textured_coefficients(scene: RenderScene, material: np.ndarray, hits: Hits, 
     if not np.any(involved):
         return od, ks, kr
     rows = np.flatnonzero(involved)
-    uv, uv_per_world, object_point = surface_uv(scene, hits.subset(rows), points[rows])
+    uv, uv_per_world, object_point, object_per_world = surface_uv(scene, hits.subset(rows), points[rows])
     cosine = np.maximum(np.abs(np.einsum("nk,nk->n", directions[rows], normals[rows])), MIN_COSINE)
-    footprint_uv = widths[rows] / cosine * uv_per_world
+    footprint_world = widths[rows] / cosine
+    footprint = {"uv": footprint_world * uv_per_world, "object": footprint_world * object_per_world, "world": footprint_world}
     for material_row, slot, texture, channel in zip(bindings.material, bindings.slot, bindings.texture, bindings.channel):
         mine = material[rows] == material_row
         if not np.any(mine):
             continue
         value = scene.textures.evaluate(
-            int(texture), uv[mine], footprint_uv[mine], object_point[mine], points[rows][mine], scene.settings.texture_filter
+            int(texture), uv[mine], {k: v[mine] for k, v in footprint.items()}, object_point[mine], points[rows][mine],
+            scene.settings.texture_filter,
         )
         target = rows[mine]
         name = TEXTURE_CHANNELS[channel]

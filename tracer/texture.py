@@ -30,6 +30,8 @@ from whitted.ir import TEXTURE_FILTERS, TEXTURE_KINDS, TEXTURE_SPACES, WRAP_MODE
 NEAREST, BILINEAR, AREA = (TEXTURE_FILTERS.index(f) for f in TEXTURE_FILTERS)
 REPEAT, MIRROR, CLAMP, BLACK = (WRAP_MODES.index(w) for w in WRAP_MODES)
 SUPERSAMPLE = (np.stack(np.meshgrid(np.arange(4), np.arange(4)), axis=-1).reshape(-1, 2) + 0.5) / 4 - 0.5
+# For solid textures: 16 stratified points in the cube of the footprint's side (2 x 2 x 4 cells).
+SUPERSAMPLE_3D = (np.stack(np.meshgrid(np.arange(2), np.arange(2), np.arange(4), indexing="ij"), axis=-1).reshape(-1, 3) + 0.5) / np.array([2, 2, 4]) - 0.5
 
 
 # --------------------------------------------------------------------------- procedural patterns
@@ -259,11 +261,15 @@ class TextureArrays:
         st_scale = np.sqrt(np.abs(np.linalg.det(textures.st_transform[:, :, :2])))
         return cls(textures, images, st_scale)
 
-    def evaluate(self, i: int, uv: np.ndarray, footprint_uv: np.ndarray, object_point: np.ndarray, world_point: np.ndarray, filter_override: str = "") -> np.ndarray:
-        """RGBA ``(N, 4)`` of texture ``i`` at surface coordinates ``uv`` with footprints in uv units."""
+    def evaluate(self, i: int, uv: np.ndarray, footprints: dict, object_point: np.ndarray, world_point: np.ndarray, filter_override: str = "") -> np.ndarray:
+        """RGBA ``(N, 4)`` of texture ``i`` at surface coordinates ``uv``.
+
+        ``footprints`` holds each hit's footprint side in ``"uv"``, ``"object"``
+        and ``"world"`` units; a texture uses the one of its own space.
+        """
         t = self.ir
         st = uv @ t.st_transform[i][:, :2].T + t.st_transform[i][:, 2]
-        footprint = footprint_uv * self.st_scale[i]
+        footprint = footprints["uv"] * self.st_scale[i]
         chosen = TEXTURE_FILTERS.index(filter_override) if filter_override else int(t.filter[i])
         kind = TEXTURE_KINDS[t.kind[i]]
         if kind == "image":
@@ -276,19 +282,24 @@ class TextureArrays:
                 value = image.area(st, footprint)
         else:
             value = np.ones((st.shape[0], 4))
-            value[:, :3] = self._procedural(i, kind, st, footprint, object_point, world_point, chosen == AREA)
+            value[:, :3] = self._procedural(i, kind, st, footprint, footprints, object_point, world_point, chosen == AREA)
         return value * t.scale[i] + t.bias[i]
 
-    def _procedural(self, i, kind, st, footprint, object_point, world_point, area: bool) -> np.ndarray:
+    def _procedural(self, i, kind, st, footprint, footprints, object_point, world_point, area: bool) -> np.ndarray:
         params = self.ir.params[i]
         if kind == "noise":
             space = TEXTURE_SPACES[self.ir.space[i]]
-            points = {"st": np.concatenate([st, np.zeros((st.shape[0], 1))], axis=1), "object": object_point, "world": world_point}[space]
+            if space == "st":
+                points, offsets, size = np.concatenate([st, np.zeros((st.shape[0], 1))], axis=1), None, footprint
+            else:
+                points = object_point if space == "object" else world_point
+                size = footprints[space]  # the footprint in the noise's own space
             if not area:
                 return noise(points, params)
-            # A solid texture's footprint is in scene units for object/world space.
-            offsets = np.concatenate([SUPERSAMPLE, np.zeros((len(SUPERSAMPLE), 1))], axis=1)
-            samples = points[:, None, :] + offsets[None] * footprint[:, None, None]
+            offsets = (
+                np.concatenate([SUPERSAMPLE, np.zeros((len(SUPERSAMPLE), 1))], axis=1) if space == "st" else SUPERSAMPLE_3D
+            )
+            samples = points[:, None, :] + offsets[None] * size[:, None, None]
             return noise(samples.reshape(-1, 3), params).reshape(len(points), -1, 3).mean(axis=1)
         pattern = PROCEDURALS[kind]
         if not area:

@@ -74,6 +74,7 @@ def cmd_render(args: argparse.Namespace) -> int:
     output = Path(args.output or Path("out") / (Path(args.scene).stem + ".png"))
     if output.suffix.lower() not in (".png", ".exr"):
         raise BadInput(f"{output}: the output must end in .png or .exr")
+    _writable_folder(output.parent)
     from tracer import render, write_image
 
     result = render(scene, precision=args.precision, workers=args.workers, progress=not args.quiet)
@@ -105,6 +106,7 @@ def _apply_overrides(scene: SceneIR, args: argparse.Namespace) -> SceneIR:
 
 
 TRACE_FORMATS = ("json", "svg", "ply")
+MAX_GRID_PROBES = 10000  # a snapshot stays readable (and under the format's limits)
 
 
 def _trace_formats(text: str) -> list[str]:
@@ -148,10 +150,13 @@ def cmd_trace(args: argparse.Namespace) -> int:
         if not (0 <= x < s.width and 0 <= y < s.height):
             raise BadInput(f"--pixel {x} {y} is outside the {s.width}x{s.height} image (0 0 is the top-left pixel)")
     if args.grid:
+        count = -(-s.width // args.grid) * -(-s.height // args.grid)
+        if count > MAX_GRID_PROBES:
+            raise BadInput(f"--grid {args.grid} probes {count} pixels; at most {MAX_GRID_PROBES}: use a larger N")
         pixels += [(x, y) for y in range(0, s.height, args.grid) for x in range(0, s.width, args.grid)]
     if not pixels and not args.ray:
         raise BadInput("say what to probe: --pixel X Y, --grid N or --ray OX OY OZ DX DY DZ")
-    directory = Path(args.output)
+    directory = _writable_folder(Path(args.output))
     name = Path(args.scene).stem
     render_scene = build_render_scene(scene, args.precision)
     written: list[Path] = []
@@ -186,6 +191,17 @@ def cmd_trace(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _writable_folder(folder: Path) -> Path:
+    """Make ``folder`` (and parents) or say why not, before any long work starts."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise BadInput(f"cannot write into {folder}: {exc.strerror or exc}") from None
+    if not os.access(folder, os.W_OK):
+        raise BadInput(f"cannot write into {folder}: permission denied")
+    return folder
+
+
 def _write_text(path: Path, text: str) -> Path:
     from whitted.files import atomic_path
 
@@ -208,7 +224,7 @@ def cmd_scan(args: argparse.Namespace) -> int:
 
     s = scene.settings
     stride = args.stride or default_stride(s.height)
-    directory = Path(args.output)
+    directory = _writable_folder(Path(args.output))
     name = Path(args.scene).stem
     result = render(scene, precision=args.precision, progress=not args.quiet)
     _warn(result.warnings)
@@ -256,6 +272,16 @@ def _positive_int(text: str) -> int:
         raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
+def _finite_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if value != value or value in (float("inf"), float("-inf")):
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
     return value
 
 
@@ -319,13 +345,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("scene", help="USD scene or compiled IR (.npz)")
     p.add_argument("--pixel", type=int, nargs=2, action="append", metavar=("X", "Y"), help="probe pixel X Y (repeatable)")
-    p.add_argument("--ray", type=float, nargs=6, metavar=("OX", "OY", "OZ", "DX", "DY", "DZ"), help="probe one ray (world space)")
+    p.add_argument("--ray", type=_finite_float, nargs=6, metavar=("OX", "OY", "OZ", "DX", "DY", "DZ"), help="probe one ray (world space)")
     p.add_argument("--grid", type=_positive_int, metavar="N", help="probe every N-th pixel in both directions (one JSON snapshot)")
     p.add_argument("-o", "--output", default="out", help="folder for the files (default: out)")
     p.add_argument("--format", default="json,svg,ply", help="which files: any of json,svg,ply (default: all three)")
     p.add_argument("--animate", action="store_true", help="SVG: draw the rays one generation at a time (SMIL)")
     p.add_argument("--with-scene", action="store_true", help="also write SCENE.scene.ply: objects, frustum and view plane")
-    p.add_argument("--observer", type=float, nargs=2, default=(60.0, 25.0), metavar=("AZIMUTH", "ELEVATION"),
+    p.add_argument("--observer", type=_finite_float, nargs=2, default=(60.0, 25.0), metavar=("AZIMUTH", "ELEVATION"),
                    help="SVG viewpoint in degrees around the camera (default 60 25; 0 0 is behind the camera)")
     p.add_argument("--image", help="rendered image to show in the SVG (default: render it now)")
     scene_options(p)
@@ -361,6 +387,10 @@ def main(argv: list[str] | None = None) -> int:
     except CompileError as exc:
         for diagnostic in exc.diagnostics:
             print(f"error: {diagnostic}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as exc:
+        # A file we were asked to read or write: the user's path, not whitted's bug.
+        print(f"error: {exc.filename or ''}: {exc.strerror or exc}".replace("error: : ", "error: "), file=sys.stderr)
         return EXIT_BAD_INPUT
     except Exception as exc:  # noqa: BLE001 - the boundary between whitted and its user
         if args.debug or os.environ.get("WHITTED_DEBUG"):

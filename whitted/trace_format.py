@@ -73,6 +73,19 @@ def _reject_constant(name: str):
     raise ValueError(f"{name} is not a number in JSON")
 
 
+def _finite_float(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value):
+        raise ValueError(f"{text[:40]} is too large for a number")
+    return value
+
+
+def _bounded_int(text: str) -> int:
+    if len(text.lstrip("-")) > 18:
+        raise ValueError(f"{text[:40]}... is too large for a whole number here")
+    return int(text)
+
+
 def _nesting(text: str) -> int:
     depth = deepest = 0
     in_string = escaped = False
@@ -99,13 +112,15 @@ def load(path: str | Path) -> dict:
     path = Path(path)
     source = str(path)
     try:
+        if not path.is_file():
+            raise TraceFormatError(source, ["not a file"])
         size = path.stat().st_size
+        if size > MAX_BYTES:
+            raise TraceFormatError(source, [f"file is {size} bytes; the limit is {MAX_BYTES}"])
+        with open(path, "rb") as stream:
+            raw = stream.read(MAX_BYTES + 1)
     except OSError as exc:
-        raise TraceFormatError(source, [f"cannot read: {exc.strerror}"]) from None
-    if size > MAX_BYTES:
-        raise TraceFormatError(source, [f"file is {size} bytes; the limit is {MAX_BYTES}"])
-    with open(path, "rb") as stream:
-        raw = stream.read(MAX_BYTES + 1)
+        raise TraceFormatError(source, [f"cannot read: {exc.strerror or exc}"]) from None
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
@@ -118,7 +133,7 @@ def loads(text: str, source: str = "<string>") -> dict:
     if _nesting(text) > MAX_NESTING:
         raise TraceFormatError(source, [f"nested deeper than {MAX_NESTING} levels"])
     try:
-        data = json.loads(text, parse_constant=_reject_constant)
+        data = json.loads(text, parse_constant=_reject_constant, parse_float=_finite_float, parse_int=_bounded_int)
     except ValueError as exc:
         raise TraceFormatError(source, [f"not JSON: {exc}"]) from None
     problems = validate(data)
@@ -134,13 +149,26 @@ def validate(data) -> list[str]:
     validator = jsonschema.Draft202012Validator(schema())
     problems = []
     for error in sorted(validator.iter_errors(data), key=lambda e: list(map(str, e.absolute_path))):
-        problems.append(f"{_json_path(error.absolute_path)}: {error.message}")
+        error = _most_relevant(error)
+        message = error.message if len(error.message) <= 300 else error.message[:300] + " ..."
+        problems.append(f"{_json_path(error.absolute_path)}: {message}")
+        if len(problems) >= 1000:
+            problems.append("... (stopped after 1000 problems)")
+            break
     if problems:
         return problems
     for p, probe in enumerate(data["probes"]):
         for s, ray in enumerate(probe["samples"]):
             _check_ray(ray, f"$.probes[{p}].samples[{s}]", None, problems)
     return problems
+
+
+def _most_relevant(error):
+    """For a failed choice (``null`` or a hit, say), the error inside the branch that nearly matched."""
+    while error.context:
+        # The branch that got furthest into the instance is the one the author meant.
+        error = max(error.context, key=lambda e: (len(e.absolute_path), e.validator != "type"))
+    return error
 
 
 def _json_path(parts) -> str:
