@@ -33,7 +33,7 @@ from .diagnostics import Collector
 from .stage import TIME
 from .values import read
 
-MAX_TEXTURE_SIDE = 8192
+MAX_TEXTURE_SIDE = 4096  # a summed-area table of float64 RGBA is then at most 0.5 GiB
 PROCEDURAL_IDS = {f"whitted:{kind}": kind for kind in TEXTURE_KINDS if kind != "image"}
 OIIO_WRAPS = {"black": "black", "clamp": "clamp", "periodic": "repeat", "mirror": "mirror"}
 
