@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pxr import Usd, UsdGeom
 
-from whitted.ir import Csg, Ellipsoids, Planes, Spheres
+from whitted.ir import make_table
 
 from .diagnostics import Collector
 from .materials import MaterialTable
@@ -50,45 +50,18 @@ class PrimitiveTables:
         """IR tables; a kind without rows is ``None`` (absent from the IR)."""
         out: dict[str, object] = {"spheres": None, "ellipsoids": None, "planes": None, "csg": None}
         if self.spheres:
-            center, radius, material, prim = zip(*self.spheres)
-            out["spheres"] = Spheres(
-                np.array(center, dtype=np.float64),
-                np.array(radius, dtype=np.float64),
-                np.array(material, dtype=np.int32),
-                np.array(prim, dtype=np.int32),
-            )
+            out["spheres"] = make_table("spheres", **dict(zip(("center", "radius", "material", "prim"), zip(*self.spheres))))
         if self.ellipsoids:
-            to_world, to_object, material, prim = zip(*self.ellipsoids)
-            out["ellipsoids"] = Ellipsoids(
-                np.array(to_world, dtype=np.float64),
-                np.array(to_object, dtype=np.float64),
-                np.array(material, dtype=np.int32),
-                np.array(prim, dtype=np.int32),
-            )
+            names = ("object_to_world", "world_to_object", "material", "prim")
+            out["ellipsoids"] = make_table("ellipsoids", **dict(zip(names, zip(*self.ellipsoids))))
         if self.planes:
-            center, half_u, half_v, normal, material, prim = zip(*self.planes)
-            out["planes"] = Planes(
-                *(np.array(column, dtype=np.float64) for column in (center, half_u, half_v, normal)),
-                np.array(material, dtype=np.int32),
-                np.array(prim, dtype=np.int32),
-            )
+            names = ("center", "half_u", "half_v", "normal", "material", "prim")
+            out["planes"] = make_table("planes", **dict(zip(names, zip(*self.planes))))
         if self.csg_solids:
-            op, left, right, leaf = zip(*self.csg_nodes)
-            to_world, to_object, material, prim = zip(*self.csg_leaves)
-            first, root, solid_prim = zip(*self.csg_solids)
-            out["csg"] = Csg(
-                node_op=np.array(op, dtype=np.int8),
-                node_left=np.array(left, dtype=np.int32),
-                node_right=np.array(right, dtype=np.int32),
-                node_leaf=np.array(leaf, dtype=np.int32),
-                leaf_object_to_world=np.array(to_world, dtype=np.float64),
-                leaf_world_to_object=np.array(to_object, dtype=np.float64),
-                leaf_material=np.array(material, dtype=np.int32),
-                leaf_prim=np.array(prim, dtype=np.int32),
-                first_node=np.array(first, dtype=np.int32),
-                root=np.array(root, dtype=np.int32),
-                prim=np.array(solid_prim, dtype=np.int32),
-            )
+            columns = dict(zip(("node_op", "node_left", "node_right", "node_leaf"), zip(*self.csg_nodes)))
+            columns.update(zip(("leaf_object_to_world", "leaf_world_to_object", "leaf_material", "leaf_prim"), zip(*self.csg_leaves)))
+            columns.update(zip(("first_node", "root", "prim"), zip(*self.csg_solids)))
+            out["csg"] = make_table("csg", **columns)
         return out
 
 

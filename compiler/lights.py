@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from pxr import Usd, UsdLux
 
-from whitted.ir import LIGHT_DISTANT, LIGHT_POINT, Lights
+from whitted.ir import LIGHT_DISTANT, LIGHT_POINT, Lights, make_table
 
 from .diagnostics import Collector
 from .geometry import PrimitiveTables
@@ -76,12 +76,4 @@ def add_light(prim: Usd.Prim, rows: list[tuple], tables: PrimitiveTables, collec
 def build_lights(rows: list[tuple]) -> Lights | None:
     if not rows:
         return None
-    kind, position, direction, color, radius, prim = zip(*rows)
-    return Lights(
-        kind=np.array(kind, dtype=np.int8),
-        position=np.array(position, dtype=np.float64),
-        direction=np.array(direction, dtype=np.float64),
-        color=np.array(color, dtype=np.float64),
-        radius=np.array(radius, dtype=np.float64),
-        prim=np.array(prim, dtype=np.int32),
-    )
+    return make_table("lights", **dict(zip(("kind", "position", "direction", "color", "radius", "prim"), zip(*rows))))

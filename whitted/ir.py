@@ -588,6 +588,13 @@ def validate(scene: SceneIR) -> SceneIR:
     return scene
 
 
+def make_table(name: str, **columns):
+    """The IR table ``name`` (``"spheres"``, ``"lights"``, ...) with each column cast to its dtype."""
+    specs = _FIELD_SPECS[name]
+    arrays = {key: np.asarray(value, dtype=specs[key][1]) if key in specs else value for key, value in columns.items()}
+    return _TABLES[name](**arrays)
+
+
 def make_scene(**fields) -> SceneIR:
     """Build and validate a :class:`SceneIR` (raises :class:`IRError`)."""
     return validate(SceneIR(**fields))
