@@ -276,3 +276,17 @@ def test_drawings_show_csg_operands(solids, tmp_path):
     assert svg.count('stroke-dasharray="4 3"') == len(solids.csg.leaf_material)  # one dashed outline per operand
     ply = PlyData.read(str(write_scene_ply(tmp_path / "s.ply", solids)))
     assert len(ply["face"]) == len(solids.csg.leaf_material) * 12 * 24 * 2
+
+
+def test_tangent_rays_and_grazing_boundaries_stay_finite(solids):
+    scene = build_render_scene(solids)
+    # Tangent to the cup's body (radius 2 at x = 10): touches at one point, which is no span.
+    o, d = one((12, 0, -10), (0, 0, 1))
+    hits = nearest_hits(scene, o, d)
+    assert hits.primitive[0] == -1 or np.isfinite(hits.t[0])
+    # Through the lens's rim, where the two spheres meet: a hit with a finite, unit normal.
+    rim = np.sqrt(2**2 - 1.5**2)
+    o, d = one((rim - 1e-9, 0, -10), (0, 0, 1))
+    hits = nearest_hits(scene, o, d)
+    point, normal = surface_geometry(scene, o, d, hits)
+    assert np.all(np.isfinite(point)) and np.linalg.norm(normal[0]) == pytest.approx(1)

@@ -400,6 +400,9 @@ class SceneIR:
             n_point = int(np.sum(self.lights.kind == LIGHT_POINT))
             n_dist = int(np.sum(self.lights.kind == LIGHT_DISTANT))
             lines.append(f"lights: {n_point} point, {n_dist} distant")
+        if self.textures is not None:
+            kinds = sorted({TEXTURE_KINDS[k] for k in self.textures.kind.tolist()})
+            lines.append(f"textures: {len(self.textures.kind)} ({', '.join(kinds)})")
         lines.append(f"camera: {self.camera.projection} {self.camera.prim or '<default camera>'}")
         lines.append(
             f"settings: {s.width}x{s.height}, depth {s.max_depth}, {s.samples_per_pixel} spp, "
