@@ -158,5 +158,6 @@ def test_scene_ply_tessellates_objects_and_draws_the_frustum(drawing, tmp_path):
     n_spheres, n_planes = len(scene.spheres.radius), len(scene.planes.center)
     assert len(ply["face"]) == n_spheres * 12 * 24 * 2 + n_planes * 2
     assert len(ply["edge"]) == 8  # view-plane outline and four frustum edges
+    assert ply["edge"].data.dtype.names == ("vertex1", "vertex2")  # plain edges: every PLY reader takes them
     vertices = np.stack([ply["vertex"][k] for k in "xyz"], axis=1)
     assert np.abs(vertices - scene.camera.eye).sum(axis=1).min() < 1e-5

@@ -9,7 +9,8 @@ away.
 
 Scene file: spheres and ellipsoids tessellated (UV spheres), bounded planes
 as two triangles, CSG solids as their operands, all coloured by their
-material, plus the camera frustum and the view-plane outline as edges.
+material (vertex colours), plus the camera frustum and the view-plane outline
+as plain edges (``vertex1``, ``vertex2`` only, which every reader accepts).
 """
 
 from __future__ import annotations
@@ -135,12 +136,14 @@ def scene_elements(ir: SceneIR) -> list[PlyElement]:
     vertices.append((*cam.eye, 40, 40, 40))
     vertices.extend((*c, 40, 40, 40) for c in corners)
     for i in range(4):
-        edges.append((base + 1 + i, base + 1 + (i + 1) % 4, 40, 40, 40))  # the view-plane outline
+        edges.append((base + 1 + i, base + 1 + (i + 1) % 4))  # the view-plane outline
         if cam.projection == "perspective":
-            edges.append((base, base + 1 + i, 90, 90, 90))  # the frustum
+            edges.append((base, base + 1 + i))  # the frustum
     vertex = np.array(vertices, dtype=[("x", "f4"), ("y", "f4"), ("z", "f4"), ("red", "u1"), ("green", "u1"), ("blue", "u1")])
     face = np.array(faces, dtype=[("vertex_indices", "i4", (3,))])
-    edge = np.array(edges, dtype=[("vertex1", "i4"), ("vertex2", "i4"), ("red", "u1"), ("green", "u1"), ("blue", "u1")])
+    # Edges carry only their two vertices (coloured by them): readers such as trimesh take
+    # every edge property as an index and reject extra ones.
+    edge = np.array(edges, dtype=[("vertex1", "i4"), ("vertex2", "i4")])
     return [PlyElement.describe(vertex, "vertex"), PlyElement.describe(face, "face"), PlyElement.describe(edge, "edge")]
 
 
