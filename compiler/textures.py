@@ -37,7 +37,7 @@ MAX_TEXTURE_SIDE = 4096  # a summed-area table of float64 RGBA is then at most 0
 PROCEDURAL_IDS = {f"whitted:{kind}": kind for kind in TEXTURE_KINDS if kind != "image"}
 OIIO_WRAPS = {"black": "black", "clamp": "clamp", "periodic": "repeat", "mirror": "mirror"}
 
-# Inputs of the procedural shaders: (name, USD type, default, params slice start).
+# Inputs of the procedural shaders: (name, default, first index in params); the default's shape gives the type.
 PROCEDURAL_INPUTS = {
     "checker": [("colorA", (0.9, 0.9, 0.9), 0), ("colorB", (0.1, 0.1, 0.1), 3)],
     "stripes": [("colorA", (0.9, 0.9, 0.9), 0), ("colorB", (0.1, 0.1, 0.1), 3), ("width", 0.5, 6)],

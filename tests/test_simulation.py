@@ -1,6 +1,5 @@
 """The process simulation drawn: SVG checked on rasterized pixels, PLY read back."""
 
-import json
 import shutil
 import subprocess
 import xml.etree.ElementTree as ET

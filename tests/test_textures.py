@@ -12,7 +12,7 @@ from tracer.uv import surface_uv
 from whitted import ir
 from whitted.cli import main
 
-from conftest import ROOT, SCENES, make_ir
+from conftest import SCENES, make_ir
 
 TEXTURES = SCENES / "textures"
 

@@ -30,7 +30,7 @@ class Probe:
 
 
 def _probe(scene: RenderScene, label: str, pixel, origins: np.ndarray, directions: np.ndarray) -> Probe:
-    recorder = RayTreeRecorder(len(origins), scene.dtype)
+    recorder = RayTreeRecorder()
     trace(scene, origins, directions, recorder=recorder)
     tree = recorder.build(scene.background)
     return Probe(label, pixel, tree, tree.color[tree.roots()].mean(axis=0))

@@ -87,9 +87,7 @@ class RayTree:
 class RayTreeRecorder:
     """Receives each generation from the wavefront and assembles a :class:`RayTree`."""
 
-    def __init__(self, n_roots: int, dtype):
-        self.n_roots = n_roots
-        self.dtype = dtype
+    def __init__(self):
         self._next = 0
         self._rays: list[dict] = []
         self._hits: list[dict] = []

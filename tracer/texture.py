@@ -87,7 +87,6 @@ def perlin(points: np.ndarray, seed: int = 0) -> np.ndarray:
     f = points - cell
     cell &= 255
     u, v, w = (_fade(f[:, k]) for k in range(3))
-    total = np.zeros(points.shape[0])
     corners = {}
     for dx in (0, 1):
         for dy in (0, 1):
@@ -99,8 +98,7 @@ def perlin(points: np.ndarray, seed: int = 0) -> np.ndarray:
     x10 = lerp(corners[0, 1, 0], corners[1, 1, 0], u)
     x01 = lerp(corners[0, 0, 1], corners[1, 0, 1], u)
     x11 = lerp(corners[0, 1, 1], corners[1, 1, 1], u)
-    total = lerp(lerp(x00, x10, v), lerp(x01, x11, v), w)
-    return total
+    return lerp(lerp(x00, x10, v), lerp(x01, x11, v), w)
 
 
 def noise(points: np.ndarray, params: np.ndarray) -> np.ndarray:

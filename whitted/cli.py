@@ -256,13 +256,9 @@ def cmd_validate_trace(args: argparse.Namespace) -> int:
             print(f"error: {exc}", file=sys.stderr)
             bad += 1
             continue
-        rays = sum(_count_rays(ray) for probe in data["probes"] for ray in probe["samples"])
+        rays = sum(1 for probe in data["probes"] for _ in trace_format.iter_rays(probe))
         print(f"{name}: valid ray-tree snapshot, version {data['version']} ({len(data['probes'])} probes, {rays} rays)")
     return EXIT_BAD_INPUT if bad else EXIT_OK
-
-
-def _count_rays(ray: dict) -> int:
-    return 1 + sum(_count_rays(child) for child in ray["children"])
 
 
 def _positive_int(text: str) -> int:

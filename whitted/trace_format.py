@@ -35,6 +35,15 @@ class TraceFormatError(ValueError):
         super().__init__(f"{source}: not a valid ray-tree snapshot:\n{shown}{more}")
 
 
+def iter_rays(probe: dict):
+    """Every ray of a snapshot probe, all samples, depth-first (parents before children)."""
+    stack = list(reversed(probe["samples"]))
+    while stack:
+        ray = stack.pop()
+        yield ray
+        stack.extend(reversed(ray["children"]))
+
+
 def canonical(value):
     """``value`` with floats rounded to :data:`DECIMALS` and ``-0.0`` made ``0.0``."""
     if isinstance(value, float):

@@ -22,6 +22,7 @@ from plyfile import PlyData, PlyElement
 
 from whitted.colours import srgb_encode
 from whitted.files import atomic_path
+from whitted.trace_format import iter_rays
 from whitted.ir import SceneIR
 
 KIND_CODES = {"primary": 0, "reflected": 1, "refracted": 2, "shadow": 3}
@@ -41,8 +42,8 @@ def _write(path: str | Path, elements: list[PlyElement]) -> Path:
 def tree_elements(snapshot: dict, probe_index: int = 0) -> list[PlyElement]:
     probe = snapshot["probes"][probe_index]
     lights = {light["prim"]: light for light in snapshot.get("scene", {}).get("lights", [])}
-    points = [np.asarray(r["origin"], float) for r in _all_rays(probe)]
-    points += [np.asarray(r["hit"]["point"], float) for r in _all_rays(probe) if r["hit"]]
+    points = [np.asarray(r["origin"], float) for r in iter_rays(probe)]
+    points += [np.asarray(r["hit"]["point"], float) for r in iter_rays(probe) if r["hit"]]
     reach = float(np.max(np.ptp(np.array(points), axis=0))) + 1.0 if points else 1.0
     vertices, edges = [], []
 
@@ -52,7 +53,7 @@ def tree_elements(snapshot: dict, probe_index: int = 0) -> list[PlyElement]:
         vertices.append((*b, *display))
         edges.append((len(vertices) - 2, len(vertices) - 1, kind, depth, *color))
 
-    for ray in _all_rays(probe):
+    for ray in iter_rays(probe):
         origin = np.asarray(ray["origin"], float)
         direction = np.asarray(ray["direction"], float)
         end = np.asarray(ray["hit"]["point"], float) if ray["hit"] else origin + reach * direction
@@ -76,14 +77,6 @@ def tree_elements(snapshot: dict, probe_index: int = 0) -> list[PlyElement]:
         dtype=[("vertex1", "i4"), ("vertex2", "i4"), ("kind", "u1"), ("depth", "u1"), ("red", "u1"), ("green", "u1"), ("blue", "u1")],
     )
     return [PlyElement.describe(vertex, "vertex"), PlyElement.describe(edge, "edge")]
-
-
-def _all_rays(probe: dict):
-    stack = list(reversed(probe["samples"]))
-    while stack:
-        ray = stack.pop()
-        yield ray
-        stack.extend(reversed(ray["children"]))
 
 
 def write_tree_ply(path: str | Path, snapshot: dict, probe_index: int = 0) -> Path:

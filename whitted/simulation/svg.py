@@ -18,6 +18,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 
 from whitted.colours import srgb_hex
+from whitted.trace_format import iter_rays
 from whitted.ir import SceneIR
 
 from .observer import DEFAULT_AZIMUTH, DEFAULT_ELEVATION, choose_observer
@@ -73,15 +74,6 @@ def _window_corners(camera: dict) -> np.ndarray:
     return np.array([o, o + u, o + u + v, o + v])
 
 
-def _rays(probe: dict):
-    """Every ray of every sample: ``(ray, generation)`` in depth-first order."""
-    stack = [(ray, 1) for ray in reversed(probe["samples"])]
-    while stack:
-        ray, generation = stack.pop()
-        yield ray
-        stack.extend((child, generation + 1) for child in reversed(ray["children"]))
-
-
 def _objects(ir: SceneIR | None):
     """Drawable objects: ``(kind, data, linear colour, prim path)``."""
     if ir is None:
@@ -126,7 +118,7 @@ def _frame_points(snapshot: dict, probe: dict, objects) -> np.ndarray:
     scene = snapshot["scene"]
     camera = scene["camera"]
     points = [np.asarray(camera["eye"], dtype=float), *_window_corners(camera)]
-    for ray in _rays(probe):
+    for ray in iter_rays(probe):
         points.append(np.asarray(ray["origin"], dtype=float))
         if ray["hit"] is not None:
             points.append(np.asarray(ray["hit"]["point"], dtype=float))
@@ -222,9 +214,8 @@ def _draw_view(svg: Svg, snapshot: dict, probe: dict, ir: SceneIR | None, azimut
 
     # Rays, one group per generation (the unit of the animation).
     rays_group = svg.add(panel, "g", id="rays", stroke_width="2.2", stroke_linecap="round")
-    stack = [(ray, 1) for ray in reversed(probe["samples"])]
-    while stack:
-        ray, generation = stack.pop()
+    for ray in iter_rays(probe):
+        generation = ray["depth"]  # one generation of the wavefront per depth
         origin = np.asarray(ray["origin"], dtype=float)
         direction = np.asarray(ray["direction"], dtype=float)
         end = np.asarray(ray["hit"]["point"], dtype=float) if ray["hit"] else origin + reach * direction
@@ -237,7 +228,6 @@ def _draw_view(svg: Svg, snapshot: dict, probe: dict, ir: SceneIR | None, azimut
             svg.add(rays_group, "circle", cx=_f(b[0]), cy=_f(b[1]), r="3", fill=RAY_COLORS[ray["kind"]], stroke="none")
             for shadow in ray["hit"]["shadows"]:
                 _draw_shadow(svg, rays_group, observer, ray, shadow, light_points, reach, generation, animate)
-        stack.extend((child, generation + 1) for child in reversed(ray["children"]))
     # Lights on top of the shadow rays that end at them.
     lights_group = svg.add(panel, "g", id="lights")
     for prim, position in light_points.items():
