@@ -1,5 +1,6 @@
 # whitted: `make demo` and `make test` each set up .venv on a fresh clone.
-PYTHON ?= python3
+# Python 3.11 when the machine has it (the tested version), else the default python3.
+PYTHON ?= $(shell command -v python3.11 >/dev/null 2>&1 && echo python3.11 || echo python3)
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
@@ -15,10 +16,11 @@ tools:
 	    echo "installing rsvg-convert (librsvg2-bin) for the SVG tests"; \
 	    apt-get update -qq >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq librsvg2-bin >/dev/null; \
 	  else \
-	    echo "the SVG tests need rsvg-convert: sudo apt-get install librsvg2-bin" >&2; exit 1; \
+	    echo "note: the SVG tests need rsvg-convert and will be skipped: sudo apt-get install librsvg2-bin" >&2; \
 	  fi; }
 
 $(STAMP): pyproject.toml
+	@echo "setting up $(VENV) with $(PYTHON) ($$($(PYTHON) --version 2>&1))"
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade "pip>=24"
 	$(BIN)/python -m pip install --quiet -e ".[test]"

@@ -80,7 +80,7 @@ def source_fingerprint() -> str:
     """Hash of the source of the project modules this process has loaded (to notice code changing)."""
     digest = hashlib.sha256()
     for name in sorted(sys.modules):
-        if name.split(".")[0] not in ("tracer", "whitted"):
+        if name.split(".")[0] != "whitted":
             continue
         path = getattr(sys.modules[name], "__file__", None)
         if not path or not os.path.isfile(path):
@@ -97,8 +97,8 @@ def run_one(config: dict) -> dict:
 
     import numpy as np
 
-    from tracer import render
-    from whitted import ir as irmod
+    from whitted.tracer import render
+    from whitted.core import ir as irmod
 
     source = source_fingerprint()
     ir = irmod.load(config["ir"]).with_settings(
@@ -266,8 +266,8 @@ def spawn(launcher: Launcher, config: dict, ir_path: str, image_out: str | None)
 
 def execute(repeats: int, workdir: str, launcher: Launcher) -> dict:
     """Compile once, run every configuration, return everything measured."""
-    from compiler import compile_file
-    from whitted import ir as irmod
+    from whitted.compiler import compile_file
+    from whitted.core import ir as irmod
 
     _log(f"compiling {SCENE}")
     ir = compile_file(SCENE)
@@ -406,7 +406,7 @@ def environment() -> dict:
 def report(data: dict, env: dict) -> str:
     import numpy as np
 
-    from tracer.renderer import TILE_SAMPLES
+    from whitted.tracer.renderer import TILE_SAMPLES
 
     runs, configs, repeats = data["runs"], data["configs"], data["repeats"]
     lines: list[str] = []

@@ -22,8 +22,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from compiler import compile_file  # noqa: E402
-from tracer import render  # noqa: E402
+from whitted.compiler import compile_file  # noqa: E402
+from whitted.tracer import render  # noqa: E402
 
 CONFIGS = [(1, "nearest"), (1, "bilinear"), (1, "area"), (4, "nearest"), (16, "nearest")]
 

@@ -1,4 +1,4 @@
-"""compiler: USD scenes to the flat scene IR. The only package that imports ``pxr``.
+"""whitted.compiler: USD scenes to the flat scene IR. The only package that imports ``pxr``.
 
 Importing it registers whitted's codeless USD schemas (``schemas/``) with USD's
 plugin system, so ``WhittedMaterialAPI`` and ``WhittedRenderSettingsAPI``

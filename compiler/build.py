@@ -1,4 +1,4 @@
-"""Compile a USD stage into a :class:`whitted.ir.SceneIR`, in one fixed order.
+"""Compile a USD stage into a :class:`whitted.core.ir.SceneIR`, in one fixed order.
 
 Settings first (the image aspect conforms the camera), then gprims with their
 materials, then lights, then the camera. Every problem is collected; if any is
@@ -12,7 +12,7 @@ from pathlib import Path
 
 from pxr import Usd, UsdGeom, UsdLux
 
-from whitted.ir import SceneIR, make_scene
+from whitted.core.ir import SceneIR, make_scene
 
 from .camera import camera_from_prim, default_camera
 from .csg import add_csg, is_csg

@@ -15,7 +15,7 @@ import math
 import numpy as np
 from pxr import Gf, Usd, UsdGeom
 
-from whitted.ir import Camera
+from whitted.core.ir import Camera
 
 from .diagnostics import Collector
 from .stage import TIME

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 from pxr import Usd, UsdGeom, UsdShade
 
-from whitted.ir import CSG_DIFFERENCE, CSG_INTERSECTION, CSG_LEAF, CSG_OPERATIONS, CSG_UNION
+from whitted.core.ir import CSG_DIFFERENCE, CSG_INTERSECTION, CSG_LEAF, CSG_OPERATIONS, CSG_UNION
 
 from .diagnostics import Collector
 from .geometry import PrimitiveTables, _positive_length

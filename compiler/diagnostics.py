@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 from pxr import Usd
 
-from whitted.diagnostics import CompileError, Diagnostic
+from whitted.core.diagnostics import CompileError, Diagnostic
 
 
 def layer_of_prim(prim: Usd.Prim) -> str:

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pxr import Usd, UsdGeom
 
-from whitted.ir import make_table
+from whitted.core.ir import make_table
 
 from .diagnostics import Collector
 from .materials import MaterialTable

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from pxr import Usd, UsdLux
 
-from whitted.ir import LIGHT_DISTANT, LIGHT_POINT, Lights, make_table
+from whitted.core.ir import LIGHT_DISTANT, LIGHT_POINT, Lights, make_table
 
 from .diagnostics import Collector
 from .geometry import PrimitiveTables

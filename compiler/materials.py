@@ -17,7 +17,7 @@ import math
 import numpy as np
 from pxr import Usd, UsdGeom, UsdShade
 
-from whitted.ir import FRESNEL_MODES, Materials
+from whitted.core.ir import FRESNEL_MODES, Materials
 
 from .diagnostics import Collector
 from .stage import TIME

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 from pxr import Usd, UsdRender
 
-from whitted.ir import SHADOW_RULES, Settings
+from whitted.core.ir import SHADOW_RULES, Settings
 
 from .diagnostics import Collector
 from .stage import TIME

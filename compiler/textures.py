@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 from pxr import Sdf, Usd, UsdShade
 
-from whitted.ir import TEXTURE_CHANNELS, TEXTURE_FILTERS, TEXTURE_KINDS, TEXTURE_PARAMS, TEXTURE_SPACES, WRAP_MODES, MaterialTextures, Textures
+from whitted.core.ir import TEXTURE_CHANNELS, TEXTURE_FILTERS, TEXTURE_KINDS, TEXTURE_PARAMS, TEXTURE_SPACES, WRAP_MODES, MaterialTextures, Textures
 
 from .diagnostics import Collector
 from .stage import TIME
@@ -214,7 +214,7 @@ class TextureTable:
         rgba = _to_rgba(np.asarray(pixels, dtype=np.float32).reshape(spec.height, spec.width, -1))
         space = self._token(prim, "inputs:sourceColorSpace", ("auto", "raw", "sRGB"), "auto")
         if space == "sRGB" or (space == "auto" and integer_format):
-            from whitted.colours import srgb_decode
+            from whitted.core.colours import srgb_decode
 
             rgba[..., :3] = srgb_decode(rgba[..., :3])
         row["texels"] = rgba.reshape(-1, 4)

@@ -1,6 +1,5 @@
-"""grader: scores student images and ray-tree snapshots against golden files.
+"""whitted.grader: student submissions against golden files.
 
-It reads files only (images, snapshots, manifests) and never imports the
-tracer. The grading commands arrive with the grading work; this package is the
-place they live.
+The grader reads files only (images, ray-tree snapshots, manifests) through
+:mod:`whitted.core`; it never imports the tracer or the compiler.
 """

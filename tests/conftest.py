@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import os
+import shutil
 import textwrap
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from whitted import ir
+from whitted.core import ir
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENES = ROOT / "scenes"
@@ -104,3 +106,18 @@ def usda(tmp_path):
         return path
 
     return write
+
+
+def require_tool(name: str, debian_package: str) -> str:
+    """The path of command ``name``, or skip the test saying how to get it.
+
+    Under CI (``CI=true``) a missing tool fails instead: ``make test``
+    installs it there, so its absence is a broken set-up, not a choice.
+    """
+    path = shutil.which(name)
+    if path:
+        return path
+    reason = f"{name} is not installed (Debian package {debian_package}; make test installs it when run as root)"
+    if os.environ.get("CI", "").lower() == "true":
+        pytest.fail(reason)
+    pytest.skip(reason)

@@ -218,7 +218,7 @@ def test_wrong_types_and_extreme_values_are_bad_input(kind, usda, capsys):
 
 
 def test_out_of_range_preview_surface_inputs_are_clamped(usda):
-    from compiler import compile_file
+    from whitted.compiler import compile_file
 
     path = usda(
         'def Sphere "S" (prepend apiSchemas = ["MaterialBindingAPI"])\n{\n    rel material:binding = </M>\n}\n'

@@ -3,13 +3,16 @@
 import json
 import subprocess
 import sys
+import sysconfig
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from tracer import read_image
-from tracer.image_io import encode_srgb
-from whitted import __version__, ir
+from whitted.core.image_io import read_image
+from whitted.core.image_io import encode_srgb
+from whitted import __version__
+from whitted.core import ir
 from whitted.cli import main
 
 from conftest import ROOT, SCENES, make_ir
@@ -22,7 +25,9 @@ def test_help_lists_the_subcommands():
 
 
 def test_console_script_is_installed():
-    proc = subprocess.run([str(ROOT / ".venv" / "bin" / "whitted"), "--version"], capture_output=True, text=True)
+    # The script sits beside the interpreter that runs the suite, whatever its environment is called.
+    script = Path(sysconfig.get_path("scripts")) / "whitted"
+    proc = subprocess.run([str(script), "--version"], capture_output=True, text=True)
     assert proc.returncode == 0 and __version__ in proc.stdout
 
 

@@ -5,9 +5,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from compiler import compile_file
-from compiler.materials import schema_fallbacks
-from whitted import ir
+from whitted.compiler import compile_file
+from whitted.compiler.materials import schema_fallbacks
+from whitted.core import ir
 
 from conftest import SCENES
 

@@ -3,14 +3,14 @@
 import numpy as np
 import pytest
 
-from compiler import compile_file
-from tracer.csg import Spans, combine, first_boundary
-from tracer.intersect import nearest_hits, surface_geometry
-from tracer.probe import probe_ray
-from tracer.scene import build_render_scene
-from tracer.shading import transmittance
-from whitted import ir
-from whitted.ir import CSG_DIFFERENCE, CSG_INTERSECTION, CSG_UNION
+from whitted.compiler import compile_file
+from whitted.tracer.csg import Spans, combine, first_boundary
+from whitted.tracer.intersect import nearest_hits, surface_geometry
+from whitted.tracer.probe import probe_ray
+from whitted.tracer.scene import build_render_scene
+from whitted.tracer.shading import transmittance
+from whitted.core import ir
+from whitted.core.ir import CSG_DIFFERENCE, CSG_INTERSECTION, CSG_UNION
 
 INF = np.inf
 
@@ -248,8 +248,8 @@ def test_csg_ir_round_trip(solids, tmp_path):
 
 
 def test_traces_through_csg_record_operand_and_combined_spans(solids):
-    from tracer.snapshot import snapshot
-    from whitted import trace_format
+    from whitted.tracer.snapshot import snapshot
+    from whitted.core import trace_format
 
     probe = probe_ray(solids, (10, 0, -10), (0, 0, 1))  # through the cup's wall, the hollow and the wall again
     doc = trace_format.loads(trace_format.dumps(snapshot(solids, [probe])))
@@ -265,8 +265,8 @@ def test_traces_through_csg_record_operand_and_combined_spans(solids):
 def test_drawings_show_csg_operands(solids, tmp_path):
     from plyfile import PlyData
 
-    from tracer.snapshot import snapshot
-    from whitted import trace_format
+    from whitted.tracer.snapshot import snapshot
+    from whitted.core import trace_format
     from whitted.simulation.ply import write_scene_ply
     from whitted.simulation.svg import simulation_svg
 

@@ -4,8 +4,8 @@ import re
 
 import numpy as np
 
-from compiler import compile_file
-from tracer import render
+from whitted.compiler import compile_file
+from whitted.tracer import render
 
 from conftest import ROOT
 
@@ -28,7 +28,7 @@ def test_scene_format_example_compiles_and_renders(tmp_path):
 
 
 def test_trace_format_example_is_a_valid_snapshot(tmp_path):
-    from whitted import trace_format
+    from whitted.core import trace_format
 
     text = (ROOT / "docs" / "trace-format.md").read_text()
     example = re.search(r"```json\n(.*?)```", text, re.S).group(1)

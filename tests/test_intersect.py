@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from tracer.intersect import ellipsoid_roots, nearest_hits, plane_roots, sphere_roots, surface_geometry
-from tracer.scene import build_render_scene
+from whitted.tracer.intersect import ellipsoid_roots, nearest_hits, plane_roots, sphere_roots, surface_geometry
+from whitted.tracer.scene import build_render_scene
 
 from conftest import make_ir
 

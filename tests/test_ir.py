@@ -7,7 +7,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from whitted import ir
+from whitted.core import ir
 
 from conftest import make_ir
 

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from tracer.optics import reflect, refract, schlick
-from tracer.scene import build_render_scene
-from tracer.wavefront import secondary_weights
+from whitted.tracer.optics import reflect, refract, schlick
+from whitted.tracer.scene import build_render_scene
+from whitted.tracer.wavefront import secondary_weights
 
 from conftest import make_ir
 

@@ -1,18 +1,17 @@
 """The scan: the image built up in scan-line order, as PNG frames and as an animated SVG."""
 
-import shutil
 import subprocess
 import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
 
-from tracer import read_image
-from tracer.image_io import encode_srgb
+from whitted.core.image_io import read_image
+from whitted.core.image_io import encode_srgb
 from whitted.cli import main
 from whitted.simulation.scan import FRAMES, UNREVEALED, default_stride, frame_images, frame_rows
 
-from conftest import SCENES
+from conftest import SCENES, require_tool
 
 NS = {"svg": "http://www.w3.org/2000/svg"}
 
@@ -49,8 +48,7 @@ def test_scan_cli_writes_frames_and_an_animated_svg(tmp_path, capsys):
     assert starts == pytest.approx([0.25, 0.25, 0.5, 0.75])  # frame 0 hides at 1/4, frame k shows at k/4
     cover = root.find(".//svg:rect[@id='unscanned']", NS)
     assert cover.find("svg:animate", NS).get("calcMode") == "discrete"
-    rsvg = shutil.which("rsvg-convert")
-    assert rsvg, "rsvg-convert is needed (make test installs librsvg2-bin)"
+    rsvg = require_tool("rsvg-convert", "librsvg2-bin")
     subprocess.run([rsvg, str(tmp_path / "shadows.scan.svg"), "-o", str(tmp_path / "scan.png")], check=True)
     pixels, _ = read_image(tmp_path / "scan.png")
     image = root.find("svg:image", NS)

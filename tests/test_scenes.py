@@ -3,11 +3,12 @@
 import numpy as np
 import pytest
 
-from compiler import compile_file
-from tracer import read_image, render
-from tracer.camera import rays_through
-from tracer.intersect import nearest_hits
-from tracer.scene import build_render_scene
+from whitted.compiler import compile_file
+from whitted.core.image_io import read_image
+from whitted.tracer import render
+from whitted.tracer.camera import rays_through
+from whitted.tracer.intersect import nearest_hits
+from whitted.tracer.scene import build_render_scene
 from whitted.cli import main
 
 from conftest import SCENES
@@ -94,7 +95,7 @@ def test_ellipsoids_scene_mixes_spheres_and_ellipsoids_on_screen():
 
 
 def test_csg_lens_refracts_in_and_out_through_its_spans():
-    from tracer.probe import probe_pixels
+    from whitted.tracer.probe import probe_pixels
 
     scene = small("csg_lens.usda")
     rs = build_render_scene(scene)

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from tracer.scene import build_render_scene
-from tracer.shading import local_illumination, transmittance
+from whitted.tracer.scene import build_render_scene
+from whitted.tracer.shading import local_illumination, transmittance
 
 from conftest import make_ir
 

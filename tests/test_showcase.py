@@ -8,11 +8,11 @@ refraction is in the wrong place.
 import numpy as np
 import pytest
 
-from compiler import compile_file
-from tracer import render
-from tracer.camera import rays_through
-from tracer.intersect import nearest_hits, surface_geometry
-from tracer.scene import build_render_scene
+from whitted.compiler import compile_file
+from whitted.tracer import render
+from whitted.tracer.camera import rays_through
+from whitted.tracer.intersect import nearest_hits, surface_geometry
+from whitted.tracer.scene import build_render_scene
 
 from conftest import SCENES
 

@@ -1,6 +1,5 @@
 """The process simulation drawn: SVG checked on rasterized pixels, PLY read back."""
 
-import shutil
 import subprocess
 import xml.etree.ElementTree as ET
 
@@ -8,18 +7,18 @@ import numpy as np
 import pytest
 from plyfile import PlyData
 
-from compiler import compile_file
-from tracer import read_image, render, write_image
-from tracer.probe import probe_pixels
-from tracer.snapshot import snapshot
-from whitted import trace_format
+from whitted.compiler import compile_file
+from whitted.core.image_io import read_image, write_image
+from whitted.tracer import render
+from whitted.tracer.probe import probe_pixels
+from whitted.tracer.snapshot import snapshot
+from whitted.core import trace_format
 from whitted.simulation.ply import write_scene_ply, write_tree_ply
 from whitted.simulation.svg import LIGHT_COLOR, RAY_COLORS, VIEW_PANEL, simulation_svg
 
-from conftest import SCENES
+from conftest import SCENES, require_tool
 
 NS = {"svg": "http://www.w3.org/2000/svg"}
-RSVG = shutil.which("rsvg-convert")
 
 
 def hex_rgb(text):
@@ -28,7 +27,7 @@ def hex_rgb(text):
 
 @pytest.fixture(scope="module")
 def drawing(tmp_path_factory):
-    assert RSVG, "rsvg-convert is needed for the SVG tests (make test installs librsvg2-bin)"
+    rsvg = require_tool("rsvg-convert", "librsvg2-bin")
     folder = tmp_path_factory.mktemp("svg")
     scene = compile_file(SCENES / "whitted_1980.usda").with_settings(width=160)
     image = render(scene, progress=False).image
@@ -38,7 +37,7 @@ def drawing(tmp_path_factory):
     svg_path = folder / "probe.svg"
     svg_path.write_text(simulation_svg(doc, 0, scene, png))
     raster = folder / "probe.png"
-    subprocess.run([RSVG, str(svg_path), "-o", str(raster)], check=True)
+    subprocess.run([rsvg, str(svg_path), "-o", str(raster)], check=True)
     pixels, _ = read_image(raster)
     return dict(scene=scene, doc=doc, svg=ET.parse(svg_path).getroot(), pixels=pixels[..., :3], image=image, folder=folder)
 
@@ -115,7 +114,7 @@ def test_image_panel_shows_the_render_with_the_probe_marked(drawing):
     # Coordinates are written with two decimals.
     assert (cx - ix) / scale == pytest.approx(100.5, abs=0.02) and (cy - iy) / scale == pytest.approx(57.5, abs=0.02)
     # A pixel of the embedded image, away from the marker, shows the rendered colour.
-    from tracer.image_io import encode_srgb
+    from whitted.core.image_io import encode_srgb
 
     expected = encode_srgb(drawing["image"][10, 10]) / 255
     np.testing.assert_allclose(at(drawing["pixels"], ix + 10.5 * scale, iy + 10.5 * scale), expected, atol=0.06)

@@ -3,13 +3,13 @@
 import numpy as np
 import pytest
 
-from compiler import compile_file
-from tracer import render
-from tracer.intersect import Hits
-from tracer.scene import build_render_scene
-from tracer.texture import BLACK, CLAMP, MIRROR, REPEAT, Image, bricks, checker, noise, stripes
-from tracer.uv import surface_uv
-from whitted import ir
+from whitted.compiler import compile_file
+from whitted.tracer import render
+from whitted.tracer.intersect import Hits
+from whitted.tracer.scene import build_render_scene
+from whitted.tracer.texture import BLACK, CLAMP, MIRROR, REPEAT, Image, bricks, checker, noise, stripes
+from whitted.tracer.uv import surface_uv
+from whitted.core import ir
 from whitted.cli import main
 
 from conftest import SCENES, make_ir
@@ -168,7 +168,7 @@ def room():
 def test_image_textures_are_decoded_once_by_the_compiler(room, monkeypatch):
     import OpenImageIO as oiio
 
-    from whitted import colours
+    from whitted.core import colours
 
     textures = room.textures
     names = list(textures.names)
@@ -262,7 +262,7 @@ def test_texture_ir_round_trip(room, tmp_path):
 
 
 def test_float32_path_with_textures_and_csg(room):
-    from tracer.intersect import nearest_hits
+    from whitted.tracer.intersect import nearest_hits
 
     scene = room.with_settings(width=64)
     image32 = render(scene, precision="float32", progress=False).image

@@ -6,11 +6,11 @@ import re
 import numpy as np
 import pytest
 
-from compiler import compile_file
-from tracer import render
-from tracer.probe import probe_pixels, probe_ray
-from tracer.snapshot import snapshot, write_snapshot
-from whitted import trace_format
+from whitted.compiler import compile_file
+from whitted.tracer import render
+from whitted.tracer.probe import probe_pixels, probe_ray
+from whitted.tracer.snapshot import snapshot, write_snapshot
+from whitted.core import trace_format
 from whitted.cli import main
 
 from conftest import SCENES

@@ -6,11 +6,11 @@ import sys
 import numpy as np
 import pytest
 
-from tracer import render
-from tracer.camera import sample_offsets, strata
-from tracer.scene import build_render_scene
-from tracer.wavefront import trace
-from whitted import ir as irmod
+from whitted.tracer import render
+from whitted.tracer.camera import sample_offsets, strata
+from whitted.tracer.scene import build_render_scene
+from whitted.tracer.wavefront import trace
+from whitted.core import ir as irmod
 
 from conftest import ROOT, make_ir
 
@@ -75,11 +75,11 @@ def glass_scene(**settings):
 
 
 def test_same_seed_same_bytes_and_any_workers(tmp_path):
-    from tracer import write_image
+    from whitted.core.image_io import write_image
 
     # 160 x 120 at 4 spp is several tiles, so two workers really split the image.
     scene = glass_scene(samples_per_pixel=4, seed=7).with_settings(width=160, height=120)
-    from tracer.renderer import tile_rows
+    from whitted.tracer.renderer import tile_rows
 
     assert len(tile_rows(160, 120, 4)) >= 4
     paths = []
@@ -167,7 +167,7 @@ def test_camera_inside_a_glass_sphere_stays_finite():
 def test_rendering_an_ir_file_never_imports_usd(tmp_path):
     path = irmod.save(glass_scene(), tmp_path / "scene.npz")
     code = (
-        "import sys; from whitted import ir; from tracer import render, write_image;"
+        "import sys; from whitted.core import ir; from whitted.tracer import render; from whitted.core.image_io import write_image;"
         f"r = render(ir.load({str(path)!r}), progress=False);"
         f"write_image({str(tmp_path / 'x.png')!r}, r.image);"
         "from whitted.cli import main; assert main(['render', %r, '-o', %r, '--quiet']) == 0;"
@@ -179,7 +179,7 @@ def test_rendering_an_ir_file_never_imports_usd(tmp_path):
 def test_renders_run_with_one_blas_thread_and_malloc_keeping_memory():
     from threadpoolctl import threadpool_info
 
-    from tracer.process import keep_freed_memory, render_settings
+    from whitted.tracer.process import keep_freed_memory, render_settings
 
     assert keep_freed_memory()  # glibc on every machine this project runs on
     with render_settings():
@@ -188,5 +188,5 @@ def test_renders_run_with_one_blas_thread_and_malloc_keeping_memory():
 
 
 def test_importing_the_renderer_does_not_load_the_image_writers():
-    code = "import sys, tracer.renderer; assert 'colour' not in sys.modules and 'OpenImageIO' not in sys.modules"
+    code = "import sys, whitted.tracer.renderer; assert 'colour' not in sys.modules and 'OpenImageIO' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)

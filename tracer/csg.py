@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from whitted.ir import CSG_DIFFERENCE, CSG_INTERSECTION, CSG_LEAF, CSG_UNION
+from whitted.core.ir import CSG_DIFFERENCE, CSG_INTERSECTION, CSG_LEAF, CSG_UNION
 
 
 @dataclass

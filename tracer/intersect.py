@@ -120,7 +120,7 @@ def csg_leaf_roots(scene: RenderScene, origins: np.ndarray, directions: np.ndarr
 
 
 def csg_solid_spans(scene: RenderScene, origins: np.ndarray, directions: np.ndarray):
-    """Root spans of every CSG solid: a list of :class:`tracer.csg.Spans`."""
+    """Root spans of every CSG solid: a list of :class:`whitted.tracer.csg.Spans`."""
     roots = csg_leaf_roots(scene, origins, directions)
     return [solid_spans(scene.csg.table, solid, roots)[0] for solid in range(scene.kind_counts["csg"])]
 

@@ -1,7 +1,7 @@
 """Probing: the ray tree of a pixel, or of any ray, traced by the render's own code.
 
 A pixel probe traces exactly the samples the renderer traced for that pixel
-(same sub-pixel offsets, same seed) through :func:`tracer.wavefront.trace`
+(same sub-pixel offsets, same seed) through :func:`whitted.tracer.wavefront.trace`
 with a recorder attached, so the tree's returned colour is the pixel's colour.
 """
 
@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from whitted.ir import SceneIR
+from whitted.core.ir import SceneIR
 
 from .camera import rays_through, sample_offsets
 from .raytree import RayTree, RayTreeRecorder

@@ -1,6 +1,6 @@
 """Ray trees recorded by the wavefront itself: the process simulation's data.
 
-:func:`tracer.wavefront.trace` fills a :class:`RayTreeRecorder` when one is
+:func:`whitted.tracer.wavefront.trace` fills a :class:`RayTreeRecorder` when one is
 given, from the very arrays it renders with, so a recorded tree always shows
 what the image did. The result is a :class:`RayTree`: one row per ray, flat
 arrays, parents before children. The JSON, SVG and PLY writers all read it.

@@ -11,7 +11,7 @@ import multiprocessing
 import numpy as np
 from tqdm import tqdm
 
-from whitted.ir import SceneIR
+from whitted.core.ir import SceneIR
 
 from .camera import row_samples
 from .process import render_settings
@@ -81,7 +81,7 @@ def render(ir: SceneIR, *, precision: str = "float64", workers: int = 1, progres
 
     The result is the same, bit for bit, for any ``workers``: tiles are whole
     rows and each row's sample jitter is seeded from ``(seed, row)``. Renders
-    run with the settings of :mod:`tracer.process` (one BLAS thread; glibc
+    run with the settings of :mod:`whitted.tracer.process` (one BLAS thread; glibc
     keeps freed memory).
     Non-finite pixels (which the math should never produce) are set to 0 and
     reported in ``warnings`` rather than written to a file.

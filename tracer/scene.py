@@ -1,7 +1,7 @@
 """The render-time scene: the IR's arrays cast to one precision, plus derived data.
 
 Everything the hot loop needs is built here, once, from a
-:class:`whitted.ir.SceneIR` (as pbrt builds its render objects in one place):
+:class:`whitted.core.ir.SceneIR` (as pbrt builds its render objects in one place):
 arrays in the working dtype, plane dual vectors, one global numbering of the
 primitives, and the feature flags that let the tracer skip absent work.
 """
@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .texture import TextureArrays
-from whitted.ir import FRESNEL_MODES, LIGHT_POINT, PRIMITIVE_KINDS, SceneIR, Settings, primitive_count
+from whitted.core.ir import FRESNEL_MODES, LIGHT_POINT, PRIMITIVE_KINDS, SceneIR, Settings, primitive_count
 
 PRECISIONS = {"float64": np.float64, "float32": np.float32}
 
@@ -51,7 +51,7 @@ class PlaneArrays:
 class CsgArrays:
     """The IR's CSG table plus its leaves as unit spheres, like :class:`EllipsoidArrays`."""
 
-    table: object  # whitted.ir.Csg (node structure, integer arrays)
+    table: object  # whitted.core.ir.Csg (node structure, integer arrays)
     leaves: EllipsoidArrays  # world-to-object maps of the leaves
     leaf_material: np.ndarray  # (L,)
 
@@ -107,7 +107,7 @@ class RenderScene:
     any_refraction: bool
     relative_offset: float
     textures: object = None  # tracer.texture.TextureArrays, if the scene has textures
-    material_textures: object = None  # whitted.ir.MaterialTextures
+    material_textures: object = None  # whitted.core.ir.MaterialTextures
     cone_spread: float = 0.0  # ray-cone widening per unit distance (pixel size over eye distance)
     cone_width: float = 0.0  # ray-cone width at the primary rays' origin
 

@@ -6,9 +6,10 @@ from pathlib import Path
 
 import numpy as np
 
-from whitted import __version__, trace_format
-from whitted.files import atomic_path
-from whitted.ir import FRESNEL_MODES, LIGHT_POINT, PRIMITIVE_KINDS, SceneIR
+from whitted import __version__
+from whitted.core import trace_format
+from whitted.core.files import atomic_path
+from whitted.core.ir import FRESNEL_MODES, LIGHT_POINT, PRIMITIVE_KINDS, SceneIR
 
 from .probe import Probe
 from .raytree import RAY_KINDS, RayTree

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from whitted.ir import TEXTURE_CHANNELS, TEXTURE_SLOTS
+from whitted.core.ir import TEXTURE_CHANNELS, TEXTURE_SLOTS
 
 from .intersect import Hits
 from .scene import RenderScene

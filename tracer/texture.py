@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from whitted.ir import TEXTURE_FILTERS, TEXTURE_KINDS, TEXTURE_SPACES, WRAP_MODES, Textures
+from whitted.core.ir import TEXTURE_FILTERS, TEXTURE_KINDS, TEXTURE_SPACES, WRAP_MODES, Textures
 
 NEAREST, BILINEAR, AREA = (TEXTURE_FILTERS.index(f) for f in TEXTURE_FILTERS)
 REPEAT, MIRROR, CLAMP, BLACK = (WRAP_MODES.index(w) for w in WRAP_MODES)

@@ -14,8 +14,8 @@ import traceback
 from pathlib import Path
 
 from whitted import __version__
-from whitted.diagnostics import CompileError
-from whitted.ir import SHADOW_RULES, TEXTURE_FILTERS, IRError, SceneIR
+from whitted.core.diagnostics import CompileError
+from whitted.core.ir import SHADOW_RULES, TEXTURE_FILTERS, IRError, SceneIR
 
 EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT = 0, 1, 2
 USD_SUFFIXES = (".usd", ".usda", ".usdc", ".usdz")
@@ -41,12 +41,12 @@ def load_scene(path: str, variants: dict[str, str] | None = None) -> SceneIR:
     if suffix == ".npz":
         if variants:
             raise BadInput("--variant applies to USD scenes; an IR file is already compiled")
-        from whitted import ir
+        from whitted.core import ir
 
         return ir.load(path)
     if suffix not in USD_SUFFIXES:
         raise BadInput(f"{path}: expected a USD scene ({', '.join(USD_SUFFIXES)}) or a compiled IR (.npz)")
-    from compiler import compile_file  # imports pxr
+    from whitted.compiler import compile_file  # imports pxr
 
     return compile_file(path, variants)
 
@@ -58,7 +58,7 @@ def _warn(messages) -> None:
 
 def cmd_compile(args: argparse.Namespace) -> int:
     scene = load_scene(args.scene, _parse_variants(args.variant))
-    from whitted import ir
+    from whitted.core import ir
 
     output = Path(args.output or Path("out") / (Path(args.scene).stem + ".npz"))
     ir.save(scene, output)
@@ -75,7 +75,8 @@ def cmd_render(args: argparse.Namespace) -> int:
     if output.suffix.lower() not in (".png", ".exr"):
         raise BadInput(f"{output}: the output must end in .png or .exr")
     _writable_folder(output.parent)
-    from tracer import render, write_image
+    from whitted.core.image_io import write_image
+    from whitted.tracer import render
 
     result = render(scene, precision=args.precision, workers=args.workers, progress=not args.quiet)
     _warn(result.warnings)
@@ -124,7 +125,8 @@ def _rendered_png(scene: SceneIR, args: argparse.Namespace, directory: Path, nam
         if not path.is_file():
             raise BadInput(f"--image {path}: no such file")
         return path.read_bytes()
-    from tracer import render, write_image
+    from whitted.core.image_io import write_image
+    from whitted.tracer import render
 
     result = render(scene, precision=args.precision, progress=not args.quiet)
     _warn(result.warnings)
@@ -137,10 +139,10 @@ def cmd_trace(args: argparse.Namespace) -> int:
     scene = _apply_overrides(load_scene(args.scene, _parse_variants(args.variant)), args)
     _warn(scene.warnings)
     formats = _trace_formats(args.format)
-    from tracer.probe import probe_pixels, probe_ray
-    from tracer.scene import build_render_scene
-    from tracer.snapshot import snapshot, write_snapshot
-    from whitted import trace_format
+    from whitted.tracer.probe import probe_pixels, probe_ray
+    from whitted.tracer.scene import build_render_scene
+    from whitted.tracer.snapshot import snapshot, write_snapshot
+    from whitted.core import trace_format
     from whitted.simulation.ply import write_scene_ply, write_tree_ply
     from whitted.simulation.svg import simulation_svg
 
@@ -203,7 +205,7 @@ def _writable_folder(folder: Path) -> Path:
 
 
 def _write_text(path: Path, text: str) -> Path:
-    from whitted.files import atomic_path
+    from whitted.core.files import atomic_path
 
     with atomic_path(path) as tmp:
         tmp.write_text(text)
@@ -216,10 +218,11 @@ def cmd_scan(args: argparse.Namespace) -> int:
     formats = [f.strip() for f in args.format.split(",") if f.strip()]
     if not formats or any(f not in ("png", "svg") for f in formats):
         raise BadInput(f"--format takes png, svg or png,svg; got {args.format!r}")
-    from tracer import render, write_image
-    from tracer.probe import probe_pixels
-    from tracer.snapshot import snapshot
-    from whitted import trace_format
+    from whitted.core.image_io import write_image
+    from whitted.tracer import render
+    from whitted.tracer.probe import probe_pixels
+    from whitted.tracer.snapshot import snapshot
+    from whitted.core import trace_format
     from whitted.simulation.scan import current_pixels, default_stride, frame_images, scan_svg
 
     s = scene.settings
@@ -246,7 +249,7 @@ def cmd_scan(args: argparse.Namespace) -> int:
 
 
 def cmd_validate_trace(args: argparse.Namespace) -> int:
-    from whitted import trace_format
+    from whitted.core import trace_format
 
     bad = 0
     for name in args.files:

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import OpenImageIO as oiio
 
-from whitted.colours import srgb_encode
+from whitted.core.colours import srgb_encode
 
 HERE = Path(__file__).parent
 

@@ -20,10 +20,10 @@ from pathlib import Path
 import numpy as np
 from plyfile import PlyData, PlyElement
 
-from whitted.colours import srgb_encode
-from whitted.files import atomic_path
-from whitted.trace_format import iter_rays
-from whitted.ir import SceneIR
+from whitted.core.colours import srgb_encode
+from whitted.core.files import atomic_path
+from whitted.core.trace_format import iter_rays
+from whitted.core.ir import SceneIR
 
 KIND_CODES = {"primary": 0, "reflected": 1, "refracted": 2, "shadow": 3}
 KIND_DISPLAY = {0: (31, 119, 180), 1: (44, 160, 44), 2: (148, 103, 189), 3: (255, 127, 14)}

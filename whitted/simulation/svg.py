@@ -17,9 +17,9 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 
-from whitted.colours import srgb_hex
-from whitted.trace_format import iter_rays
-from whitted.ir import SceneIR
+from whitted.core.colours import srgb_hex
+from whitted.core.trace_format import iter_rays
+from whitted.core.ir import SceneIR
 
 from .observer import DEFAULT_AZIMUTH, DEFAULT_ELEVATION, choose_observer
 

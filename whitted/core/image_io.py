@@ -18,8 +18,8 @@ import numpy as np
 import OpenImageIO as oiio
 
 from whitted import __version__
-from whitted.colours import srgb_encode
-from whitted.files import atomic_path
+from whitted.core.colours import srgb_encode
+from whitted.core.files import atomic_path
 
 FORMATS = (".png", ".exr")
 

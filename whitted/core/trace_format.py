@@ -74,7 +74,7 @@ _NUMBER_ARRAY = re.compile(r"\[\s*((?:-?[\d.eE+-]+,?\s*)+)\]")
 @lru_cache(maxsize=1)
 def schema() -> dict:
     """The JSON Schema of the format, shipped in the package."""
-    text = resources.files("whitted").joinpath("schemas/ray-tree.schema.json").read_text()
+    text = resources.files("whitted.core").joinpath("schemas/ray-tree.schema.json").read_text()
     return json.loads(text)
 
 

@@ -1,7 +1,7 @@
 """The flat scene IR: the contract between the compiler and the tracer.
 
 A :class:`SceneIR` is plain NumPy arrays and standard-library values. It is
-written by :mod:`compiler` from a USD stage and read by :mod:`tracer`, which
+written by :mod:`whitted.compiler` from a USD stage and read by :mod:`whitted.tracer`, which
 never sees USD. ``save`` and ``load`` move it through a single ``.npz`` file
 (no pickles). The format is documented in ``docs/ir.md``; any change to the
 arrays or their meaning bumps :data:`IR_VERSION`.
