@@ -2,6 +2,9 @@
 
 import dataclasses
 import json
+import shutil
+import subprocess
+import sys
 import zipfile
 
 import numpy as np
@@ -9,7 +12,7 @@ import pytest
 
 from whitted.core import ir
 
-from conftest import make_ir
+from conftest import ROOT, make_ir
 
 
 def full_scene():
@@ -24,6 +27,17 @@ def full_scene():
         samples_per_pixel=4,
         shadow_rule="transmissive",
     )
+
+
+def with_csg(scene: ir.SceneIR, **changes) -> ir.SceneIR:
+    """``scene`` plus one CSG solid: the union of two unit spheres (columns overridable by ``changes``)."""
+    columns = dict(
+        node_op=[ir.CSG_LEAF, ir.CSG_LEAF, ir.CSG_UNION], node_left=[-1, -1, 0], node_right=[-1, -1, 1], node_leaf=[0, 1, -1],
+        leaf_object_to_world=[np.eye(4)] * 2, leaf_world_to_object=[np.eye(4)] * 2, leaf_material=[0, 0], leaf_prim=[0, 0],
+        first_node=[0], root=[2], prim=[0],
+    )
+    columns.update(changes)
+    return dataclasses.replace(scene, csg=ir.make_table("csg", **columns))
 
 
 def assert_scenes_equal(a: ir.SceneIR, b: ir.SceneIR):
@@ -92,6 +106,14 @@ def test_not_an_ir_file(tmp_path):
         (lambda s: dataclasses.replace(s, spheres=dataclasses.replace(s.spheres, material=np.array([0, 7], np.int32))), "out of range"),
         (lambda s: dataclasses.replace(s, spheres=dataclasses.replace(s.spheres, center=np.zeros((2, 3), np.float32))), "dtype"),
         (lambda s: dataclasses.replace(s, planes=dataclasses.replace(s.planes, normal=np.zeros((2, 3)))), "different lengths"),
+        (lambda s: dataclasses.replace(s, materials=dataclasses.replace(s.materials, names=("m0",))), r"materials: .*different lengths \(names 1"),
+        (lambda s: dataclasses.replace(s, materials=dataclasses.replace(s.materials, kr=np.array([0.0, 0.7]))), r"kr \+ kt must be <= 1 \(m1"),
+        (lambda s: dataclasses.replace(s, camera=dataclasses.replace(s.camera, projection="fisheye")), "camera.projection: must be one of"),
+        (lambda s: with_csg(s, node_leaf=[0, 3, -1]), "csg.node_leaf: index 3 out of range of the 2 L rows of csg"),
+        (lambda s: with_csg(s, root=[5]), "csg.root: index 5 out of range of the 3 K rows of csg"),
+        (lambda s: with_csg(s, node_left=[-1, -1, 2]), "post-order"),
+        (lambda s: with_csg(s, leaf_material=[0, 2]), "csg.leaf_material: index 2 out of range of the 2 rows of materials"),
+        (lambda s: with_csg(s, leaf_prim=[0, 99]), "csg.leaf_prim: index 99 out of range of the 6 prim paths"),
     ],
 )
 def test_validation_names_the_bad_column(change, message):
@@ -128,3 +150,137 @@ def test_saved_files_get_normal_permissions_not_a_temp_files(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["s.npz"]  # no temporary file left behind
     with pytest.raises(ir.IRError, match="must end in .npz"):
         ir.save(make_ir(spheres=[((0, 0, 0), 1.0, 0)]), tmp_path / "s.ir")
+
+
+def test_a_valid_csg_table_passes_and_round_trips(tmp_path):
+    scene = ir.validate(with_csg(full_scene()))
+    assert "csg" in scene.features
+    assert_scenes_equal(scene, ir.load(ir.save(scene, tmp_path / "csg.npz")))
+
+
+def rewritten(tmp_path, change) -> "Path":
+    """A file saved from :func:`full_scene`, then edited as raw arrays and metadata by ``change(arrays, meta)``."""
+    path = ir.save(full_scene(), tmp_path / "good.npz")
+    with np.load(path) as data:
+        arrays = {k: data[k] for k in data.files}
+    meta = json.loads(str(arrays.pop("meta")))
+    change(arrays, meta)
+    arrays["meta"] = np.array(json.dumps(meta))
+    np.savez(tmp_path / "bad.npz", **arrays)
+    return tmp_path / "bad.npz"
+
+
+def set_column(key, value):
+    def change(arrays, meta):
+        column = arrays[key].copy()
+        column[...] = value
+        arrays[key] = column
+
+    return change
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (set_column("lights.kind", 7), r"lights\.kind: unknown code 7 \(allowed: 0 point, 1 distant\)"),
+        (set_column("materials.specular_exponent", -3), r"materials\.specular_exponent: must be >= 0, got -3"),
+        (set_column("materials.diffuse_color", -0.5), r"materials\.diffuse_color: must be >= 0, got -0\.5"),
+        (set_column("lights.color", -1), r"lights\.color: must be >= 0, got -1"),
+        (set_column("materials.ka", -0.1), r"materials\.ka: must be >= 0"),
+        (set_column("materials.ior", 0), r"materials\.ior: must be > 0, got 0"),
+        (set_column("materials.fresnel", 2), r"materials\.fresnel: unknown code 2"),
+        (set_column("spheres.radius", 0), r"spheres\.radius: must be > 0"),
+        (set_column("planes.material", 5), r"planes\.material: index 5 out of range of the 2 rows of materials"),
+        (set_column("lights.prim", -1), r"lights\.prim: index -1 out of range"),
+        (set_column("ellipsoids.world_to_object", np.inf), r"ellipsoids\.world_to_object: contains NaN"),
+        (lambda arrays, meta: arrays.update({"spheres.center": arrays["spheres.center"][:, :2]}), r"spheres\.center: expected shape \(N, 3\)"),
+        (lambda arrays, meta: arrays.update({"lights.kind": arrays["lights.kind"].astype(np.int64)}), r"lights\.kind: expected dtype int8"),
+        (lambda arrays, meta: arrays.pop("planes.normal"), "table planes lacks normal"),
+        (lambda arrays, meta: arrays.update({"spheres.colour": arrays["spheres.radius"]}), "table spheres has unknown columns colour"),
+        (lambda arrays, meta: meta["camera"].pop("projection"), "the metadata lacks camera.projection"),
+        (lambda arrays, meta: meta.update(material_names=["only one"]), r"materials: .*different lengths"),
+        (lambda arrays, meta: meta.update(material_names="m0"), "material_names must be a list"),
+    ],
+)
+def test_load_refuses_a_file_that_breaks_a_declaration(tmp_path, change, message):
+    path = rewritten(tmp_path, change)
+    with pytest.raises(ir.IRError, match=message) as caught:
+        ir.load(path)
+    assert str(path) in str(caught.value)
+
+
+def test_an_absent_optional_meta_value_takes_its_default(tmp_path):
+    loaded = ir.load(rewritten(tmp_path, lambda arrays, meta: meta["camera"].pop("prim")))
+    assert loaded.camera.prim == ""
+
+
+def test_light_kind_codes_index_light_kinds():
+    assert ir.LIGHT_KINDS[ir.LIGHT_POINT] == "point" and ir.LIGHT_KINDS[ir.LIGHT_DISTANT] == "distant"
+    assert "lights: 1 point, 1 distant" in full_scene().summary()
+
+
+def test_every_field_of_every_table_is_declared_consistently():
+    meta_paths = []
+    for name, table_class in ir.TABLES.items():
+        specs = ir.declarations(table_class)  # raises KeyError for an undeclared field
+        used = set()
+        for field_name, spec in specs.items():
+            assert isinstance(spec, (ir.Column, ir.MetaValue)), f"{name}.{field_name}"
+            if spec.rows is not None:
+                used.add(spec.rows)
+            if isinstance(spec, ir.MetaValue):
+                meta_paths.append(spec.path)
+                continue
+            assert all(isinstance(n, str) for n in spec.shape[:1]) or not table_class.ROWS, f"{name}.{field_name}"
+            if spec.refers_to not in (None, ir.PRIM_PATHS):
+                target, _, symbol = spec.refers_to.partition(".")
+                assert target in ir.TABLES, f"{name}.{field_name} refers to an unknown table {target}"
+                assert not symbol or symbol in ir.TABLES[target].ROWS, f"{name}.{field_name}"
+            if spec.enum is not None or spec.refers_to is not None:
+                assert spec.dtype.kind == "i", f"{name}.{field_name}: codes and indices are integers"
+        assert used == set(table_class.ROWS), f"{name}: ROWS must list exactly the row counts its columns use"
+    assert len(set(meta_paths)) == len(meta_paths)
+    assert not {path[0] for path in meta_paths} & set(ir._SCENE_META_KEYS)
+
+
+def test_make_table_casts_to_the_declared_dtypes():
+    spheres = ir.make_table("spheres", center=[(0, 0, 0), (1, 2, 3)], radius=[1, 2], material=[0, 0], prim=[0, 1])
+    assert [spheres.center.dtype, spheres.radius.dtype, spheres.material.dtype] == [np.float64, np.float64, np.int32]
+    assert spheres.center.shape == (2, 3)
+
+
+def test_cast_table_casts_every_float_column_and_keeps_the_integers():
+    csg = with_csg(full_scene()).csg
+    single = ir.cast_table(csg, np.float32)
+    assert type(single) is ir.Csg
+    for name, spec in ir.columns_of(ir.Csg).items():
+        array = getattr(single, name)
+        assert array.dtype == (np.float32 if spec.dtype.kind == "f" else spec.dtype), name
+        assert array.flags.c_contiguous
+    np.testing.assert_array_equal(single.leaf_world_to_object, csg.leaf_world_to_object.astype(np.float32))
+    assert ir.cast_table(csg, np.float64).leaf_object_to_world is csg.leaf_object_to_world  # nothing to do: no copy
+    with pytest.raises(ValueError, match="floating-point"):
+        ir.cast_table(csg, np.int32)
+
+
+REGENERATE = "python tools/ir_doc.py"
+
+
+def test_the_column_table_in_docs_matches_the_declarations():
+    text = (ROOT / "docs" / "ir.md").read_text(encoding="utf-8")
+    assert ir.splice_columns_doc(text) == text, f"docs/ir.md's column table differs from whitted/core/ir.py; run {REGENERATE}"
+    for name, table_class in ir.TABLES.items():
+        for field_name in ir.declarations(table_class):
+            assert f"| `{name}.{field_name}` |" in text
+
+
+def test_the_doc_tool_finds_and_fixes_a_stale_table(tmp_path):
+    doc = tmp_path / "ir.md"
+    shutil.copy(ROOT / "docs" / "ir.md", doc)
+    doc.write_text(doc.read_text(encoding="utf-8").replace("| `spheres.radius` |", "| `spheres.radiuss` |"), encoding="utf-8")
+    tool = [sys.executable, str(ROOT / "tools" / "ir_doc.py"), str(doc)]
+    check = subprocess.run(tool + ["--check"], capture_output=True, text=True)
+    assert check.returncode == 1 and REGENERATE in check.stderr
+    assert subprocess.run(tool, capture_output=True, text=True).returncode == 0
+    assert doc.read_text(encoding="utf-8") == (ROOT / "docs" / "ir.md").read_text(encoding="utf-8")
+    assert subprocess.run(tool + ["--check"], capture_output=True, text=True).returncode == 0

@@ -6,6 +6,15 @@ never sees USD. ``save`` and ``load`` move it through a single ``.npz`` file
 (no pickles). The format is documented in ``docs/ir.md``; any change to the
 arrays or their meaning bumps :data:`IR_VERSION`.
 
+The schema is declared once, in the table dataclasses below: every array field
+is a :func:`column` (shape, dtype, meaning, allowed values, what it indexes)
+and every other field a :func:`meta_value` (kept in the file's JSON
+metadata). Casting (:func:`make_table`, :func:`cast_table`), validation
+(:func:`validate`), the file layout (:func:`save`, :func:`load`) and the
+column table of ``docs/ir.md`` (:func:`columns_markdown`) all follow from
+those declarations; only rules that span several values (kr + kt <= 1, CSG
+post-order, ...) are written as code, in the ``_check_*`` functions.
+
 Conventions
 -----------
 * World space, right-handed, in scene units. Points and directions are rows:
@@ -26,6 +35,7 @@ import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 
@@ -37,12 +47,131 @@ IR_VERSION = 1
 FRESNEL_MODES = ("none", "schlick")
 SHADOW_RULES = ("opaque", "transmissive")
 PROJECTIONS = ("perspective", "orthographic")
-LIGHT_POINT = 0
-LIGHT_DISTANT = 1
+LIGHT_KINDS = ("point", "distant")
+"""Light kinds; a light's ``kind`` code is its index here."""
+LIGHT_POINT = LIGHT_KINDS.index("point")
+LIGHT_DISTANT = LIGHT_KINDS.index("distant")
+
+CSG_LEAF, CSG_UNION, CSG_INTERSECTION, CSG_DIFFERENCE = range(4)
+CSG_OPERATIONS = ("leaf", "union", "intersection", "difference")
+
+TEXTURE_KINDS = ("image", "checker", "stripes", "bricks", "noise")
+WRAP_MODES = ("repeat", "mirror", "clamp", "black")
+TEXTURE_FILTERS = ("nearest", "bilinear", "area")
+TEXTURE_SPACES = ("st", "object", "world")
+TEXTURE_SLOTS = ("diffuse", "ks", "kr")
+TEXTURE_CHANNELS = ("r", "g", "b", "a", "rgb")
+TEXTURE_PARAMS = 16
+
+PRIM_PATHS = "prim_paths"
+"""The ``refers_to`` of a column that indexes :attr:`SceneIR.prim_paths`."""
 
 
 class IRError(ValueError):
     """An IR file or object that does not follow the format."""
+
+
+# --------------------------------------------------------------------------- declarations
+
+
+@dataclass(frozen=True)
+class Column:
+    """The declaration of one IR array: how it is stored, what it means, which values it may hold.
+
+    ``shape`` gives each axis: an int is a fixed length; a str (``"M"``, ``"K"``)
+    names a row count, and all columns of a table that share it have the same
+    length (a *row group*, described in the table's ``ROWS``).
+    """
+
+    shape: tuple[int | str, ...]
+    dtype: np.dtype
+    doc: str
+    enum: tuple[str, ...] | None = None  # the value is an index into this tuple of names
+    refers_to: str | None = None  # a table name, "table.ROWS" (e.g. "csg.K") or PRIM_PATHS
+    none: int | None = None  # the value that refers to nothing (e.g. -1), allowed besides the rows
+    at_least: float | None = None  # every element >= this
+    greater_than: float | None = None  # every element > this
+
+    @property
+    def rows(self) -> str | None:
+        """The name of the row count of the first axis, or ``None`` for a fixed shape."""
+        return self.shape[0] if self.shape and isinstance(self.shape[0], str) else None
+
+
+@dataclass(frozen=True)
+class MetaValue:
+    """The declaration of a non-array field, kept in the IR file's JSON metadata at ``path``.
+
+    With ``rows`` it is a tuple of strings, one per row of that row group;
+    otherwise a string, one of ``enum`` when given.
+    """
+
+    path: tuple[str, ...]
+    doc: str
+    rows: str | None = None
+    enum: tuple[str, ...] | None = None
+    may_be_empty: bool = False  # a rows-valued field may also be () (names not recorded)
+
+
+@dataclass(frozen=True)
+class Rows:
+    """A row group of a table: what one row is, and whether the group may have no rows."""
+
+    doc: str
+    may_be_empty: bool = False
+
+
+def column(shape: tuple, dtype, doc: str, **checks) -> dataclasses.Field:
+    """A dataclass field declared as an IR array (see :class:`Column` for ``checks``)."""
+    return dataclasses.field(metadata={"ir": Column(tuple(shape), np.dtype(dtype), doc, **checks)})
+
+
+def meta_value(path: tuple[str, ...], doc: str, **options) -> dataclasses.Field:
+    """A dataclass field declared as a metadata value (see :class:`MetaValue`); ``default`` is passed on."""
+    default = options.pop("default", dataclasses.MISSING)
+    return dataclasses.field(default=default, metadata={"ir": MetaValue(tuple(path), doc, **options)})
+
+
+def declarations(table_class) -> dict[str, Column | MetaValue]:
+    """Every field of an IR table class (or instance) with its declaration, in field order."""
+    return {f.name: f.metadata["ir"] for f in dataclasses.fields(table_class)}
+
+
+def columns_of(table_class) -> dict[str, Column]:
+    """The array columns of an IR table class (or instance), in field order: what ``save`` writes."""
+    return {name: d for name, d in declarations(table_class).items() if isinstance(d, Column)}
+
+
+def cast_table(table, float_dtype):
+    """A copy of ``table`` with every floating-point column cast to ``float_dtype``, C-contiguous.
+
+    Integer columns and metadata values are kept as they are; a column already
+    of that dtype and contiguous is not copied. For the tracer, which renders
+    in float64 or float32: ``cast_table(scene.spheres, np.float32).center``.
+    """
+    float_dtype = np.dtype(float_dtype)
+    if float_dtype.kind != "f":
+        raise ValueError(f"cast_table needs a floating-point dtype, got {float_dtype}")
+    cast = {
+        name: np.ascontiguousarray(getattr(table, name), dtype=float_dtype)
+        for name, spec in columns_of(table).items()
+        if spec.dtype.kind == "f"
+    }
+    return dataclasses.replace(table, **cast)
+
+
+_F8, _F4, _I1, _I4, _I8 = np.float64, np.float32, np.int8, np.int32, np.int64
+
+
+def _material_column(doc: str) -> dataclasses.Field:
+    return column(("N",), _I4, doc, refers_to="materials")
+
+
+def _prim_column(rows: str = "N", doc: str = "the prim it came from") -> dataclasses.Field:
+    return column((rows,), _I4, doc, refers_to=PRIM_PATHS)
+
+
+# --------------------------------------------------------------------------- tables
 
 
 @dataclass(frozen=True)
@@ -58,14 +187,16 @@ class Camera:
     rays start at that point and travel along ``forward``.
     """
 
-    projection: str
-    eye: np.ndarray  # (3,)
-    forward: np.ndarray  # (3,) unit, the viewing direction
-    up: np.ndarray  # (3,) unit, the camera's up axis
-    window_origin: np.ndarray  # (3,) top-left corner of the window
-    window_u: np.ndarray  # (3,) full width of the window, left to right
-    window_v: np.ndarray  # (3,) full height of the window, top to bottom
-    prim: str = ""  # USD path of the camera, "" for the default camera
+    ROWS: ClassVar[dict[str, Rows]] = {}
+
+    projection: str = meta_value(("camera", "projection"), "how primary rays are made", enum=PROJECTIONS)
+    eye: np.ndarray = column((3,), _F8, "eye (perspective) or camera position (orthographic)")
+    forward: np.ndarray = column((3,), _F8, "unit viewing direction")
+    up: np.ndarray = column((3,), _F8, "unit up axis of the camera")
+    window_origin: np.ndarray = column((3,), _F8, "top-left corner of the view-plane window")
+    window_u: np.ndarray = column((3,), _F8, "full width of the window, left to right")
+    window_v: np.ndarray = column((3,), _F8, "full height of the window, top to bottom")
+    prim: str = meta_value(("camera", "prim"), 'USD path of the camera, `""` for the default camera', default="")
 
     def conformed(self, aspect: float) -> "Camera":
         """This camera with its window expanded (about its centre) to width/height ``aspect``.
@@ -134,42 +265,52 @@ class Settings:
         return dataclasses.replace(self, **{k: v for k, v in changes.items() if v is not None})
 
 
+def _coefficient(doc: str) -> dataclasses.Field:
+    return column(("M",), _F8, doc, at_least=0.0)
+
+
 @dataclass(frozen=True)
 class Materials:
-    """The material table; primitives refer to rows by index."""
+    """The material table (the coefficients of ``docs/illumination.md``); primitives refer to rows by index."""
 
-    names: tuple[str, ...]  # USD path of the material, or "<default>"
-    diffuse_color: np.ndarray  # (M, 3) Od
-    ka: np.ndarray  # (M,)
-    kd: np.ndarray  # (M,)
-    ks: np.ndarray  # (M,)
-    specular_exponent: np.ndarray  # (M,) Phong n
-    kr: np.ndarray  # (M,)
-    kt: np.ndarray  # (M,)
-    ior: np.ndarray  # (M,)
-    fresnel: np.ndarray  # (M,) int8, index into FRESNEL_MODES
+    ROWS: ClassVar[dict[str, Rows]] = {"M": Rows("one per material")}
+
+    names: tuple[str, ...] = meta_value(("material_names",), "USD path of the material, or `<default>`", rows="M")
+    diffuse_color: np.ndarray = column(("M", 3), _F8, "object colour Od", at_least=0.0)
+    ka: np.ndarray = _coefficient("ambient coefficient")
+    kd: np.ndarray = _coefficient("diffuse coefficient")
+    ks: np.ndarray = _coefficient("specular (highlight) coefficient")
+    specular_exponent: np.ndarray = _coefficient("Phong exponent n")
+    kr: np.ndarray = _coefficient("reflection coefficient (kr + kt ≤ 1)")
+    kt: np.ndarray = _coefficient("transmission coefficient (kr + kt ≤ 1)")
+    ior: np.ndarray = column(("M",), _F8, "index of refraction", greater_than=0.0)
+    fresnel: np.ndarray = column(("M",), _I1, "how kr and kt vary with the angle", enum=FRESNEL_MODES)
 
 
 @dataclass(frozen=True)
 class Lights:
     """Point and distant lights. ``color`` is the intensity Il (linear RGB)."""
 
-    kind: np.ndarray  # (L,) int8, LIGHT_POINT or LIGHT_DISTANT
-    position: np.ndarray  # (L, 3) point lights: the centre; distant: unused (0)
-    direction: np.ndarray  # (L, 3) distant lights: unit vector towards the light
-    color: np.ndarray  # (L, 3)
-    radius: np.ndarray  # (L,) sphere-light radius, kept for soft shadows
-    prim: np.ndarray  # (L,) int32
+    ROWS: ClassVar[dict[str, Rows]] = {"L": Rows("one per light")}
+
+    kind: np.ndarray = column(("L",), _I1, "the kind of light", enum=LIGHT_KINDS)
+    position: np.ndarray = column(("L", 3), _F8, "point lights: the centre; distant lights: 0")
+    direction: np.ndarray = column(("L", 3), _F8, "distant lights: unit vector *towards* the light; point lights: 0")
+    color: np.ndarray = column(("L", 3), _F8, "intensity Il", at_least=0.0)
+    radius: np.ndarray = column(("L",), _F8, "sphere-light radius, kept for soft shadows")
+    prim: np.ndarray = _prim_column("L")
 
 
 @dataclass(frozen=True)
 class Spheres:
     """Spheres whose transform is a similarity: a world centre and radius."""
 
-    center: np.ndarray  # (N, 3)
-    radius: np.ndarray  # (N,)
-    material: np.ndarray  # (N,) int32
-    prim: np.ndarray  # (N,) int32
+    ROWS: ClassVar[dict[str, Rows]] = {"N": Rows("one per sphere")}
+
+    center: np.ndarray = column(("N", 3), _F8, "world centre")
+    radius: np.ndarray = column(("N",), _F8, "world radius", greater_than=0.0)
+    material: np.ndarray = _material_column("its material")
+    prim: np.ndarray = _prim_column()
 
 
 @dataclass(frozen=True)
@@ -180,10 +321,12 @@ class Ellipsoids:
     folded in) to world space; ``world_to_object`` is its inverse.
     """
 
-    object_to_world: np.ndarray  # (N, 4, 4)
-    world_to_object: np.ndarray  # (N, 4, 4)
-    material: np.ndarray  # (N,) int32
-    prim: np.ndarray  # (N,) int32
+    ROWS: ClassVar[dict[str, Rows]] = {"N": Rows("one per ellipsoid")}
+
+    object_to_world: np.ndarray = column(("N", 4, 4), _F8, "maps the unit sphere at the origin (radius folded in) to world space")
+    world_to_object: np.ndarray = column(("N", 4, 4), _F8, "the inverse of object_to_world")
+    material: np.ndarray = _material_column("its material")
+    prim: np.ndarray = _prim_column()
 
 
 @dataclass(frozen=True)
@@ -195,16 +338,14 @@ class Planes:
     tell entering from exiting.
     """
 
-    center: np.ndarray  # (N, 3)
-    half_u: np.ndarray  # (N, 3)
-    half_v: np.ndarray  # (N, 3)
-    normal: np.ndarray  # (N, 3)
-    material: np.ndarray  # (N,) int32
-    prim: np.ndarray  # (N,) int32
+    ROWS: ClassVar[dict[str, Rows]] = {"N": Rows("one per bounded plane")}
 
-
-CSG_LEAF, CSG_UNION, CSG_INTERSECTION, CSG_DIFFERENCE = range(4)
-CSG_OPERATIONS = ("leaf", "union", "intersection", "difference")
+    center: np.ndarray = column(("N", 3), _F8, "centre of the parallelogram center + a·half_u + b·half_v, |a|, |b| ≤ 1")
+    half_u: np.ndarray = column(("N", 3), _F8, "half of the first side (USD width)")
+    half_v: np.ndarray = column(("N", 3), _F8, "half of the second side (USD length)")
+    normal: np.ndarray = column(("N", 3), _F8, "unit outward normal; refraction tells entering from exiting by it")
+    material: np.ndarray = _material_column("its material")
+    prim: np.ndarray = _prim_column()
 
 
 @dataclass(frozen=True)
@@ -219,31 +360,28 @@ class Csg:
     (the operand's, or the CSG prim's when it has a binding) and prim.
     """
 
-    node_op: np.ndarray  # (K,) int8
-    node_left: np.ndarray  # (K,) int32, -1 for leaves
-    node_right: np.ndarray  # (K,) int32, -1 for leaves
-    node_leaf: np.ndarray  # (K,) int32, -1 for operations
-    leaf_object_to_world: np.ndarray  # (L, 4, 4) unit sphere -> world
-    leaf_world_to_object: np.ndarray  # (L, 4, 4)
-    leaf_material: np.ndarray  # (L,) int32
-    leaf_prim: np.ndarray  # (L,) int32
-    first_node: np.ndarray  # (C,) int32
-    root: np.ndarray  # (C,) int32
-    prim: np.ndarray  # (C,) int32, the CsgBoolean prim of each solid
+    ROWS: ClassVar[dict[str, Rows]] = {
+        "K": Rows("one per node, all solids' trees in post-order"),
+        "L": Rows("one per leaf (operand)"),
+        "C": Rows("one per solid"),
+    }
+
+    node_op: np.ndarray = column(("K",), _I1, "leaf, or the operation on two earlier nodes (difference: left minus right)", enum=CSG_OPERATIONS)
+    node_left: np.ndarray = column(("K",), _I4, "an operation's left operand", refers_to="csg.K", none=-1)
+    node_right: np.ndarray = column(("K",), _I4, "an operation's right operand", refers_to="csg.K", none=-1)
+    node_leaf: np.ndarray = column(("K",), _I4, "a leaf node's operand", refers_to="csg.L", none=-1)
+    leaf_object_to_world: np.ndarray = column(("L", 4, 4), _F8, "the operand as the image of the unit sphere")
+    leaf_world_to_object: np.ndarray = column(("L", 4, 4), _F8, "the inverse of leaf_object_to_world")
+    leaf_material: np.ndarray = column(("L",), _I4, "the operand's material (or the CSG prim's)", refers_to="materials")
+    leaf_prim: np.ndarray = _prim_column("L", "the operand's prim")
+    first_node: np.ndarray = column(("C",), _I4, "the first node of the solid's tree", refers_to="csg.K")
+    root: np.ndarray = column(("C",), _I4, "the root node of the solid's tree (its nodes are first_node .. root)", refers_to="csg.K")
+    prim: np.ndarray = _prim_column("C", "the CsgBoolean prim of the solid")
 
     @property
     def material(self) -> np.ndarray:
         """Materials the solids use (for the IR's accounting)."""
         return self.leaf_material
-
-
-TEXTURE_KINDS = ("image", "checker", "stripes", "bricks", "noise")
-WRAP_MODES = ("repeat", "mirror", "clamp", "black")
-TEXTURE_FILTERS = ("nearest", "bilinear", "area")
-TEXTURE_SPACES = ("st", "object", "world")
-TEXTURE_SLOTS = ("diffuse", "ks", "kr")
-TEXTURE_CHANNELS = ("r", "g", "b", "a", "rgb")
-TEXTURE_PARAMS = 16
 
 
 @dataclass(frozen=True)
@@ -260,28 +398,39 @@ class Textures:
     ``scale`` and ``bias`` (RGBA) apply to the result: ``value * scale + bias``.
     """
 
-    kind: np.ndarray  # (T,) int8, index into TEXTURE_KINDS
-    st_transform: np.ndarray  # (T, 2, 3)
-    wrap: np.ndarray  # (T, 2) int8, index into WRAP_MODES (s, t)
-    filter: np.ndarray  # (T,) int8, index into TEXTURE_FILTERS
-    space: np.ndarray  # (T,) int8, index into TEXTURE_SPACES
-    params: np.ndarray  # (T, TEXTURE_PARAMS)
-    scale: np.ndarray  # (T, 4)
-    bias: np.ndarray  # (T, 4)
-    image_offset: np.ndarray  # (T,) int64, in texels
-    image_shape: np.ndarray  # (T, 2) int32, (height, width)
-    texels: np.ndarray  # (X, 4) float32, all images
-    names: tuple[str, ...] = ()  # USD path of each texture shader
+    ROWS: ClassVar[dict[str, Rows]] = {
+        "T": Rows("one per texture"),
+        "X": Rows("one per texel of all images together (none if every texture is procedural)", may_be_empty=True),
+    }
+
+    kind: np.ndarray = column(("T",), _I1, "image or procedural pattern", enum=TEXTURE_KINDS)
+    st_transform: np.ndarray = column(("T", 2, 3), _F8, "(s, t) = M @ (u, v, 1)")
+    wrap: np.ndarray = column(("T", 2), _I1, "wrap of s and of t", enum=WRAP_MODES)
+    filter: np.ndarray = column(("T",), _I1, "image filter", enum=TEXTURE_FILTERS)
+    space: np.ndarray = column(("T",), _I1, "the coordinates a procedural is evaluated in", enum=TEXTURE_SPACES)
+    params: np.ndarray = column(
+        ("T", TEXTURE_PARAMS), _F8, "procedural parameters: colours at 0 and 3, then the pattern's numbers in the order of docs/scene-format.md"
+    )
+    scale: np.ndarray = column(("T", 4), _F8, "RGBA factor: value · scale + bias")
+    bias: np.ndarray = column(("T", 4), _F8, "RGBA offset: value · scale + bias")
+    image_offset: np.ndarray = column(("T",), _I8, "an image's first texel", at_least=0)
+    image_shape: np.ndarray = column(("T", 2), _I4, "(height, width) of an image; 0 × 0 for procedurals", at_least=0)
+    texels: np.ndarray = column(("X", 4), _F4, "all images' linear RGBA texels, rows from the top; image i is texels[offset : offset + h·w]")
+    names: tuple[str, ...] = meta_value(
+        ("texture_names",), "USD path of each texture shader", rows="T", may_be_empty=True, default=()
+    )
 
 
 @dataclass(frozen=True)
 class MaterialTextures:
     """Which texture feeds which material coefficient (slot), and from which channel."""
 
-    material: np.ndarray  # (B,) int32
-    slot: np.ndarray  # (B,) int8, index into TEXTURE_SLOTS
-    texture: np.ndarray  # (B,) int32
-    channel: np.ndarray  # (B,) int8, index into TEXTURE_CHANNELS
+    ROWS: ClassVar[dict[str, Rows]] = {"B": Rows("one per binding of a texture to a material coefficient")}
+
+    material: np.ndarray = column(("B",), _I4, "the material", refers_to="materials")
+    slot: np.ndarray = column(("B",), _I1, "the coefficient the texture feeds", enum=TEXTURE_SLOTS)
+    texture: np.ndarray = column(("B",), _I4, "the texture", refers_to="textures")
+    channel: np.ndarray = column(("B",), _I1, "the texture channel read", enum=TEXTURE_CHANNELS)
 
 
 PRIMITIVE_KINDS = ("spheres", "ellipsoids", "planes", "csg")
@@ -290,7 +439,9 @@ PRIMITIVE_KINDS = ("spheres", "ellipsoids", "planes", "csg")
 def primitive_count(table) -> int:
     """How many traced primitives a table holds (a CSG solid counts once)."""
     return len(table.root) if isinstance(table, Csg) else len(table.material)
-_TABLES = {
+
+
+TABLES = {
     "camera": Camera,
     "materials": Materials,
     "lights": Lights,
@@ -301,6 +452,8 @@ _TABLES = {
     "textures": Textures,
     "material_textures": MaterialTextures,
 }
+"""Every IR table, by its name in :class:`SceneIR` and in the file (``spheres.center``)."""
+REQUIRED_TABLES = ("camera", "materials")
 
 
 @dataclass(frozen=True)
@@ -330,10 +483,7 @@ class SceneIR:
         if self.lights is not None:
             found.append("shadows")
             kinds = set(self.lights.kind.tolist())
-            if LIGHT_POINT in kinds:
-                found.append("point_lights")
-            if LIGHT_DISTANT in kinds:
-                found.append("distant_lights")
+            found.extend(f"{name}_lights" for code, name in enumerate(LIGHT_KINDS) if code in kinds)
         if self.settings.max_depth > 1:
             # Transmissive materials reflect too: Fresnel and total internal
             # reflection send part of kt into the reflected ray.
@@ -397,9 +547,8 @@ class SceneIR:
         if self.lights is None:
             lines.append("lights: none")
         else:
-            n_point = int(np.sum(self.lights.kind == LIGHT_POINT))
-            n_dist = int(np.sum(self.lights.kind == LIGHT_DISTANT))
-            lines.append(f"lights: {n_point} point, {n_dist} distant")
+            counts = (f"{int(np.sum(self.lights.kind == code))} {name}" for code, name in enumerate(LIGHT_KINDS))
+            lines.append(f"lights: {', '.join(counts)}")
         if self.textures is not None:
             kinds = sorted({TEXTURE_KINDS[k] for k in self.textures.kind.tolist()})
             lines.append(f"textures: {len(self.textures.kind)} ({', '.join(kinds)})")
@@ -414,95 +563,8 @@ class SceneIR:
         return "\n".join(lines)
 
 
+
 # --------------------------------------------------------------------------- validation
-
-
-def _check_array(name: str, value, shape: tuple, dtype) -> np.ndarray:
-    array = np.asarray(value)
-    if array.dtype != np.dtype(dtype):
-        raise IRError(f"{name}: expected dtype {np.dtype(dtype)}, got {array.dtype}")
-    if array.ndim != len(shape) or any(want not in (None, got) for want, got in zip(shape, array.shape)):
-        raise IRError(f"{name}: expected shape {shape} (None = any), got {array.shape}")
-    if array.dtype.kind == "f" and not np.all(np.isfinite(array)):
-        raise IRError(f"{name}: contains NaN or infinite values")
-    return array
-
-
-_FIELD_SPECS: dict[str, dict[str, tuple[tuple, type]]] = {
-    "camera": {
-        "eye": ((3,), np.float64),
-        "forward": ((3,), np.float64),
-        "up": ((3,), np.float64),
-        "window_origin": ((3,), np.float64),
-        "window_u": ((3,), np.float64),
-        "window_v": ((3,), np.float64),
-    },
-    "materials": {
-        "diffuse_color": ((None, 3), np.float64),
-        **{k: ((None,), np.float64) for k in ("ka", "kd", "ks", "specular_exponent", "kr", "kt", "ior")},
-        "fresnel": ((None,), np.int8),
-    },
-    "lights": {
-        "kind": ((None,), np.int8),
-        "position": ((None, 3), np.float64),
-        "direction": ((None, 3), np.float64),
-        "color": ((None, 3), np.float64),
-        "radius": ((None,), np.float64),
-        "prim": ((None,), np.int32),
-    },
-    "spheres": {
-        "center": ((None, 3), np.float64),
-        "radius": ((None,), np.float64),
-        "material": ((None,), np.int32),
-        "prim": ((None,), np.int32),
-    },
-    "ellipsoids": {
-        "object_to_world": ((None, 4, 4), np.float64),
-        "world_to_object": ((None, 4, 4), np.float64),
-        "material": ((None,), np.int32),
-        "prim": ((None,), np.int32),
-    },
-    "csg": {
-        "node_op": ((None,), np.int8),
-        "node_left": ((None,), np.int32),
-        "node_right": ((None,), np.int32),
-        "node_leaf": ((None,), np.int32),
-        "leaf_object_to_world": ((None, 4, 4), np.float64),
-        "leaf_world_to_object": ((None, 4, 4), np.float64),
-        "leaf_material": ((None,), np.int32),
-        "leaf_prim": ((None,), np.int32),
-        "first_node": ((None,), np.int32),
-        "root": ((None,), np.int32),
-        "prim": ((None,), np.int32),
-    },
-    "textures": {
-        "kind": ((None,), np.int8),
-        "st_transform": ((None, 2, 3), np.float64),
-        "wrap": ((None, 2), np.int8),
-        "filter": ((None,), np.int8),
-        "space": ((None,), np.int8),
-        "params": ((None, TEXTURE_PARAMS), np.float64),
-        "scale": ((None, 4), np.float64),
-        "bias": ((None, 4), np.float64),
-        "image_offset": ((None,), np.int64),
-        "image_shape": ((None, 2), np.int32),
-        "texels": ((None, 4), np.float32),
-    },
-    "material_textures": {
-        "material": ((None,), np.int32),
-        "slot": ((None,), np.int8),
-        "texture": ((None,), np.int32),
-        "channel": ((None,), np.int8),
-    },
-    "planes": {
-        "center": ((None, 3), np.float64),
-        "half_u": ((None, 3), np.float64),
-        "half_v": ((None, 3), np.float64),
-        "normal": ((None, 3), np.float64),
-        "material": ((None,), np.int32),
-        "prim": ((None,), np.int32),
-    },
-}
 
 
 def validate_settings(s: Settings) -> None:
@@ -528,74 +590,173 @@ def validate_settings(s: Settings) -> None:
 
 
 def validate(scene: SceneIR) -> SceneIR:
-    """Check shapes, dtypes, finiteness and cross-references; return the scene."""
+    """Check every table against its declaration, then the rules across values; return the scene.
+
+    Declared: dtypes, shapes, equal lengths within a row group, finiteness,
+    enumeration codes, bounds and index references. Then the rules no
+    declaration expresses, each in its ``_check_*`` function.
+    """
     if scene.version != IR_VERSION:
         raise IRError(f"IR version {scene.version} is not supported (this whitted reads version {IR_VERSION})")
-    if scene.camera.projection not in PROJECTIONS:
-        raise IRError(f"camera: projection must be one of {PROJECTIONS}, got {scene.camera.projection!r}")
     validate_settings(scene.settings)
-    for table_name, specs in _FIELD_SPECS.items():
-        table = getattr(scene, table_name)
+    row_counts = {PRIM_PATHS: len(scene.prim_paths)}
+    for name, table_class in TABLES.items():
+        table = getattr(scene, name)
         if table is None:
-            if table_name in ("camera", "materials"):
-                raise IRError(f"{table_name}: required table is missing")
+            if name in REQUIRED_TABLES:
+                raise IRError(f"{name}: required table is missing")
             continue
-        groups: dict[str, set] = {}
-        for field_name, (shape, dtype) in specs.items():
-            array = _check_array(f"{table_name}.{field_name}", getattr(table, field_name), shape, dtype)
-            if shape and shape[0] is None:
-                # CSG columns come in three groups (node_*, leaf_*, per solid); others in one.
-                if table_name == "csg" and field_name.startswith(("node_", "leaf_")):
-                    group = field_name.split("_")[0]
-                elif table_name == "textures" and field_name == "texels":
-                    group = "texels"
-                else:
-                    group = ""
-                groups.setdefault(group, set()).add(array.shape[0])
-        for group, lengths in groups.items():
-            if len(lengths) > 1:
-                raise IRError(f"{table_name}: {group + '_* ' if group else ''}columns have different lengths {sorted(lengths)}")
-            if lengths == {0} and group != "texels":
-                raise IRError(f"{table_name}: an empty table must be absent (None), not zero-length")
-    n_materials = len(scene.materials.names)
-    if scene.materials.kd.shape[0] != n_materials:
-        raise IRError("materials: names and columns have different lengths")
-    m = scene.materials
-    if np.any(m.ior <= 0) or np.any(m.kr + m.kt > 1 + 1e-6):
-        raise IRError("materials: ior must be > 0 and kr + kt <= 1")
-    if np.any((m.fresnel < 0) | (m.fresnel >= len(FRESNEL_MODES))):
-        raise IRError("materials: unknown fresnel mode index")
-    for kind in PRIMITIVE_KINDS + ("lights",):
-        table = getattr(scene, kind)
-        if table is None:
-            continue
-        if kind == "csg":
-            _validate_csg(table, len(scene.prim_paths))
-        if kind != "lights" and np.any((table.material < 0) | (table.material >= n_materials)):
-            raise IRError(f"{kind}.material: index out of range of the {n_materials} materials")
-        if np.any((table.prim < 0) | (table.prim >= len(scene.prim_paths))):
-            raise IRError(f"{kind}.prim: index out of range of the {len(scene.prim_paths)} prim paths")
+        if not isinstance(table, table_class):
+            raise IRError(f"{name}: expected a {table_class.__name__} table, got {type(table).__name__}")
+        counts = _check_table(name, table)
+        row_counts.update({f"{name}.{symbol}": n for symbol, n in counts.items()})
+        # A column that refers to a table by its bare name indexes the table's first row group.
+        row_counts[name] = counts[next(iter(table_class.ROWS))] if table_class.ROWS else 0
     if (scene.textures is None) != (scene.material_textures is None):
         raise IRError("textures and material_textures come together")
-    if scene.textures is not None:
-        _validate_textures(scene.textures, scene.material_textures, n_materials)
-    if scene.spheres is not None and np.any(scene.spheres.radius <= 0):
-        raise IRError("spheres.radius: must be > 0")
+    _check_references(scene, row_counts)
+    _check_material_energy(scene.materials)
+    if scene.csg is not None:
+        _check_csg_post_order(scene.csg)
     if scene.planes is not None:
-        area = np.linalg.norm(np.cross(scene.planes.half_u, scene.planes.half_v), axis=1)
-        if np.any(area <= 0) or not np.allclose(np.linalg.norm(scene.planes.normal, axis=1), 1):
-            raise IRError("planes: half_u and half_v must span a parallelogram, and normals must be unit vectors")
-    c = scene.camera
-    if np.linalg.norm(np.cross(c.window_u, c.window_v)) <= 0 or np.linalg.norm(c.forward) == 0:
-        raise IRError("camera: the view-plane window must have a non-zero width and height")
+        _check_plane_parallelograms(scene.planes)
+    if scene.textures is not None:
+        _check_texture_images(scene.textures)
+    _check_camera_window(scene.camera)
     return scene
 
 
+def _check_table(name: str, table) -> dict[str, int]:
+    """Check one table's fields against their declarations; return its row count per row group."""
+    lengths: dict[str, dict[str, int]] = {}
+    for field_name, spec in declarations(table).items():
+        label = f"{name}.{field_name}"
+        value = getattr(table, field_name)
+        if isinstance(spec, Column):
+            array = _check_array(label, value, spec)
+            _check_values(label, array, spec)
+            if spec.rows is not None:
+                lengths.setdefault(spec.rows, {})[field_name] = array.shape[0]
+        else:
+            count = _check_meta_value(label, value, spec)
+            if count is not None:
+                lengths.setdefault(spec.rows, {})[field_name] = count
+    counts: dict[str, int] = {}
+    for symbol, by_field in lengths.items():
+        if len(set(by_field.values())) > 1:
+            listed = ", ".join(f"{field} {n}" for field, n in by_field.items())
+            raise IRError(f"{name}: the columns with {symbol} rows have different lengths ({listed})")
+        counts[symbol] = next(iter(by_field.values()))
+        if counts[symbol] == 0 and not type(table).ROWS[symbol].may_be_empty:
+            raise IRError(f"{name}: an empty table must be absent (None), not zero-length")
+    return counts
+
+
+def _check_array(label: str, value, spec: Column) -> np.ndarray:
+    array = np.asarray(value)
+    if array.dtype != spec.dtype:
+        raise IRError(f"{label}: expected dtype {spec.dtype}, got {array.dtype}")
+    fixed = tuple(None if isinstance(n, str) else n for n in spec.shape)
+    if array.ndim != len(fixed) or any(want not in (None, got) for want, got in zip(fixed, array.shape)):
+        raise IRError(f"{label}: expected shape {_shape_text(spec.shape)}, got {array.shape}")
+    if array.dtype.kind == "f" and not np.all(np.isfinite(array)):
+        raise IRError(f"{label}: contains NaN or infinite values")
+    return array
+
+
+def _check_values(label: str, array: np.ndarray, spec: Column) -> None:
+    """The value rules a column declares (enumeration codes, bounds), naming the first offender."""
+    if spec.enum is not None:
+        bad = (array < 0) | (array >= len(spec.enum))
+        if np.any(bad):
+            raise IRError(f"{label}: unknown code {array[bad].flat[0]} (allowed: {_enum_text(spec.enum)})")
+    if spec.at_least is not None and np.any(array < spec.at_least):
+        raise IRError(f"{label}: must be >= {spec.at_least:g}, got {array[array < spec.at_least].flat[0]:g}")
+    if spec.greater_than is not None and np.any(array <= spec.greater_than):
+        raise IRError(f"{label}: must be > {spec.greater_than:g}, got {array[array <= spec.greater_than].flat[0]:g}")
+
+
+def _check_meta_value(label: str, value, spec: MetaValue) -> int | None:
+    """Check a metadata value; return its row count (``None`` for a single value or no names)."""
+    if spec.rows is None:
+        if not isinstance(value, str):
+            raise IRError(f"{label}: expected a string, got {type(value).__name__}")
+        if spec.enum is not None and value not in spec.enum:
+            raise IRError(f"{label}: must be one of {', '.join(spec.enum)}, got {value!r}")
+        return None
+    if not isinstance(value, (tuple, list)) or not all(isinstance(v, str) for v in value):
+        raise IRError(f"{label}: expected a tuple of strings")
+    if not value and spec.may_be_empty:
+        return None
+    return len(value)
+
+
+def _check_references(scene: SceneIR, row_counts: dict[str, int]) -> None:
+    """Every index column points at an existing row (or holds its declared ``none`` value)."""
+    for name in TABLES:
+        table = getattr(scene, name)
+        if table is None:
+            continue
+        for field_name, spec in columns_of(table).items():
+            if spec.refers_to is None:
+                continue
+            array = getattr(table, field_name)
+            n = row_counts.get(spec.refers_to, 0)
+            bad = (array < 0) | (array >= n)
+            if spec.none is not None:
+                bad &= array != spec.none
+            if np.any(bad):
+                raise IRError(
+                    f"{name}.{field_name}: index {array[bad].flat[0]} out of range of the {n} {_target_text(spec.refers_to)}"
+                )
+
+
+def _check_material_energy(m: Materials) -> None:
+    """A surface sends on at most what arrives: kr + kt <= 1 (up to float rounding)."""
+    over = m.kr + m.kt > 1 + 1e-6
+    if np.any(over):
+        i = int(np.argmax(over))
+        raise IRError(f"materials: kr + kt must be <= 1 ({m.names[i]}: kr = {m.kr[i]:g}, kt = {m.kt[i]:g})")
+
+
+def _check_csg_post_order(csg: Csg) -> None:
+    """Post-order trees: leaves name a leaf and have no children; operations have earlier children."""
+    leaf = csg.node_op == CSG_LEAF
+    index = np.arange(len(csg.node_op))
+    if np.any(leaf & (csg.node_leaf < 0)) or np.any(~leaf & (csg.node_leaf != -1)):
+        raise IRError("csg.node_leaf: leaves must name a leaf, operations -1")
+    for side in (csg.node_left, csg.node_right):
+        if np.any(~leaf & ((side < 0) | (side >= index))) or np.any(leaf & (side != -1)):
+            raise IRError("csg: operation children must be earlier nodes (post-order); leaves have none")
+    if np.any(csg.root < csg.first_node):
+        raise IRError("csg.root: each solid's nodes must be first_node .. root")
+
+
+def _check_plane_parallelograms(planes: Planes) -> None:
+    area = np.linalg.norm(np.cross(planes.half_u, planes.half_v), axis=1)
+    if np.any(area <= 0) or not np.allclose(np.linalg.norm(planes.normal, axis=1), 1):
+        raise IRError("planes: half_u and half_v must span a parallelogram, and normals must be unit vectors")
+
+
+def _check_texture_images(t: Textures) -> None:
+    """Each image lies inside the texels; an image texture has some."""
+    sizes = t.image_shape.astype(np.int64).prod(axis=1)
+    if np.any(t.image_offset + sizes > len(t.texels)):
+        raise IRError("textures: image offsets and shapes run past the texels")
+    if np.any((t.kind == TEXTURE_KINDS.index("image")) & (sizes == 0)):
+        raise IRError("textures: an image texture needs texels")
+
+
+def _check_camera_window(c: Camera) -> None:
+    if np.linalg.norm(np.cross(c.window_u, c.window_v)) <= 0 or np.linalg.norm(c.forward) == 0:
+        raise IRError("camera: the view-plane window must have a non-zero width and height")
+
+
 def make_table(name: str, **columns):
-    """The IR table ``name`` (``"spheres"``, ``"lights"``, ...) with each column cast to its dtype."""
-    specs = _FIELD_SPECS[name]
-    arrays = {key: np.asarray(value, dtype=specs[key][1]) if key in specs else value for key, value in columns.items()}
-    return _TABLES[name](**arrays)
+    """The IR table ``name`` (``"spheres"``, ``"lights"``, ...) with each column cast to its declared dtype."""
+    specs = columns_of(TABLES[name])
+    cast = {key: np.asarray(value, dtype=specs[key].dtype) if key in specs else value for key, value in columns.items()}
+    return TABLES[name](**cast)
 
 
 def make_scene(**fields) -> SceneIR:
@@ -603,70 +764,46 @@ def make_scene(**fields) -> SceneIR:
     return validate(SceneIR(**fields))
 
 
-def _validate_textures(t: Textures, bindings: MaterialTextures, n_materials: int) -> None:
-    n = len(t.kind)
-    checks = [
-        (t.kind, TEXTURE_KINDS, "kind"), (t.wrap, WRAP_MODES, "wrap"), (t.filter, TEXTURE_FILTERS, "filter"),
-        (t.space, TEXTURE_SPACES, "space"), (bindings.slot, TEXTURE_SLOTS, "slot"), (bindings.channel, TEXTURE_CHANNELS, "channel"),
-    ]
-    for values, names, label in checks:
-        if np.any((values < 0) | (values >= len(names))):
-            raise IRError(f"textures: unknown {label} index")
-    sizes = t.image_shape.astype(np.int64).prod(axis=1)
-    if np.any(t.image_shape < 0) or np.any(t.image_offset < 0) or np.any(t.image_offset + sizes > len(t.texels)):
-        raise IRError("textures: image offsets and shapes run past the texels")
-    if np.any((t.kind == TEXTURE_KINDS.index("image")) & (sizes == 0)):
-        raise IRError("textures: an image texture needs texels")
-    if np.any((bindings.texture < 0) | (bindings.texture >= n)) or np.any((bindings.material < 0) | (bindings.material >= n_materials)):
-        raise IRError("material_textures: index out of range")
-
-
-def _validate_csg(csg: Csg, n_prims: int) -> None:
-    """Post-order trees: children before parents, indices in range, one tree per solid."""
-    k, n_leaves = len(csg.node_op), len(csg.leaf_material)
-    index = np.arange(k)
-    leaf = csg.node_op == CSG_LEAF
-    if np.any((csg.node_op < 0) | (csg.node_op >= len(CSG_OPERATIONS))):
-        raise IRError("csg.node_op: unknown operation")
-    if np.any(leaf & ((csg.node_leaf < 0) | (csg.node_leaf >= n_leaves))) or np.any(~leaf & (csg.node_leaf != -1)):
-        raise IRError("csg.node_leaf: leaves must name a leaf, operations -1")
-    for side in (csg.node_left, csg.node_right):
-        if np.any(~leaf & ((side < 0) | (side >= index))) or np.any(leaf & (side != -1)):
-            raise IRError("csg: operation children must be earlier nodes (post-order); leaves have none")
-    if np.any((csg.first_node < 0) | (csg.root < csg.first_node) | (csg.root >= k)):
-        raise IRError("csg.root: each solid's nodes must be first_node .. root")
-    if np.any((csg.leaf_prim < 0) | (csg.leaf_prim >= n_prims)):
-        raise IRError("csg.leaf_prim: index out of range of the prim paths")
-
-
 # --------------------------------------------------------------------------- files
+
+_SCENE_META_KEYS = ("format", "version", "settings", "prim_paths", "source", "warnings", "features")
+"""The metadata keys of the scene itself; tables' :class:`MetaValue` paths sit beside them."""
 
 
 def save(scene: SceneIR, path: str | os.PathLike) -> Path:
-    """Write ``scene`` to ``path`` (``.npz``) atomically; return the path."""
+    """Write ``scene`` to ``path`` (``.npz``) atomically; return the path.
+
+    Each present table's columns become arrays named ``table.column``; its
+    metadata values go into the JSON array ``meta`` at their declared paths.
+    """
     path = Path(path)
     if path.suffix != ".npz":
         raise IRError(f"{path}: an IR file must end in .npz")
     validate(scene)
-    arrays: dict[str, np.ndarray] = {}
-    for table_name, specs in _FIELD_SPECS.items():
-        table = getattr(scene, table_name)
-        if table is None:
-            continue
-        for field_name in specs:
-            arrays[f"{table_name}.{field_name}"] = np.asarray(getattr(table, field_name))
     meta = {
         "format": "whitted-scene-ir",
         "version": scene.version,
-        "camera": {"projection": scene.camera.projection, "prim": scene.camera.prim},
         "settings": dataclasses.asdict(scene.settings),
-        "material_names": list(scene.materials.names),
-        "texture_names": list(scene.textures.names) if scene.textures is not None else [],
         "prim_paths": list(scene.prim_paths),
         "source": scene.source,
         "warnings": list(scene.warnings),
         "features": list(scene.features),
     }
+    arrays: dict[str, np.ndarray] = {}
+    for name in TABLES:
+        table = getattr(scene, name)
+        if table is None:
+            continue
+        for field_name, spec in declarations(table).items():
+            value = getattr(table, field_name)
+            if isinstance(spec, Column):
+                arrays[f"{name}.{field_name}"] = np.asarray(value)
+            else:
+                *parents, key = spec.path
+                node = meta
+                for parent in parents:
+                    node = node.setdefault(parent, {})
+                node[key] = list(value) if spec.rows is not None else value
     arrays["meta"] = np.array(json.dumps(meta, sort_keys=True))
     with atomic_path(path) as tmp:
         np.savez_compressed(tmp, **arrays)
@@ -702,25 +839,26 @@ def load(path: str | os.PathLike) -> SceneIR:
         raise IRError(f"{path}: not a valid whitted IR file ({type(exc).__name__}: {exc})") from None
 
 
-def _build_loaded(path: Path, arrays: dict, meta) -> SceneIR:
-    if not isinstance(meta, dict):
-        raise IRError(f"{path}: not a whitted IR file (metadata is not an object)")
+def _build_loaded(path: Path, arrays: dict, meta: dict) -> SceneIR:
     tables: dict[str, object] = {}
-    for table_name, cls in _TABLES.items():
-        columns = {key.split(".", 1)[1]: value for key, value in arrays.items() if key.startswith(table_name + ".")}
-        if not columns:
-            tables[table_name] = None
+    for name, table_class in TABLES.items():
+        prefix = name + "."
+        stored = {key[len(prefix):]: value for key, value in arrays.items() if key.startswith(prefix)}
+        if not stored:
+            tables[name] = None
             continue
-        missing = set(_FIELD_SPECS[table_name]) - set(columns)
+        columns = columns_of(table_class)
+        missing, unknown = set(columns) - set(stored), set(stored) - set(columns)
         if missing:
-            raise IRError(f"{path}: table {table_name} lacks {', '.join(sorted(missing))}")
-        if table_name == "camera":
-            columns.update(meta["camera"])
-        if table_name == "materials":
-            columns["names"] = tuple(meta["material_names"])
-        if table_name == "textures":
-            columns["names"] = tuple(meta.get("texture_names", ()))
-        tables[table_name] = cls(**columns)
+            raise IRError(f"{path}: table {name} lacks {', '.join(sorted(missing))}")
+        if unknown:
+            raise IRError(f"{path}: table {name} has unknown columns {', '.join(sorted(unknown))}")
+        values: dict[str, object] = dict(stored)
+        for field in dataclasses.fields(table_class):
+            spec = field.metadata["ir"]
+            if isinstance(spec, MetaValue):
+                values[field.name] = _read_meta_value(path, meta, spec, field.default)
+        tables[name] = table_class(**values)
     settings = meta["settings"]
     settings["background"] = tuple(settings["background"])
     settings["ambient"] = tuple(settings["ambient"])
@@ -736,3 +874,87 @@ def _build_loaded(path: Path, arrays: dict, meta) -> SceneIR:
         return validate(scene)
     except IRError as exc:
         raise IRError(f"{path}: {exc}") from None
+
+
+def _read_meta_value(path: Path, meta: dict, spec: MetaValue, default):
+    node = meta
+    for key in spec.path:
+        if not isinstance(node, dict) or key not in node:
+            if default is dataclasses.MISSING:
+                raise IRError(f"{path}: the metadata lacks {'.'.join(spec.path)}")
+            return default
+        node = node[key]
+    if spec.rows is not None:
+        if not isinstance(node, list):
+            raise IRError(f"{path}: metadata {'.'.join(spec.path)} must be a list")
+        return tuple(node)
+    return node
+
+
+# --------------------------------------------------------------------------- documentation
+
+COLUMNS_DOC_BEGIN = "<!-- columns: generated from whitted/core/ir.py by `python tools/ir_doc.py`; do not edit by hand -->"
+COLUMNS_DOC_END = "<!-- end of generated columns -->"
+
+
+def columns_markdown() -> str:
+    """The row groups and a Markdown table of every IR column, from the declarations (for ``docs/ir.md``)."""
+    lines = ["Row counts (the letters in the shapes):", ""]
+    for name, table_class in TABLES.items():
+        groups = "; ".join(f"{symbol}, {rows.doc}" for symbol, rows in table_class.ROWS.items())
+        lines.append(f"* `{name}`: {groups or 'fixed shapes'}")
+    lines += ["", "| key | shape | dtype | meaning |", "|---|---|---|---|"]
+    for name, table_class in TABLES.items():
+        for field_name, spec in declarations(table_class).items():
+            if isinstance(spec, Column):
+                shape, dtype = _shape_text(spec.shape), spec.dtype.str[1:]
+            else:
+                shape, dtype = (f"({spec.rows},)" if spec.rows else "()"), "str"
+            cells = (f"`{name}.{field_name}`", shape, dtype, _meaning_text(spec))
+            lines.append("| " + " | ".join(cell.replace("|", "\\|") for cell in cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def splice_columns_doc(text: str) -> str:
+    """``text`` (the Markdown of ``docs/ir.md``) with its generated column block replaced by :func:`columns_markdown`."""
+    begin, end = text.find(COLUMNS_DOC_BEGIN), text.find(COLUMNS_DOC_END)
+    if begin < 0 or end < begin:
+        raise ValueError(f"the text lacks the markers {COLUMNS_DOC_BEGIN!r} ... {COLUMNS_DOC_END!r}")
+    head = text[: begin + len(COLUMNS_DOC_BEGIN)]
+    return head + "\n" + columns_markdown() + text[end:]
+
+
+def _meaning_text(spec: Column | MetaValue) -> str:
+    parts = [spec.doc]
+    if spec.enum is not None:
+        if isinstance(spec, Column):
+            parts.append(f"code: {_enum_text(spec.enum, quoted=True)}")
+        else:
+            parts.append("one of " + ", ".join(f"`{name}`" for name in spec.enum))
+    if isinstance(spec, Column):
+        if spec.at_least is not None:
+            parts.append(f"≥ {spec.at_least:g}")
+        if spec.greater_than is not None:
+            parts.append(f"> {spec.greater_than:g}")
+        if spec.refers_to is not None:
+            parts.append(_target_text(spec.refers_to, quoted=True) + (f", or {spec.none} for none" if spec.none is not None else ""))
+    else:
+        stored = f"stored in `meta` at `{'.'.join(spec.path)}`"
+        parts.append(stored + (", may be empty" if spec.may_be_empty else ""))
+    return "; ".join(parts)
+
+
+def _shape_text(shape: tuple) -> str:
+    return "(" + ", ".join(map(str, shape)) + ("," if len(shape) == 1 else "") + ")"
+
+
+def _enum_text(names: tuple[str, ...], quoted: bool = False) -> str:
+    return ", ".join(f"{code} `{name}`" if quoted else f"{code} {name}" for code, name in enumerate(names))
+
+
+def _target_text(refers_to: str, quoted: bool = False) -> str:
+    """What an index column points at: for messages ``rows of materials``, for the doc ``row of `materials```."""
+    table, _, symbol = refers_to.partition(".")
+    if quoted:
+        return "index into `prim_paths`" if refers_to == PRIM_PATHS else f"{symbol + ' ' if symbol else ''}row of `{table}`"
+    return "prim paths" if refers_to == PRIM_PATHS else f"{symbol + ' ' if symbol else ''}rows of {table}"
