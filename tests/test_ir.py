@@ -240,7 +240,8 @@ def test_every_field_of_every_table_is_declared_consistently():
                 assert spec.dtype.kind == "i", f"{name}.{field_name}: codes and indices are integers"
         assert used == set(table_class.ROWS), f"{name}: ROWS must list exactly the row counts its columns use"
     assert len(set(meta_paths)) == len(meta_paths)
-    assert not {path[0] for path in meta_paths} & set(ir._SCENE_META_KEYS)
+    # A path must not overwrite the scene's own metadata (a round trip would fail too).
+    assert not {path[0] for path in meta_paths} & {"format", "version", "settings", "prim_paths", "source", "warnings", "features"}
 
 
 def test_make_table_casts_to_the_declared_dtypes():

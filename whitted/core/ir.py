@@ -645,7 +645,7 @@ def _check_table(name: str, table) -> dict[str, int]:
     for symbol, by_field in lengths.items():
         if len(set(by_field.values())) > 1:
             listed = ", ".join(f"{field} {n}" for field, n in by_field.items())
-            raise IRError(f"{name}: the columns with {symbol} rows have different lengths ({listed})")
+            raise IRError(f"{name}: the fields with {symbol} rows have different lengths ({listed})")
         counts[symbol] = next(iter(by_field.values()))
         if counts[symbol] == 0 and not type(table).ROWS[symbol].may_be_empty:
             raise IRError(f"{name}: an empty table must be absent (None), not zero-length")
@@ -765,10 +765,6 @@ def make_scene(**fields) -> SceneIR:
 
 
 # --------------------------------------------------------------------------- files
-
-_SCENE_META_KEYS = ("format", "version", "settings", "prim_paths", "source", "warnings", "features")
-"""The metadata keys of the scene itself; tables' :class:`MetaValue` paths sit beside them."""
-
 
 def save(scene: SceneIR, path: str | os.PathLike) -> Path:
     """Write ``scene`` to ``path`` (``.npz``) atomically; return the path.
