@@ -1,8 +1,9 @@
 """Compile a USD stage into a :class:`whitted.core.ir.SceneIR`, in one fixed order.
 
 Settings first (the image aspect conforms the camera), then gprims with their
-materials, then lights, then the camera. Every problem is collected; if any is
-an error, :class:`CompileError` lists them all.
+materials, then lights, then the camera; last, the attributes that the scene
+authored and no reader read are reported. Every problem is collected; if any
+is an error, :class:`CompileError` lists them all.
 """
 
 from __future__ import annotations
@@ -21,19 +22,14 @@ from .geometry import TRACED_GPRIMS, PrimitiveTables
 from .lights import add_light, build_lights
 from .materials import MaterialTable
 from .settings import read_settings
-from .stage import TIME, open_stage
+from .stage import open_stage
+from .unread import report_unread
+from .visibility import renderable
 
 
 def compile_file(path: str | Path, variants: dict[str, str] | None = None) -> SceneIR:
     """Open the USD file at ``path`` (with ``variants`` selected) and compile it."""
     return compile_stage(open_stage(path, variants), source=str(path))
-
-
-def _renderable(prim: Usd.Prim) -> bool:
-    imageable = UsdGeom.Imageable(prim)
-    if imageable.ComputeVisibility(TIME) == UsdGeom.Tokens.invisible:
-        return False
-    return imageable.ComputePurpose() in (UsdGeom.Tokens.default_, UsdGeom.Tokens.render)
 
 
 def compile_stage(stage: Usd.Stage, source: str = "") -> SceneIR:
@@ -65,6 +61,7 @@ def compile_stage(stage: Usd.Stage, source: str = "") -> SceneIR:
         camera = camera_from_prim(camera_prim, aspect, render.conform_policy, collector)
     else:
         camera = default_camera(stage, aspect)
+    report_unread(stage, collector)
     collector.raise_if_errors()
 
     textures, material_textures = materials.textures.build()
@@ -87,12 +84,12 @@ def _compile_prim(prim, prims, tables, materials, light_rows, skipped, cameras, 
     """Add one prim of the traversal to the tables (or note it as a camera or a skipped type)."""
     if is_csg(prim):
         prims.PruneChildren()  # the children are the solid's operands, not prims of their own
-        if _renderable(prim):
+        if renderable(prim, collector):
             add_csg(prim, tables, materials, collector)
     elif prim.IsA(UsdGeom.Camera):
         cameras.append(prim)
     elif prim.IsA(UsdGeom.Gprim):
-        if not _renderable(prim):
+        if not renderable(prim, collector):
             return
         add = TRACED_GPRIMS.get(str(prim.GetTypeName()))
         if add is None:

@@ -19,8 +19,12 @@ from whitted.core.ir import Camera
 
 from .diagnostics import Collector
 from .stage import TIME
+from .transforms import note_transform_read
 from .values import read
 
+# What UsdGeomCamera.GetCamera reads besides the lens and apertures, which ``read`` checks first.
+# whitted traces a pinhole camera without clipping, so the clipping and focus values have no effect.
+GF_CAMERA_ATTRIBUTES = ("projection", "clippingRange", "clippingPlanes", "fStop", "focusDistance")
 LENS_UNIT = 0.1  # USD: focal length and aperture are in tenths of a scene unit
 DEFAULT_VERTICAL_FOV_DEG = 40.0
 
@@ -66,6 +70,8 @@ def camera_from_prim(prim: Usd.Prim, aspect: float, policy: str, collector: Coll
     for name in ("horizontalApertureOffset", "verticalApertureOffset"):
         if read(prim, name, "float", collector, 0.0) is None:
             return None
+    collector.reads.consumed(prim, *GF_CAMERA_ATTRIBUTES)
+    note_transform_read(prim, collector)
     gf_camera = usd_camera.GetCamera(TIME)
     frustum = gf_camera.frustum
     forward = np.array(frustum.ComputeViewDirection(), dtype=np.float64)

@@ -22,8 +22,9 @@ from whitted.core.ir import CSG_DIFFERENCE, CSG_INTERSECTION, CSG_LEAF, CSG_OPER
 from .diagnostics import Collector
 from .geometry import PrimitiveTables, _positive_length
 from .materials import MaterialTable
-from .stage import TIME
-from .transforms import world_matrix
+from .transforms import note_transform_read, world_matrix
+from .values import get
+from .visibility import renderable
 
 CSG_TYPE = "CsgBoolean"
 _OPS = {"union": CSG_UNION, "intersection": CSG_INTERSECTION, "difference": CSG_DIFFERENCE}
@@ -35,14 +36,6 @@ def is_csg(prim: Usd.Prim) -> bool:
 
 def _has_direct_binding(prim: Usd.Prim) -> bool:
     return bool(UsdShade.MaterialBindingAPI(prim).GetDirectBinding().GetMaterial())
-
-
-def _visible(prim: Usd.Prim) -> bool:
-    imageable = UsdGeom.Imageable(prim)
-    return imageable.ComputeVisibility(TIME) != UsdGeom.Tokens.invisible and imageable.ComputePurpose() in (
-        UsdGeom.Tokens.default_,
-        UsdGeom.Tokens.render,
-    )
 
 
 class _SolidBuilder:
@@ -66,13 +59,14 @@ class _SolidBuilder:
         return None
 
     def operation(self, prim: Usd.Prim, material_from: Usd.Prim | None) -> int | None:
-        token = prim.GetAttribute("whitted:operation").Get(TIME)
+        token = get(prim, "whitted:operation", self.collector)
+        note_transform_read(prim, self.collector)  # USD applies it to the operands' world transforms
         if token not in _OPS:
             allowed = ", ".join(CSG_OPERATIONS[1:])
             self.collector.error_at(prim, f"unknown token (allowed: {allowed})", "whitted:operation", token)
             self.ok = False
             return None
-        operands = [c for c in prim.GetChildren() if c.IsA(UsdGeom.Imageable) and _visible(c)]
+        operands = [c for c in prim.GetChildren() if c.IsA(UsdGeom.Imageable) and renderable(c, self.collector)]
         if not operands:
             self.collector.error_at(prim, "a CsgBoolean needs at least one operand (a Sphere or CsgBoolean child)")
             self.ok = False

@@ -2,7 +2,7 @@
 
 Compilation collects every problem of a scene before it stops (as pbrt does),
 so an author fixes them all in one pass. Warnings (unsupported prims, skipped
-features) go into the IR; errors raise :class:`CompileError`.
+features, unread attributes) go into the IR; errors raise :class:`CompileError`.
 """
 
 from __future__ import annotations
@@ -12,6 +12,8 @@ from dataclasses import dataclass, field
 from pxr import Usd
 
 from whitted.core.diagnostics import CompileError, Diagnostic
+
+from .unread import ReadLog
 
 
 def layer_of_prim(prim: Usd.Prim) -> str:
@@ -34,10 +36,11 @@ def _layer_name(layer) -> str:
 
 @dataclass
 class Collector:
-    """Gathers errors and warnings while a scene compiles."""
+    """Gathers errors and warnings while a scene compiles, and which attributes were read."""
 
     errors: list[Diagnostic] = field(default_factory=list)
     warnings: list[Diagnostic] = field(default_factory=list)
+    reads: ReadLog = field(default_factory=ReadLog)
 
     def error_at(self, prim: Usd.Prim, message: str, attribute: str = "", value: object = None) -> None:
         self.errors.append(self._at(prim, message, attribute, value))

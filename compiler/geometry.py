@@ -17,9 +17,8 @@ from whitted.core.ir import make_table
 
 from .diagnostics import Collector
 from .materials import MaterialTable
-from .stage import TIME
 from .transforms import similarity_scale, transform_normal, world_matrix
-from .values import read
+from .values import get, read
 
 # USD's Plane: for each axis token, the object-space (width direction, length
 # direction, normal). See the UsdGeomPlane documentation of width and length.
@@ -68,7 +67,7 @@ class PrimitiveTables:
 def _positive_length(prim: Usd.Prim, name: str, collector: Collector) -> float | None:
     value = read(prim, name, "float", collector)
     if value is None:
-        if prim.GetAttribute(name).Get(TIME) is None:
+        if get(prim, name, collector) is None:
             collector.error_at(prim, f"{name} must be a finite number > 0", name, None)
         return None
     if value <= 0:
@@ -93,10 +92,9 @@ def add_sphere(prim: Usd.Prim, tables: PrimitiveTables, materials: MaterialTable
 
 
 def add_plane(prim: Usd.Prim, tables: PrimitiveTables, materials: MaterialTable, collector: Collector) -> None:
-    plane = UsdGeom.Plane(prim)
     width = _positive_length(prim, "width", collector)
     length = _positive_length(prim, "length", collector)
-    axis = plane.GetAxisAttr().Get(TIME)
+    axis = get(prim, "axis", collector)
     if axis not in _PLANE_AXES:
         collector.error_at(prim, "unknown token (allowed: X, Y, Z)", "axis", axis)
         return
@@ -104,7 +102,7 @@ def add_plane(prim: Usd.Prim, tables: PrimitiveTables, materials: MaterialTable,
     if width is None or length is None or matrix is None:
         return
     u_axis, v_axis, n_axis = _PLANE_AXES[axis]
-    if plane.GetOrientationAttr().Get(TIME) == UsdGeom.Tokens.leftHanded:
+    if get(prim, "orientation", collector) == UsdGeom.Tokens.leftHanded:
         n_axis = -n_axis
     linear = matrix[:3, :3]
     tables.planes.append(

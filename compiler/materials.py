@@ -86,6 +86,7 @@ class MaterialTable:
             if key not in self._index:
                 self._add(key, self._read_material(material))
             return self._index[key]
+        self._collector.reads.read(gprim, "primvars:displayColor")  # read only when no material is bound
         color = _display_color(gprim)
         if color is None:
             key = "<default>"
@@ -108,16 +109,14 @@ class MaterialTable:
 
     def _read_material(self, material: UsdShade.Material) -> dict[str, object]:
         prim = material.GetPrim()
+        self._collector.reads.read(prim, "outputs:surface")  # a bound material is compiled, whatever its kind
         if prim.HasAPI(MATERIAL_API):
             return self._read_whitted(prim)
         shader = material.ComputeSurfaceSource()[0]
         if shader and shader.GetShaderId() == "UsdPreviewSurface":
             return self._read_preview_surface(prim, shader)
-        authored = [a.GetName() for a in prim.GetAuthoredAttributes() if a.GetName().startswith("whitted:")]
-        hint = f"; it has {', '.join(authored)}: apply the API with apiSchemas = [\"{MATERIAL_API}\"]" if authored else ""
-        self._collector.warn_at(
-            prim, f"material is neither {MATERIAL_API} nor UsdPreviewSurface; the default material is used{hint}"
-        )
+        # Any whitted: attributes it has are reported as unread, with the schema they belong to.
+        self._collector.warn_at(prim, f"material is neither {MATERIAL_API} nor UsdPreviewSurface; the default material is used")
         return dict(self._fallbacks)
 
     def _read_whitted(self, prim: Usd.Prim) -> dict[str, object]:

@@ -17,7 +17,7 @@ from whitted.core.ir import SHADOW_RULES, Settings
 
 from .diagnostics import Collector
 from .stage import TIME
-from .values import read
+from .values import attribute, read
 
 SETTINGS_API = "WhittedRenderSettingsAPI"
 DEFAULT_RESOLUTION = (640, 480)
@@ -77,13 +77,13 @@ def read_settings(stage: Usd.Stage, collector: Collector) -> RenderSettingsPrim:
         if typed_ok:
             _check_whitted_values(prim, values, collector)
         settings = UsdRender.Settings(prim)
-        resolution_attr = settings.GetResolutionAttr()
+        resolution_attr = attribute(prim, "resolution", collector)
         if resolution_attr.HasAuthoredValue():
             resolution = tuple(int(v) for v in resolution_attr.Get(TIME))
             if resolution[0] <= 0 or resolution[1] <= 0:
                 collector.error_at(prim, "resolution must be two integers > 0", "resolution", resolution)
                 resolution = DEFAULT_RESOLUTION
-        policy = str(settings.GetAspectRatioConformPolicyAttr().Get(TIME))
+        policy = str(attribute(prim, "aspectRatioConformPolicy", collector).Get(TIME))
         if policy not in CONFORM_POLICIES:
             collector.warn_at(
                 prim, f"aspect-ratio policy {policy!r} is not supported; using expandAperture", "aspectRatioConformPolicy"

@@ -30,8 +30,7 @@ from pxr import Sdf, Usd, UsdShade
 from whitted.core.ir import TEXTURE_CHANNELS, TEXTURE_FILTERS, TEXTURE_KINDS, TEXTURE_PARAMS, TEXTURE_SPACES, WRAP_MODES, MaterialTextures, Textures
 
 from .diagnostics import Collector
-from .stage import TIME
-from .values import read
+from .values import attribute, get, read
 
 MAX_TEXTURE_SIDE = 4096  # a summed-area table of float64 RGBA is then at most 0.5 GiB
 PROCEDURAL_IDS = {f"whitted:{kind}": kind for kind in TEXTURE_KINDS if kind != "image"}
@@ -50,14 +49,6 @@ PROCEDURAL_INPUTS = {
     ],
     "noise": [("colorA", (0.1, 0.1, 0.1), 0), ("colorB", (0.9, 0.9, 0.9), 3), ("frequency", 4.0, 6), ("octaves", 4, 7), ("seed", 0, 8)],
 }
-
-
-def _input(shader: UsdShade.Shader, name: str, default=None):
-    shade_input = shader.GetInput(name)
-    if not shade_input:
-        return default
-    value = shade_input.Get(TIME)
-    return default if value is None else value
 
 
 class TextureTable:
@@ -148,8 +139,7 @@ class TextureTable:
         return row
 
     def _token(self, prim: Usd.Prim, name: str, allowed, default: str) -> str:
-        attribute = prim.GetAttribute(name)
-        value = attribute.Get(TIME) if attribute else None
+        value = get(prim, name, self._collector)
         if value is None:
             return default
         if str(value) not in allowed:
@@ -164,10 +154,10 @@ class TextureTable:
     def _st_transform(self, shader: UsdShade.Shader) -> np.ndarray:
         """The 2 x 3 map of UsdTransform2d feeding ``inputs:st`` (identity without one)."""
         matrix = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
-        st = shader.GetInput("st")
-        if not st or not st.GetAttr().HasAuthoredConnections():
+        st = attribute(shader.GetPrim(), "inputs:st", self._collector)
+        if not st or not st.HasAuthoredConnections():
             return matrix
-        source_path = st.GetAttr().GetConnections()[0].GetPrimPath()
+        source_path = st.GetConnections()[0].GetPrimPath()
         source = UsdShade.Shader(shader.GetPrim().GetStage().GetPrimAtPath(source_path))
         if not source or source.GetShaderId() != "UsdTransform2d":
             return matrix  # a primvar reader: the primitive's own (u, v)
@@ -187,7 +177,7 @@ class TextureTable:
         import OpenImageIO as oiio
 
         prim = shader.GetPrim()
-        asset = _input(shader, "file")
+        asset = get(prim, "inputs:file", self._collector)
         resolved = asset.resolvedPath if isinstance(asset, Sdf.AssetPath) else ""
         if not resolved or not Path(resolved).is_file():
             self._collector.error_at(prim, "texture file not found", "inputs:file", getattr(asset, "path", asset))

@@ -9,6 +9,16 @@ from .diagnostics import Collector
 from .stage import TIME
 
 
+def note_transform_read(prim, collector: Collector) -> None:
+    """Record ``xformOpOrder`` and the ops it lists as read: USD applies exactly those.
+
+    An ``xformOp:`` attribute missing from ``xformOpOrder`` stays unread, so it
+    is reported (USD ignores it).
+    """
+    ops = UsdGeom.Xformable(prim).GetOrderedXformOps()
+    collector.reads.consumed(prim, "xformOpOrder", *(op.GetAttr().GetName() for op in ops))
+
+
 def world_matrix(prim, collector: Collector) -> np.ndarray | None:
     """The prim's local-to-world matrix, acting on column vectors (4x4 float64).
 
@@ -17,6 +27,7 @@ def world_matrix(prim, collector: Collector) -> np.ndarray | None:
     it so that ``p_world = M @ p``. A NaN, projective or singular transform is
     reported to ``collector`` and gives ``None``.
     """
+    note_transform_read(prim, collector)
     usd_matrix = UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(TIME)
     matrix = np.array(usd_matrix, dtype=np.float64).T
     if not np.all(np.isfinite(matrix)):

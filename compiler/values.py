@@ -4,6 +4,10 @@ USD lets an author give an attribute a type the schema did not intend (a
 ``string radius``, a ``float`` colour); such a value is reported like any
 other bad value, with the layer, prim, attribute and value, instead of
 failing later in arithmetic.
+
+Every read goes through :func:`attribute` (or :func:`get` and :func:`read`,
+which call it), so the compiler knows what it read and can report what the
+scene authored that nothing read (:mod:`whitted.compiler.unread`).
 """
 
 from __future__ import annotations
@@ -50,14 +54,26 @@ _EXPECTED = {
 }
 
 
+def attribute(prim: Usd.Prim, name: str, collector: Collector) -> Usd.Attribute:
+    """``prim.GetAttribute(name)``, recorded as read (invalid if neither authored nor in a schema)."""
+    collector.reads.read(prim, name)
+    return prim.GetAttribute(name)
+
+
+def get(prim: Usd.Prim, name: str, collector: Collector, default=None):
+    """The raw value of ``name`` at whitted's time (the schema's fallback if unauthored), unchecked; recorded as read."""
+    found = attribute(prim, name, collector)
+    value = found.Get(TIME) if found else None
+    return default if value is None else value
+
+
 def read(prim: Usd.Prim, name: str, kind: str, collector: Collector, default=_MISSING):
     """The value of ``name`` on ``prim`` (at whitted's time), or ``default`` if unauthored and unset.
 
     A value of the wrong type or not finite is reported to ``collector`` and
     gives ``None``.
     """
-    attribute = prim.GetAttribute(name)
-    value = attribute.Get(TIME) if attribute else None
+    value = get(prim, name, collector)
     if value is None:
         return None if default is _MISSING else default
     ok, checked = check_value(value, kind)

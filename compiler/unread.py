@@ -1,0 +1,135 @@
+"""Unread attributes: what the compiler read, and a warning for what it did not.
+
+Like pbrt's "unused parameter" check, every reader records the attributes it
+reads (through :mod:`whitted.compiler.values`), and one pass at the end of a
+compile compares them with what the scene authored. A prim *whitted compiles*
+is one from which a reader read an attribute of its own (a gprim, a CSG solid
+or operand, a light, the camera, the render settings, a material, a shader);
+attributes that USD evaluates on whitted's behalf (transforms, visibility,
+the camera's lens) are recorded where whitted asks USD for them. The rule is
+documented in ``docs/scene-format.md`` (Errors and warnings).
+
+A reported attribute carries the nearest name the prim's schemas or its
+reader know ("did you mean whitted:kd?").
+"""
+
+from __future__ import annotations
+
+import difflib
+from dataclasses import dataclass, field
+from fnmatch import fnmatchcase
+from typing import TYPE_CHECKING
+
+from pxr import Sdr, Usd, UsdGeom
+
+if TYPE_CHECKING:
+    from .diagnostics import Collector
+
+NAMESPACE = "whitted:"
+WARNING = "unread attribute"
+
+# Attributes USD's own machinery consumes for what whitted asks of it, on any prim:
+# extents (bounds), UsdShade outputs (the ends of connections) and shader identification.
+USD_CONSUMED = ("extent", "outputs:*", "info:*")
+
+# whitted's schemas, for a whitted: attribute authored where its schema is not applied.
+_WHITTED_SCHEMAS = (
+    ("WhittedMaterialAPI", 'a Material with apiSchemas = ["WhittedMaterialAPI"]'),
+    ("WhittedRenderSettingsAPI", 'a RenderSettings prim with apiSchemas = ["WhittedRenderSettingsAPI"]'),
+    ("CsgBoolean", "a CsgBoolean prim"),
+)
+SUGGESTION_CUTOFF = 0.8  # difflib ratio; names share namespaces, so a lower cutoff suggests unrelated names
+
+
+@dataclass
+class ReadLog:
+    """The attributes read during one compile, by prim path.
+
+    ``compiled`` holds the prims whitted compiles, in the order first read:
+    their every authored attribute must have been read.
+    """
+
+    names: dict[str, set[str]] = field(default_factory=dict)
+    compiled: dict[str, Usd.Prim] = field(default_factory=dict)
+
+    def read(self, prim: Usd.Prim, name: str) -> None:
+        """A reader read attribute ``name`` of ``prim``: the prim is one whitted compiles."""
+        path = str(prim.GetPath())
+        self.names.setdefault(path, set()).add(name)
+        self.compiled.setdefault(path, prim)
+
+    def consumed(self, prim: Usd.Prim, *names: str) -> None:
+        """USD evaluated ``names`` of ``prim`` for whitted (a transform, visibility); not a compile of the prim."""
+        self.names.setdefault(str(prim.GetPath()), set()).update(names)
+
+
+def report_unread(stage: Usd.Stage, collector: Collector) -> None:
+    """Warn about every authored attribute that no reader read.
+
+    On prims whitted compiles, every authored attribute is checked; on every
+    other prim, the ``whitted:`` attributes that no schema of the prim defines
+    (typos, or a whitted schema that is not applied). Abstract prims (classes)
+    are skipped: their opinions are checked on the prims that inherit them.
+    """
+    log = collector.reads
+    whitted_names = _whitted_schema_names()
+    for prim in Usd.PrimRange(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies()):
+        path = str(prim.GetPath())
+        compiled = path in log.compiled
+        read = log.names.get(path, set())
+        known = _known_names(prim)
+        for attribute in prim.GetAuthoredAttributes():
+            name = attribute.GetName()
+            if name in read or any(fnmatchcase(name, pattern) for pattern in USD_CONSUMED):
+                continue
+            if not compiled and (not name.startswith(NAMESPACE) or name in known):
+                continue
+            collector.warn_at(prim, _message(prim, name, read | known, whitted_names), name)
+
+
+def _message(prim: Usd.Prim, name: str, candidates: set[str], whitted_names: dict[str, str]) -> str:
+    if name.startswith("xformOp:"):
+        return f"{WARNING}: it is not in xformOpOrder, so USD does not apply it"
+    if name == "primvars:displayColor":
+        return f"{WARNING}: the bound material gives the colour"
+    if name in candidates:
+        return f"{WARNING}: whitted ignores it on {_kind(prim)}"
+    if name in whitted_names:
+        return f"{WARNING}: {name} belongs on {whitted_names[name]}"
+    pool = candidates | (set(whitted_names) if name.startswith(NAMESPACE) else set())
+    nearest = difflib.get_close_matches(name, sorted(pool), n=1, cutoff=SUGGESTION_CUTOFF)
+    return f"{WARNING}; did you mean {nearest[0]}?" if nearest else f"{WARNING}: whitted reads no attribute of this name here"
+
+
+def _kind(prim: Usd.Prim) -> str:
+    """``a Sphere prim``, ``a UsdPreviewSurface shader``: what the prim is, for a message."""
+    if prim.GetTypeName() == "Shader":
+        shader_id = prim.GetAttribute("info:id").Get()
+        if shader_id:
+            return f"a {shader_id} shader"
+    return f"a {prim.GetTypeName() or 'typeless'} prim"
+
+
+def _known_names(prim: Usd.Prim) -> set[str]:
+    """Attribute names the prim's schemas define (with applied APIs), and a shader's own inputs."""
+    names = set(prim.GetPrimDefinition().GetPropertyNames())
+    if prim.GetTypeName() == "Shader":
+        shader_id = prim.GetAttribute("info:id").Get()
+        node = Sdr.Registry().GetShaderNodeByIdentifier(str(shader_id)) if shader_id else None
+        if node:
+            names.update(f"inputs:{n}" for n in node.GetShaderInputNames())
+    if prim.IsA(UsdGeom.Xformable):
+        names.add("xformOpOrder")
+    return names
+
+
+def _whitted_schema_names() -> dict[str, str]:
+    """Each attribute of whitted's schemas -> where it belongs (in words)."""
+    registry = Usd.SchemaRegistry()
+    out: dict[str, str] = {}
+    for schema, where in _WHITTED_SCHEMAS:
+        definition = registry.FindAppliedAPIPrimDefinition(schema) or registry.FindConcretePrimDefinition(schema)
+        for name in definition.GetPropertyNames() if definition else ():
+            if name.startswith(NAMESPACE):
+                out[name] = where
+    return out
