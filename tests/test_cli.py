@@ -12,7 +12,7 @@ import pytest
 from whitted.core.image_io import read_image
 from whitted.core.image_io import encode_srgb
 from whitted import __version__
-from whitted.core import ir
+from whitted.core import ir, trace_format
 from whitted.cli import main
 
 from conftest import ROOT, SCENES, make_ir
@@ -90,3 +90,93 @@ def test_render_usd_directly_with_default_output(tmp_path, monkeypatch, capsys):
     assert main(["render", str(SCENES / "whitted_1980.usda"), "--width", "40", "--quiet"]) == 0
     image, meta = read_image(tmp_path / "out" / "whitted_1980.png")
     assert image.shape == (30, 40, 3) and meta["ImageDescription"].endswith("whitted_1980.usda")
+
+
+TYPO_SCENE = '''
+def Sphere "Ball"
+{
+    double radiuss = 2
+}
+def RenderSettings "Settings" (prepend apiSchemas = ["WhittedRenderSettingsAPI"])
+{
+    uniform int2 resolution = (16, 12)
+    int whitted:maxDeph = 2
+}
+'''
+
+
+def test_compile_prints_each_warning_and_the_count(usda, tmp_path, capsys):
+    path = usda(TYPO_SCENE)
+    assert main(["compile", str(path), "-o", str(tmp_path / "t.npz")]) == 0
+    out = capsys.readouterr().out
+    assert "warnings: 2" in out
+    assert f"warning: {path}: /Ball.radiuss: unread attribute; did you mean radius?" in out
+    assert f"warning: {path}: /Settings.whitted:maxDeph: unread attribute; did you mean whitted:maxDepth?" in out
+
+
+@pytest.mark.parametrize("command", ["compile", "render", "trace", "scan"])
+def test_strict_makes_every_compile_warning_an_error(command, usda, tmp_path, capsys):
+    path = usda(TYPO_SCENE)
+    out = tmp_path / "out"
+    output = {"compile": ["-o", str(out / "t.npz")], "render": ["-o", str(out / "t.png"), "--quiet"]}.get(
+        command, ["-o", str(out), "--quiet"]
+    )
+    probe = ["--pixel", "1", "1"] if command == "trace" else []
+    assert main([command, str(path), *output, *probe, "--strict"]) == 2
+    err = capsys.readouterr().err
+    assert f"error: {path}: /Ball.radiuss: unread attribute" in err and "/Settings.whitted:maxDeph" in err
+    assert "--strict: 2 compile warnings (above) are errors" in err
+    assert not out.exists() or not any(out.iterdir())  # nothing written
+
+
+def test_strict_passes_a_clean_scene_and_holds_for_an_ir_file(usda, tmp_path, capsys):
+    assert main(["compile", str(SCENES / "shadows.usda"), "-o", str(tmp_path / "s.npz"), "--strict"]) == 0
+    assert main(["compile", str(usda(TYPO_SCENE)), "-o", str(tmp_path / "t.npz")]) == 0
+    capsys.readouterr()
+    # The IR keeps its compile warnings, so --strict refuses it as it refuses the USD file.
+    assert main(["render", str(tmp_path / "t.npz"), "-o", str(tmp_path / "t.png"), "--strict", "--quiet"]) == 2
+    assert "unread attribute" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "command, extra, message",
+    [
+        ("render", ["-o", "{out}/x.exr", "--bits", "16"], "--bits does not combine with -o {out}/x.exr"),
+        ("render", ["-o", "{out}/x.png", "--variant", "a=b"], "--variant applies to USD scenes"),
+        ("trace", ["--grid", "8", "--format", "json,svg"], "--format json,svg does not combine with --grid"),
+        ("trace", ["--grid", "8", "--animate"], "--animate does not combine with --grid"),
+        ("trace", ["--grid", "8", "--image", "x.png"], "--image does not combine with --grid"),
+        ("trace", ["--grid", "8", "--observer", "0", "0"], "--observer does not combine with --grid"),
+        ("trace", ["--pixel", "1", "1", "--format", "json,ply", "--animate"], "--animate does not combine with --format json,ply"),
+        ("trace", ["--pixel", "1", "1", "--format", "json", "--image", "x.png"], "--image does not combine with --format json"),
+        ("trace", ["--pixel", "1", "1", "--format", "ply", "--observer", "0", "0"], "--observer does not combine with --format ply"),
+    ],
+)
+def test_options_that_do_not_combine_are_refused(command, extra, message, small_ir, tmp_path, capsys):
+    out = tmp_path / "out"
+    args = [a.format(out=out) for a in extra]
+    if command == "trace":
+        args += ["-o", str(out)]
+    assert main([command, str(small_ir), "--quiet", *args]) == 2
+    assert f"error: {message.format(out=out)}" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_a_grid_probe_takes_the_ray_pixels_and_scene_too(small_ir, tmp_path, capsys):
+    args = ["trace", str(small_ir), "--grid", "16", "--pixel", "5", "7", "--ray", "0", "0", "5", "0", "0", "-1", "--with-scene"]
+    assert main([*args, "--format", "json", "-o", str(tmp_path)]) == 0
+    (snapshot,) = tmp_path.glob("*.json")
+    probes = trace_format.load(snapshot)["probes"]
+    assert len(probes) == 4 * 3 + 1 + 1  # the 64x48 grid, --pixel and --ray
+    assert [5, 7] in [p.get("pixel") for p in probes] and probes[-1]["label"] == "ray"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.grid16.tree.json", "scene.scene.ply"]
+
+
+def test_scan_probes_in_the_precision_asked_for(small_ir, tmp_path, monkeypatch, capsys):
+    from whitted.tracer import probe
+
+    asked = []
+    real = probe.probe_pixels
+    monkeypatch.setattr(probe, "probe_pixels", lambda *a, **k: asked.append(k.get("precision")) or real(*a, **k))
+    assert main(["scan", str(small_ir), "--format", "svg", "--precision", "float32", "-o", str(tmp_path), "--quiet"]) == 0
+    assert asked == ["float32"]

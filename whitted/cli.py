@@ -2,7 +2,8 @@
 
 Exit codes: 0 success, 2 bad input (scene or arguments), 1 internal error.
 USD is imported only when a USD file has to be compiled; rendering an IR
-file (``.npz``) never loads ``pxr``.
+file (``.npz``) never loads ``pxr``. Options that do not combine are refused
+(exit 2, naming both), never silently dropped.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import traceback
 from pathlib import Path
 
 from whitted import __version__
-from whitted.core.diagnostics import CompileError
+from whitted.core.diagnostics import CompileError, Diagnostic
 from whitted.core.ir import SHADOW_RULES, TEXTURE_FILTERS, IRError, SceneIR
 
 EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT = 0, 1, 2
@@ -56,8 +57,25 @@ def _warn(messages) -> None:
         print(f"warning: {message}", file=sys.stderr)
 
 
-def cmd_compile(args: argparse.Namespace) -> int:
+def _refuse(option: str, other: str, reason: str) -> None:
+    """Stop on two options that do not combine, rather than drop one silently."""
+    raise BadInput(f"{option} does not combine with {other}: {reason}")
+
+
+def load_checked_scene(args: argparse.Namespace) -> SceneIR:
+    """The scene of ``args``; with ``--strict``, a compile warning stops here as an error (all of them listed)."""
     scene = load_scene(args.scene, _parse_variants(args.variant))
+    if args.strict and scene.warnings:
+        count = len(scene.warnings)
+        raise CompileError(
+            [Diagnostic(w) for w in scene.warnings]
+            + [Diagnostic(f"--strict: {count} compile warning{'s' if count > 1 else ''} (above) are errors")]
+        )
+    return scene
+
+
+def cmd_compile(args: argparse.Namespace) -> int:
+    scene = load_checked_scene(args)
     from whitted.core import ir
 
     output = Path(args.output or Path("out") / (Path(args.scene).stem + ".npz"))
@@ -68,12 +86,14 @@ def cmd_compile(args: argparse.Namespace) -> int:
 
 
 def cmd_render(args: argparse.Namespace) -> int:
-    scene = load_scene(args.scene, _parse_variants(args.variant))
-    _warn(scene.warnings)
-    scene = _apply_overrides(scene, args)
     output = Path(args.output or Path("out") / (Path(args.scene).stem + ".png"))
     if output.suffix.lower() not in (".png", ".exr"):
         raise BadInput(f"{output}: the output must end in .png or .exr")
+    if args.bits is not None and output.suffix.lower() == ".exr":
+        _refuse("--bits", f"-o {output}", "--bits is the bit depth of a PNG; an EXR holds 32-bit floats")
+    scene = load_checked_scene(args)
+    _warn(scene.warnings)
+    scene = _apply_overrides(scene, args)
     _writable_folder(output.parent)
     from whitted.core.image_io import write_image
     from whitted.tracer import render
@@ -87,7 +107,7 @@ def cmd_render(args: argparse.Namespace) -> int:
             "precision": args.precision,
         },
     }
-    write_image(output, result.image, bits=args.bits, metadata=metadata)
+    write_image(output, result.image, bits=args.bits or 8, metadata=metadata)
     print(f"rendered {result.summary()} -> {output}")
     return EXIT_OK
 
@@ -107,6 +127,7 @@ def _apply_overrides(scene: SceneIR, args: argparse.Namespace) -> SceneIR:
 
 
 TRACE_FORMATS = ("json", "svg", "ply")
+DEFAULT_OBSERVER = (60.0, 25.0)  # degrees of azimuth and elevation around the camera
 MAX_GRID_PROBES = 10000  # a snapshot stays readable (and under the format's limits)
 
 
@@ -135,10 +156,32 @@ def _rendered_png(scene: SceneIR, args: argparse.Namespace, directory: Path, nam
     return path.read_bytes()
 
 
+def _trace_outputs(args: argparse.Namespace) -> list[str]:
+    """The formats ``trace`` writes; refuse options that would have nothing to act on.
+
+    A grid probe writes one JSON snapshot (with every --pixel and --ray probe
+    in it), so it takes no SVG or PLY format and no option of the SVG.
+    """
+    if args.grid:
+        formats = _trace_formats(args.format or "json")
+        if formats != ["json"]:
+            _refuse(f"--format {args.format}", "--grid", "a grid probe writes one JSON snapshot; use --format json")
+    else:
+        formats = _trace_formats(args.format or ",".join(TRACE_FORMATS))
+    for option, given in (("--animate", args.animate), ("--image", args.image is not None), ("--observer", args.observer is not None)):
+        if not given:
+            continue
+        if args.grid:
+            _refuse(option, "--grid", f"{option} is an option of the SVG drawing, and a grid probe writes only a JSON snapshot")
+        if "svg" not in formats:
+            _refuse(option, f"--format {args.format}", f"{option} is an option of the SVG drawing, which --format leaves out")
+    return formats
+
+
 def cmd_trace(args: argparse.Namespace) -> int:
-    scene = _apply_overrides(load_scene(args.scene, _parse_variants(args.variant)), args)
+    formats = _trace_outputs(args)
+    scene = _apply_overrides(load_checked_scene(args), args)
     _warn(scene.warnings)
-    formats = _trace_formats(args.format)
     from whitted.tracer.probe import probe_pixels, probe_ray
     from whitted.tracer.scene import build_render_scene
     from whitted.tracer.snapshot import snapshot, write_snapshot
@@ -162,27 +205,26 @@ def cmd_trace(args: argparse.Namespace) -> int:
     name = Path(args.scene).stem
     render_scene = build_render_scene(scene, args.precision)
     written: list[Path] = []
-    if args.grid:
-        probes = probe_pixels(scene, pixels, scene=render_scene)
-        written.append(write_snapshot(directory / f"{name}.grid{args.grid}.tree.json", scene, probes))
-        for path in written:
-            print(f"wrote {path} ({len(probes)} probes)")
-        return EXIT_OK
     probes = probe_pixels(scene, pixels, scene=render_scene)
     if args.ray:
         try:
             probes.append(probe_ray(scene, args.ray[:3], args.ray[3:], scene=render_scene))
         except ValueError as exc:
             raise BadInput(f"--ray: {exc}") from None
-    image_png = _rendered_png(scene, args, directory, name) if "svg" in formats else None
-    for probe in probes:
+    if args.grid:
+        path = write_snapshot(directory / f"{name}.grid{args.grid}.tree.json", scene, probes)
+        print(f"wrote {path} ({len(probes)} probes)")
+    one_file_each = [] if args.grid else probes  # a grid's probes are all in its one snapshot
+    image_png = _rendered_png(scene, args, directory, name) if one_file_each and "svg" in formats else None
+    observer = args.observer or DEFAULT_OBSERVER
+    for probe in one_file_each:
         stem = directory / f"{name}.{probe.label}"
         document = snapshot(scene, [probe])
         if "json" in formats:
             written.append(write_snapshot(stem.with_name(stem.name + ".tree.json"), scene, [probe]))
         canonical = trace_format.loads(trace_format.dumps(document))  # draw exactly what the file says
         if "svg" in formats:
-            text = simulation_svg(canonical, 0, scene, image_png, azimuth=args.observer[0], elevation=args.observer[1], animate=args.animate)
+            text = simulation_svg(canonical, 0, scene, image_png, azimuth=observer[0], elevation=observer[1], animate=args.animate)
             written.append(_write_text(stem.with_name(stem.name + ".svg"), text))
         if "ply" in formats:
             written.append(write_tree_ply(stem.with_name(stem.name + ".tree.ply"), canonical))
@@ -213,7 +255,7 @@ def _write_text(path: Path, text: str) -> Path:
 
 
 def cmd_scan(args: argparse.Namespace) -> int:
-    scene = _apply_overrides(load_scene(args.scene, _parse_variants(args.variant)), args)
+    scene = _apply_overrides(load_checked_scene(args), args)
     _warn(scene.warnings)
     formats = [f.strip() for f in args.format.split(",") if f.strip()]
     if not formats or any(f not in ("png", "svg") for f in formats):
@@ -241,7 +283,7 @@ def cmd_scan(args: argparse.Namespace) -> int:
             count += 1
         print(f"wrote {count} frames to {frames}/ ({stride} rows a frame)")
     if "svg" in formats:
-        probes = probe_pixels(scene, current_pixels(s.width, s.height, stride))
+        probes = probe_pixels(scene, current_pixels(s.width, s.height, stride), precision=args.precision)
         document = trace_format.loads(trace_format.dumps(snapshot(scene, probes)))
         path = _write_text(directory / f"{name}.scan.svg", scan_svg(document, image_path.read_bytes(), stride))
         print(f"wrote {path} ({len(probes)} frames, {stride} rows a frame)")
@@ -303,10 +345,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--debug", action="store_true", help="show tracebacks of internal errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
-    def variant_option(p: argparse.ArgumentParser) -> None:
+    def compile_options(p: argparse.ArgumentParser) -> None:
+        """How a USD scene is compiled: variant selections, and --strict."""
         p.add_argument(
             "--variant", action="append", metavar="SET=NAME", help="select variant NAME of variant set SET (repeatable)"
         )
+        p.add_argument("--strict", action="store_true", help="every compile warning is an error (exit 2, all listed)")
 
     def scene_options(p: argparse.ArgumentParser) -> None:
         """The render settings every command that traces can override, and how it traces."""
@@ -321,12 +365,12 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--texture-filter", choices=TEXTURE_FILTERS, help="filter every texture this way (default: each texture's own)")
         p.add_argument("--precision", choices=("float64", "float32"), default="float64", help="floating-point precision (default float64)")
         p.add_argument("--quiet", action="store_true", help="no progress bar")
-        variant_option(p)
+        compile_options(p)
 
     p = sub.add_parser("compile", help="compile a USD scene into a scene IR file (.npz)")
     p.add_argument("scene", help="USD scene (.usda, .usdc, .usdz)")
     p.add_argument("-o", "--output", help="IR file to write (default: out/SCENE.npz)")
-    variant_option(p)
+    compile_options(p)
     p.set_defaults(run=cmd_compile)
 
     p = sub.add_parser("render", help="render a USD scene or an IR file to PNG or EXR")
@@ -334,7 +378,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", help="image to write, .png (sRGB) or .exr (linear); default out/SCENE.png")
     scene_options(p)
     p.add_argument("--workers", type=_positive_int, default=1, help="worker processes (the image is identical for any number)")
-    p.add_argument("--bits", type=int, choices=(8, 16), default=8, help="PNG bit depth (default 8)")
+    p.add_argument("--bits", type=int, choices=(8, 16), help="PNG bit depth (default 8; not for EXR)")
     p.set_defaults(run=cmd_render)
 
     p = sub.add_parser(
@@ -345,12 +389,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scene", help="USD scene or compiled IR (.npz)")
     p.add_argument("--pixel", type=int, nargs=2, action="append", metavar=("X", "Y"), help="probe pixel X Y (repeatable)")
     p.add_argument("--ray", type=_finite_float, nargs=6, metavar=("OX", "OY", "OZ", "DX", "DY", "DZ"), help="probe one ray (world space)")
-    p.add_argument("--grid", type=_positive_int, metavar="N", help="probe every N-th pixel in both directions (one JSON snapshot)")
+    p.add_argument("--grid", type=_positive_int, metavar="N",
+                   help="probe every N-th pixel in both directions, with any --pixel and --ray, into one JSON snapshot")
     p.add_argument("-o", "--output", default="out", help="folder for the files (default: out)")
-    p.add_argument("--format", default="json,svg,ply", help="which files: any of json,svg,ply (default: all three)")
+    p.add_argument("--format", help="which files: any of json,svg,ply (default: all three; with --grid: json)")
     p.add_argument("--animate", action="store_true", help="SVG: draw the rays one generation at a time (SMIL)")
     p.add_argument("--with-scene", action="store_true", help="also write SCENE.scene.ply: objects, frustum and view plane")
-    p.add_argument("--observer", type=_finite_float, nargs=2, default=(60.0, 25.0), metavar=("AZIMUTH", "ELEVATION"),
+    p.add_argument("--observer", type=_finite_float, nargs=2, metavar=("AZIMUTH", "ELEVATION"),
                    help="SVG viewpoint in degrees around the camera (default 60 25; 0 0 is behind the camera)")
     p.add_argument("--image", help="rendered image to show in the SVG (default: render it now)")
     scene_options(p)
