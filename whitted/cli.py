@@ -339,7 +339,7 @@ def _non_negative_float(text: str) -> float:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="whitted",
-        description="Compile USD scenes, render them with a recursive (Whitted) ray tracer, and grade submissions.",
+        description="Compile USD scenes, render them with a recursive (Whitted) ray tracer, and draw the ray trees of pixels.",
     )
     parser.add_argument("--version", action="version", version=f"whitted {__version__}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks of internal errors")
