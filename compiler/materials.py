@@ -22,7 +22,7 @@ from whitted.core.ir import FRESNEL_MODES, Materials
 from .diagnostics import Collector
 from .stage import TIME
 from .textures import TextureTable
-from .values import check_value, read
+from .values import attribute, check_value, read
 
 MATERIAL_API = "WhittedMaterialAPI"
 COEFFICIENTS = ("ka", "kd", "ks", "specularExponent", "kr", "kt", "ior")
@@ -123,7 +123,7 @@ class MaterialTable:
         row: dict[str, object] = {}
         index = len(self._rows)  # the row this material is about to take
         for slot, name in (("diffuse", "diffuseColor"), ("ks", "ks"), ("kr", "kr")):
-            self.textures.connect(index, slot, prim, prim.GetAttribute(f"whitted:{name}"))
+            self.textures.connect(index, slot, prim, attribute(prim, f"whitted:{name}", self._collector))
         for name in ("diffuseColor",) + COEFFICIENTS + ("fresnel",):
             kind = "color3" if name == "diffuseColor" else "token" if name == "fresnel" else "float"
             value = read(prim, f"whitted:{name}", kind, self._collector, self._fallbacks[name])
@@ -133,9 +133,9 @@ class MaterialTable:
 
     def _read_preview_surface(self, material_prim: Usd.Prim, shader: UsdShade.Shader) -> dict[str, object]:
         inputs: dict[str, object] = {}
-        diffuse = shader.GetInput("diffuseColor")
+        diffuse = attribute(shader.GetPrim(), "inputs:diffuseColor", self._collector)
         if diffuse:
-            self.textures.connect(len(self._rows), "diffuse", shader.GetPrim(), diffuse.GetAttr())
+            self.textures.connect(len(self._rows), "diffuse", shader.GetPrim(), diffuse)
         for name in ("diffuseColor", "metallic", "roughness", "opacity", "ior"):
             value = read(shader.GetPrim(), f"inputs:{name}", "color3" if name == "diffuseColor" else "float", self._collector)
             if value is not None:

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from fnmatch import fnmatchcase
 from typing import TYPE_CHECKING
 
-from pxr import Sdr, Usd, UsdGeom
+from pxr import Sdr, Usd, UsdGeom, UsdShade
 
 if TYPE_CHECKING:
     from .diagnostics import Collector
@@ -77,14 +77,19 @@ def report_unread(stage: Usd.Stage, collector: Collector) -> None:
         path = str(prim.GetPath())
         compiled = path in log.compiled
         read = log.names.get(path, set())
+        unread = [
+            name
+            for name in (attribute.GetName() for attribute in prim.GetAuthoredAttributes())
+            if name not in read
+            and (compiled or name.startswith(NAMESPACE))
+            and not any(fnmatchcase(name, pattern) for pattern in USD_CONSUMED)
+        ]
+        if not unread:
+            continue  # the common case: the schemas need not be looked at
         known = _known_names(prim)
-        for attribute in prim.GetAuthoredAttributes():
-            name = attribute.GetName()
-            if name in read or any(fnmatchcase(name, pattern) for pattern in USD_CONSUMED):
-                continue
-            if not compiled and (not name.startswith(NAMESPACE) or name in known):
-                continue
-            collector.warn_at(prim, _message(prim, name, read | known, whitted_names), name)
+        for name in unread:
+            if compiled or name not in known:
+                collector.warn_at(prim, _message(prim, name, read | known, whitted_names), name)
 
 
 def _message(prim: Usd.Prim, name: str, candidates: set[str], whitted_names: dict[str, str]) -> str:
@@ -103,24 +108,28 @@ def _message(prim: Usd.Prim, name: str, candidates: set[str], whitted_names: dic
 
 def _kind(prim: Usd.Prim) -> str:
     """``a Sphere prim``, ``a UsdPreviewSurface shader``: what the prim is, for a message."""
-    if prim.GetTypeName() == "Shader":
-        shader_id = prim.GetAttribute("info:id").Get()
-        if shader_id:
-            return f"a {shader_id} shader"
+    shader_id = _shader_id(prim)
+    if shader_id:
+        return f"a {shader_id} shader"
     return f"a {prim.GetTypeName() or 'typeless'} prim"
 
 
 def _known_names(prim: Usd.Prim) -> set[str]:
     """Attribute names the prim's schemas define (with applied APIs), and a shader's own inputs."""
     names = set(prim.GetPrimDefinition().GetPropertyNames())
-    if prim.GetTypeName() == "Shader":
-        shader_id = prim.GetAttribute("info:id").Get()
-        node = Sdr.Registry().GetShaderNodeByIdentifier(str(shader_id)) if shader_id else None
+    shader_id = _shader_id(prim)
+    if shader_id:
+        node = Sdr.Registry().GetShaderNodeByIdentifier(shader_id)
         if node:
             names.update(f"inputs:{n}" for n in node.GetShaderInputNames())
     if prim.IsA(UsdGeom.Xformable):
         names.add("xformOpOrder")
     return names
+
+
+def _shader_id(prim: Usd.Prim) -> str:
+    """The ``info:id`` of a shader prim, or "" for any other prim."""
+    return str(UsdShade.Shader(prim).GetShaderId() or "") if prim.IsA(UsdShade.Shader) else ""
 
 
 def _whitted_schema_names() -> dict[str, str]:
