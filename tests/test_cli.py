@@ -125,7 +125,7 @@ def test_strict_makes_every_compile_warning_an_error(command, usda, tmp_path, ca
     assert main([command, str(path), *output, *probe, "--strict"]) == 2
     err = capsys.readouterr().err
     assert f"error: {path}: /Ball.radiuss: unread attribute" in err and "/Settings.whitted:maxDeph" in err
-    assert "--strict: 2 compile warnings (above) are errors" in err
+    assert "--strict: the 2 compile warnings above are errors" in err
     assert not out.exists() or not any(out.iterdir())  # nothing written
 
 

@@ -13,6 +13,7 @@ import os
 import sys
 import traceback
 from pathlib import Path
+from typing import NoReturn
 
 from whitted import __version__
 from whitted.core.diagnostics import CompileError, Diagnostic
@@ -57,7 +58,7 @@ def _warn(messages) -> None:
         print(f"warning: {message}", file=sys.stderr)
 
 
-def _refuse(option: str, other: str, reason: str) -> None:
+def _refuse(option: str, other: str, reason: str) -> NoReturn:
     """Stop on two options that do not combine, rather than drop one silently."""
     raise BadInput(f"{option} does not combine with {other}: {reason}")
 
@@ -67,10 +68,8 @@ def load_checked_scene(args: argparse.Namespace) -> SceneIR:
     scene = load_scene(args.scene, _parse_variants(args.variant))
     if args.strict and scene.warnings:
         count = len(scene.warnings)
-        raise CompileError(
-            [Diagnostic(w) for w in scene.warnings]
-            + [Diagnostic(f"--strict: {count} compile warning{'s' if count > 1 else ''} (above) are errors")]
-        )
+        verdict = "the compile warning above is an error" if count == 1 else f"the {count} compile warnings above are errors"
+        raise CompileError([Diagnostic(w) for w in scene.warnings] + [Diagnostic(f"--strict: {verdict}")])
     return scene
 
 
