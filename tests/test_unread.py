@@ -125,3 +125,11 @@ def test_a_bound_preview_surface_material_is_checked_itself(usda):
         + BOUND_BALL
     )
     assert the_warning(compile_file(path), "/M.inputs:roughness").endswith("whitted reads no attribute of this name here")
+
+
+def test_a_bound_material_without_the_api_points_to_the_api(usda):
+    path = usda('def Material "M"\n{\n    float whitted:kd = 0.5\n}\n' + BOUND_BALL)
+    scene = compile_file(path)
+    assert any("/M: material is neither WhittedMaterialAPI nor UsdPreviewSurface" in w for w in scene.warnings)
+    expected = f'{path}: /M.whitted:kd: unread attribute: whitted:kd belongs on a Material with apiSchemas = ["WhittedMaterialAPI"]'
+    assert the_warning(scene, "/M.whitted:kd") == expected
