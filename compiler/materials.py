@@ -22,7 +22,7 @@ from whitted.core.ir import FRESNEL_MODES, Materials
 from .diagnostics import Collector
 from .stage import TIME
 from .textures import TextureTable
-from .values import check_value, read
+from .values import attribute, check_value, read
 
 MATERIAL_API = "WhittedMaterialAPI"
 COEFFICIENTS = ("ka", "kd", "ks", "specularExponent", "kr", "kt", "ior")
@@ -86,6 +86,7 @@ class MaterialTable:
             if key not in self._index:
                 self._add(key, self._read_material(material))
             return self._index[key]
+        self._collector.reads.read(gprim, "primvars:displayColor")  # read only when no material is bound
         color = _display_color(gprim)
         if color is None:
             key = "<default>"
@@ -108,23 +109,21 @@ class MaterialTable:
 
     def _read_material(self, material: UsdShade.Material) -> dict[str, object]:
         prim = material.GetPrim()
+        self._collector.reads.read(prim, "outputs:surface")  # a bound material is compiled, whatever its kind
         if prim.HasAPI(MATERIAL_API):
             return self._read_whitted(prim)
         shader = material.ComputeSurfaceSource()[0]
         if shader and shader.GetShaderId() == "UsdPreviewSurface":
             return self._read_preview_surface(prim, shader)
-        authored = [a.GetName() for a in prim.GetAuthoredAttributes() if a.GetName().startswith("whitted:")]
-        hint = f"; it has {', '.join(authored)}: apply the API with apiSchemas = [\"{MATERIAL_API}\"]" if authored else ""
-        self._collector.warn_at(
-            prim, f"material is neither {MATERIAL_API} nor UsdPreviewSurface; the default material is used{hint}"
-        )
+        # Any whitted: attributes it has are reported as unread, with the schema they belong to.
+        self._collector.warn_at(prim, f"material is neither {MATERIAL_API} nor UsdPreviewSurface; the default material is used")
         return dict(self._fallbacks)
 
     def _read_whitted(self, prim: Usd.Prim) -> dict[str, object]:
         row: dict[str, object] = {}
         index = len(self._rows)  # the row this material is about to take
         for slot, name in (("diffuse", "diffuseColor"), ("ks", "ks"), ("kr", "kr")):
-            self.textures.connect(index, slot, prim, prim.GetAttribute(f"whitted:{name}"))
+            self.textures.connect(index, slot, prim, attribute(prim, f"whitted:{name}", self._collector))
         for name in ("diffuseColor",) + COEFFICIENTS + ("fresnel",):
             kind = "color3" if name == "diffuseColor" else "token" if name == "fresnel" else "float"
             value = read(prim, f"whitted:{name}", kind, self._collector, self._fallbacks[name])
@@ -134,9 +133,9 @@ class MaterialTable:
 
     def _read_preview_surface(self, material_prim: Usd.Prim, shader: UsdShade.Shader) -> dict[str, object]:
         inputs: dict[str, object] = {}
-        diffuse = shader.GetInput("diffuseColor")
+        diffuse = attribute(shader.GetPrim(), "inputs:diffuseColor", self._collector)
         if diffuse:
-            self.textures.connect(len(self._rows), "diffuse", shader.GetPrim(), diffuse.GetAttr())
+            self.textures.connect(len(self._rows), "diffuse", shader.GetPrim(), diffuse)
         for name in ("diffuseColor", "metallic", "roughness", "opacity", "ior"):
             value = read(shader.GetPrim(), f"inputs:{name}", "color3" if name == "diffuseColor" else "float", self._collector)
             if value is not None:
