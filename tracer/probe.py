@@ -2,7 +2,7 @@
 
 A pixel probe traces exactly the samples the renderer traced for that pixel
 (same sub-pixel offsets, same seed) through :func:`whitted.tracer.wavefront.trace`
-with a recorder attached, so the tree's returned colour is the pixel's colour.
+with a recorder observing it, so the tree's returned colour is the pixel's colour.
 """
 
 from __future__ import annotations
@@ -30,9 +30,9 @@ class Probe:
 
 
 def _probe(scene: RenderScene, label: str, pixel, origins: np.ndarray, directions: np.ndarray) -> Probe:
-    recorder = RayTreeRecorder()
-    trace(scene, origins, directions, recorder=recorder)
-    tree = recorder.build(scene.background)
+    recorder = RayTreeRecorder(scene)
+    trace(scene, origins, directions, recorder)
+    tree = recorder.build()
     return Probe(label, pixel, tree, tree.color[tree.roots()].mean(axis=0))
 
 

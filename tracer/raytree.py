@@ -1,8 +1,8 @@
 """Ray trees recorded by the wavefront itself: the process simulation's data.
 
-:func:`whitted.tracer.wavefront.trace` fills a :class:`RayTreeRecorder` when one is
-given, from the very arrays it renders with, so a recorded tree always shows
-what the image did. The result is a :class:`RayTree`: one row per ray, flat
+:class:`RayTreeRecorder` observes :func:`whitted.tracer.wavefront.trace` and
+keeps the very arrays it renders with, so a recorded tree always shows what
+the image did. The result is a :class:`RayTree`: one row per ray, flat
 arrays, parents before children. The JSON, SVG and PLY writers all read it.
 """
 
@@ -12,8 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-RAY_KINDS = ("primary", "reflected", "refracted")
-PRIMARY, REFLECTED, REFRACTED = range(3)
+from .intersect import Hits, csg_span_records, first_blockers
+from .observers import Shading, ShadowRays, TraceObserver
+from .rays import PRIMARY, RAY_KINDS, REFLECTED, REFRACTED, Rays  # noqa: F401 (the kinds: part of this module's interface)
+from .scene import RenderScene
 
 
 @dataclass(frozen=True)
@@ -84,39 +86,62 @@ class RayTree:
         return np.flatnonzero(self.parent < 0)
 
 
-class RayTreeRecorder:
-    """Receives each generation from the wavefront and assembles a :class:`RayTree`."""
+class RayTreeRecorder(TraceObserver):
+    """Observes a trace of ``scene`` and assembles its :class:`RayTree` (see :meth:`build`).
 
-    def __init__(self):
-        self._next = 0
+    Besides what the wavefront computes anyway, it finds the first blocker of
+    every shadow ray and the CSG spans of every CSG hit: work done only when
+    recording, to explain the tree.
+    """
+
+    def __init__(self, scene: RenderScene):
+        self.scene = scene
+        self._count = 0
         self._rays: list[dict] = []
         self._hits: list[dict] = []
         self._shadows: list[dict] = []
+        self._pending_shadows: list[ShadowRays] = []  # of the current generation, until its hits arrive
         self._csg: dict[int, dict] = {}
 
-    def new_ids(self, count: int) -> np.ndarray:
-        ids = np.arange(self._next, self._next + count)
-        self._next += count
-        return ids
+    def intersected(self, depth: int, rays: Rays, hits: Hits, seconds: float) -> None:
+        self._count += rays.size
+        self._rays.append(
+            dict(
+                ids=rays.id, root=rays.sample, parent=rays.parent, kind=rays.kind, depth=np.full(rays.size, depth),
+                origin=rays.origin, direction=rays.direction, weight=rays.attenuation, t=hits.t, primitive=hits.primitive,
+            )
+        )
 
-    def rays(self, **columns) -> None:
-        """One generation: ids, root, parent, kind, depth, origin, direction, weight, t, primitive."""
-        self._rays.append(columns)
+    def shadow_rays(self, shadows: ShadowRays, seconds: float) -> None:
+        self._pending_shadows.append(shadows)
 
-    def hits(self, **columns) -> None:
-        """The rays of a generation that hit: ids, point, normal, entering, material, local, fresnel, total_internal."""
-        self._hits.append(columns)
+    def shaded(self, rays: Rays, hits: Hits, shading: Shading) -> None:
+        n = rays.size
+        self._hits.append(
+            dict(
+                ids=rays.id, point=shading.point, normal=shading.normal, entering=shading.entering,
+                material=shading.material, local=shading.local,
+                fresnel=np.zeros(n) if shading.fresnel is None else shading.fresnel,
+                total_internal=np.zeros(n, bool) if shading.total_internal is None else shading.total_internal,
+            )
+        )
+        for shadows in self._pending_shadows:
+            blocker, blocker_t = first_blockers(self.scene, shadows.origin, shadows.direction, shadows.length)
+            self._shadows.append(
+                dict(
+                    ray=rays.id[shadows.rows], light=np.full(len(shadows.rows), shadows.light), origin=shadows.origin,
+                    direction=shadows.direction, length=shadows.length, transmittance=shadows.transmittance,
+                    blocker=blocker, blocker_t=blocker_t,
+                )
+            )
+        self._pending_shadows = []
+        for row, record in csg_span_records(self.scene, rays.origin, rays.direction, hits).items():
+            self._csg[int(rays.id[row])] = record
 
-    def shadows(self, **columns) -> None:
-        """Shadow rays: ray, light, origin, direction, length, transmittance, blocker, blocker_t."""
-        self._shadows.append(columns)
-
-    def csg(self, ray: int, record: dict) -> None:
-        """The operand spans and combined spans of a CSG hit of ``ray``."""
-        self._csg[ray] = record
-
-    def build(self, background: np.ndarray) -> RayTree:
-        n = self._next
+    def build(self, background: np.ndarray | None = None) -> RayTree:
+        """The tree of every ray observed; escaped rays return ``background`` (default: the scene's)."""
+        background = self.scene.background if background is None else background
+        n = self._count
         rays = {key: np.concatenate([g[key] for g in self._rays]) for key in self._rays[0]}
         order = np.argsort(rays["ids"])
         rays = {key: value[order] for key, value in rays.items()}

@@ -16,6 +16,7 @@ from whitted.core.ir import SceneIR
 from .camera import row_samples
 from .process import render_settings
 from .scene import RenderScene, build_render_scene
+from .stats import RenderStats, merge_stats
 from .wavefront import trace
 
 TILE_SAMPLES = 16384
@@ -27,7 +28,7 @@ class RenderResult:
     """A rendered image and what it took."""
 
     image: np.ndarray  # (height, width, 3) linear RGB, the scene's dtype
-    stats: dict = field(default_factory=dict)  # ray counts per kind, seconds, ...
+    stats: dict = field(default_factory=dict)  # ray counts per kind, seconds, ... (see whitted.tracer.stats)
     seconds: float = 0.0
     warnings: list[str] = field(default_factory=list)
 
@@ -46,11 +47,11 @@ def tile_rows(width: int, height: int, spp: int) -> list[range]:
 def render_rows(scene: RenderScene, rows: range) -> tuple[np.ndarray, dict]:
     """Linear RGB of ``rows`` (``(len(rows), width, 3)``), averaged over the pixel samples."""
     s = scene.settings
-    stats: dict = {}
+    stats = RenderStats()
     origins, directions = row_samples(scene, rows)
     radiance = trace(scene, origins, directions, stats)
     pixels = radiance.reshape(len(rows), s.width, s.samples_per_pixel, 3).mean(axis=2)
-    return pixels.astype(scene.dtype, copy=False), stats
+    return pixels.astype(scene.dtype, copy=False), stats.values
 
 
 _WORKER_SCENE: RenderScene | None = None
@@ -64,16 +65,6 @@ def _init_worker(scene: RenderScene) -> None:
 def _render_rows_in_worker(rows: range):
     with render_settings():
         return render_rows(_WORKER_SCENE, rows)
-
-
-def _merge(total: dict, part: dict) -> None:
-    for key, value in part.items():
-        if isinstance(value, dict):
-            merged = total.setdefault(key, {})
-            for k, v in value.items():
-                merged[k] = merged.get(k, 0) + v
-        else:
-            total[key] = total.get(key, 0) + value
 
 
 def render(ir: SceneIR, *, precision: str = "float64", workers: int = 1, progress: bool = True) -> RenderResult:
@@ -101,14 +92,14 @@ def render(ir: SceneIR, *, precision: str = "float64", workers: int = 1, progres
                 results = (render_rows(scene, rows) for rows in tiles)
                 for rows, (pixels, tile_stats) in zip(tiles, results):
                     image[rows.start : rows.stop] = pixels
-                    _merge(stats, tile_stats)
+                    merge_stats(stats, tile_stats)
                     bar.update()
             else:
                 context = multiprocessing.get_context("spawn")
                 with ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker, initargs=(scene,)) as pool:
                     for rows, (pixels, tile_stats) in zip(tiles, pool.map(_render_rows_in_worker, tiles)):
                         image[rows.start : rows.stop] = pixels
-                        _merge(stats, tile_stats)
+                        merge_stats(stats, tile_stats)
                         bar.update()
     finally:
         bar.close()

@@ -17,6 +17,7 @@ import time
 import numpy as np
 
 from .intersect import csg_crossings, segment_crossings
+from .observers import NO_OBSERVER, ShadowRays, TraceObserver
 from .optics import dot
 from .scene import RenderScene
 
@@ -67,20 +68,18 @@ def local_illumination(
     view: np.ndarray,
     material: np.ndarray,
     ray_origins: np.ndarray,
-    stats: dict,
-    shadow_log: list | None = None,
     od: np.ndarray | None = None,
     ks: np.ndarray | None = None,
+    observer: TraceObserver = NO_OBSERVER,
 ) -> np.ndarray:
     """Ambient, diffuse and specular light at each hit, shadows included: ``(N, 3)``.
 
     ``normals`` face the viewer (``N . V >= 0``); ``material`` indexes the
     material table; ``ray_origins`` are the origins of the rays that hit
-    (for the shadow-ray offset). Shadow rays are counted in ``stats``; when
-    ``shadow_log`` is a list, each light's shadow rays are appended to it as
-    they were traced (rows of the hits, origins, directions, lengths, and the
-    transmittance used). ``od`` and ``ks`` replace the material's values per
-    hit where textures feed them.
+    (for the shadow-ray offset). ``od`` and ``ks`` replace the material's
+    values per hit where textures feed them. Each light's shadow rays go to
+    ``observer.shadow_rays`` as they are traced (rows of the hits, origins,
+    directions, lengths, and the transmittance used).
     """
     m = scene.materials
     od = m.diffuse_color[material] if od is None else od
@@ -110,13 +109,10 @@ def local_illumination(
             t_max = distance[lit]
         started = time.perf_counter()
         shadow = transmittance(scene, start, direction[lit], t_max)
-        by_kind = stats.setdefault("seconds_by_kind", {})
-        by_kind["shadow"] = by_kind.get("shadow", 0.0) + time.perf_counter() - started
-        stats["shadow"] = stats.get("shadow", 0) + int(lit.size)
-        if shadow_log is not None:
-            shadow_log.append(
-                dict(rows=lit, light=light, origin=start, direction=direction[lit], length=t_max, transmittance=shadow)
-            )
+        observer.shadow_rays(
+            ShadowRays(rows=lit, light=light, origin=start, direction=direction[lit], length=t_max, transmittance=shadow),
+            time.perf_counter() - started,
+        )
         nl = n_dot_l[lit]
         mirrored = 2 * nl[:, None] * normals[lit] - direction[lit]
         r_dot_v = np.maximum(dot(mirrored, view[lit]), 0)

@@ -1,0 +1,62 @@
+"""One generation of rays as the wavefront carries it: every ray's state in one structure.
+
+Each field is an array with one row per ray; a subset or a concatenation
+applies to every field at once, so no field can fall out of step with the
+others. The fields a recorder needs (``id``, ``parent``, ``kind``,
+``attenuation``) and the ray-cone width that textures need are carried for
+every trace: they cost a few integer gathers per generation, and keeping them
+unconditional keeps the loop free of branches for instrumentation.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+RAY_KINDS = ("primary", "reflected", "refracted")
+PRIMARY, REFLECTED, REFRACTED = range(3)
+
+
+class Rays(NamedTuple):
+    """N rays of one generation (all arrays have N rows)."""
+
+    origin: np.ndarray  # (N, 3) world space, the scene's dtype
+    direction: np.ndarray  # (N, 3) unit vectors, the scene's dtype
+    weight: np.ndarray  # (N, 3) product of the attenuations on the path from the eye
+    sample: np.ndarray  # (N,) int: the primary ray (sample) whose radiance this ray adds to
+    cone: np.ndarray  # (N,) ray-cone width at the origin, scene units (texture footprints)
+    id: np.ndarray  # (N,) int: unique within one trace, numbered generation by generation
+    parent: np.ndarray  # (N,) int: id of the ray whose hit spawned this one; -1 for primary rays
+    kind: np.ndarray  # (N,) int: index into RAY_KINDS
+    attenuation: np.ndarray  # (N,) the factor (w_r or w_t) applied at the parent's hit; 1 for primary rays
+
+    @classmethod
+    def primary(cls, origins: np.ndarray, directions: np.ndarray, cone_width: float, dtype) -> "Rays":
+        """The first generation: ``origins``/``directions`` ``(N, 3)``, ids ``0 .. N-1``; floats in ``dtype``."""
+        n = origins.shape[0]
+        return cls(
+            origin=origins,
+            direction=directions,
+            weight=np.ones((n, 3), dtype=dtype),
+            sample=np.arange(n),
+            cone=np.full(n, cone_width, dtype=dtype),
+            id=np.arange(n),
+            parent=np.full(n, -1),
+            kind=np.full(n, PRIMARY),
+            attenuation=np.ones(n, dtype=dtype),
+        )
+
+    @property
+    def size(self) -> int:
+        """The number of rays N (``len()`` of a named tuple counts its fields)."""
+        return self.origin.shape[0]
+
+    def subset(self, rows: np.ndarray) -> "Rays":
+        """The rays at ``rows`` (an index array), every field alike."""
+        return Rays(*(field[rows] for field in self))
+
+    @staticmethod
+    def concatenate(parts: list["Rays"]) -> "Rays":
+        """One generation made of ``parts`` in order (at least one part)."""
+        return Rays(*(np.concatenate(fields) for fields in zip(*parts)))
