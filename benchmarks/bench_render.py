@@ -110,7 +110,7 @@ def run_one(config: dict) -> dict:
     # Warm-up: first calls into NumPy and the tracer pay one-off costs
     # (lazy imports, caches) that are not part of rendering an image.
     warm = ir.with_settings(width=32, height=24, samples_per_pixel=1)
-    render(warm, precision=config["precision"], workers=1, progress=False)
+    render(warm, precision=config["precision"], workers=1, progress=False, tune_process=True)
 
     rss_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     before = _usage()
@@ -118,7 +118,8 @@ def run_one(config: dict) -> dict:
     if config.get("tracemalloc"):
         tracemalloc.start()
     wall = time.perf_counter()
-    result = render(ir, precision=config["precision"], workers=config["workers"], progress=False)
+    # Tuned as the whitted command renders (whitted.tracer.tuning); the library's default leaves the process alone.
+    result = render(ir, precision=config["precision"], workers=config["workers"], progress=False, tune_process=True)
     wall = time.perf_counter() - wall
     traced_peak = None
     if config.get("tracemalloc"):

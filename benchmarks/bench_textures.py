@@ -32,7 +32,7 @@ def best_of(scene, rounds: int):
     times, image = [], None
     for _ in range(rounds):
         started = time.perf_counter()
-        image = render(scene, progress=False).image
+        image = render(scene, progress=False, tune_process=True).image  # as the whitted command renders
         times.append(time.perf_counter() - started)
     return min(times), image
 

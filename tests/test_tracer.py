@@ -176,15 +176,63 @@ def test_rendering_an_ir_file_never_imports_usd(tmp_path):
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
 
 
-def test_renders_run_with_one_blas_thread_and_malloc_keeping_memory():
+def _blas_threads() -> set[int]:
     from threadpoolctl import threadpool_info
 
-    from whitted.tracer.process import keep_freed_memory, render_settings
+    return {pool["num_threads"] for pool in threadpool_info() if pool["user_api"] == "blas"}
 
-    assert keep_freed_memory()  # glibc on every machine this project runs on
-    with render_settings():
-        blas = [pool for pool in threadpool_info() if pool["user_api"] == "blas"]
-        assert blas and all(pool["num_threads"] == 1 for pool in blas)
+
+def test_process_tuning_gives_one_blas_thread_and_malloc_keeping_memory():
+    from threadpoolctl import threadpool_limits
+
+    from whitted.tracer.tuning import freed_memory_kept, keep_freed_memory, tuned_process
+
+    assert keep_freed_memory() and freed_memory_kept()  # glibc on every machine this project runs on
+    with threadpool_limits(limits=2, user_api="blas"):
+        with tuned_process():
+            assert _blas_threads() == {1}
+        assert _blas_threads() == {2}  # restored after the block
+
+
+def _blas_threads_during_render(monkeypatch, **options) -> tuple[set[int], list]:
+    """BLAS thread counts seen while ``render`` works (callers start at 2), and the calls to keep_freed_memory."""
+    from whitted.tracer import renderer, tuning
+
+    seen, tuned = set(), []
+    render_rows = renderer.render_rows
+
+    def watched(*args):
+        seen.update(_blas_threads())
+        return render_rows(*args)
+
+    monkeypatch.setattr(renderer, "render_rows", watched)
+    monkeypatch.setattr(tuning, "keep_freed_memory", lambda: tuned.append(True) or True)
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=2, user_api="blas"):
+        render(mirror_room(max_depth=2), progress=False, **options)
+        assert _blas_threads() == {2}  # as the caller left it, either way
+    return seen, tuned
+
+
+def test_render_leaves_the_calling_process_alone_unless_asked(monkeypatch):
+    assert _blas_threads_during_render(monkeypatch) == ({2}, [])
+    assert _blas_threads_during_render(monkeypatch, tune_process=True) == ({1}, [True])
+
+
+def test_the_command_line_tunes_its_own_process(tmp_path):
+    path = tmp_path / "room.npz"
+    irmod.save(mirror_room(max_depth=2), path)
+    code = (
+        "from threadpoolctl import threadpool_info, threadpool_limits;"
+        "from whitted.cli import main; from whitted.tracer import tuning;"
+        "threadpool_limits(limits=2, user_api='blas');"
+        "assert not tuning.freed_memory_kept();"
+        f"assert main(['render', {str(path)!r}, '-o', {str(tmp_path / 'room.png')!r}, '--quiet']) == 0;"
+        "assert tuning.freed_memory_kept();"
+        "assert {p['num_threads'] for p in threadpool_info() if p['user_api'] == 'blas'} == {1}"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
 
 
 def test_importing_the_renderer_does_not_load_the_image_writers():

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -14,9 +15,9 @@ from tqdm import tqdm
 from whitted.core.ir import SceneIR
 
 from .camera import row_samples
-from .process import render_settings
 from .scene import RenderScene, build_render_scene
 from .stats import RenderStats, merge_stats
+from .tuning import tune_this_process, tuned_process
 from .wavefront import trace
 
 TILE_SAMPLES = 16384
@@ -58,22 +59,27 @@ _WORKER_SCENE: RenderScene | None = None
 
 
 def _init_worker(scene: RenderScene) -> None:
+    """Set up a worker process of :func:`render`: the scene, and process tuning (the process is render's own)."""
     global _WORKER_SCENE
     _WORKER_SCENE = scene
+    tune_this_process()
 
 
 def _render_rows_in_worker(rows: range):
-    with render_settings():
-        return render_rows(_WORKER_SCENE, rows)
+    return render_rows(_WORKER_SCENE, rows)
 
 
-def render(ir: SceneIR, *, precision: str = "float64", workers: int = 1, progress: bool = True) -> RenderResult:
+def render(
+    ir: SceneIR, *, precision: str = "float64", workers: int = 1, progress: bool = True, tune_process: bool = False
+) -> RenderResult:
     """Render ``ir`` with its settings; the image is linear RGB in ``precision``.
 
     The result is the same, bit for bit, for any ``workers``: tiles are whole
-    rows and each row's sample jitter is seeded from ``(seed, row)``. Renders
-    run with the settings of :mod:`whitted.tracer.process` (one BLAS thread; glibc
-    keeps freed memory).
+    rows and each row's sample jitter is seeded from ``(seed, row)``.
+    ``tune_process=True`` applies :mod:`whitted.tracer.tuning` to the calling
+    process (one BLAS thread during the render; glibc keeps freed memory from
+    then on), which makes a render faster; by default the caller's process is
+    left as it is. Worker processes (``workers > 1``) are always tuned.
     Non-finite pixels (which the math should never produce) are set to 0 and
     reported in ``warnings`` rather than written to a file.
     """
@@ -87,7 +93,7 @@ def render(ir: SceneIR, *, precision: str = "float64", workers: int = 1, progres
     stats: dict = {}
     bar = tqdm(total=len(tiles), desc="render", unit="tile", delay=1.0, disable=None if progress else True, file=sys.stderr)
     try:
-        with render_settings():
+        with tuned_process() if tune_process else contextlib.nullcontext():
             if workers == 1 or len(tiles) == 1:
                 results = (render_rows(scene, rows) for rows in tiles)
                 for rows, (pixels, tile_stats) in zip(tiles, results):

@@ -67,7 +67,15 @@ def cmd_compile(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _tune_this_process() -> None:
+    """Process tuning for fast renders (whitted.tracer.tuning): this process is the command's own."""
+    from whitted.tracer.tuning import tune_this_process
+
+    tune_this_process()
+
+
 def cmd_render(args: argparse.Namespace) -> int:
+    _tune_this_process()
     scene = load_scene(args.scene, _parse_variants(args.variant))
     _warn(scene.warnings)
     scene = _apply_overrides(scene, args)
@@ -136,6 +144,7 @@ def _rendered_png(scene: SceneIR, args: argparse.Namespace, directory: Path, nam
 
 
 def cmd_trace(args: argparse.Namespace) -> int:
+    _tune_this_process()
     scene = _apply_overrides(load_scene(args.scene, _parse_variants(args.variant)), args)
     _warn(scene.warnings)
     formats = _trace_formats(args.format)
@@ -213,6 +222,7 @@ def _write_text(path: Path, text: str) -> Path:
 
 
 def cmd_scan(args: argparse.Namespace) -> int:
+    _tune_this_process()
     scene = _apply_overrides(load_scene(args.scene, _parse_variants(args.variant)), args)
     _warn(scene.warnings)
     formats = [f.strip() for f in args.format.split(",") if f.strip()]
