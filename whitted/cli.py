@@ -84,7 +84,15 @@ def cmd_compile(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _tune_this_process() -> None:
+    """Process tuning for fast renders (whitted.tracer.tuning): this process is the command's own."""
+    from whitted.tracer.tuning import tune_this_process
+
+    tune_this_process()
+
+
 def cmd_render(args: argparse.Namespace) -> int:
+    _tune_this_process()
     output = Path(args.output or Path("out") / (Path(args.scene).stem + ".png"))
     if output.suffix.lower() not in (".png", ".exr"):
         raise BadInput(f"{output}: the output must end in .png or .exr")
@@ -178,6 +186,7 @@ def _trace_outputs(args: argparse.Namespace) -> list[str]:
 
 
 def cmd_trace(args: argparse.Namespace) -> int:
+    _tune_this_process()
     formats = _trace_outputs(args)
     scene = _apply_overrides(load_checked_scene(args), args)
     _warn(scene.warnings)
@@ -254,6 +263,7 @@ def _write_text(path: Path, text: str) -> Path:
 
 
 def cmd_scan(args: argparse.Namespace) -> int:
+    _tune_this_process()
     scene = _apply_overrides(load_checked_scene(args), args)
     _warn(scene.warnings)
     formats = [f.strip() for f in args.format.split(",") if f.strip()]
