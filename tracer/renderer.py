@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -17,7 +16,7 @@ from whitted.core.ir import SceneIR
 from .camera import row_samples
 from .scene import RenderScene, build_render_scene
 from .stats import RenderStats, merge_stats
-from .tuning import tune_this_process, tuned_process
+from .tuning import one_blas_thread, tune_this_process, tuned_process
 from .wavefront import trace
 
 TILE_SAMPLES = 16384
@@ -76,10 +75,13 @@ def render(
 
     The result is the same, bit for bit, for any ``workers``: tiles are whole
     rows and each row's sample jitter is seeded from ``(seed, row)``.
-    ``tune_process=True`` applies :mod:`whitted.tracer.tuning` to the calling
-    process (one BLAS thread during the render; glibc keeps freed memory from
-    then on), which makes a render faster; by default the caller's process is
-    left as it is. Worker processes (``workers > 1``) are always tuned.
+    The render runs with one BLAS thread (:func:`whitted.tracer.tuning.one_blas_thread`;
+    the caller's setting is restored when it returns): the bounded-plane
+    products are 3 to 4 times slower with OpenBLAS's thread pool.
+    ``tune_process=True`` also makes glibc keep freed memory, for good, in the
+    calling process (:func:`whitted.tracer.tuning.keep_freed_memory`); by
+    default nothing outlives the call. Worker processes (``workers > 1``) are
+    render's own and always tuned.
     Non-finite pixels (which the math should never produce) are set to 0 and
     reported in ``warnings`` rather than written to a file.
     """
@@ -93,7 +95,7 @@ def render(
     stats: dict = {}
     bar = tqdm(total=len(tiles), desc="render", unit="tile", delay=1.0, disable=None if progress else True, file=sys.stderr)
     try:
-        with tuned_process() if tune_process else contextlib.nullcontext():
+        with tuned_process() if tune_process else one_blas_thread():
             if workers == 1 or len(tiles) == 1:
                 results = (render_rows(scene, rows) for rows in tiles)
                 for rows, (pixels, tile_stats) in zip(tiles, results):

@@ -1,9 +1,11 @@
 """Process tuning for fast renders: one BLAS thread, glibc keeping freed memory.
 
-Both settings belong to the whole process, so the library applies them only
-when asked (``render(..., tune_process=True)``), in the worker processes that
-a render starts for itself, and in the ``whitted`` command's own process. Their
-effect is measured in ``make bench``.
+Both settings belong to the whole process. A render always runs with one BLAS
+thread for its duration (:func:`one_blas_thread`, restored on return: it is
+3 to 4 times faster); the permanent malloc setting is applied only when asked
+(``render(..., tune_process=True)``), in the worker processes that a render
+starts for itself, and in the ``whitted`` command's own process. Their effect
+is measured in ``make bench``.
 
 * **One BLAS thread.** The bounded-plane test uses ``(N, 3) @ (3, P)``
   products; OpenBLAS's own thread pool gains nothing on them and, with
@@ -55,11 +57,16 @@ def freed_memory_kept() -> bool:
     return _kept
 
 
+def one_blas_thread():
+    """A context in which BLAS uses one thread; the previous limits come back after it."""
+    return threadpool_limits(limits=1, user_api="blas")
+
+
 @contextlib.contextmanager
 def tuned_process():
     """One BLAS thread while the block runs (restored after it), and glibc keeping freed memory for good."""
     keep_freed_memory()
-    with threadpool_limits(limits=1, user_api="blas"):
+    with one_blas_thread():
         yield
 
 
