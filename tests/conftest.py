@@ -1,23 +1,24 @@
-"""Shared fixtures: IR scenes built directly in NumPy, and USD scenes written to tmp files."""
+"""Shared fixtures: IR scenes built without USD (through SceneBuilder), and USD scenes written to tmp files."""
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import shutil
 import textwrap
 from pathlib import Path
 
-import numpy as np
 import pytest
 
+from whitted import SceneBuilder
+from whitted.builder import DEFAULT_MATERIAL
 from whitted.core import ir
+from whitted.options import SETTING_FIELDS
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENES = ROOT / "scenes"
 
-MATERIAL_DEFAULTS = dict(
-    diffuse_color=(0.8, 0.8, 0.8), ka=0.1, kd=0.9, ks=0.0, specular_exponent=32.0, kr=0.0, kt=0.0, ior=1.5, fresnel=0
-)
+MATERIAL_DEFAULTS = dict(DEFAULT_MATERIAL, fresnel=ir.FRESNEL_MODES.index(DEFAULT_MATERIAL["fresnel"]))
 
 
 def make_ir(
@@ -30,70 +31,35 @@ def make_ir(
     camera=None,
     **settings,
 ) -> ir.SceneIR:
-    """A validated SceneIR from Python lists, without USD.
+    """A validated SceneIR from Python lists, without USD, through :class:`whitted.SceneBuilder`.
 
     spheres: ``(center, radius, material)``; ellipsoids: ``(object_to_world 4x4, material)``;
     planes: ``(center, half_u, half_v, normal, material)``; lights: ``("point", position, color)``
-    or ``("distant", direction_towards_light, color)``; materials: dicts overriding MATERIAL_DEFAULTS.
+    or ``("distant", direction_towards_light, color)``; materials: dicts overriding MATERIAL_DEFAULTS
+    (``fresnel`` as an index into ``ir.FRESNEL_MODES``), named ``m0``, ``m1``, ...; settings by the
+    IR's field names (``max_depth``, ``samples_per_pixel``, ...), 64x48 unless given; camera: an
+    ``ir.Camera``, by default at (0, 0, 5) looking at the origin.
     """
-    rows = [dict(MATERIAL_DEFAULTS, **m) for m in materials]
-    table = ir.Materials(
-        names=tuple(f"m{i}" for i in range(len(rows))),
-        diffuse_color=np.array([r["diffuse_color"] for r in rows], dtype=np.float64),
-        fresnel=np.array([r["fresnel"] for r in rows], dtype=np.int8),
-        **{k: np.array([r[k] for r in rows], dtype=np.float64) for k in ("ka", "kd", "ks", "specular_exponent", "kr", "kt", "ior")},
-    )
-    paths: list[str] = []
-
-    def prim(name: str) -> int:
-        paths.append(name)
-        return len(paths) - 1
-
-    kw: dict = {}
-    if spheres:
-        kw["spheres"] = ir.Spheres(
-            np.array([s[0] for s in spheres], dtype=np.float64),
-            np.array([s[1] for s in spheres], dtype=np.float64),
-            np.array([s[2] for s in spheres], dtype=np.int32),
-            np.array([prim(f"/sphere{i}") for i in range(len(spheres))], dtype=np.int32),
-        )
-    if ellipsoids:
-        to_world = np.array([e[0] for e in ellipsoids], dtype=np.float64)
-        kw["ellipsoids"] = ir.Ellipsoids(
-            to_world,
-            np.linalg.inv(to_world),
-            np.array([e[1] for e in ellipsoids], dtype=np.int32),
-            np.array([prim(f"/ellipsoid{i}") for i in range(len(ellipsoids))], dtype=np.int32),
-        )
-    if planes:
-        columns = [np.array([p[k] for p in planes], dtype=np.float64) for k in range(4)]
-        columns[3] /= np.linalg.norm(columns[3], axis=1, keepdims=True)
-        kw["planes"] = ir.Planes(
-            *columns,
-            np.array([p[4] for p in planes], dtype=np.int32),
-            np.array([prim(f"/plane{i}") for i in range(len(planes))], dtype=np.int32),
-        )
-    if lights:
-        kinds, pos, dirs = [], [], []
-        for kind, vector, _ in lights:
-            kinds.append(ir.LIGHT_POINT if kind == "point" else ir.LIGHT_DISTANT)
-            v = np.array(vector, dtype=np.float64)
-            pos.append(v if kind == "point" else np.zeros(3))
-            dirs.append(np.zeros(3) if kind == "point" else v / np.linalg.norm(v))
-        kw["lights"] = ir.Lights(
-            np.array(kinds, dtype=np.int8),
-            np.array(pos),
-            np.array(dirs),
-            np.array([l[2] for l in lights], dtype=np.float64),
-            np.zeros(len(lights)),
-            np.array([prim(f"/light{i}") for i in range(len(lights))], dtype=np.int32),
-        )
-    base = dict(width=64, height=48)
-    base.update(settings)
-    s = ir.Settings(**base)
-    if camera is None:
-        camera = ir.look_at_camera((0, 0, 5), (0, 0, 0), aspect=s.width / s.height)
-    return ir.make_scene(camera=camera, settings=s, materials=table, prim_paths=tuple(paths), **kw)
+    builder = SceneBuilder()
+    for i, overrides in enumerate(materials):
+        row = dict(MATERIAL_DEFAULTS, **overrides)
+        builder.material(f"m{i}", **dict(row, fresnel=ir.FRESNEL_MODES[row["fresnel"]]))
+    for i, (center, radius, material) in enumerate(spheres):
+        builder.sphere(center, radius, material=f"m{material}", name=f"/sphere{i}")
+    for i, (to_world, material) in enumerate(ellipsoids):
+        builder.sphere(transform=to_world, keep_transform=True, material=f"m{material}", name=f"/ellipsoid{i}")
+    for i, (center, half_u, half_v, normal, material) in enumerate(planes):
+        builder.plane(center, half_u=half_u, half_v=half_v, normal=normal, material=f"m{material}", name=f"/plane{i}")
+    for i, (kind, vector, color) in enumerate(lights):
+        if kind == "point":
+            builder.point_light(vector, color=color, name=f"/light{i}")
+        else:
+            builder.distant_light(vector, color=color, name=f"/light{i}")
+    option_names = {field: option for option, field in SETTING_FIELDS.items()}
+    builder.settings(**{option_names[field]: value for field, value in dict(dict(width=64, height=48), **settings).items()})
+    builder.camera((0, 0, 5), (0, 0, 0), name="")
+    scene = builder.build()
+    return scene if camera is None else ir.validate(dataclasses.replace(scene, camera=camera))
 
 
 @pytest.fixture

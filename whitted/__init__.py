@@ -4,6 +4,19 @@ The pipeline flows one way::
 
     USD scene --compiler--> SceneIR (.npz) --tracer--> images and ray trees --> files --> grader
 
+The public API (``docs/python-api.md``)::
+
+    import whitted
+    scene = whitted.load("scenes/whitted_1980.usda")     # USD (compiled now) or an IR file (.npz)
+    image = whitted.render(scene, width=320, spp=4)      # render options by the command's names
+    image.save("out.png")                                # .png (sRGB) or .exr (linear)
+    tree = whitted.trace(scene, pixel=(160, 120), width=320)
+    tree.save_svg("px.svg"); tree.save_ply("px.ply"); tree.save_json("px.tree.json")
+    scene = whitted.SceneBuilder().sphere((0, 0, 0), 1.0).camera((0, 0, 5), (0, 0, 0)).build()
+
+Importing ``whitted`` is cheap: the tracer, the compiler (USD) and
+OpenImageIO load when a call first needs them.
+
 The installed package is this one name, with the stages below it:
 
 * :mod:`whitted.core`: what every stage shares (the IR, the snapshot format,
@@ -12,7 +25,14 @@ The installed package is this one name, with the stages below it:
 * :mod:`whitted.tracer`: IR to images and ray trees;
 * :mod:`whitted.simulation`: the process simulation drawn from snapshots (SVG, PLY);
 * :mod:`whitted.grader`: submissions against golden files (reads files only);
-* :mod:`whitted.cli`: the ``whitted`` command, above all of them.
+* :mod:`whitted.cli`: the ``whitted`` command, above all of them; beside it the
+  public API (:mod:`whitted.api`, :mod:`whitted.builder`, :mod:`whitted.results`).
 """
 
 __version__ = "0.1.0"
+
+from whitted.api import load, render, trace  # noqa: E402
+from whitted.builder import SceneBuilder  # noqa: E402
+from whitted.results import Image, Trace  # noqa: E402
+
+__all__ = ["load", "render", "trace", "SceneBuilder", "Image", "Trace", "__version__"]
