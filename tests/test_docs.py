@@ -59,3 +59,21 @@ def test_scene_format_csg_and_texture_snippets_compile(tmp_path):
     scene = compile_file(path)
     assert {"csg", "textures"} <= set(scene.features)
     assert scene.textures.st_transform[0][0, 0] == 6
+
+
+def test_python_api_examples_run_as_written(tmp_path, monkeypatch, capsys):
+    """Every ```python block of docs/python-api.md, in order, in one namespace, from a root-like folder."""
+    text = (ROOT / "docs" / "python-api.md").read_text()
+    blocks = re.findall(r"^```python\n(.*?)^```", text, re.S | re.M)
+    assert len(blocks) >= 4
+    (tmp_path / "scenes").symlink_to(ROOT / "scenes")
+    monkeypatch.chdir(tmp_path)
+    namespace: dict = {}
+    for block in blocks:
+        exec(compile(block, "docs/python-api.md", "exec"), namespace)
+    for name in ("whitted_1980.png", "whitted_1980.exr", "px100_57.tree.json", "px100_57.svg", "px100_57.tree.ply", "scene.ply"):
+        assert (tmp_path / "out" / name).stat().st_size > 0, name
+    printed = capsys.readouterr().out
+    # The errors the page shows are the errors raised.
+    for comment in re.findall(r"print\(error\)\s+# (.*)", text):
+        assert comment in printed
