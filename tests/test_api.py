@@ -216,15 +216,16 @@ def test_a_ray_can_be_traced_from_anywhere():
         (dict(pixel=3), TypeError, "pixel must be \\(x, y\\)"),
         (dict(ray=((0, 0, 5), (0, -1))), TypeError, "ray must be \\(origin, direction\\)"),
         (dict(ray=((0, 0, 5), (0, 0, 0))), ValueError, "finite non-zero vector"),
-        (dict(pixel=(1, 1), width=32), ValueError, None),  # the image below is 64x48
         (dict(pixel=(1, 1), image="image.png"), TypeError, "image must be a whitted.Image"),
         (dict(pixel=(1, 1), spp="4"), TypeError, "spp must be an integer"),
     ],
 )
 def test_trace_refuses_bad_arguments(options, error, message):
-    scene = ball()
-    if "image" not in options and "width" in options:
-        options = dict(options, image=whitted.render(scene))
-        message = "the image is 64x48 but the trace is of a 32x24 image"
     with pytest.raises(error, match=message):
-        whitted.trace(scene, **options)
+        whitted.trace(ball(), **options)
+
+
+def test_trace_refuses_an_image_of_another_size():
+    scene = ball()
+    with pytest.raises(ValueError, match="the image is 64x48 but the trace is of a 32x24 image"):
+        whitted.trace(scene, pixel=(1, 1), width=32, image=whitted.render(scene))

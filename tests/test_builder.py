@@ -211,6 +211,7 @@ def test_camera_follows_the_settings_aspect():
         (lambda b: b.camera((0, 0, 5), (0, 0, 0), up=(0, 0, 1)), ValueError, "must not be parallel"),
         (lambda b: b.camera((0, 0, 5), (0, 0, 0), vertical_fov=180), ValueError, "below 180"),
         (lambda b: b.settings(width=320), ValueError, "width and height together"),
+        (lambda b: b.settings(width=None, height=320), ValueError, "width and height together"),
         (lambda b: b.settings(depth=0), ir.IRError, "depth must be an integer from 1 to 64"),
         (lambda b: b.settings(spp=2.5), TypeError, "spp must be an integer"),
         (lambda b: b.settings(samples_per_pixel=4), TypeError, "unknown render option"),

@@ -107,7 +107,9 @@ class SceneBuilder:
         """
         if not isinstance(name, str) or not name:
             raise TypeError(f"a material name must be a non-empty string, got {name!r}")
-        if name == DEFAULT_MATERIAL_NAME or name in self._declared:
+        if name == DEFAULT_MATERIAL_NAME:
+            raise ValueError(f"the material name {name!r} is reserved for primitives without a material")
+        if name in self._declared:
             raise ValueError(f"material {name!r} is already defined")
         row = {"diffuse_color": tuple(_vector(diffuse_color, f"material {name!r}: diffuse_color"))}
         if min(row["diffuse_color"]) < 0:
@@ -289,7 +291,7 @@ class SceneBuilder:
         ``height`` together.
         """
         changes = settings_changes(**options)
-        if ("width" in changes) != ("height" in changes):
+        if (changes.get("width") is None) != (changes.get("height") is None):
             raise ValueError("settings(): give width and height together (a built scene has no aspect ratio to keep)")
         settings = self._settings.replace(**changes)
         ir.validate_settings(settings)
