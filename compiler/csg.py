@@ -93,21 +93,21 @@ class _SolidBuilder:
             return None
         to_world = matrix @ np.diag([radius, radius, radius, 1.0])
         material = self.materials.index_for(material_from if material_from is not None else prim)
-        self.tables.csg_leaves.append((to_world, np.linalg.inv(to_world), material, self.tables.prim_index(prim)))
-        return self._append(CSG_LEAF, -1, -1, len(self.tables.csg_leaves) - 1)
+        leaf = self.tables.add_row("csg", leaf_object_to_world=to_world, leaf_world_to_object=np.linalg.inv(to_world),
+                                   leaf_material=material, leaf_prim=self.tables.prim_index(prim))
+        return self._append(CSG_LEAF, -1, -1, leaf)
 
     def _append(self, op: int, left: int, right: int, leaf: int) -> int:
-        self.tables.csg_nodes.append((op, left, right, leaf))
-        return len(self.tables.csg_nodes) - 1
+        return self.tables.add_row("csg", node_op=op, node_left=left, node_right=right, node_leaf=leaf)
 
 
 def add_csg(prim: Usd.Prim, tables: PrimitiveTables, materials: MaterialTable, collector: Collector) -> None:
     """Append the solid rooted at the ``CsgBoolean`` ``prim`` (its children are its operands)."""
-    first = len(tables.csg_nodes)
-    leaves = len(tables.csg_leaves)
+    mark = tables.row_counts("csg")
+    first = tables.row_count("csg", "node_op")
     builder = _SolidBuilder(tables, materials, collector)
     root = builder.operation(prim, prim if _has_direct_binding(prim) else None)
     if root is None or not builder.ok:
-        del tables.csg_nodes[first:], tables.csg_leaves[leaves:]
+        tables.truncate("csg", mark)
         return
-    tables.csg_solids.append((first, root, tables.prim_index(prim)))
+    tables.add_row("csg", first_node=first, root=root, prim=tables.prim_index(prim))

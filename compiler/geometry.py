@@ -8,12 +8,14 @@ plane of ``width`` by ``length`` centred at its origin (see ``docs/ir.md``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, is_dataclass
+from functools import lru_cache
+from typing import get_args, get_type_hints
 
 import numpy as np
 from pxr import Usd, UsdGeom
 
-from whitted.core.ir import make_table
+from whitted.core.ir import PRIMITIVE_KINDS, SceneIR, make_table
 
 from .diagnostics import Collector
 from .materials import MaterialTable
@@ -32,37 +34,70 @@ _PLANE_AXES = {
 
 @dataclass
 class PrimitiveTables:
-    """Rows of each primitive kind, appended prim by prim."""
+    """Rows of the IR's primitive tables, appended prim by prim.
+
+    ``rows[table][column]`` lists the values of one column of an IR table
+    (:data:`whitted.core.ir.PRIMITIVE_KINDS`), named as the table's fields. A
+    table whose columns come in groups of different lengths (CSG: nodes,
+    leaves, solids) gets rows of each group's columns.
+    """
 
     prim_paths: list[str] = field(default_factory=list)
-    spheres: list[tuple] = field(default_factory=list)
-    ellipsoids: list[tuple] = field(default_factory=list)
-    planes: list[tuple] = field(default_factory=list)
-    csg_nodes: list[tuple] = field(default_factory=list)  # (op, left, right, leaf), post-order
-    csg_leaves: list[tuple] = field(default_factory=list)  # (object_to_world, world_to_object, material, prim)
-    csg_solids: list[tuple] = field(default_factory=list)  # (first node, root node, prim)
+    rows: dict[str, dict[str, list]] = field(default_factory=dict)
 
     def prim_index(self, prim: Usd.Prim) -> int:
         self.prim_paths.append(str(prim.GetPath()))
         return len(self.prim_paths) - 1
 
+    def add_row(self, table: str, **values) -> int:
+        """Append one row of ``values`` (column name -> value) to IR table ``table``; return the row's index."""
+        columns = _columns(table)
+        unknown = sorted(set(values) - set(columns))
+        if unknown:
+            raise ValueError(f"the IR table {table} has no column {', '.join(unknown)} (it has {', '.join(columns)})")
+        rows = self.rows.setdefault(table, {})
+        lengths = {len(rows.get(name, ())) for name in values}
+        if len(lengths) != 1:
+            raise ValueError(f"a row of {table} must extend columns of one length; {', '.join(values)} differ")
+        for name, value in values.items():
+            rows.setdefault(name, []).append(value)
+        return lengths.pop()
+
+    def row_count(self, table: str, column: str) -> int:
+        """How many values column ``column`` of ``table`` holds so far."""
+        return len(self.rows.get(table, {}).get(column, ()))
+
+    def row_counts(self, table: str) -> dict[str, int]:
+        """How many values each column of ``table`` holds so far: a mark for :meth:`truncate`."""
+        return {name: len(values) for name, values in self.rows.get(table, {}).items()}
+
+    def truncate(self, table: str, mark: dict[str, int]) -> None:
+        """Drop every value appended to ``table`` since :meth:`row_counts` gave ``mark``: undo a half-read prim."""
+        for name, values in self.rows.get(table, {}).items():
+            del values[mark.get(name, 0):]
+
     def build(self) -> dict[str, object]:
         """IR tables; a kind without rows is ``None`` (absent from the IR)."""
-        out: dict[str, object] = {"spheres": None, "ellipsoids": None, "planes": None, "csg": None}
-        if self.spheres:
-            out["spheres"] = make_table("spheres", **dict(zip(("center", "radius", "material", "prim"), zip(*self.spheres))))
-        if self.ellipsoids:
-            names = ("object_to_world", "world_to_object", "material", "prim")
-            out["ellipsoids"] = make_table("ellipsoids", **dict(zip(names, zip(*self.ellipsoids))))
-        if self.planes:
-            names = ("center", "half_u", "half_v", "normal", "material", "prim")
-            out["planes"] = make_table("planes", **dict(zip(names, zip(*self.planes))))
-        if self.csg_solids:
-            columns = dict(zip(("node_op", "node_left", "node_right", "node_leaf"), zip(*self.csg_nodes)))
-            columns.update(zip(("leaf_object_to_world", "leaf_world_to_object", "leaf_material", "leaf_prim"), zip(*self.csg_leaves)))
-            columns.update(zip(("first_node", "root", "prim"), zip(*self.csg_solids)))
-            out["csg"] = make_table("csg", **columns)
+        out: dict[str, object] = {}
+        for table in PRIMITIVE_KINDS:
+            rows = self.rows.get(table, {})
+            if not any(rows.values()):
+                out[table] = None
+                continue
+            missing = [name for name in _columns(table) if name not in rows]
+            if missing:
+                raise ValueError(f"no rows were added to the columns {', '.join(missing)} of the IR table {table}")
+            out[table] = make_table(table, **rows)
         return out
+
+
+@lru_cache(maxsize=None)
+def _columns(table: str) -> tuple[str, ...]:
+    """The column names of IR table ``table``: the fields of its dataclass, as :class:`SceneIR` declares it."""
+    if table not in PRIMITIVE_KINDS:
+        raise ValueError(f"{table} is not an IR primitive table ({', '.join(PRIMITIVE_KINDS)})")
+    table_class = next(arg for arg in get_args(get_type_hints(SceneIR)[table]) if is_dataclass(arg))
+    return tuple(f.name for f in fields(table_class))
 
 
 def _positive_length(prim: Usd.Prim, name: str, collector: Collector) -> float | None:
@@ -86,10 +121,11 @@ def add_sphere(prim: Usd.Prim, tables: PrimitiveTables, materials: MaterialTable
     scale = similarity_scale(matrix[:3, :3])
     # A textured sphere keeps its full transform: its (u, v) turn with it.
     if scale is not None and not materials.is_textured(material):
-        tables.spheres.append((matrix[:3, 3].copy(), radius * scale, material, tables.prim_index(prim)))
+        tables.add_row("spheres", center=matrix[:3, 3].copy(), radius=radius * scale, material=material, prim=tables.prim_index(prim))
         return
     to_world = matrix @ np.diag([radius, radius, radius, 1.0])
-    tables.ellipsoids.append((to_world, np.linalg.inv(to_world), material, tables.prim_index(prim)))
+    tables.add_row("ellipsoids", object_to_world=to_world, world_to_object=np.linalg.inv(to_world), material=material,
+                   prim=tables.prim_index(prim))
 
 
 def add_plane(prim: Usd.Prim, tables: PrimitiveTables, materials: MaterialTable, collector: Collector) -> None:
@@ -107,15 +143,14 @@ def add_plane(prim: Usd.Prim, tables: PrimitiveTables, materials: MaterialTable,
     if plane.GetOrientationAttr().Get(TIME) == UsdGeom.Tokens.leftHanded:
         n_axis = -n_axis
     linear = matrix[:3, :3]
-    tables.planes.append(
-        (
-            matrix[:3, 3].copy(),
-            linear @ (0.5 * width * u_axis),
-            linear @ (0.5 * length * v_axis),
-            transform_normal(matrix, n_axis),
-            materials.index_for(prim),
-            tables.prim_index(prim),
-        )
+    tables.add_row(
+        "planes",
+        center=matrix[:3, 3].copy(),
+        half_u=linear @ (0.5 * width * u_axis),
+        half_v=linear @ (0.5 * length * v_axis),
+        normal=transform_normal(matrix, n_axis),
+        material=materials.index_for(prim),
+        prim=tables.prim_index(prim),
     )
 
 
