@@ -193,7 +193,7 @@ def test_cavity_normals_point_into_the_hole(solids):
     np.testing.assert_allclose(point[0], (10, -1.5, 0), atol=1e-9)
     np.testing.assert_allclose(normal[0], (0, 1, 0), atol=1e-9)  # the inner sphere's normal, reversed
     # The inner surface takes the material of the operand it belongs to (no binding: the default).
-    assert solids.materials.names[scene.csg.leaf_material[hits.leaf[0]]] == "<default>"
+    assert solids.materials.names[solids.csg.leaf_material[hits.leaf[0]]] == "<default>"
 
 
 def test_shadow_rays_pass_through_the_cavity_but_not_the_wall(solids):
@@ -272,9 +272,12 @@ def test_drawings_show_csg_operands(solids, tmp_path):
 
     probe = probe_ray(solids, (10, 0, -10), (0, 0, 1))
     doc = trace_format.loads(trace_format.dumps(snapshot(solids, [probe])))
-    svg = simulation_svg(doc, 0, solids)
+    operands = [o for o in doc["scene"]["objects"] if o["role"] == "operand"]
+    assert [o["prim"] for o in operands] == [solids.prim_paths[p] for p in solids.csg.leaf_prim]
+    assert all(o["shape"] == "quadric" for o in operands)
+    svg = simulation_svg(doc, 0)
     assert svg.count('stroke-dasharray="4 3"') == len(solids.csg.leaf_material)  # one dashed outline per operand
-    ply = PlyData.read(str(write_scene_ply(tmp_path / "s.ply", solids)))
+    ply = PlyData.read(str(write_scene_ply(tmp_path / "s.ply", doc)))
     assert len(ply["face"]) == len(solids.csg.leaf_material) * 12 * 24 * 2
 
 

@@ -35,7 +35,7 @@ def drawing(tmp_path_factory):
     probe = probe_pixels(scene, [(100, 57)])[0]  # sees the glass sphere
     doc = trace_format.loads(trace_format.dumps(snapshot(scene, [probe])))
     svg_path = folder / "probe.svg"
-    svg_path.write_text(simulation_svg(doc, 0, scene, png))
+    svg_path.write_text(simulation_svg(doc, 0, png))
     raster = folder / "probe.png"
     subprocess.run([rsvg, str(svg_path), "-o", str(raster)], check=True)
     pixels, _ = read_image(raster)
@@ -121,7 +121,7 @@ def test_image_panel_shows_the_render_with_the_probe_marked(drawing):
 
 
 def test_animation_draws_one_generation_after_another(drawing):
-    svg = simulation_svg(drawing["doc"], 0, drawing["scene"], None, animate=True)
+    svg = simulation_svg(drawing["doc"], 0, animate=True)
     root = ET.fromstring(svg)
     begins = {}
     for line in root.iter("{http://www.w3.org/2000/svg}line"):
@@ -152,7 +152,7 @@ def test_tree_ply_has_an_edge_per_ray_with_kind_depth_and_colour(drawing, tmp_pa
 
 def test_scene_ply_tessellates_objects_and_draws_the_frustum(drawing, tmp_path):
     scene = drawing["scene"]
-    ply = PlyData.read(str(write_scene_ply(tmp_path / "scene.ply", scene)))
+    ply = PlyData.read(str(write_scene_ply(tmp_path / "scene.ply", drawing["doc"])))
     n_spheres, n_planes = len(scene.spheres.radius), len(scene.planes.center)
     assert len(ply["face"]) == n_spheres * 12 * 24 * 2 + n_planes * 2
     assert len(ply["edge"]) == 8  # view-plane outline and four frustum edges

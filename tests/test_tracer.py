@@ -108,7 +108,7 @@ def test_float32_path_stays_float32_and_close_to_float64():
     render32 = build_render_scene(scene, "float32")
     for name in ("window_origin", "ambient", "background"):
         assert getattr(render32, name).dtype == np.float32
-    assert render32.materials.kt.dtype == np.float32 and render32.spheres.center.dtype == np.float32
+    assert render32.materials.kt.dtype == np.float32 and render32.primitives["spheres"].center.dtype == np.float32
     origins = np.array([[0, 0, 5]], np.float32)
     directions = np.array([[0, 0, -1]], np.float32)
     assert trace(render32, origins, directions).dtype == np.float32

@@ -16,7 +16,8 @@ import time
 
 import numpy as np
 
-from .intersect import csg_crossings, segment_crossings
+from .intersect import segment_crossings
+from .lights import LIGHTS
 from .optics import dot
 from .scene import RenderScene
 
@@ -43,20 +44,12 @@ def transmittance(scene: RenderScene, origins: np.ndarray, directions: np.ndarra
     light alike.
     """
     passed = np.ones(origins.shape[0], dtype=scene.dtype)
-    for kind, crossings in segment_crossings(scene, origins, directions, t_max):
+    for crossings in segment_crossings(scene, origins, directions, t_max):
         if not scene.transmissive_shadows:
-            passed = np.where(crossings.any(axis=1), 0, passed)
+            passed = np.where(crossings.count.any(axis=1), 0, passed)
             continue
-        first = scene.kind_offsets[kind]
-        kt = scene.materials.kt[scene.primitive_material[first : first + crossings.shape[1]]]
-        passed = passed * np.prod(kt[None, :] ** crossings, axis=1)
-    if scene.csg is not None:
-        for crossed, leaves in csg_crossings(scene, origins, directions, t_max):
-            if not scene.transmissive_shadows:
-                passed = np.where(crossed.any(axis=1), 0, passed)
-                continue
-            kt = scene.materials.kt[scene.csg.leaf_material[np.where(crossed, leaves, 0)]]
-            passed = passed * np.prod(np.where(crossed, kt, 1), axis=1)
+        kt = scene.materials.kt[crossings.material]
+        passed = passed * np.prod(kt**crossings.count, axis=1)
     return passed
 
 
@@ -92,22 +85,14 @@ def local_illumination(
     ks = m.ks[material] if ks is None else ks
     exponent = m.specular_exponent[material]
     for light in range(len(lights.color)):
-        if lights.is_point[light]:
-            to_light = lights.position[light][None, :] - points
-            distance = np.linalg.norm(to_light, axis=1)
-            direction = to_light / np.where(distance == 0, 1, distance)[:, None]
-        else:
-            direction = np.broadcast_to(lights.direction[light], points.shape)
-            distance = np.full(points.shape[0], np.inf, dtype=scene.dtype)
+        kind = LIGHTS[int(lights.kind[light])]
+        direction, distance = kind.towards(lights, light, points)
         n_dot_l = dot(normals, direction)
         lit = np.nonzero(n_dot_l > 0)[0]
         if lit.size == 0:
             continue
         start = offset_origins(points[lit], normals[lit], np.ones(lit.size, scene.dtype), ray_origins[lit], scene)
-        if lights.is_point[light]:
-            t_max = np.linalg.norm(lights.position[light][None, :] - start, axis=1)
-        else:
-            t_max = distance[lit]
+        t_max = kind.shadow_length(lights, light, start, distance[lit])
         started = time.perf_counter()
         shadow = transmittance(scene, start, direction[lit], t_max)
         by_kind = stats.setdefault("seconds_by_kind", {})

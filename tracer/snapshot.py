@@ -9,18 +9,31 @@ import numpy as np
 from whitted import __version__
 from whitted.core import trace_format
 from whitted.core.files import atomic_path
-from whitted.core.ir import FRESNEL_MODES, LIGHT_POINT, PRIMITIVE_KINDS, SceneIR
+from whitted.core.ir import FRESNEL_MODES, SceneIR
 
+from .lights import light_kind
 from .probe import Probe
 from .raytree import RAY_KINDS, RayTree
+from .shapes import SHAPES
 
 
 def _vec(v) -> list[float]:
     return [float(x) for x in v]
 
 
+def scene_objects(ir: SceneIR) -> list[dict]:
+    """Every primitive as its drawing (``scene.objects``, see ``docs/trace-format.md``), kind by kind."""
+    colors = ir.materials.diffuse_color
+    return [
+        drawable
+        for kind, shape in SHAPES.items()
+        if getattr(ir, kind) is not None
+        for drawable in shape.drawables(getattr(ir, kind), ir.prim_paths, colors)
+    ]
+
+
 def scene_header(ir: SceneIR) -> dict:
-    """What a reader needs to draw the probes: image size, camera, lights."""
+    """What a reader needs to draw the probes: image size, camera, lights, objects."""
     s, c = ir.settings, ir.camera
     header = {
         "name": Path(ir.source).stem if ir.source else "",
@@ -43,12 +56,11 @@ def scene_header(ir: SceneIR) -> dict:
     }
     if ir.lights is not None:
         for i in range(len(ir.lights.kind)):
-            light = {"prim": ir.prim_paths[ir.lights.prim[i]], "color": _vec(ir.lights.color[i])}
-            if ir.lights.kind[i] == LIGHT_POINT:
-                light.update(kind="point", position=_vec(ir.lights.position[i]))
-            else:
-                light.update(kind="distant", direction=_vec(ir.lights.direction[i]))
-            header["lights"].append(light)
+            kind = light_kind(ir.lights.kind[i])
+            header["lights"].append(
+                {"prim": ir.prim_paths[ir.lights.prim[i]], "kind": kind.name, "color": _vec(ir.lights.color[i]), **kind.describe(ir.lights, i)}
+            )
+    header["objects"] = scene_objects(ir)
     return header
 
 
@@ -57,10 +69,10 @@ class _TreeWriter:
         self.ir = ir
         self.tree = tree
         prims = []
-        for kind in PRIMITIVE_KINDS:
+        for kind in SHAPES:
             table = getattr(ir, kind)
             if table is not None:
-                prims.extend(ir.prim_paths[i] for i in table.prim)
+                prims.extend(ir.prim_paths[i] for i in table.prim)  # one prim per traced primitive, in id order
         self.primitive_paths = prims
 
     def material(self, index: int) -> dict:
@@ -118,21 +130,10 @@ class _TreeWriter:
                 "material": self.material(int(t.material[row])),
                 "shadows": [self.shadow(s) for s in t.shadows_of(row)],
             }
-            if row in t.csg:
-                node["hit"]["csg"] = self.csg(t.csg[row])
+            if row in t.csg:  # the extra facts a kind records about its hits (CSG spans)
+                record = t.csg[row]
+                node["hit"].update(SHAPES[record["kind"]].describe_record(getattr(self.ir, record["kind"]), self.ir.prim_paths, record))
         return node
-
-    def csg(self, record: dict) -> dict:
-        table = self.ir.csg
-        leaf_path = lambda leaf: self.ir.prim_paths[table.leaf_prim[leaf]]  # noqa: E731
-        return {
-            "solid": self.ir.prim_paths[table.prim[record["solid"]]],
-            "operand": leaf_path(record["operand"]),
-            "operands": [
-                {"prim": leaf_path(leaf), "span": None if t0 is None else [t0, t1]} for leaf, t0, t1 in record["operands"]
-            ],
-            "spans": [list(span) for span in record["spans"]],
-        }
 
 
 def probe_record(ir: SceneIR, probe: Probe) -> dict:

@@ -182,12 +182,13 @@ def cmd_trace(args: argparse.Namespace) -> int:
             written.append(write_snapshot(stem.with_name(stem.name + ".tree.json"), scene, [probe]))
         canonical = trace_format.loads(trace_format.dumps(document))  # draw exactly what the file says
         if "svg" in formats:
-            text = simulation_svg(canonical, 0, scene, image_png, azimuth=args.observer[0], elevation=args.observer[1], animate=args.animate)
+            text = simulation_svg(canonical, 0, image_png, azimuth=args.observer[0], elevation=args.observer[1], animate=args.animate)
             written.append(_write_text(stem.with_name(stem.name + ".svg"), text))
         if "ply" in formats:
             written.append(write_tree_ply(stem.with_name(stem.name + ".tree.ply"), canonical))
     if args.with_scene:
-        written.append(write_scene_ply(directory / f"{name}.scene.ply", scene))
+        scene_only = trace_format.loads(trace_format.dumps(snapshot(scene, [])))  # draw exactly what a file says
+        written.append(write_scene_ply(directory / f"{name}.scene.ply", scene_only))
     for path in written:
         print(f"wrote {path}")
     return EXIT_OK

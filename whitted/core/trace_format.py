@@ -166,6 +166,8 @@ def validate(data) -> list[str]:
             break
     if problems:
         return problems
+    for i, obj in enumerate(data.get("scene", {}).get("objects", [])):
+        _check_object(obj, f"$.scene.objects[{i}]", problems)
     for p, probe in enumerate(data["probes"]):
         for s, ray in enumerate(probe["samples"]):
             _check_ray(ray, f"$.probes[{p}].samples[{s}]", None, problems)
@@ -185,6 +187,12 @@ def _json_path(parts) -> str:
     for part in parts:
         out += f"[{part}]" if isinstance(part, int) else f".{part}"
     return out
+
+
+def _check_object(obj: dict, where: str, problems: list[str]) -> None:
+    """A quadric's map must be affine: its last row is ``[0, 0, 0, 1]``."""
+    if obj["shape"] == "quadric" and obj["object_to_world"][3] != [0, 0, 0, 1]:
+        problems.append(f"{where}.object_to_world: the last row must be [0, 0, 0, 1] (an affine map), got {obj['object_to_world'][3]}")
 
 
 def _check_ray(ray: dict, where: str, parent: dict | None, problems: list[str]) -> None:

@@ -7,10 +7,11 @@ primary, 1 reflected, 2 refracted, 3 shadow), ``depth`` and ``red``,
 rays: white if lit, black if blocked). Escaped rays end one scene diameter
 away.
 
-Scene file: spheres and ellipsoids tessellated (UV spheres), bounded planes
-as two triangles, CSG solids as their operands, all coloured by their
-material (vertex colours), plus the camera frustum and the view-plane outline
-as plain edges (``vertex1``, ``vertex2`` only, which every reader accepts).
+Scene file, from a snapshot's scene header: its ``objects`` (quadrics, that
+is spheres, ellipsoids and CSG operands, tessellated as UV spheres; polygons
+such as bounded planes as fans of triangles), coloured by their material
+(vertex colours), plus the camera frustum and the view-plane outline as plain
+edges (``vertex1``, ``vertex2`` only, which every reader accepts).
 """
 
 from __future__ import annotations
@@ -23,7 +24,6 @@ from plyfile import PlyData, PlyElement
 from whitted.core.colours import srgb_encode
 from whitted.core.files import atomic_path
 from whitted.core.trace_format import iter_rays
-from whitted.core.ir import SceneIR
 
 KIND_CODES = {"primary": 0, "reflected": 1, "refracted": 2, "shadow": 3}
 KIND_DISPLAY = {0: (31, 119, 180), 1: (44, 160, 44), 2: (148, 103, 189), 3: (255, 127, 14)}
@@ -99,7 +99,11 @@ def _uv_sphere(stacks: int = 12, slices: int = 24) -> tuple[np.ndarray, np.ndarr
     return verts, np.array(faces)
 
 
-def scene_elements(ir: SceneIR) -> list[PlyElement]:
+def scene_elements(snapshot: dict) -> list[PlyElement]:
+    """Faces of the snapshot's ``scene.objects`` and edges of its camera's frustum and view plane."""
+    scene = snapshot.get("scene")
+    if not scene:
+        raise ValueError("the snapshot has no scene header: there is no scene to draw")
     sphere_v, sphere_f = _uv_sphere()
     vertices, faces, edges = [], [], []
 
@@ -109,29 +113,24 @@ def scene_elements(ir: SceneIR) -> list[PlyElement]:
         vertices.extend((*p, *rgb) for p in points)
         faces.extend(([base + i for i in tri],) for tri in triangles)
 
-    colors = ir.materials.diffuse_color
-    if ir.spheres is not None:
-        for c, r, m in zip(ir.spheres.center, ir.spheres.radius, ir.spheres.material):
-            mesh(c + r * sphere_v, sphere_f, colors[m])
-    if ir.ellipsoids is not None:
-        for to_world, m in zip(ir.ellipsoids.object_to_world, ir.ellipsoids.material):
-            mesh(sphere_v @ to_world[:3, :3].T + to_world[:3, 3], sphere_f, colors[m])
-    if ir.csg is not None:  # a CSG solid appears as its operands
-        for to_world, m in zip(ir.csg.leaf_object_to_world, ir.csg.leaf_material):
-            mesh(sphere_v @ to_world[:3, :3].T + to_world[:3, 3], sphere_f, colors[m])
-    if ir.planes is not None:
-        pl = ir.planes
-        for c, hu, hv, m in zip(pl.center, pl.half_u, pl.half_v, pl.material):
-            mesh(np.array([c - hu - hv, c + hu - hv, c + hu + hv, c - hu + hv]), np.array([(0, 1, 2), (0, 2, 3)]), colors[m])
-    cam = ir.camera
-    corners = [cam.window_origin, cam.window_origin + cam.window_u, cam.window_origin + cam.window_u + cam.window_v, cam.window_origin + cam.window_v]
-    base = len(vertices)
-    vertices.append((*cam.eye, 40, 40, 40))
-    vertices.extend((*c, 40, 40, 40) for c in corners)
-    for i in range(4):
-        edges.append((base + 1 + i, base + 1 + (i + 1) % 4))  # the view-plane outline
-        if cam.projection == "perspective":
-            edges.append((base, base + 1 + i))  # the frustum
+    for obj in scene.get("objects", []):
+        if obj["shape"] == "quadric":  # a CSG operand too: a solid appears as its operands
+            to_world = np.asarray(obj["object_to_world"], dtype=float)
+            mesh(sphere_v @ to_world[:3, :3].T + to_world[:3, 3], sphere_f, obj["color"])
+        else:  # a planar polygon, as a fan of triangles
+            points = np.asarray(obj["points"], dtype=float)
+            mesh(points, np.array([(0, i, i + 1) for i in range(1, len(points) - 1)]), obj["color"])
+    cam = scene.get("camera")
+    if cam is not None:
+        eye, origin, u, v = (np.asarray(cam[k], dtype=float) for k in ("eye", "window_origin", "window_u", "window_v"))
+        corners = [origin, origin + u, origin + u + v, origin + v]
+        base = len(vertices)
+        vertices.append((*eye, 40, 40, 40))
+        vertices.extend((*c, 40, 40, 40) for c in corners)
+        for i in range(4):
+            edges.append((base + 1 + i, base + 1 + (i + 1) % 4))  # the view-plane outline
+            if cam["projection"] == "perspective":
+                edges.append((base, base + 1 + i))  # the frustum
     vertex = np.array(vertices, dtype=[("x", "f4"), ("y", "f4"), ("z", "f4"), ("red", "u1"), ("green", "u1"), ("blue", "u1")])
     face = np.array(faces, dtype=[("vertex_indices", "i4", (3,))])
     # Edges carry only their two vertices (coloured by them): readers such as trimesh take
@@ -140,6 +139,6 @@ def scene_elements(ir: SceneIR) -> list[PlyElement]:
     return [PlyElement.describe(vertex, "vertex"), PlyElement.describe(face, "face"), PlyElement.describe(edge, "edge")]
 
 
-def write_scene_ply(path: str | Path, ir: SceneIR) -> Path:
-    """Write the scene's objects, frustum and view plane as a PLY."""
-    return _write(path, scene_elements(ir))
+def write_scene_ply(path: str | Path, snapshot: dict) -> Path:
+    """Write the objects, frustum and view plane of a snapshot's scene header as a PLY."""
+    return _write(path, scene_elements(snapshot))

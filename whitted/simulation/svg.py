@@ -1,7 +1,9 @@
 """The simulation view as SVG: the world seen from outside, the ray tree, the image.
 
 Panel 1 (left): the eye, the view-plane window with its pixel grid and the
-probed pixel, the frustum, the objects, the lights (yellow discs) and every
+probed pixel, the frustum, the objects (the snapshot's ``scene.objects``:
+spheres as circles, other quadrics as their elliptic outlines, CSG operands
+dashed, polygons), the lights (yellow discs) and every
 ray of the probe, coloured by kind. Panel 2 (top right): the ray tree of the
 first sample as a node-link diagram, each node with the prim it hit and
 swatches of its local and returned colour, each edge with its attenuation.
@@ -19,7 +21,6 @@ import numpy as np
 
 from whitted.core.colours import srgb_hex
 from whitted.core.trace_format import iter_rays
-from whitted.core.ir import SceneIR
 
 from .observer import DEFAULT_AZIMUTH, DEFAULT_ELEVATION, choose_observer
 
@@ -74,43 +75,41 @@ def _window_corners(camera: dict) -> np.ndarray:
     return np.array([o, o + u, o + u + v, o + v])
 
 
-def _objects(ir: SceneIR | None):
-    """Drawable objects: ``(kind, data, linear colour, prim path)``."""
-    if ir is None:
-        return []
-    colors = ir.materials.diffuse_color
-    out = []
-    if ir.spheres is not None:
-        for c, r, m, p in zip(ir.spheres.center, ir.spheres.radius, ir.spheres.material, ir.spheres.prim):
-            out.append(("sphere", (c, r), colors[m], ir.prim_paths[p]))
-    if ir.ellipsoids is not None:
-        for to_world, m, p in zip(ir.ellipsoids.object_to_world, ir.ellipsoids.material, ir.ellipsoids.prim):
-            out.append(("ellipsoid", to_world, colors[m], ir.prim_paths[p]))
-    if ir.csg is not None:
-        # A CSG solid is drawn as its operands' outlines (dashed): what the spans are taken from.
-        csg = ir.csg
-        for to_world, m, p in zip(csg.leaf_object_to_world, csg.leaf_material, csg.leaf_prim):
-            out.append(("operand", to_world, colors[m], ir.prim_paths[p]))
-    if ir.planes is not None:
-        pl = ir.planes
-        for c, hu, hv, m, p in zip(pl.center, pl.half_u, pl.half_v, pl.material, pl.prim):
-            out.append(("plane", np.array([c - hu - hv, c + hu - hv, c + hu + hv, c - hu + hv]), colors[m], ir.prim_paths[p]))
-    return out
+def _objects(snapshot: dict) -> list[dict]:
+    """The snapshot's drawable objects (``scene.objects``); none in a snapshot without them."""
+    return snapshot.get("scene", {}).get("objects", [])
+
+
+def _quadric_axes(obj: dict) -> tuple[np.ndarray, np.ndarray]:
+    """``(centre (3,), linear part (3, 3))`` of a quadric's object-to-world map."""
+    to_world = np.asarray(obj["object_to_world"], dtype=float)
+    return to_world[:3, 3], to_world[:3, :3]
+
+
+def _sphere_radius(linear: np.ndarray) -> float | None:
+    """The radius of the unit sphere's image if ``linear`` is a similarity (a sphere), else ``None``.
+
+    Snapshots round numbers to 6 decimals, so the test allows the error that
+    rounding each entry by up to 5e-7 makes in ``linear^T linear``.
+    """
+    gram = linear.T @ linear
+    scale = float(np.trace(gram)) / 3
+    tolerance = 1e-9 * scale + 6 * 5e-7 * np.sqrt(scale)
+    if scale > 0 and np.abs(gram - scale * np.eye(3)).max() <= tolerance:
+        return float(np.linalg.norm(linear[:, 0]))
+    return None
 
 
 def _object_points(objects) -> list[np.ndarray]:
+    """Points that bound the objects: a quadric's six axis ends, a polygon's corners."""
     points = []
-    for kind, data, _, _ in objects:
-        if kind == "sphere":
-            c, r = data
-            points.extend(c + r * np.eye(3))
-            points.extend(c - r * np.eye(3))
-        elif kind in ("ellipsoid", "operand"):
-            for axis in np.eye(3):
-                for sign in (1, -1):
-                    points.append((data @ np.append(sign * axis, 1.0))[:3])
+    for obj in objects:
+        if obj["shape"] == "quadric":
+            centre, linear = _quadric_axes(obj)
+            for axis in range(3):
+                points.extend((centre + linear[:, axis], centre - linear[:, axis]))
         else:
-            points.extend(data)
+            points.extend(np.asarray(obj["points"], dtype=float))
     return points
 
 
@@ -123,7 +122,7 @@ def _frame_points(snapshot: dict, probe: dict, objects) -> np.ndarray:
         if ray["hit"] is not None:
             points.append(np.asarray(ray["hit"]["point"], dtype=float))
     for light in scene.get("lights", []):
-        if light["kind"] == "point":
+        if "position" in light:
             points.append(np.asarray(light["position"], dtype=float))
     points.extend(_object_points(objects))
     return np.array(points)
@@ -132,10 +131,10 @@ def _frame_points(snapshot: dict, probe: dict, objects) -> np.ndarray:
 # --------------------------------------------------------------------------- panel 1
 
 
-def _draw_view(svg: Svg, snapshot: dict, probe: dict, ir: SceneIR | None, azimuth: float, elevation: float, animate: bool):
+def _draw_view(svg: Svg, snapshot: dict, probe: dict, azimuth: float, elevation: float, animate: bool):
     scene = snapshot["scene"]
     camera = scene["camera"]
-    objects = _objects(ir)
+    objects = _objects(snapshot)
     frame = _frame_points(snapshot, probe, objects)
     observer = choose_observer(camera, frame, VIEW_PANEL, azimuth, elevation)
     x0, y0, w, h = VIEW_PANEL
@@ -149,26 +148,31 @@ def _draw_view(svg: Svg, snapshot: dict, probe: dict, ir: SceneIR | None, azimut
     # Objects, farthest first (painter's order), translucent so rays show through.
     group = svg.add(panel, "g", id="objects", fill_opacity="0.35", stroke_opacity="0.9")
     order = sorted(objects, key=lambda o: -float(observer.depth(_object_points([o])).mean()))
-    for kind, data, color, prim in order:
+    for obj in order:
+        color = obj["color"]
         fill, stroke = srgb_hex(color), srgb_hex(np.asarray(color) * 0.5)
-        if kind == "sphere":
-            (cx, cy), = observer.project(data[0])
-            svg.add(group, "circle", cx=_f(cx), cy=_f(cy), r=_f(data[1] * observer.scale), fill=fill, stroke=stroke)
-        elif kind in ("ellipsoid", "operand"):
-            # The outline of an ellipsoid under a parallel projection is an ellipse: the image of
-            # the unit circle under B, where B B^T is the projected covariance of the axes.
-            centre = observer.project(data[:3, 3])[0]
-            axes = np.stack([observer.right, -observer.up]) @ data[:3, :3] * observer.scale  # (2, 3)
-            b = np.linalg.cholesky(axes @ axes.T + 1e-12 * np.eye(2))
-            angle = np.linspace(0, 2 * np.pi, 73)[:-1]
-            outline = centre + (b @ np.stack([np.cos(angle), np.sin(angle)])).T
-            operand = kind == "operand"
-            svg.add(group, "polygon", points=" ".join(f"{x:.2f},{y:.2f}" for x, y in outline), fill=fill, stroke=stroke,
-                    fill_opacity="0.15" if operand else None, stroke_dasharray="4 3" if operand else None)
+        operand = obj["role"] == "operand"  # drawn as a faint dashed outline
+        outline_style = {"fill_opacity": "0.15", "stroke_dasharray": "4 3"} if operand else {}
+        if obj["shape"] == "quadric":
+            centre, linear = _quadric_axes(obj)
+            radius = _sphere_radius(linear)
+            (cx, cy), = observer.project(centre)
+            if radius is not None and not operand:
+                # A sphere's outline under a parallel projection is a circle of its radius.
+                svg.add(group, "circle", cx=_f(cx), cy=_f(cy), r=_f(radius * observer.scale), fill=fill, stroke=stroke)
+            else:
+                # The outline of an ellipsoid under a parallel projection is an ellipse: the image of
+                # the unit circle under B, where B B^T is the projected covariance of the axes.
+                axes = np.stack([observer.right, -observer.up]) @ linear * observer.scale  # (2, 3)
+                b = np.linalg.cholesky(axes @ axes.T + 1e-12 * np.eye(2))
+                angle = np.linspace(0, 2 * np.pi, 73)[:-1]
+                outline = np.array([cx, cy]) + (b @ np.stack([np.cos(angle), np.sin(angle)])).T
+                svg.add(group, "polygon", points=" ".join(f"{x:.2f},{y:.2f}" for x, y in outline), fill=fill, stroke=stroke,
+                        **outline_style)
         else:
-            pts = " ".join(f"{x:.2f},{y:.2f}" for x, y in observer.project(data))
-            svg.add(group, "polygon", points=pts, fill=fill, stroke=stroke)
-        group[-1].append(_title(prim))
+            pts = " ".join(f"{x:.2f},{y:.2f}" for x, y in observer.project(np.asarray(obj["points"], dtype=float)))
+            svg.add(group, "polygon", points=pts, fill=fill, stroke=stroke, **outline_style)
+        group[-1].append(_title(obj["prim"]))
 
     # The frustum, the view-plane window, its pixel grid and the probed pixel.
     eye = np.asarray(camera["eye"], dtype=float)
@@ -207,9 +211,9 @@ def _draw_view(svg: Svg, snapshot: dict, probe: dict, ir: SceneIR | None, azimut
     radius_world = float(np.max(np.linalg.norm(frame - centre, axis=1)))
     light_points = {}
     for prim, light in lights.items():
-        if light["kind"] == "point":
+        if "position" in light:
             light_points[prim] = np.asarray(light["position"], dtype=float)
-        else:
+        elif "direction" in light:
             light_points[prim] = centre + 0.95 * radius_world * np.asarray(light["direction"], dtype=float)
 
     # Rays, one group per generation (the unit of the animation).
@@ -433,17 +437,17 @@ def _draw_image(svg: Svg, snapshot: dict, probe: dict, image_png: bytes | None) 
 def simulation_svg(
     snapshot: dict,
     probe_index: int = 0,
-    ir: SceneIR | None = None,
     image_png: bytes | None = None,
     *,
     azimuth: float = DEFAULT_AZIMUTH,
     elevation: float = DEFAULT_ELEVATION,
     animate: bool = False,
 ) -> str:
-    """The three-panel SVG of one probe of ``snapshot`` (a validated snapshot dict).
+    """The three-panel SVG of one probe of ``snapshot`` (a validated snapshot dict with a scene header).
 
-    ``ir`` supplies the objects to draw (without it only rays, eye, window and
-    lights are drawn); ``image_png`` is the rendered image for panel 3.
+    The objects come from the header's ``objects`` (a snapshot without them
+    draws rays, eye, window and lights only); ``image_png`` is the rendered
+    image for panel 3.
     """
     probe = snapshot["probes"][probe_index]
     svg = Svg(WIDTH, HEIGHT)
@@ -454,7 +458,7 @@ def simulation_svg(
     svg.text(svg.root, 16, 26, f"{scene.get('name', '')}: {where}, depth {scene.get('max_depth', '?')}; returned colour (linear) {color}", 16, font_weight="bold")
     swatch = svg.add(svg.root, "rect", x=str(WIDTH - 60), y="8", width="40", height="24", fill=srgb_hex(probe["color"]), stroke="#333333")
     swatch.append(_title("the probe's colour"))
-    _draw_view(svg, snapshot, probe, ir, azimuth, elevation, animate)
+    _draw_view(svg, snapshot, probe, azimuth, elevation, animate)
     draw_tree(svg, probe)
     _draw_image(svg, snapshot, probe, image_png)
     return svg.tostring()

@@ -1,10 +1,13 @@
-"""Ray-primitive intersection math against hand-computed values and invariants."""
+"""The primitive kinds (tracer.shapes): intersection math against hand-computed values and invariants,
+the registry, and the drawables they describe."""
 
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from whitted.tracer.intersect import ellipsoid_roots, nearest_hits, plane_roots, sphere_roots, surface_geometry
+from whitted.core import ir
+from whitted.tracer.intersect import nearest_hits, surface_geometry
+from whitted.tracer.shapes import SHAPES, ellipsoid, plane, sphere
 from whitted.tracer.scene import build_render_scene
 
 from conftest import make_ir
@@ -21,19 +24,19 @@ def sphere_scene(center=(0, 0, 0), radius=1.0, precision="float64"):
 
 def test_sphere_head_on_hits_both_surfaces():
     scene = sphere_scene()
-    near, far = sphere_roots(*one_ray((0, 0, 5), (0, 0, -1)), scene.spheres)
+    near, far = sphere.roots(*one_ray((0, 0, 5), (0, 0, -1)), scene.primitives["spheres"])
     assert near[0, 0] == pytest.approx(4.0) and far[0, 0] == pytest.approx(6.0)
 
 
 def test_sphere_miss_is_infinite():
     scene = sphere_scene()
-    near, far = sphere_roots(*one_ray((0, 2, 5), (0, 0, -1)), scene.spheres)
+    near, far = sphere.roots(*one_ray((0, 2, 5), (0, 0, -1)), scene.primitives["spheres"])
     assert np.isinf(near[0, 0]) and np.isinf(far[0, 0])
 
 
 def test_tangent_ray_touches_once():
     scene = sphere_scene()
-    near, far = sphere_roots(*one_ray((0, 1, 5), (0, 0, -1)), scene.spheres)
+    near, far = sphere.roots(*one_ray((0, 1, 5), (0, 0, -1)), scene.primitives["spheres"])
     assert near[0, 0] == pytest.approx(5.0) and far[0, 0] == pytest.approx(5.0)
 
 
@@ -55,7 +58,7 @@ def test_sphere_behind_the_ray_is_not_hit():
 def test_far_small_sphere_keeps_precision():
     # b**2 - c loses every digit here (b**2 ~ 1e16, r**2 = 1e-6); the stable form does not.
     scene = sphere_scene(center=(0, 0, -1e8), radius=1e-3)
-    near, far = sphere_roots(*one_ray((0, 0, 0), (0, 0, -1)), scene.spheres)
+    near, far = sphere.roots(*one_ray((0, 0, 0), (0, 0, -1)), scene.primitives["spheres"])
     assert near[0, 0] == pytest.approx(1e8 - 1e-3, rel=1e-15)
     # The naive form gives a chord of 0 (tangent); the stable one is right to a few ulps of 1e8.
     assert far[0, 0] - near[0, 0] == pytest.approx(2e-3, abs=4 * np.spacing(1e8))
@@ -74,7 +77,7 @@ def test_sphere_hits_lie_on_the_sphere(center, radius, aim_offset):
     origin = center + np.array([0, 0, radius * 3 + 1.0])
     target = center + 0.5 * radius * np.array(aim_offset) / np.linalg.norm(aim_offset)
     origins, directions = one_ray(origin, target - origin)
-    near, far = sphere_roots(origins, directions, scene.spheres)
+    near, far = sphere.roots(origins, directions, scene.primitives["spheres"])
     for t in (near[0, 0], far[0, 0]):
         point = origin + t * directions[0]
         assert np.linalg.norm(point - center) == pytest.approx(radius, rel=1e-9, abs=1e-9)
@@ -93,7 +96,7 @@ def plane_scene(precision="float64"):
 )
 def test_bounded_plane_containment_edges(x, y, inside):
     scene = plane_scene()
-    t = plane_roots(*one_ray((x, y, 3), (0, 0, -1)), scene.planes)[0, 0]
+    t = plane.roots(*one_ray((x, y, 3), (0, 0, -1)), scene.primitives["planes"])[0, 0]
     assert (t == pytest.approx(3.0)) if inside else np.isinf(t)
 
 
@@ -108,7 +111,7 @@ def test_bounded_plane_is_hit_from_behind_too():
 
 def test_ray_parallel_to_plane_misses():
     scene = plane_scene()
-    assert np.isinf(plane_roots(*one_ray((0, 0, 0), (1, 0, 0)), scene.planes)[0, 0])
+    assert np.isinf(plane.roots(*one_ray((0, 0, 0), (1, 0, 0)), scene.primitives["planes"])[0, 0])
 
 
 def test_nearest_hit_picks_closest_across_kinds():
@@ -131,9 +134,9 @@ def ellipsoid_scene(a, b, c, rotation=np.eye(3), center=(0, 0, 0)):
 
 def test_ellipsoid_axis_hits():
     scene = ellipsoid_scene(3.0, 2.0, 0.5)
-    near, far = ellipsoid_roots(*one_ray((10, 0, 0), (-1, 0, 0)), scene.ellipsoids)
+    near, far = ellipsoid.roots(*one_ray((10, 0, 0), (-1, 0, 0)), scene.primitives["ellipsoids"])
     assert (near[0, 0], far[0, 0]) == pytest.approx((7.0, 13.0))
-    near, _ = ellipsoid_roots(*one_ray((0, 0, 10), (0, 0, -1)), scene.ellipsoids)
+    near, _ = ellipsoid.roots(*one_ray((0, 0, 10), (0, 0, -1)), scene.primitives["ellipsoids"])
     assert near[0, 0] == pytest.approx(9.5)
 
 
@@ -161,14 +164,14 @@ def test_rotated_ellipsoid_matches_rotated_ray():
     scene = ellipsoid_scene(3.0, 1.0, 1.0, rotation=rot, center=(1, 2, 3))
     direction = -(rot @ np.array([1.0, 0, 0]))
     origin = np.array([1, 2, 3]) - 10 * direction
-    near, _ = ellipsoid_roots(*one_ray(origin, direction), scene.ellipsoids)
+    near, _ = ellipsoid.roots(*one_ray(origin, direction), scene.primitives["ellipsoids"])
     assert near[0, 0] == pytest.approx(7.0)
 
 
 def test_float32_intersection_stays_float32():
     scene = sphere_scene(precision="float32")
     origins, directions = (a.astype(np.float32) for a in one_ray((0, 0, 5), (0, 0, -1)))
-    near, far = sphere_roots(origins, directions, scene.spheres)
+    near, far = sphere.roots(origins, directions, scene.primitives["spheres"])
     assert near.dtype == np.float32 and far.dtype == np.float32
     hits = nearest_hits(scene, origins, directions)
     assert hits.t.dtype == np.float32

@@ -1,0 +1,164 @@
+"""What every primitive kind gives the tracer: the :class:`Shape` interface and the :class:`Hits` it reports.
+
+Rays are ``origins (N, 3)`` and unit ``directions (N, 3)`` in the working
+dtype; a ray is ``p(t) = o + t d`` with ``t`` in scene units. A kind's
+*arrays* are what its :meth:`Shape.build` made from its IR table, and a
+primitive's *index* counts within its kind (``0 .. count - 1``); the global
+primitive id that :class:`Hits` carries is that index plus the kind's offset
+in :attr:`whitted.tracer.scene.RenderScene.kind_offsets`.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Iterator, NamedTuple
+
+import numpy as np
+
+
+@dataclass
+class Hits:
+    """Nearest hits of N rays. ``primitive`` is a global id, ``-1`` for a miss.
+
+    ``leaf`` is the part of the primitive whose surface was hit, for kinds made
+    of parts (the operand of a CSG solid), and ``flip`` whether the
+    primitive's outward normal is that part's surface normal reversed; ``leaf``
+    is -1 and ``flip`` false elsewhere, and both are ``None`` when no kind of
+    the scene has parts.
+    """
+
+    t: np.ndarray  # (N,)
+    primitive: np.ndarray  # (N,) int64
+    leaf: np.ndarray | None = None  # (N,) int64
+    flip: np.ndarray | None = None  # (N,) bool
+
+    @property
+    def hit(self) -> np.ndarray:
+        return self.primitive >= 0
+
+    def subset(self, index) -> "Hits":
+        pick = lambda a: None if a is None else a[index]  # noqa: E731
+        return Hits(self.t[index], self.primitive[index], pick(self.leaf), pick(self.flip))
+
+
+class Nearest(NamedTuple):
+    """A kind's nearest hit in front of each of N rays (``t > 0``; ``t = inf`` and any index where none)."""
+
+    t: np.ndarray  # (N,)
+    index: np.ndarray  # (N,) int64, the primitive within its kind
+    leaf: np.ndarray | None = None  # (N,) int64, for kinds made of parts (see Hits)
+    flip: np.ndarray | None = None  # (N,) bool
+
+
+class Crossings(NamedTuple):
+    """Surfaces a shadow segment ``0 < t < t_max`` crosses: ``count (N, Q)`` with the material of each column.
+
+    ``material`` is ``(Q,)`` when column q is one primitive for every ray, or
+    ``(N, Q)`` when it varies per ray (the operand of a CSG span boundary).
+    """
+
+    count: np.ndarray  # (N, Q) int8
+    material: np.ndarray  # (Q,) or (N, Q) int, rows of the material table
+
+
+class SurfaceUV(NamedTuple):
+    """The (u, v) parameterization at N hit points (see ``whitted.tracer.uv``)."""
+
+    uv: np.ndarray  # (N, 2) in [0, 1]^2
+    uv_per_world: np.ndarray  # (N,) rate of change of (u, v) per scene unit on the surface
+    object_point: np.ndarray  # (N, 3) the point in the primitive's object space
+    object_per_world: np.ndarray  # (N,) object-space units per scene unit
+
+
+def first_positive(t_near: np.ndarray, t_far: np.ndarray) -> np.ndarray:
+    """The nearest root in front of the origin (``t > 0``), per ray and primitive."""
+    inf = np.asarray(np.inf, dtype=t_near.dtype)
+    return np.where(t_near > 0, t_near, np.where(t_far > 0, t_far, inf))
+
+
+def nearest_of(t: np.ndarray) -> Nearest:
+    """The nearest of ``(N, P)`` hit parameters (``inf`` for none), per ray; ties go to the lower index."""
+    index = np.argmin(t, axis=1)
+    return Nearest(t[np.arange(t.shape[0]), index], index)
+
+
+def quadric_drawable(prim: str, object_to_world: np.ndarray, color, role: str = "solid") -> dict:
+    """The drawing of the unit sphere under the affine map ``object_to_world`` (4 x 4)."""
+    return {"prim": prim, "shape": "quadric", "object_to_world": np.asarray(object_to_world, float).tolist(),
+            "color": [float(c) for c in color], "role": role}
+
+
+def polygon_drawable(prim: str, points: np.ndarray, color, role: str = "solid") -> dict:
+    """The drawing of a planar polygon with corners ``points`` (``(K, 3)``, in order)."""
+    return {"prim": prim, "shape": "polygon", "points": np.asarray(points, float).tolist(),
+            "color": [float(c) for c in color], "role": role}
+
+
+class Shape(ABC):
+    """One primitive kind: everything the tracer and the drawings need of it.
+
+    A module of :mod:`whitted.tracer.shapes` defines ``SHAPE``, an instance of
+    a subclass, and the registry finds it. All methods are vectorized over
+    rays; none loops over rays in Python.
+    """
+
+    table: str
+    """The name of the kind's table in :class:`whitted.core.ir.SceneIR` (``"spheres"``, ...)."""
+
+    @abstractmethod
+    def build(self, table, dtype: type):
+        """The kind's render-time arrays, in ``dtype``, from its IR table."""
+
+    @abstractmethod
+    def count(self, arrays) -> int:
+        """How many primitives the tracer numbers (a CSG solid counts once)."""
+
+    @abstractmethod
+    def nearest(self, arrays, origins: np.ndarray, directions: np.ndarray) -> Nearest:
+        """The nearest hit in front of each ray over the kind's primitives."""
+
+    @abstractmethod
+    def crossings(self, arrays, origins: np.ndarray, directions: np.ndarray, t_max: np.ndarray) -> Iterator[Crossings]:
+        """The surfaces each segment ``0 < t < t_max`` crosses, for the shadow rules."""
+
+    @abstractmethod
+    def surface(self, arrays, index: np.ndarray, hits: Hits, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(points, normals)``, each ``(n, 3)``, at n hits on the kind.
+
+        ``points`` (``o + t d``) come back projected onto the surface hit, which
+        removes most of their rounding error before secondary rays leave them;
+        ``normals`` are unit and outward. ``hits`` holds the n hits.
+        """
+
+    @abstractmethod
+    def uv(self, arrays, index: np.ndarray, hits: Hits, points: np.ndarray) -> SurfaceUV:
+        """The (u, v) parameterization at n hit points on the kind."""
+
+    @abstractmethod
+    def material(self, arrays, index: np.ndarray, hits: Hits) -> np.ndarray:
+        """``(n,)`` material row of n hits on the kind."""
+
+    @abstractmethod
+    def drawables(self, table, prim_paths: tuple[str, ...], diffuse_color: np.ndarray) -> list[dict]:
+        """The kind's primitives for the drawings, in world space, from its IR table.
+
+        Each is a ``"quadric"`` (the unit sphere under ``object_to_world``) or a
+        ``"polygon"`` (``points``), with ``prim``, ``color`` (the material's
+        linear diffuse colour) and ``role`` (``"solid"``, or ``"operand"`` for
+        a part of a solid that is drawn as an outline); see
+        ``docs/trace-format.md``.
+        """
+
+    def hit_records(self, arrays, first: int, origins: np.ndarray, directions: np.ndarray, hits: Hits) -> dict[int, dict]:
+        """Extra facts about hits on the kind, for ray trees: ``{row: record}``; none by default.
+
+        ``first`` is the kind's first global primitive id. A record carries
+        ``"kind"`` (the table name) so :meth:`describe_record` of the same
+        kind can write it into a snapshot.
+        """
+        return {}
+
+    def describe_record(self, table, prim_paths: tuple[str, ...], record: dict) -> dict:
+        """The keys a record of :meth:`hit_records` adds to a snapshot's hit."""
+        raise NotImplementedError(f"{self.table} records no hit details")

@@ -1,0 +1,107 @@
+"""Ellipsoids: the unit sphere under a general affine map (IR table ``ellipsoids``).
+
+A ray is intersected in each ellipsoid's object space, where it is the unit
+sphere; the ray parameter ``t`` is the same in both spaces, because the map is
+affine and the object-space direction is not renormalized. Normals go back
+through the inverse transpose of the object-to-world map. (u, v) are the
+sphere's longitude and latitude in object space (see :mod:`.sphere`), so they
+turn and stretch with the transform. CSG operands are unit spheres under
+affine maps too and use the functions here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .base import Crossings, Hits, Nearest, Shape, SurfaceUV, first_positive, nearest_of, quadric_drawable
+from .sphere import UV_PER_OBJECT_UNIT, chord_crossings, longitude_latitude, quadratic_roots
+
+
+@dataclass(frozen=True)
+class EllipsoidArrays:
+    linear: np.ndarray  # (P, 3, 3) world-to-object linear part
+    translation: np.ndarray  # (P, 3) world-to-object translation
+    material: np.ndarray  # (P,) int32
+
+
+def unit_sphere_maps(world_to_object: np.ndarray, material: np.ndarray, dtype) -> EllipsoidArrays:
+    """Arrays of unit spheres from their ``(P, 4, 4)`` world-to-object maps."""
+    return EllipsoidArrays(
+        np.ascontiguousarray(world_to_object[:, :3, :3], dtype), np.ascontiguousarray(world_to_object[:, :3, 3], dtype), material
+    )
+
+
+def object_rays(origins: np.ndarray, directions: np.ndarray, ellipsoids: EllipsoidArrays):
+    """Rays in each ellipsoid's object space: ``(N, P, 3)`` origins and (unnormalized) directions."""
+    o_obj = np.einsum("pij,nj->npi", ellipsoids.linear, origins) + ellipsoids.translation[None]
+    d_obj = np.einsum("pij,nj->npi", ellipsoids.linear, directions)
+    return o_obj, d_obj
+
+
+def roots(origins: np.ndarray, directions: np.ndarray, ellipsoids: EllipsoidArrays):
+    """``(t_near, t_far)``, each ``(N, P)``, ``+inf`` where a ray misses."""
+    o_obj, d_obj = object_rays(origins, directions, ellipsoids)
+    a = np.einsum("npk,npk->np", d_obj, d_obj)
+    b = np.einsum("npk,npk->np", o_obj, d_obj)
+    c = np.einsum("npk,npk->np", o_obj, o_obj) - 1
+    f = o_obj - (b / a)[..., None] * d_obj
+    disc = a * (1 - np.einsum("npk,npk->np", f, f))
+    return quadratic_roots(a, b, c, disc)
+
+
+def geometry(ellipsoids: EllipsoidArrays, index: np.ndarray, points: np.ndarray):
+    """``(points on the surface, unit outward normals)``, each ``(n, 3)``, of points near ellipsoids ``index``."""
+    linear = ellipsoids.linear[index]
+    p_obj = np.einsum("nij,nj->ni", linear, points) + ellipsoids.translation[index]
+    p_obj /= np.linalg.norm(p_obj, axis=1, keepdims=True)
+    # Back to world space through the inverse of the world-to-object map.
+    on_surface = np.linalg.solve(linear, (p_obj - ellipsoids.translation[index])[..., None])[..., 0]
+    normal = np.einsum("nji,nj->ni", linear, p_obj)  # inverse transpose of object-to-world
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    return on_surface, normal
+
+
+def surface_uv(ellipsoids: EllipsoidArrays, index: np.ndarray, points: np.ndarray) -> SurfaceUV:
+    """(u, v) of points on ellipsoids ``index``; the object point is on the unit sphere."""
+    linear = ellipsoids.linear[index]
+    q = np.einsum("nij,nj->ni", linear, points) + ellipsoids.translation[index]
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    # World scale of the unit sphere: the cube root of the object-to-world volume factor.
+    object_per_world = np.cbrt(np.abs(np.linalg.det(linear)))  # the unit sphere's size is 1 / this
+    return SurfaceUV(longitude_latitude(q), UV_PER_OBJECT_UNIT * object_per_world, q, object_per_world)
+
+
+class Ellipsoid(Shape):
+    table = "ellipsoids"
+
+    def build(self, table, dtype):
+        return unit_sphere_maps(table.world_to_object, table.material, dtype)
+
+    def count(self, arrays: EllipsoidArrays) -> int:
+        return len(arrays.material)
+
+    def nearest(self, arrays: EllipsoidArrays, origins, directions) -> Nearest:
+        return nearest_of(first_positive(*roots(origins, directions, arrays)))
+
+    def crossings(self, arrays: EllipsoidArrays, origins, directions, t_max):
+        yield Crossings(chord_crossings(*roots(origins, directions, arrays), t_max), arrays.material)
+
+    def surface(self, arrays: EllipsoidArrays, index, hits: Hits, points):
+        return geometry(arrays, index, points)
+
+    def uv(self, arrays: EllipsoidArrays, index, hits: Hits, points) -> SurfaceUV:
+        return surface_uv(arrays, index, points)
+
+    def material(self, arrays: EllipsoidArrays, index, hits: Hits):
+        return arrays.material[index]
+
+    def drawables(self, table, prim_paths, diffuse_color):
+        return [
+            quadric_drawable(prim_paths[prim], to_world, diffuse_color[material])
+            for to_world, material, prim in zip(table.object_to_world, table.material, table.prim)
+        ]
+
+
+SHAPE = Ellipsoid()

@@ -1,0 +1,111 @@
+"""Bounded planes: parallelograms ``center + a half_u + b half_v``, ``|a|, |b| <= 1`` (IR table ``planes``).
+
+The hit is the plane test ``(o + t d - c) . n = 0`` followed by the
+containment test, which expresses the hit in the parallelogram's own
+coordinates ``a = (p - c) . dual_u``, ``b = (p - c) . dual_v`` through the dual
+basis of its half axes. (u, v) come from the same coordinates:
+``u = (a + 1) / 2`` along the width, ``v = (b + 1) / 2`` along the length.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .base import Crossings, Hits, Nearest, Shape, SurfaceUV, nearest_of, polygon_drawable
+
+
+@dataclass(frozen=True)
+class PlaneArrays:
+    center: np.ndarray  # (P, 3)
+    normal: np.ndarray  # (P, 3) unit outward normal
+    dual_u: np.ndarray  # (P, 3) (p - center) . dual_u = a, the coordinate along half_u
+    dual_v: np.ndarray  # (P, 3)
+    offset: np.ndarray  # (P,) center . normal, the plane's distance from the origin
+    center_u: np.ndarray  # (P,) center . dual_u
+    center_v: np.ndarray  # (P,) center . dual_v
+    material: np.ndarray  # (P,) int32
+
+
+def duals(half_u: np.ndarray, half_v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Dual basis of each parallelogram: ``dual_u . half_u = 1``, ``dual_u . half_v = 0``."""
+    n = np.cross(half_u, half_v)
+    dual_u = np.cross(half_v, n)
+    dual_v = np.cross(n, half_u)
+    dual_u /= np.einsum("ij,ij->i", dual_u, half_u)[:, None]
+    dual_v /= np.einsum("ij,ij->i", dual_v, half_v)[:, None]
+    return dual_u, dual_v
+
+
+def roots(origins: np.ndarray, directions: np.ndarray, planes: PlaneArrays) -> np.ndarray:
+    """``(N, P)`` parameters of bounded-plane hits (of either sign), ``+inf`` where a ray misses.
+
+    Every dot product with a plane's vectors is one ``(N, 3) @ (3, P)`` product.
+    """
+    denom = directions @ planes.normal.T
+    numer = planes.offset[None, :] - origins @ planes.normal.T
+    parallel = denom == 0
+    t = numer / np.where(parallel, 1, denom)
+    a = origins @ planes.dual_u.T - planes.center_u[None, :] + t * (directions @ planes.dual_u.T)
+    b = origins @ planes.dual_v.T - planes.center_v[None, :] + t * (directions @ planes.dual_v.T)
+    inside = (np.abs(a) <= 1) & (np.abs(b) <= 1) & ~parallel
+    return np.where(inside, t, np.asarray(np.inf, dtype=t.dtype))
+
+
+class Plane(Shape):
+    table = "planes"
+
+    def build(self, table, dtype):
+        def cast(array):
+            return np.ascontiguousarray(array, dtype=dtype)
+
+        dual_u, dual_v = duals(table.half_u, table.half_v)
+        center, normal = table.center, table.normal
+        return PlaneArrays(
+            cast(center),
+            cast(normal),
+            cast(dual_u),
+            cast(dual_v),
+            offset=cast(np.einsum("ij,ij->i", center, normal)),
+            center_u=cast(np.einsum("ij,ij->i", center, dual_u)),
+            center_v=cast(np.einsum("ij,ij->i", center, dual_v)),
+            material=table.material,
+        )
+
+    def count(self, arrays: PlaneArrays) -> int:
+        return len(arrays.material)
+
+    def nearest(self, arrays: PlaneArrays, origins, directions) -> Nearest:
+        t = roots(origins, directions, arrays)
+        return nearest_of(np.where(t > 0, t, np.asarray(np.inf, dtype=t.dtype)))
+
+    def crossings(self, arrays: PlaneArrays, origins, directions, t_max):
+        t = roots(origins, directions, arrays)
+        yield Crossings(((t > 0) & (t < t_max[:, None])).astype(np.int8), arrays.material)
+
+    def surface(self, arrays: PlaneArrays, index, hits: Hits, points):
+        normal = arrays.normal[index]
+        height = np.einsum("nk,nk->n", points - arrays.center[index], normal)
+        return points - height[:, None] * normal, normal
+
+    def uv(self, arrays: PlaneArrays, index, hits: Hits, points) -> SurfaceUV:
+        local = points - arrays.center[index]
+        a = np.einsum("nk,nk->n", local, arrays.dual_u[index])
+        b = np.einsum("nk,nk->n", local, arrays.dual_v[index])
+        # |dual_u| is 1 / |half_u| for a rectangle: (u, v) change by 1/2 of that per unit.
+        dual_length = (np.linalg.norm(arrays.dual_u[index], axis=1) + np.linalg.norm(arrays.dual_v[index], axis=1)) / 2
+        uv = np.stack([(a + 1) / 2, (b + 1) / 2], axis=1)
+        return SurfaceUV(uv, dual_length / 2, np.stack([a, b, np.zeros_like(a)], axis=1), dual_length)
+
+    def material(self, arrays: PlaneArrays, index, hits: Hits):
+        return arrays.material[index]
+
+    def drawables(self, table, prim_paths, diffuse_color):
+        return [
+            polygon_drawable(prim_paths[prim], [c - hu - hv, c + hu - hv, c + hu + hv, c - hu + hv], diffuse_color[material])
+            for c, hu, hv, material, prim in zip(table.center, table.half_u, table.half_v, table.material, table.prim)
+        ]
+
+
+SHAPE = Plane()

@@ -1,0 +1,108 @@
+"""Spheres under a similarity transform: a world-space centre and radius (IR table ``spheres``).
+
+The quadratic is solved without catastrophic cancellation: the discriminant
+is computed from the distance of the centre to the ray (``r**2 - |f|**2``, with
+``f`` the centre-to-ray offset) instead of ``b**2 - c``, and the two roots as
+``q`` and ``c / q`` (Press et al.; Haines et al., Ray Tracing Gems ch. 7).
+
+(u, v) are longitude and latitude of the point on the unit sphere ``q``,
+with the poles on its Y axis: ``u = 0.5 + atan2(q.x, q.z) / (2 pi)``,
+``v = 0.5 + asin(q.y) / pi``. The compiler sends textured spheres to the
+ellipsoid table, so they turn with their transform.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .base import Crossings, Hits, Nearest, Shape, SurfaceUV, first_positive, nearest_of, quadric_drawable
+
+UV_PER_OBJECT_UNIT = (1 / (2 * np.pi) + 1 / np.pi) / 2
+"""How fast (u, v) change per unit of arc on the unit sphere, averaged over u (longitude) and v (latitude)."""
+
+
+@dataclass(frozen=True)
+class SphereArrays:
+    center: np.ndarray  # (P, 3)
+    radius: np.ndarray  # (P,)
+    material: np.ndarray  # (P,) int32
+
+
+def quadratic_roots(a, b, c, disc):
+    """Roots of ``a t^2 + 2 b t + c = 0`` given ``disc = b^2 - a c``; ``(+inf, +inf)`` if ``disc < 0``."""
+    miss = disc < 0
+    root = np.sqrt(np.where(miss, 0, disc))
+    q = -(b + np.copysign(root, b))
+    safe_q = np.where(q == 0, 1, q)
+    t_a = q / a
+    t_b = np.where(q == 0, t_a, c / safe_q)
+    near = np.minimum(t_a, t_b)
+    far = np.maximum(t_a, t_b)
+    inf = np.asarray(np.inf, dtype=near.dtype)
+    return np.where(miss, inf, near), np.where(miss, inf, far)
+
+
+def roots(origins: np.ndarray, directions: np.ndarray, spheres: SphereArrays):
+    """Entry and exit parameters ``(t_near, t_far)``, each ``(N, P)``, ``+inf`` where a ray misses."""
+    oc = origins[:, None, :] - spheres.center[None, :, :]
+    b = np.einsum("npk,nk->np", oc, directions)
+    f = oc - b[..., None] * directions[:, None, :]
+    r2 = spheres.radius * spheres.radius
+    disc = r2[None, :] - np.einsum("npk,npk->np", f, f)
+    c = np.einsum("npk,npk->np", oc, oc) - r2[None, :]
+    return quadratic_roots(np.ones_like(b), b, c, disc)
+
+
+def chord_crossings(near: np.ndarray, far: np.ndarray, t_max: np.ndarray) -> np.ndarray:
+    """``(N, P) int8``: how many of the two roots lie on ``0 < t < t_max`` (2 through, 1 from or to inside)."""
+    limit = t_max[:, None]
+    inside_near = (near > 0) & (near < limit)
+    inside_far = (far > 0) & (far < limit)
+    return inside_near.astype(np.int8) + inside_far.astype(np.int8)
+
+
+def longitude_latitude(q: np.ndarray) -> np.ndarray:
+    """``(n, 2)`` (u, v) of unit vectors ``q`` (``(n, 3)``)."""
+    return np.stack([0.5 + np.arctan2(q[:, 0], q[:, 2]) / (2 * np.pi), 0.5 + np.arcsin(np.clip(q[:, 1], -1, 1)) / np.pi], axis=1)
+
+
+class Sphere(Shape):
+    table = "spheres"
+
+    def build(self, table, dtype):
+        return SphereArrays(np.ascontiguousarray(table.center, dtype), np.ascontiguousarray(table.radius, dtype), table.material)
+
+    def count(self, arrays: SphereArrays) -> int:
+        return len(arrays.radius)
+
+    def nearest(self, arrays: SphereArrays, origins, directions) -> Nearest:
+        return nearest_of(first_positive(*roots(origins, directions, arrays)))
+
+    def crossings(self, arrays: SphereArrays, origins, directions, t_max):
+        yield Crossings(chord_crossings(*roots(origins, directions, arrays), t_max), arrays.material)
+
+    def surface(self, arrays: SphereArrays, index, hits: Hits, points):
+        radial = points - arrays.center[index]
+        normal = radial / np.linalg.norm(radial, axis=1, keepdims=True)
+        return arrays.center[index] + arrays.radius[index, None] * normal, normal
+
+    def uv(self, arrays: SphereArrays, index, hits: Hits, points) -> SurfaceUV:
+        radial = points - arrays.center[index]
+        q = radial / np.linalg.norm(radial, axis=1, keepdims=True)
+        return SurfaceUV(longitude_latitude(q), UV_PER_OBJECT_UNIT / arrays.radius[index], q, 1 / arrays.radius[index])
+
+    def material(self, arrays: SphereArrays, index, hits: Hits):
+        return arrays.material[index]
+
+    def drawables(self, table, prim_paths, diffuse_color):
+        out = []
+        for center, radius, material, prim in zip(table.center, table.radius, table.material, table.prim):
+            to_world = np.diag([radius, radius, radius, 1.0])
+            to_world[:3, 3] = center
+            out.append(quadric_drawable(prim_paths[prim], to_world, diffuse_color[material]))
+        return out
+
+
+SHAPE = Sphere()
