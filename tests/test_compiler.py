@@ -283,3 +283,34 @@ def test_render_settings_are_read(usda):
     s = compile_file(path).settings
     assert (s.width, s.height, s.max_depth, s.samples_per_pixel, s.seed, s.shadow_rule) == (320, 200, 3, 4, 9, "transmissive")
     assert s.background == pytest.approx((0.1, 0.2, 0.3))
+
+
+def test_primitive_tables_take_rows_named_by_the_ir_columns():
+    from whitted.compiler.geometry import PrimitiveTables
+
+    tables = PrimitiveTables()
+    assert tables.add_row("spheres", center=(0.0, 0.0, 0.0), radius=1.0, material=0, prim=0) == 0
+    assert tables.add_row("spheres", center=(1.0, 0.0, 0.0), radius=2.0, material=0, prim=1) == 1
+    built = tables.build()
+    assert built["planes"] is None and built["csg"] is None and built["ellipsoids"] is None
+    np.testing.assert_array_equal(built["spheres"].radius, [1.0, 2.0])
+    assert built["spheres"].material.dtype == np.int32
+    with pytest.raises(ValueError, match="the IR table spheres has no column centre"):
+        tables.add_row("spheres", centre=(0.0, 0.0, 0.0), radius=1.0, material=0, prim=0)
+    with pytest.raises(ValueError, match="cubes is not an IR primitive table"):
+        tables.add_row("cubes", size=1.0)
+    tables.add_row("planes", center=(0.0, 0.0, 0.0))
+    with pytest.raises(ValueError, match="no rows were added to the columns half_u, half_v, normal, material, prim"):
+        tables.build()
+
+
+def test_primitive_tables_undo_a_half_read_solid():
+    from whitted.compiler.geometry import PrimitiveTables
+
+    tables = PrimitiveTables()
+    mark = tables.row_counts("csg")
+    tables.add_row("csg", node_op=0, node_left=-1, node_right=-1, node_leaf=0)
+    tables.add_row("csg", leaf_object_to_world=np.eye(4), leaf_world_to_object=np.eye(4), leaf_material=0, leaf_prim=0)
+    tables.truncate("csg", mark)
+    assert tables.build()["csg"] is None
+    assert tables.row_count("csg", "node_op") == 0

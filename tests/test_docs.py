@@ -1,5 +1,6 @@
 """The documentation's examples compile and render as the documents say."""
 
+import json
 import re
 
 import numpy as np
@@ -38,6 +39,17 @@ def test_trace_format_example_is_a_valid_snapshot(tmp_path):
     child = root["children"][0]
     expected = np.array(root["hit"]["local"]) + child["weight"] * np.array(child["color"])
     np.testing.assert_allclose(root["color"], expected)
+
+
+def test_trace_format_object_examples_are_valid_scene_objects():
+    from whitted.core import trace_format
+
+    text = (ROOT / "docs" / "trace-format.md").read_text()
+    block = re.search(r"`objects` \(optional\).*?^```\n(.*?)^```", text, re.S | re.M).group(1)
+    objects = json.loads("[" + block.replace("}\n{", "},\n{") + "]")
+    assert {o["shape"] for o in objects} == {"quadric", "polygon"}
+    document = {"format": trace_format.FORMAT, "version": trace_format.VERSION, "scene": {"objects": objects}, "probes": []}
+    assert trace_format.validate(document) == []
 
 
 def test_scene_format_csg_and_texture_snippets_compile(tmp_path):

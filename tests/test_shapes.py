@@ -1,6 +1,8 @@
 """The primitive kinds (tracer.shapes): intersection math against hand-computed values and invariants,
 the registry, and the drawables they describe."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
@@ -177,3 +179,83 @@ def test_float32_intersection_stays_float32():
     assert hits.t.dtype == np.float32
     points, normals = surface_geometry(scene, origins, directions, hits)
     assert points.dtype == np.float32 and normals.dtype == np.float32
+
+
+# --------------------------------------------------------------------------- the registry
+
+
+def test_the_registry_serves_every_ir_primitive_kind_in_id_order():
+    assert list(SHAPES) == list(ir.PRIMITIVE_KINDS)
+    assert all(shape.table == kind for kind, shape in SHAPES.items())
+
+
+def every_kind_scene():
+    """One primitive of each kind: a sphere, an ellipsoid, a plane and a CSG lens (built by hand)."""
+    egg = np.diag([2.0, 1.0, 0.5, 1.0])
+    egg[:3, 3] = (5, 0, 0)
+    base = make_ir(
+        spheres=[((0, 0, 0), 1.0, 0)],
+        ellipsoids=[(egg, 0)],
+        planes=[((0, -2, 0), (3, 0, 0), (0, 0, 3), (0, 1, 0), 0)],
+    )
+    to_world = np.array([np.eye(4), np.eye(4)])
+    to_world[:, 2, 3] = (0.5, -0.5)
+    csg = ir.make_table(
+        "csg", node_op=[ir.CSG_LEAF, ir.CSG_LEAF, ir.CSG_INTERSECTION], node_left=[-1, -1, 0], node_right=[-1, -1, 1],
+        node_leaf=[0, 1, -1], leaf_object_to_world=to_world, leaf_world_to_object=np.linalg.inv(to_world), leaf_material=[0, 0],
+        leaf_prim=[len(base.prim_paths), len(base.prim_paths) + 1], first_node=[0], root=[2], prim=[len(base.prim_paths) + 2],
+    )
+    return ir.validate(dataclasses.replace(base, csg=csg, prim_paths=base.prim_paths + ("/lens/a", "/lens/b", "/lens")))
+
+
+def test_each_kind_numbers_its_primitives_after_the_previous_kinds():
+    scene = build_render_scene(every_kind_scene())
+    assert list(scene.primitives) == list(ir.PRIMITIVE_KINDS)
+    assert scene.kind_offsets == {"spheres": 0, "ellipsoids": 1, "planes": 2, "csg": 3}
+    assert scene.kind_counts == {kind: 1 for kind in ir.PRIMITIVE_KINDS}
+
+
+def test_a_closer_hit_of_a_kind_without_parts_clears_the_part_of_an_earlier_one():
+    """nearest_hits follows whatever order the scene's kinds come in: a sphere in front of a CSG solid wins, leaf -1."""
+    scene = build_render_scene(every_kind_scene())
+    reordered = dataclasses.replace(scene, primitives={"csg": scene.primitives["csg"], "spheres": scene.primitives["spheres"]})
+    # From x = -10 along +x at y = z = 0 the unit sphere (t = 9) is in front of the lens (also centred at 0 but
+    # thinner along z: through it from x = -sqrt(0.75) at t = 9.13).
+    origins, directions = one_ray((-10, 0, 0), (1, 0, 0))
+    hits = nearest_hits(reordered, origins, directions)
+    assert hits.primitive[0] == scene.kind_offsets["spheres"] and hits.t[0] == pytest.approx(9.0)
+    assert hits.leaf[0] == -1 and not hits.flip[0]
+    only_lens = dataclasses.replace(scene, primitives={"csg": scene.primitives["csg"]})
+    lens_hits = nearest_hits(only_lens, origins, directions)
+    assert lens_hits.primitive[0] == scene.kind_offsets["csg"] and lens_hits.leaf[0] >= 0
+    assert lens_hits.t[0] == pytest.approx(10 - np.sqrt(0.75))
+
+
+# --------------------------------------------------------------------------- drawables
+
+
+def test_quadric_drawables_map_the_unit_sphere_onto_the_surface():
+    scene = every_kind_scene()
+    rng = np.random.default_rng(3)
+    unit = rng.normal(size=(20, 3))
+    unit /= np.linalg.norm(unit, axis=1, keepdims=True)
+    homogeneous = np.concatenate([unit, np.ones((20, 1))], axis=1)
+    (ball,) = SHAPES["spheres"].drawables(scene.spheres, scene.prim_paths, scene.materials.diffuse_color)
+    assert ball["shape"] == "quadric" and ball["role"] == "solid" and ball["prim"] == "/sphere0"
+    on_ball = (homogeneous @ np.array(ball["object_to_world"]).T)[:, :3]
+    np.testing.assert_allclose(np.linalg.norm(on_ball - scene.spheres.center[0], axis=1), scene.spheres.radius[0])
+    (egg,) = SHAPES["ellipsoids"].drawables(scene.ellipsoids, scene.prim_paths, scene.materials.diffuse_color)
+    np.testing.assert_array_equal(egg["object_to_world"], scene.ellipsoids.object_to_world[0])
+    operands = SHAPES["csg"].drawables(scene.csg, scene.prim_paths, scene.materials.diffuse_color)
+    assert [o["prim"] for o in operands] == ["/lens/a", "/lens/b"] and {o["role"] for o in operands} == {"operand"}
+    np.testing.assert_allclose(operands[1]["object_to_world"], scene.csg.leaf_object_to_world[1])
+
+
+def test_polygon_drawables_are_the_corners_of_the_bounded_plane_in_order():
+    scene = every_kind_scene()
+    (floor,) = SHAPES["planes"].drawables(scene.planes, scene.prim_paths, scene.materials.diffuse_color)
+    assert floor["shape"] == "polygon" and floor["color"] == list(scene.materials.diffuse_color[0])
+    corners = np.array(floor["points"])
+    np.testing.assert_allclose(corners, [(-3, -2, -3), (3, -2, -3), (3, -2, 3), (-3, -2, 3)])
+    edges = np.roll(corners, -1, axis=0) - corners
+    assert np.allclose(np.einsum("ij,ij->i", edges, np.roll(edges, -1, axis=0)), 0)  # a rectangle, walked around

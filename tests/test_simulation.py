@@ -159,3 +159,32 @@ def test_scene_ply_tessellates_objects_and_draws_the_frustum(drawing, tmp_path):
     assert ply["edge"].data.dtype.names == ("vertex1", "vertex2")  # plain edges: every PLY reader takes them
     vertices = np.stack([ply["vertex"][k] for k in "xyz"], axis=1)
     assert np.abs(vertices - scene.camera.eye).sum(axis=1).min() < 1e-5
+
+
+def test_every_object_of_the_snapshot_is_drawn_with_its_prim(drawing):
+    drawn = drawing["svg"].findall(".//svg:g[@id='objects']/*", NS)
+    objects = drawing["doc"]["scene"]["objects"]
+    assert len(drawn) == len(objects) > 0
+    assert sorted(d.find("svg:title", NS).text for d in drawn) == sorted(o["prim"] for o in objects)
+    circles = drawing["svg"].findall(".//svg:g[@id='objects']/svg:circle", NS)
+    assert len(circles) == len(drawing["scene"].spheres.radius)  # spheres are drawn as circles, tiles as polygons
+
+
+def test_a_snapshot_without_objects_still_draws(drawing, tmp_path):
+    import copy
+
+    doc = copy.deepcopy(drawing["doc"])
+    del doc["scene"]["objects"]  # as a student's tracer may write it
+    doc = trace_format.loads(trace_format.dumps(doc))
+    root = ET.fromstring(simulation_svg(doc, 0))
+    assert root.findall(".//svg:g[@id='objects']/*", NS) == []
+    assert len(root.findall(".//svg:g[@id='lights']/svg:circle", NS)) == 2
+    assert root.find(".//svg:g[@id='rays']/svg:line", NS) is not None
+    ply = PlyData.read(str(write_scene_ply(tmp_path / "bare.ply", doc)))
+    assert len(ply["face"]) == 0 and len(ply["edge"]) == 8  # the frustum and the view plane only
+
+
+def test_a_snapshot_without_a_scene_header_has_no_scene_to_draw(drawing, tmp_path):
+    doc = {key: value for key, value in drawing["doc"].items() if key != "scene"}
+    with pytest.raises(ValueError, match="no scene header"):
+        write_scene_ply(tmp_path / "none.ply", doc)

@@ -131,6 +131,46 @@ def test_validation_explains_what_is_wrong(showcase, glass_probe, change, messag
     assert all(p.startswith("$") for p in info.value.problems)
 
 
+def test_scene_objects_round_trip_through_the_format_and_its_validator(tmp_path):
+    scene = compile_file(SCENES / "csg_showcase.usda").with_settings(width=32)
+    objects = snapshot(scene, [])["scene"]["objects"]
+    path = write_snapshot(tmp_path / "objects.json", scene, [])
+    loaded = trace_format.load(path)["scene"]["objects"]
+    assert [o["prim"] for o in loaded] == [o["prim"] for o in objects]
+    # Every primitive of the IR is there once: spheres, ellipsoids and planes as solids, CSG operands as operands.
+    solids = sum(len(getattr(scene, kind).prim) for kind in ("spheres", "ellipsoids", "planes") if getattr(scene, kind) is not None)
+    assert sum(o["role"] == "solid" for o in loaded) == solids
+    assert [o["prim"] for o in loaded if o["role"] == "operand"] == [scene.prim_paths[p] for p in scene.csg.leaf_prim]
+    for mine, read in zip(objects, loaded):
+        assert read.keys() == mine.keys() and read["shape"] == mine["shape"]
+        for key in ("object_to_world", "points", "color"):
+            if key in mine:
+                np.testing.assert_allclose(read[key], mine[key], atol=10**-trace_format.DECIMALS)
+
+
+def _first_object(shape):
+    return lambda d: next(o for o in d["scene"]["objects"] if o["shape"] == shape)
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (lambda d: _first_object("quadric")(d).pop("object_to_world"), "'object_to_world' is a required property"),
+        (lambda d: _first_object("polygon")(d).update(points=[[0, 0, 0], [1, 0, 0]]), "is too short"),
+        (lambda d: _first_object("polygon")(d).update(object_to_world=np.eye(4).tolist()), ".object_to_world: a polygon has no object_to_world"),
+        (lambda d: _first_object("quadric")(d).update(shape="cube"), "'cube' is not one of ['quadric', 'polygon']"),
+        (lambda d: _first_object("quadric")(d)["object_to_world"].__setitem__(3, [0, 0, 1, 1]), "the last row must be [0, 0, 0, 1]"),
+        (lambda d: _first_object("quadric")(d).update(role="ghost"), "'ghost' is not one of ['solid', 'operand']"),
+    ],
+)
+def test_validation_checks_scene_objects(showcase, change, message):
+    data = json.loads(trace_format.dumps(snapshot(showcase, [])))
+    change(data)
+    problems = trace_format.validate(data)
+    assert any(message in p for p in problems), problems
+    assert any(p.startswith("$.scene.objects[") for p in problems), problems
+
+
 def test_untrusted_files_are_read_with_bounds(tmp_path):
     nan = tmp_path / "nan.json"
     nan.write_text('{"format": "whitted-ray-tree", "version": 1, "probes": [{"label": "x", "color": [NaN, 0, 0], "samples": []}]}')

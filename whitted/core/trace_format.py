@@ -189,8 +189,14 @@ def _json_path(parts) -> str:
     return out
 
 
+_SHAPE_KEYS = {"quadric": "object_to_world", "polygon": "points"}
+
+
 def _check_object(obj: dict, where: str, problems: list[str]) -> None:
-    """A quadric's map must be affine: its last row is ``[0, 0, 0, 1]``."""
+    """A quadric has an affine ``object_to_world`` (last row ``[0, 0, 0, 1]``) and no points; a polygon only points."""
+    for shape, key in _SHAPE_KEYS.items():
+        if shape != obj["shape"] and key in obj:
+            problems.append(f"{where}.{key}: a {obj['shape']} has no {key} (only a {shape} has)")
     if obj["shape"] == "quadric" and obj["object_to_world"][3] != [0, 0, 0, 1]:
         problems.append(f"{where}.object_to_world: the last row must be [0, 0, 0, 1] (an affine map), got {obj['object_to_world'][3]}")
 
