@@ -141,7 +141,7 @@ class Trace:
         from whitted.simulation.svg import simulation_svg
 
         image_png = self.image.to_png() if self.image is not None else None
-        return simulation_svg(self.document, 0, self.scene, image_png, azimuth=azimuth, elevation=elevation, animate=animate)
+        return simulation_svg(self.document, 0, image_png, azimuth=azimuth, elevation=elevation, animate=animate)
 
     def save_svg(self, path: str | os.PathLike, **options) -> Path:
         """Write :meth:`svg` (same options) to ``path``."""
@@ -162,7 +162,7 @@ class Trace:
         """Write the scene's objects, frustum and view plane as a PLY (``--with-scene``)."""
         from whitted.simulation.ply import write_scene_ply
 
-        return write_scene_ply(path, self.scene)
+        return write_scene_ply(path, self.document)
 
     def _repr_svg_(self) -> str:
         return self.svg()

@@ -166,6 +166,8 @@ def validate(data) -> list[str]:
             break
     if problems:
         return problems
+    for i, obj in enumerate(data.get("scene", {}).get("objects", [])):
+        _check_object(obj, f"$.scene.objects[{i}]", problems)
     for p, probe in enumerate(data["probes"]):
         for s, ray in enumerate(probe["samples"]):
             _check_ray(ray, f"$.probes[{p}].samples[{s}]", None, problems)
@@ -185,6 +187,18 @@ def _json_path(parts) -> str:
     for part in parts:
         out += f"[{part}]" if isinstance(part, int) else f".{part}"
     return out
+
+
+_SHAPE_KEYS = {"quadric": "object_to_world", "polygon": "points"}
+
+
+def _check_object(obj: dict, where: str, problems: list[str]) -> None:
+    """A quadric has an affine ``object_to_world`` (last row ``[0, 0, 0, 1]``) and no points; a polygon only points."""
+    for shape, key in _SHAPE_KEYS.items():
+        if shape != obj["shape"] and key in obj:
+            problems.append(f"{where}.{key}: a {obj['shape']} has no {key} (only a {shape} has)")
+    if obj["shape"] == "quadric" and obj["object_to_world"][3] != [0, 0, 0, 1]:
+        problems.append(f"{where}.object_to_world: the last row must be [0, 0, 0, 1] (an affine map), got {obj['object_to_world'][3]}")
 
 
 def _check_ray(ray: dict, where: str, parent: dict | None, problems: list[str]) -> None:
