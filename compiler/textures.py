@@ -10,7 +10,9 @@ connected to the output of a texture shader:
   ``sourceColorSpace`` (``sRGB`` decoded to linear here, once; ``raw``;
   ``auto``: sRGB for 8- and 16-bit integer files), ``scale`` and ``bias``;
 * whitted's procedural shaders, ``info:id`` = ``whitted:checker``,
-  ``whitted:stripes``, ``whitted:bricks``, ``whitted:noise``.
+  ``whitted:stripes``, ``whitted:bricks``, ``whitted:noise``, whose inputs,
+  types, defaults and allowed tokens are their shader definitions in Sdr
+  (:mod:`.shader_definitions`).
 
 Either may take ``inputs:st`` from a ``UsdTransform2d`` (scale, rotation in
 degrees, translation: the linear map ``u = A s + B`` of the course text) and
@@ -30,34 +32,23 @@ from pxr import Sdf, Usd, UsdShade
 from whitted.core.ir import TEXTURE_CHANNELS, TEXTURE_FILTERS, TEXTURE_KINDS, TEXTURE_PARAMS, TEXTURE_SPACES, WRAP_MODES, MaterialTextures, Textures
 
 from .diagnostics import Collector
+from .shader_definitions import InputDefinition, ShaderDefinition, register_shader_definitions
 from .stage import TIME
 from .values import read
 
 MAX_TEXTURE_SIDE = 4096  # a summed-area table of float64 RGBA is then at most 0.5 GiB
 PROCEDURAL_IDS = {f"whitted:{kind}": kind for kind in TEXTURE_KINDS if kind != "image"}
+# The procedurals' shader definitions, registered with Sdr by whitted's plugin, by info:id.
+PROCEDURALS: dict[str, ShaderDefinition] = register_shader_definitions()
+# Inputs of every texture that have a field of their own in the IR row (the rest go into ``params``).
+ROW_FIELDS = ("filter", "scale", "bias", "space")
 OIIO_WRAPS = {"black": "black", "clamp": "clamp", "periodic": "repeat", "mirror": "mirror"}
 
-# Inputs of the procedural shaders: (name, default, first index in params); the default's shape gives the type.
-PROCEDURAL_INPUTS = {
-    "checker": [("colorA", (0.9, 0.9, 0.9), 0), ("colorB", (0.1, 0.1, 0.1), 3)],
-    "stripes": [("colorA", (0.9, 0.9, 0.9), 0), ("colorB", (0.1, 0.1, 0.1), 3), ("width", 0.5, 6)],
-    "bricks": [
-        ("brickColor", (0.55, 0.18, 0.1), 0),
-        ("mortarColor", (0.8, 0.78, 0.72), 3),
-        ("brickSize", (0.5, 0.25), 6),
-        ("mortarWidth", 0.02, 8),
-        ("rowOffset", 0.5, 9),
-    ],
-    "noise": [("colorA", (0.1, 0.1, 0.1), 0), ("colorB", (0.9, 0.9, 0.9), 3), ("frequency", 4.0, 6), ("octaves", 4, 7), ("seed", 0, 8)],
-}
 
-
-def _input(shader: UsdShade.Shader, name: str, default=None):
+def _asset(shader: UsdShade.Shader, name: str):
+    """An asset input's value (``values.read`` checks no asset kind), or ``None``."""
     shade_input = shader.GetInput(name)
-    if not shade_input:
-        return default
-    value = shade_input.Get(TIME)
-    return default if value is None else value
+    return shade_input.Get(TIME) if shade_input else None
 
 
 class TextureTable:
@@ -77,7 +68,7 @@ class TextureTable:
         source = prim.GetStage().GetPrimAtPath(source_path.GetPrimPath())
         output = source_path.name.split(":", 1)[-1] if source_path.IsPropertyPath() else "rgb"
         shader = UsdShade.Shader(source) if source else None
-        shader_id = shader.GetShaderId() if shader else None
+        shader_id = self._shader_id(source) if shader else None
         if shader_id != "UsdUVTexture" and shader_id not in PROCEDURAL_IDS:
             self._collector.warn_at(
                 prim, f"connected to {source_path}, which is not a texture whitted knows; the attribute's own value is used",
@@ -104,14 +95,17 @@ class TextureTable:
 
     # ----------------------------------------------------------------- reading shaders
 
+    def _shader_id(self, prim: Usd.Prim) -> str | None:
+        """``info:id`` of a shader whose implementation source is ``id`` (as ``UsdShadeShader.GetShaderId``)."""
+        if read(prim, "info:implementationSource", "token", self._collector, "id") != "id":
+            return None
+        return read(prim, "info:id", "token", self._collector, None)
+
     def _read(self, shader: UsdShade.Shader, shader_id: str) -> dict | None:
         prim = shader.GetPrim()
         row = {
             "name": str(prim.GetPath()),
             "st_transform": self._st_transform(shader),
-            "filter": self._token(prim, "inputs:filter", TEXTURE_FILTERS, "area"),
-            "scale": self._float4(shader, "scale", (1.0, 1.0, 1.0, 1.0)),
-            "bias": self._float4(shader, "bias", (0.0, 0.0, 0.0, 0.0)),
             "params": np.zeros(TEXTURE_PARAMS),
             "space": "st",
             "texels": np.zeros((0, 4), np.float32),
@@ -120,24 +114,30 @@ class TextureTable:
         }
         if shader_id == "UsdUVTexture":
             row["kind"] = "image"
+            row["filter"] = self._token(prim, "inputs:filter", TEXTURE_FILTERS, "area")
+            row["scale"] = self._float4(shader, "scale", (1.0, 1.0, 1.0, 1.0))
+            row["bias"] = self._float4(shader, "bias", (0.0, 0.0, 0.0, 0.0))
             return self._read_image(shader, row)
-        kind = PROCEDURAL_IDS[shader_id]
+        return self._read_procedural(prim, PROCEDURALS[shader_id], row)
+
+    def _read_procedural(self, prim: Usd.Prim, definition: ShaderDefinition, row: dict) -> dict:
+        """Fill ``row`` from the shader's inputs, each read as its definition says (a bad value: its default)."""
+        kind = PROCEDURAL_IDS[definition.identifier]
         row["kind"] = kind
-        for name, default, start in PROCEDURAL_INPUTS[kind]:
-            value_kind = f"color{len(default)}" if isinstance(default, tuple) and len(default) == 3 else (
-                f"float{len(default)}" if isinstance(default, tuple) else "int" if isinstance(default, int) else "float"
-            )
-            value = read(prim, f"inputs:{name}", value_kind, self._collector, default)
-            if value is None:
-                return None
-            value = np.atleast_1d(np.asarray(value, dtype=np.float64))
-            row["params"][start : start + len(value)] = value
-        if kind == "stripes":
-            row["params"][7] = ("s", "t").index(self._token(prim, "inputs:direction", ("s", "t"), "s"))
+        for spec in definition.inputs:
+            if spec.name == "st":
+                continue  # a connection, read by _st_transform
+            value = self._procedural_input(prim, spec)
+            if spec.name in ROW_FIELDS:
+                row[spec.name] = value
+            elif spec.param is not None:
+                numbers = np.atleast_1d(np.asarray(spec.allowed.index(value) if spec.allowed else value, dtype=np.float64))
+                row["params"][spec.param : spec.param + numbers.size] = numbers
+            else:
+                raise RuntimeError(f"shader definition {definition.identifier}: input {spec.name!r} has no place in the IR")
         if kind == "bricks" and (np.any(row["params"][6:8] <= 0) or row["params"][8] < 0):
             self._collector.error_at(prim, "brickSize must be > 0 and mortarWidth >= 0", "inputs:brickSize")
         if kind == "noise":
-            row["space"] = self._token(prim, "inputs:space", TEXTURE_SPACES, "st")
             frequency, octaves, seed = row["params"][6:9]
             if not 1 <= octaves <= 12:
                 self._collector.error_at(prim, "octaves must be from 1 to 12", "inputs:octaves", int(octaves))
@@ -147,15 +147,22 @@ class TextureTable:
                 self._collector.error_at(prim, "seed must be a whole number from 0 to 2**31 - 1", "inputs:seed", int(seed))
         return row
 
+    def _procedural_input(self, prim: Usd.Prim, spec: InputDefinition):
+        name = f"inputs:{spec.name}"
+        if spec.allowed:
+            return self._token(prim, name, spec.allowed, spec.default)
+        value = read(prim, name, spec.kind, self._collector, spec.default)
+        return spec.default if value is None else value
+
     def _token(self, prim: Usd.Prim, name: str, allowed, default: str) -> str:
-        attribute = prim.GetAttribute(name)
-        value = attribute.Get(TIME) if attribute else None
+        """The token ``name`` if it is one of ``allowed``; else reported, and ``default``."""
+        value = read(prim, name, "token", self._collector, default)
         if value is None:
             return default
-        if str(value) not in allowed:
-            self._collector.error_at(prim, f"unknown token (allowed: {', '.join(allowed)})", name, str(value))
+        if value not in allowed:
+            self._collector.error_at(prim, f"unknown token (allowed: {', '.join(allowed)})", name, value)
             return default
-        return str(value)
+        return value
 
     def _float4(self, shader: UsdShade.Shader, name: str, default) -> tuple:
         value = read(shader.GetPrim(), f"inputs:{name}", "float4", self._collector, default)
@@ -169,7 +176,7 @@ class TextureTable:
             return matrix
         source_path = st.GetAttr().GetConnections()[0].GetPrimPath()
         source = UsdShade.Shader(shader.GetPrim().GetStage().GetPrimAtPath(source_path))
-        if not source or source.GetShaderId() != "UsdTransform2d":
+        if not source or self._shader_id(source.GetPrim()) != "UsdTransform2d":
             return matrix  # a primvar reader: the primitive's own (u, v)
         prim = source.GetPrim()
         scale = read(prim, "inputs:scale", "float2", self._collector, (1.0, 1.0))
@@ -187,7 +194,7 @@ class TextureTable:
         import OpenImageIO as oiio
 
         prim = shader.GetPrim()
-        asset = _input(shader, "file")
+        asset = _asset(shader, "file")
         resolved = asset.resolvedPath if isinstance(asset, Sdf.AssetPath) else ""
         if not resolved or not Path(resolved).is_file():
             self._collector.error_at(prim, "texture file not found", "inputs:file", getattr(asset, "path", asset))
