@@ -112,21 +112,36 @@ def _register() -> dict[str, ShaderDefinition]:
             if not results:
                 raise RuntimeError(f"{path}: <{prim.GetPath()}> is not a shader definition with an info:id and a source asset")
             for result in results:
-                registry.AddDiscoveryResult(
-                    Sdr.NodeDiscoveryResult(
-                        identifier, result.version, result.name, result.function, result.discoveryType,
-                        result.shadingSystem, result.uri, result.resolvedUri, result.sourceCode, result.metadata,
-                        result.blindData, prim.GetName(),
-                    )
-                )
+                registry.AddDiscoveryResult(_under_identifier(result, identifier, prim.GetName()))
             identifiers.append(identifier)
-    # Parse now, so that USD's one remark on the way (it first tries the
-    # identifier itself as a prim name) is dropped here and never reaches a user.
+    return {identifier: _definition(identifier, node) for identifier, node in _parse(registry, identifiers).items()}
+
+
+def _under_identifier(result, identifier: str, prim_name: str):
+    """A copy of a discovery result (read-only in Python) with ``identifier`` and the prim's name as sub-identifier."""
+    # USD 26 calls the family and the source type "function" and "shading system"; 25 knows only the old names.
+    function = result.function if hasattr(result, "function") else result.family
+    shading_system = result.shadingSystem if hasattr(result, "shadingSystem") else result.sourceType
+    return Sdr.NodeDiscoveryResult(
+        identifier, result.version, result.name, function, result.discoveryType, shading_system,
+        result.uri, result.resolvedUri, result.sourceCode, result.metadata, result.blindData, prim_name,
+    )
+
+
+def _parse(registry, identifiers: list[str]) -> dict:
+    """Have Sdr parse the nodes now, dropping USD's one remark on the way.
+
+    The parser first tries the identifier itself as a prim name and warns that
+    ``whitted:checker`` is none; Tf.DiagnosticTrap (USD 26.5 and newer) keeps
+    that from every user. Older USD prints it, once per shader.
+    """
+    if not hasattr(Tf, "DiagnosticTrap"):
+        return {identifier: registry.GetShaderNodeByIdentifier(identifier) for identifier in identifiers}
     expected = {f"Invalid prim name '{identifier}'" for identifier in identifiers}
     with Tf.DiagnosticTrap() as trap:
         nodes = {identifier: registry.GetShaderNodeByIdentifier(identifier) for identifier in identifiers}
         trap.EraseMatching(lambda diagnostic: diagnostic.commentary in expected)
-    return {identifier: _definition(identifier, node) for identifier, node in nodes.items()}
+    return nodes
 
 
 def _definition(identifier: str, node) -> ShaderDefinition:
@@ -135,7 +150,8 @@ def _definition(identifier: str, node) -> ShaderDefinition:
     inputs = []
     for name in node.GetShaderInputNames():
         prop = node.GetShaderInput(name)
-        sdf_type = str(prop.GetTypeAsSdfType().GetSdfType())
+        indicator = prop.GetTypeAsSdfType()  # USD 25: a (type, token) pair
+        sdf_type = str(indicator.GetSdfType() if hasattr(indicator, "GetSdfType") else indicator[0])
         if sdf_type not in _VALUE_KINDS:
             raise RuntimeError(f"{identifier}: input {name!r} has type {sdf_type}, which whitted does not read")
         kind = _VALUE_KINDS[sdf_type]
