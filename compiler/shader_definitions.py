@@ -101,7 +101,11 @@ _registered: dict[str, ShaderDefinition] | None = None
 
 
 def _register() -> dict[str, ShaderDefinition]:
-    registry = Sdr.Registry()
+    try:
+        registry = Sdr.Registry()
+    except Tf.ErrorException as exc:  # usd-core 25.5's package cannot load Sdr's plugins
+        version = ".".join(map(str, Usd.GetVersion()[1:]))  # (0, 25, 5) -> 25.5
+        raise RuntimeError(f"USD {version} cannot build its shader registry (Sdr); whitted needs usd-core 26.5 or newer") from exc
     identifiers = []
     for path in definition_files():
         stage = Usd.Stage.Open(Sdf.Layer.FindOrOpen(path))

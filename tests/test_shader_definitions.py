@@ -11,9 +11,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from pxr import Sdr
+from pxr import Sdr, Tf
 
-from whitted.compiler import CompileError, compile_file, textures
+from whitted.compiler import CompileError, compile_file, shader_definitions, textures
 from whitted.compiler.shader_definitions import definition_files, register_shader_definitions
 from whitted.core.ir import TEXTURE_FILTERS, TEXTURE_PARAMS, TEXTURE_SPACES
 
@@ -79,6 +79,15 @@ def test_the_definitions_fit_the_ir():
 def test_the_plugin_lists_the_definitions_file():
     (path,) = definition_files()
     assert Path(path).name == "shaderDefs.usda" and Path(path).parent.name == "resources"
+
+
+def test_a_usd_whose_shader_registry_fails_is_named(monkeypatch):
+    def broken_registry():
+        Tf.RaiseRuntimeError("Failed to load plugin 'usdLux'")
+
+    monkeypatch.setattr(shader_definitions.Sdr, "Registry", broken_registry)
+    with pytest.raises(RuntimeError, match=r"USD \d+\.\d+ cannot build its shader registry \(Sdr\); whitted needs usd-core 26.5"):
+        shader_definitions._register()
 
 
 def test_registering_again_changes_nothing_and_prints_nothing():
