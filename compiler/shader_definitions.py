@@ -3,15 +3,16 @@
 The definitions live in one file, ``schemas/resources/shaderDefs.usda``, in
 USD's shader-definition format (the one usdShaders uses for UsdUVTexture),
 and whitted's plugin names it in its ``plugInfo.json`` (``Info`` key
-``ShaderDefinitions``, paths relative to the plugin's resources). USD's tools
-(validators, usdview, render delegates) then find ``whitted:checker`` and the
-others with ``Sdr.Registry().GetShaderNodeByIdentifier``, and the compiler
-reads the input names, types, defaults and allowed tokens from the same
-nodes.
+``ShaderDefinitions``, paths relative to the plugin's resources). Once
+``whitted.compiler`` is imported, USD's code in the same process (its
+validators, for one) finds ``whitted:checker`` and the others with
+``Sdr.Registry().GetShaderNodeByIdentifier``, and the compiler reads the
+input names, types, defaults and allowed tokens from the same nodes.
 
 Why the compiler registers them itself: Sdr only discovers shader nodes
 through discovery plugins, which are C++ types (a resource-only plugin cannot
-declare one, and Python cannot subclass ``Sdr.DiscoveryPlugin``); usdShaders'
+declare one, and ``Sdr.DiscoveryPlugin`` cannot be instantiated from Python,
+nor a Python class passed to ``SetExtraDiscoveryPlugins``); usdShaders'
 discovery plugin reads only its own ``shaderDefs.usda``, and the filesystem
 discovery plugin takes a node's identifier from its file name. So each
 definition is added with ``Sdr.Registry().AddDiscoveryResult``, the registry's
@@ -89,15 +90,15 @@ def definition_files() -> list[str]:
     return paths
 
 
+_registered: dict[str, ShaderDefinition] | None = None
+
+
 def register_shader_definitions() -> dict[str, ShaderDefinition]:
     """Add every definition of whitted's plugin to Sdr (once) and return them by ``info:id``."""
     global _registered
     if _registered is None:
         _registered = _register()
     return dict(_registered)
-
-
-_registered: dict[str, ShaderDefinition] | None = None
 
 
 def _register() -> dict[str, ShaderDefinition]:
@@ -154,8 +155,7 @@ def _definition(identifier: str, node) -> ShaderDefinition:
     inputs = []
     for name in node.GetShaderInputNames():
         prop = node.GetShaderInput(name)
-        indicator = prop.GetTypeAsSdfType()  # USD 25: a (type, token) pair
-        sdf_type = str(indicator.GetSdfType() if hasattr(indicator, "GetSdfType") else indicator[0])
+        sdf_type = str(prop.GetTypeAsSdfType().GetSdfType())
         if sdf_type not in _VALUE_KINDS:
             raise RuntimeError(f"{identifier}: input {name!r} has type {sdf_type}, which whitted does not read")
         kind = _VALUE_KINDS[sdf_type]
