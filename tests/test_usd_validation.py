@@ -96,3 +96,37 @@ def test_the_docs_python_examples_run(monkeypatch, capsys):
     for block in blocks:
         exec(compile(block, "docs/scene-format.md", "exec"), {})
     assert capsys.readouterr().out == ""  # the scene they check is clean
+
+
+UNBOUND_API_SCENE = """\
+(
+    defaultPrim = "World"
+    metersPerUnit = 1
+    upAxis = "Y"
+)
+def Xform "World"
+{
+    def Material "M" (prepend apiSchemas = ["WhittedMaterialAPI"])
+    {
+        color3f whitted:diffuseColor = (0.8, 0.2, 0.2)
+    }
+    def Sphere "Ball"
+    {
+        rel material:binding = </World/M>
+    }
+}
+"""
+
+
+def test_compile_strict_reports_usd_validation_errors_and_exits_2(usda, tmp_path, capsys):
+    """A binding without MaterialBindingAPI: whitted compiles it, USD's validators call it an error."""
+    from whitted.cli import main
+
+    assert main(["compile", str(SCENES / "textured_room.usda"), "-o", str(tmp_path / "ok.npz"), "--strict"]) == 0
+    bad = usda(UNBOUND_API_SCENE)
+    assert main(["compile", str(bad), "-o", str(tmp_path / "bad.npz")]) == 0  # without --strict it compiles
+    capsys.readouterr()
+    assert main(["compile", str(bad), "-o", str(tmp_path / "bad.npz"), "--strict"]) == 2
+    err = capsys.readouterr().err
+    assert "/World/Ball: USD validation usdShadeValidators:MaterialBindingApiAppliedValidator.MissingMaterialBindingAPI" in err
+    assert "--strict: USD's validators found this error" in err

@@ -75,6 +75,8 @@ def load_checked_scene(args: argparse.Namespace) -> SceneIR:
 
 def cmd_compile(args: argparse.Namespace) -> int:
     scene = load_checked_scene(args)
+    if args.strict:
+        _refuse_usd_validation_errors(args)
     from whitted.core import ir
 
     output = Path(args.output or Path("out") / (Path(args.scene).stem + ".npz"))
@@ -82,6 +84,20 @@ def cmd_compile(args: argparse.Namespace) -> int:
     print(scene.summary())
     print(f"wrote {output}")
     return EXIT_OK
+
+
+def _refuse_usd_validation_errors(args: argparse.Namespace) -> None:
+    """``compile --strict``: the scene must also pass USD's own validators (what usdchecker runs)."""
+    if Path(args.scene).suffix.lower() not in USD_SUFFIXES:
+        return
+    from whitted.compiler.stage import open_stage
+    from whitted.compiler.validation import usd_validation_errors
+
+    errors = usd_validation_errors(open_stage(args.scene, _parse_variants(args.variant)))
+    if errors:
+        count = len(errors)
+        verdict = "USD's validators found this error" if count == 1 else f"USD's validators found these {count} errors"
+        raise CompileError(errors + [Diagnostic(f"--strict: {verdict}")])
 
 
 def _tune_this_process() -> None:
