@@ -15,20 +15,13 @@ from typing import get_args, get_type_hints
 import numpy as np
 from pxr import Usd, UsdGeom
 
+from whitted.core.affine import PLANE_AXES, similarity_scale
 from whitted.core.ir import PRIMITIVE_KINDS, SceneIR, make_table
 
 from .diagnostics import Collector
 from .materials import MaterialTable
-from .transforms import similarity_scale, transform_normal, world_matrix
+from .transforms import transform_normal, world_matrix
 from .values import get, read
-
-# USD's Plane: for each axis token, the object-space (width direction, length
-# direction, normal). See the UsdGeomPlane documentation of width and length.
-_PLANE_AXES = {
-    "X": (np.array([0.0, 0.0, 1.0]), np.array([0.0, 1.0, 0.0]), np.array([1.0, 0.0, 0.0])),
-    "Y": (np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0]), np.array([0.0, 1.0, 0.0])),
-    "Z": (np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]), np.array([0.0, 0.0, 1.0])),
-}
 
 
 @dataclass
@@ -131,13 +124,13 @@ def add_plane(prim: Usd.Prim, tables: PrimitiveTables, materials: MaterialTable,
     width = _positive_length(prim, "width", collector)
     length = _positive_length(prim, "length", collector)
     axis = get(prim, "axis", collector)
-    if axis not in _PLANE_AXES:
+    if axis not in PLANE_AXES:
         collector.error_at(prim, "unknown token (allowed: X, Y, Z)", "axis", axis)
         return
     matrix = world_matrix(prim, collector)
     if width is None or length is None or matrix is None:
         return
-    u_axis, v_axis, n_axis = _PLANE_AXES[axis]
+    u_axis, v_axis, n_axis = PLANE_AXES[axis]
     if get(prim, "orientation", collector) == UsdGeom.Tokens.leftHanded:
         n_axis = -n_axis
     linear = matrix[:3, :3]

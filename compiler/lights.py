@@ -15,12 +15,13 @@ from __future__ import annotations
 import numpy as np
 from pxr import Usd, UsdLux
 
+from whitted.core.affine import similarity_scale
 from whitted.core.ir import LIGHT_DISTANT, LIGHT_POINT, Lights, make_table
 
 from .diagnostics import Collector
 from .geometry import PrimitiveTables
 from .values import read
-from .transforms import similarity_scale, world_matrix
+from .transforms import world_matrix
 
 
 def light_intensity(prim: Usd.Prim, collector: Collector) -> np.ndarray | None:

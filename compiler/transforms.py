@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 from pxr import UsdGeom
 
+from whitted.core.affine import affine_problem
+
 from .diagnostics import Collector
 from .stage import TIME
 
@@ -30,31 +32,11 @@ def world_matrix(prim, collector: Collector) -> np.ndarray | None:
     note_transform_read(prim, collector)
     usd_matrix = UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(TIME)
     matrix = np.array(usd_matrix, dtype=np.float64).T
-    if not np.all(np.isfinite(matrix)):
-        collector.error_at(prim, "the world transform has NaN or infinite entries", "xformOpOrder")
-        return None
-    if not np.allclose(matrix[3], (0.0, 0.0, 0.0, 1.0)):
-        collector.error_at(prim, "the world transform is projective; only affine transforms are traced", "xformOpOrder")
-        return None
-    linear = matrix[:3, :3]
-    scale = np.abs(linear).max()
-    if scale == 0 or abs(np.linalg.det(linear)) <= 1e-12 * scale**3:
-        collector.error_at(
-            prim,
-            "the world transform is singular (a zero scale flattens the prim); it cannot be traced",
-            "xformOpOrder",
-        )
+    problem = affine_problem(matrix)
+    if problem is not None:
+        collector.error_at(prim, f"the world transform {problem}", "xformOpOrder")
         return None
     return matrix
-
-
-def similarity_scale(linear: np.ndarray, rtol: float = 1e-9) -> float | None:
-    """The uniform scale ``s`` if ``linear`` is ``s`` times a rotation (or reflection), else ``None``."""
-    gram = linear.T @ linear
-    s2 = np.trace(gram) / 3.0
-    if np.max(np.abs(gram - s2 * np.eye(3))) <= rtol * s2:
-        return float(np.sqrt(s2))
-    return None
 
 
 def transform_normal(matrix: np.ndarray, normal: np.ndarray) -> np.ndarray:

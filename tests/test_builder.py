@@ -7,9 +7,8 @@ import numpy as np
 import pytest
 
 from whitted import SceneBuilder
-from whitted.builder import DEFAULT_MATERIAL, PLANE_AXES
+from whitted.builder import DEFAULT_MATERIAL
 from whitted.compiler import compile_file
-from whitted.compiler.geometry import _PLANE_AXES as COMPILER_PLANE_AXES
 from whitted.compiler.materials import schema_fallbacks
 from whitted.core import ir
 from whitted.tracer import render
@@ -152,9 +151,6 @@ def test_defaults_are_the_schema_fallbacks_and_the_compiler_tables(usda):
             assert value == str(expected)
         else:
             assert value == pytest.approx(float(expected), rel=1e-7), key
-    for token, axes in PLANE_AXES.items():
-        for ours, theirs in zip(axes, COMPILER_PLANE_AXES[token]):
-            np.testing.assert_array_equal(ours, theirs)
     # A scene with no settings prim and no material: the same settings and default material row.
     compiled = compile_file(usda('def Sphere "Ball" { }\ndef Camera "Camera" { }\n'))
     built = SceneBuilder().sphere(name="/Ball").camera((0, 0, 5), (0, 0, 0)).build()

@@ -30,6 +30,7 @@ import numbers
 import numpy as np
 
 from whitted.core import ir
+from whitted.core.affine import PLANE_AXES, affine_problem, similarity_scale
 from whitted.options import settings_changes
 
 DEFAULT_MATERIAL_NAME = "<default>"
@@ -38,13 +39,6 @@ DEFAULT_MATERIAL = dict(
 )
 """The ``WhittedMaterialAPI`` fallbacks (``compiler/schemas``): what a material leaves unsaid."""
 
-# USD's Plane: for each axis token, the object-space (width direction, length direction, normal),
-# as the compiler reads a UsdGeomPlane.
-PLANE_AXES = {
-    "X": (np.array([0.0, 0.0, 1.0]), np.array([0.0, 1.0, 0.0]), np.array([1.0, 0.0, 0.0])),
-    "Y": (np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0]), np.array([0.0, 1.0, 0.0])),
-    "Z": (np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]), np.array([0.0, 0.0, 1.0])),
-}
 _PERPENDICULAR_TOLERANCE = 1e-9  # |cos| between a plane's normal and its half-axes
 
 
@@ -177,7 +171,7 @@ class SceneBuilder:
         matrix[:3, 3] = center
         if transform is not None:
             matrix = _affine(transform, "sphere transform") @ matrix
-        scale = _similarity_scale(matrix[:3, :3])
+        scale = similarity_scale(matrix[:3, :3])
         if scale is not None and not keep_transform:
             self._spheres.append((matrix[:3, 3].copy(), radius * scale, *self._register("sphere", name, material)))
         else:
@@ -384,26 +378,10 @@ def _affine(matrix, what: str) -> np.ndarray:
         raise TypeError(f"{what} must be a 4x4 matrix of numbers") from None
     if m.shape != (4, 4):
         raise TypeError(f"{what} must be a 4x4 matrix, got shape {m.shape}")
-    if not np.all(np.isfinite(m)):
-        raise ValueError(f"{what} has NaN or infinite entries")
-    if not np.allclose(m[3], (0.0, 0.0, 0.0, 1.0)):
-        raise ValueError(f"{what} is projective (last row {tuple(m[3])}); only affine transforms are traced")
-    scale = np.abs(m[:3, :3]).max()
-    if scale == 0 or abs(np.linalg.det(m[:3, :3])) <= 1e-12 * scale**3:
-        raise ValueError(f"{what} is singular (a zero scale flattens the sphere)")
+    problem = affine_problem(m)
+    if problem is not None:
+        raise ValueError(f"{what} {problem}")
     return m
-
-
-def _similarity_scale(linear: np.ndarray, rtol: float = 1e-9) -> float | None:
-    """The uniform scale ``s`` if ``linear`` is ``s`` times a rotation (or reflection), else ``None``.
-
-    The compiler's test (``whitted.compiler.transforms.similarity_scale``), which sits behind ``pxr``.
-    """
-    gram = linear.T @ linear
-    s2 = np.trace(gram) / 3.0
-    if np.max(np.abs(gram - s2 * np.eye(3))) <= rtol * s2:
-        return float(np.sqrt(s2))
-    return None
 
 
 def _rectangle_axes(normal: np.ndarray, width: float, length: float) -> tuple[np.ndarray, np.ndarray]:
