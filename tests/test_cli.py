@@ -90,3 +90,44 @@ def test_render_usd_directly_with_default_output(tmp_path, monkeypatch, capsys):
     assert main(["render", str(SCENES / "whitted_1980.usda"), "--width", "40", "--quiet"]) == 0
     image, meta = read_image(tmp_path / "out" / "whitted_1980.png")
     assert image.shape == (30, 40, 3) and meta["ImageDescription"].endswith("whitted_1980.usda")
+
+
+def _modules_loaded_by(argv: list[str], env: dict | None = None) -> set[str]:
+    """Top-level names of the modules a CLI run loads (in a fresh interpreter), after it succeeded."""
+    code = (
+        "import json, sys; from whitted.cli import main; code = main(sys.argv[1:]);"
+        "print(json.dumps(sorted(sys.modules))); sys.exit(code)"
+    )
+    proc = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True, env=env, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr
+    return set(json.loads(proc.stdout.strip().splitlines()[-1]))
+
+
+def test_rendering_an_ir_file_loads_only_what_rendering_needs(small_ir, tmp_path):
+    loaded = _modules_loaded_by(["render", str(small_ir), "-o", str(tmp_path / "x.png"), "--quiet"])
+    assert "whitted.tracer" in loaded and "OpenImageIO" in loaded
+    unneeded = ("pxr", "whitted.compiler", "colour", "jsonschema", "whitted.simulation")
+    assert not [m for m in loaded if any(m == name or m.startswith(name + ".") for name in unneeded)]
+
+
+def test_validating_a_snapshot_loads_no_tracer_and_no_usd(tmp_path):
+    snapshot = tmp_path / "one.tree.json"
+    snapshot.write_text(json.dumps({"format": "whitted-ray-tree", "version": 1, "probes": []}))
+    loaded = _modules_loaded_by(["validate-trace", str(snapshot)])
+    assert "jsonschema" in loaded
+    assert not [m for m in loaded if m.split(".")[0] == "pxr" or m.startswith(("whitted.tracer", "whitted.compiler"))]
+
+
+def test_the_cli_asks_openblas_for_one_thread_unless_told_otherwise():
+    import os
+
+    code = (
+        "import os, whitted.cli; from threadpoolctl import threadpool_info;"
+        "print(os.environ['OPENBLAS_NUM_THREADS'], [p['num_threads'] for p in threadpool_info() if p['user_api'] == 'blas'])"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env).stdout
+    assert out.split()[0] == "1" and "[1]" in out  # no BLAS thread pool was started
+    env["OPENBLAS_NUM_THREADS"] = "2"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env).stdout
+    assert out.split()[0] == "2"

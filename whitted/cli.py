@@ -1,8 +1,10 @@
 """The ``whitted`` command line.
 
 Exit codes: 0 success, 2 bad input (scene or arguments), 1 internal error.
-USD is imported only when a USD file has to be compiled; rendering an IR
-file (``.npz``) never loads ``pxr``.
+Each command imports what it needs when it runs: USD only when a USD file
+has to be compiled (rendering an IR file, ``.npz``, never loads ``pxr``), the
+tracer only for commands that trace. Importing this module sets
+``OPENBLAS_NUM_THREADS=1`` unless it is set (see below).
 """
 
 from __future__ import annotations
@@ -10,12 +12,18 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import traceback
 from pathlib import Path
 
-from whitted import __version__
-from whitted.core.diagnostics import CompileError
-from whitted.core.ir import SHADOW_RULES, TEXTURE_FILTERS, IRError, SceneIR
+# Every render runs with one BLAS thread (whitted.tracer.process), and nothing
+# else a command does uses BLAS. Asked for before NumPy loads, OpenBLAS starts no
+# thread pool at all; otherwise its idle threads spin while NumPy imports, which
+# costs about 0.1 s of CPU per command on two cores. An explicit setting wins.
+# (So the imports below come after this statement.)
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+from whitted import __version__  # noqa: E402
+from whitted.core.diagnostics import CompileError  # noqa: E402
+from whitted.core.ir import SHADOW_RULES, TEXTURE_FILTERS, IRError, SceneIR  # noqa: E402
 
 EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT = 0, 1, 2
 USD_SUFFIXES = (".usd", ".usda", ".usdc", ".usdz")
@@ -393,6 +401,8 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     except Exception as exc:  # noqa: BLE001 - the boundary between whitted and its user
         if args.debug or os.environ.get("WHITTED_DEBUG"):
+            import traceback
+
             traceback.print_exc()
         print(f"internal error: {type(exc).__name__}: {exc} (run with --debug for a traceback)", file=sys.stderr)
         return EXIT_INTERNAL
