@@ -33,9 +33,18 @@ demo: $(STAMP)
 test: $(STAMP) tools
 	$(BIN)/python -m pytest -q
 
+# The start-up benchmark runs POV-Ray beside whitted: Debian's povray package.
 bench: $(STAMP)
+	@command -v povray >/dev/null 2>&1 || { \
+	  if [ "$$(id -u)" = 0 ]; then \
+	    echo "installing POV-Ray (Debian package povray) for the start-up benchmark"; \
+	    apt-get update -qq >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq povray >/dev/null; \
+	  else \
+	    echo "note: the start-up benchmark compares with POV-Ray and will measure whitted alone: sudo apt-get install povray" >&2; \
+	  fi; }
 	$(BIN)/python benchmarks/bench_render.py --output benchmarks/results.md
 	$(BIN)/python benchmarks/bench_textures.py --output benchmarks/texture_filters.md
+	$(BIN)/python benchmarks/bench_startup.py --output benchmarks/startup.md
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

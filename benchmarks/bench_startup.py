@@ -1,0 +1,345 @@
+"""Start-up benchmark: a whole ``whitted render`` process at 8x6 pixels, side by side with POV-Ray.
+
+Run from the repository root with ``make bench``, or::
+
+    python benchmarks/bench_startup.py --output benchmarks/startup.md [--rounds N]
+
+At 8x6 pixels (48 primary rays) a render is almost all start-up: the
+interpreter, the imports, reading the scene, writing a PNG. Each round runs,
+one after the other and each in a fresh process:
+
+* ``python -c pass`` and ``python -c "import numpy"`` (the floor under any
+  Python program that uses NumPy);
+* ``whitted render`` of the showcase compiled to an IR file (``.npz``) and of
+  the USD file itself (compiled in the same process);
+* POV-Ray 3.7 rendering ``benchmarks/povray/whitted_1980.pov``, a hand
+  translation of the same scene, at the same size.
+
+Wall time is measured around each process, CPU time (user + system) from
+``wait4``. Rounds are interleaved, so the two sides of a ratio ran seconds
+apart under the same load; tables give medians over the rounds, ratios the
+median of the per-round ratios with their range. An untimed round runs first
+(it writes Python's bytecode caches and fills the page cache).
+
+Then ``python -X importtime`` of the IR render (median over a few runs) and,
+as a check of the translation, the 160x120 images of both programs compared
+code by code. Nothing here asserts anything about time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_render import environment, machine_busy_seconds  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+SCENE = "scenes/whitted_1980.usda"
+POV_SCENE = "benchmarks/povray/whitted_1980.pov"
+WIDTH, HEIGHT = 8, 6
+CHECK_WIDTH, CHECK_HEIGHT = 160, 120
+CPU_GOAL_SECONDS = 0.3  # issue 16: an IR render under 0.3 s of CPU
+IMPORT_RUNS = 5
+TOP_IMPORTS = 15
+
+
+def whitted_script() -> str:
+    """The ``whitted`` command beside the running interpreter (the project's virtualenv)."""
+    script = Path(sys.executable).parent / "whitted"
+    if not script.is_file():
+        sys.exit(f"no whitted script beside {sys.executable}: run `make setup` first")
+    return str(script)
+
+
+def child_environment() -> dict:
+    """The environment of the measured processes: ours, with Python's default bytecode caching.
+
+    ``PYTHONDONTWRITEBYTECODE`` would make every run compile the project's
+    modules from source again (about 30 ms), which no installed copy does.
+    """
+    return {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+
+def povray_command(width: int, height: int, output: Path) -> list[str] | None:
+    povray = shutil.which("povray")
+    if povray is None:
+        return None
+    return [
+        povray, f"+I{POV_SCENE}", f"+O{output}", f"+W{width}", f"+H{height}",
+        "-D", "-V", "-GA", "Output_File_Type=N", "File_Gamma=sRGB",
+    ]  # fmt: skip
+
+
+def commands(ir_path: Path, workdir: Path) -> dict[str, tuple[list[str], dict] | None]:
+    """Every measured command by name, with the variables it adds to the environment; None for a missing POV-Ray."""
+    whitted = whitted_script()
+    size = ["--width", str(WIDTH), "--height", str(HEIGHT), "--quiet"]
+    povray = povray_command(WIDTH, HEIGHT, workdir / "povray.png")
+    return {
+        "python": ([sys.executable, "-c", "pass"], {}),
+        "numpy": ([sys.executable, "-c", "import numpy"], {}),
+        "numpy_one_thread": ([sys.executable, "-c", "import numpy"], {"OPENBLAS_NUM_THREADS": "1"}),
+        "whitted_ir": ([whitted, "render", str(ir_path), *size, "-o", str(workdir / "ir.png")], {}),
+        "whitted_usd": ([whitted, "render", SCENE, *size, "-o", str(workdir / "usd.png")], {}),
+        "povray": None if povray is None else (povray, {}),
+    }
+
+
+LABELS = {
+    "python": "`python -c pass` (the interpreter alone)",
+    "numpy": '`python -c "import numpy"`, library defaults',
+    "numpy_one_thread": '`python -c "import numpy"`, `OPENBLAS_NUM_THREADS=1` (as the CLI sets it)',
+    "whitted_ir": f"`whitted render` of the IR file (.npz), {WIDTH}x{HEIGHT}",
+    "whitted_usd": f"`whitted render` of the USD file, {WIDTH}x{HEIGHT}",
+    "povray": f"POV-Ray 3.7, {WIDTH}x{HEIGHT}",
+}
+
+
+def run_process(command: list[str], env: dict) -> dict:
+    """Run ``command`` to the end; its wall seconds, CPU seconds and the machine's other load."""
+    busy_before = machine_busy_seconds()
+    with tempfile.TemporaryFile() as errors:
+        start = time.perf_counter()
+        process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=errors, env=env, cwd=ROOT)
+        _, status, usage = os.wait4(process.pid, 0)
+        wall = time.perf_counter() - start
+        process.returncode = os.waitstatus_to_exitcode(status)
+        if process.returncode != 0:
+            errors.seek(0)
+            sys.exit(f"{' '.join(command)} failed ({process.returncode}):\n{errors.read().decode(errors='replace')[-2000:]}")
+    busy_after = machine_busy_seconds()
+    cpu = usage.ru_utime + usage.ru_stime
+    other = None if busy_before is None or busy_after is None else max(0.0, busy_after - busy_before - cpu)
+    return {"wall": wall, "cpu": cpu, "user": usage.ru_utime, "sys": usage.ru_stime, "other": other}
+
+
+def measure(cmds: dict, rounds: int, env: dict) -> dict[str, list[dict]]:
+    present = {name: (cmd[0], {**env, **cmd[1]}) for name, cmd in cmds.items() if cmd is not None}
+    for argv, argv_env in present.values():  # untimed: bytecode caches, page cache, POV-Ray's first start
+        run_process(argv, argv_env)
+    runs: dict[str, list[dict]] = {name: [] for name in present}
+    for index in range(rounds):
+        for name, (argv, argv_env) in present.items():
+            runs[name].append(run_process(argv, argv_env))
+        print(f"round {index + 1}/{rounds}: " + ", ".join(f"{n} {r[-1]['wall']:.2f} s" for n, r in runs.items()), file=sys.stderr)
+    return runs
+
+
+# ---------------------------------------------------------------------------
+# python -X importtime
+# ---------------------------------------------------------------------------
+
+
+def import_profile(command: list[str], env: dict, runs: int) -> list[dict]:
+    """Per module (in first-import order): median self and cumulative microseconds, and its nesting level."""
+    samples: dict[str, dict] = {}
+    order: list[str] = []
+    for _ in range(runs):
+        proc = subprocess.run(
+            [sys.executable, "-X", "importtime", "-m", "whitted.cli", *command[1:]],
+            capture_output=True, text=True, env=env, cwd=ROOT, check=True,
+        )  # fmt: skip
+        for line in proc.stderr.splitlines():
+            if not line.startswith("import time:") or "self [us]" in line:
+                continue
+            _, self_us, cumulative_us, name = (part for part in line.replace("import time:", "|", 1).split("|"))
+            level = (len(name) - len(name.lstrip(" "))) // 2
+            key = name.strip()
+            if key not in samples:
+                samples[key] = {"module": key, "level": level, "self": [], "cumulative": []}
+                order.append(key)
+            samples[key]["self"].append(int(self_us))
+            samples[key]["cumulative"].append(int(cumulative_us))
+    return [
+        {**samples[k], "self": statistics.median(samples[k]["self"]), "cumulative": statistics.median(samples[k]["cumulative"])}
+        for k in order
+    ]
+
+
+# ---------------------------------------------------------------------------
+# The translation check: the same picture?
+# ---------------------------------------------------------------------------
+
+
+def compare_images(ir_path: Path, workdir: Path, env: dict) -> dict | None:
+    """POV-Ray's 160x120 image against whitted's, with whitted's shadow rule as is and as POV-Ray's."""
+    pov = povray_command(CHECK_WIDTH, CHECK_HEIGHT, workdir / "check_povray.png")
+    if pov is None:
+        return None
+    import numpy as np
+
+    from whitted.core.image_io import read_image
+
+    subprocess.run(pov, check=True, env=env, cwd=ROOT, capture_output=True)
+    reference = np.round(read_image(workdir / "check_povray.png")[0][..., :3] * 255)
+    result = {}
+    for rule in ("opaque", "transmissive"):
+        path = workdir / f"check_whitted_{rule}.png"
+        size = ["--width", str(CHECK_WIDTH), "--height", str(CHECK_HEIGHT)]
+        subprocess.run(
+            [whitted_script(), "render", str(ir_path), *size, "--shadow-rule", rule, "--quiet", "-o", str(path)],
+            check=True, env=env, cwd=ROOT, capture_output=True,
+        )  # fmt: skip
+        difference = np.abs(np.round(read_image(path)[0] * 255) - reference).max(axis=2)
+        result[rule] = {
+            "max_code": int(difference.max()),
+            "share_differing": float((difference > 0).mean()),
+            "share_over_8": float((difference > 8).mean()),
+        }
+    return result
+
+
+# ---------------------------------------------------------------------------
+# Report
+# ---------------------------------------------------------------------------
+
+
+def median_of(runs: list[dict], key: str) -> float:
+    return statistics.median(r[key] for r in runs)
+
+
+def ratio_cell(runs: dict, numerator: str, denominator: str, key: str = "wall") -> str:
+    ratios = [a[key] / b[key] for a, b in zip(runs[numerator], runs[denominator])]
+    return f"**{statistics.median(ratios):.2f}** ({min(ratios):.2f}-{max(ratios):.2f})"
+
+
+def report(runs: dict, profile: list[dict], check: dict | None, env: dict, rounds: int, bytecode_note: bool) -> str:
+    lines: list[str] = []
+    add = lines.append
+    add("# Start-up benchmark")
+    add("")
+    add(f"Produced by `make bench` (`benchmarks/bench_startup.py`) on {env['date']}.")
+    add("")
+    add(f"- CPUs: {env['cpus']} ({env['usable_cpus']} usable by this process)" + (f", {env['cpu_model']}" if env["cpu_model"] else ""))
+    add(f"- Python {env['python']}, NumPy {env['numpy']}, {env['platform']}")
+    if env["commit"]:
+        add(f"- Source: commit {env['commit']}")
+    povray = shutil.which("povray")
+    add(f"- POV-Ray: {povray_version() if povray else 'not installed (Debian package povray; `make bench` installs it when run as root)'}")
+    add(f"- Scene: `{SCENE}` (POV-Ray: `{POV_SCENE}`), {WIDTH}x{HEIGHT} pixels, max depth 5, 1 spp")
+    add(f"- {rounds} interleaved rounds after an untimed one; each command a fresh process; medians over the rounds.")
+    if bytecode_note:
+        add("- `PYTHONDONTWRITEBYTECODE` was set here; the measured processes ran without it (Python's default caching).")
+    add("")
+    add("Ratios were measured side by side in this run and are the figures to quote; absolute times depend on the")
+    add("machine and its load. A ratio cell reads **median** (lowest-highest of the per-round ratios).")
+    add("")
+    add("## Whole process")
+    add("")
+    add("| command | wall s | CPU s | user s | sys s | other load CPU s |")
+    add("|---|---:|---:|---:|---:|---:|")
+    for name, name_runs in runs.items():
+        other = [r["other"] for r in name_runs if r["other"] is not None]
+        other_cell = f"{statistics.median(other):.2f}" if other else "-"
+        add(
+            f"| {LABELS[name]} | {median_of(name_runs, 'wall'):.3f} | {median_of(name_runs, 'cpu'):.3f} | "
+            f"{median_of(name_runs, 'user'):.3f} | {median_of(name_runs, 'sys'):.3f} | {other_cell} |"
+        )
+    add("")
+    add("'Other load' is the CPU time the rest of the machine used while the command ran: rounds with much of it are noisy.")
+    add("")
+    add("## Ratios and goals")
+    add("")
+    ir_cpu = median_of(runs["whitted_ir"], "cpu")
+    add("| comparison | wall time ratio | CPU time ratio |")
+    add("|---|---|---|")
+    if "povray" in runs:
+        add(f"| whitted, IR file / POV-Ray | {ratio_cell(runs, 'whitted_ir', 'povray')} | {ratio_cell(runs, 'whitted_ir', 'povray', 'cpu')} |")
+        add(f"| whitted, USD file / POV-Ray | {ratio_cell(runs, 'whitted_usd', 'povray')} | {ratio_cell(runs, 'whitted_usd', 'povray', 'cpu')} |")
+    add(f"| whitted, USD file / IR file | {ratio_cell(runs, 'whitted_usd', 'whitted_ir')} | {ratio_cell(runs, 'whitted_usd', 'whitted_ir', 'cpu')} |")
+    add(f"| whitted, IR file / `import numpy` with one BLAS thread | {ratio_cell(runs, 'whitted_ir', 'numpy_one_thread')} | {ratio_cell(runs, 'whitted_ir', 'numpy_one_thread', 'cpu')} |")
+    add(f"| `import numpy`: library defaults / one BLAS thread | {ratio_cell(runs, 'numpy', 'numpy_one_thread')} | {ratio_cell(runs, 'numpy', 'numpy_one_thread', 'cpu')} |")
+    add("")
+    if "povray" in runs:
+        ratios = [a["wall"] / b["wall"] for a, b in zip(runs["whitted_ir"], runs["povray"])]
+        usd = [a["wall"] / b["wall"] for a, b in zip(runs["whitted_usd"], runs["povray"])]
+        add(f"- Whole-process wall time at or below POV-Ray's: IR file **{'yes' if statistics.median(ratios) <= 1 else 'no'}**, "
+            f"USD file **{'yes' if statistics.median(usd) <= 1 else 'no'}** (median of the paired ratios).")  # fmt: skip
+        add(
+            f"- POV-Ray's wall time is mostly waiting: its CPU time is {median_of(runs['povray'], 'cpu'):.3f} s of "
+            f"{median_of(runs['povray'], 'wall'):.3f} s (see `benchmarks/README.md`)."
+        )
+    add(f"- CPU time of the IR render under {CPU_GOAL_SECONDS} s: **{'yes' if ir_cpu < CPU_GOAL_SECONDS else 'no'}** ({ir_cpu:.3f} s).")
+    add("")
+    add(f"## `python -X importtime` of the IR render (median of {IMPORT_RUNS} runs)")
+    add("")
+    total_self = sum(p["self"] for p in profile)
+    roots = sorted((p for p in profile if p["level"] == 0), key=lambda p: -p["cumulative"])
+    add(f"All imports together: {total_self / 1e6:.3f} s (the sum of self times). Top-level imports, largest first:")
+    add("")
+    add("| module (imported at top level) | cumulative ms | self ms |")
+    add("|---|---:|---:|")
+    for p in roots[:TOP_IMPORTS]:
+        add(f"| `{p['module']}` | {p['cumulative'] / 1000:.1f} | {p['self'] / 1000:.1f} |")
+    add("")
+    add("The modules with the largest self times, at any depth:")
+    add("")
+    add("| module | self ms | cumulative ms |")
+    add("|---|---:|---:|")
+    for p in sorted(profile, key=lambda p: -p["self"])[:TOP_IMPORTS]:
+        add(f"| `{p['module']}` | {p['self'] / 1000:.1f} | {p['cumulative'] / 1000:.1f} |")
+    add("")
+    add("## The translation: the same picture?")
+    add("")
+    if check is None:
+        add("POV-Ray is not installed: not checked.")
+    else:
+        add(f"POV-Ray's {CHECK_WIDTH}x{CHECK_HEIGHT} image against whitted's, 8-bit sRGB codes, largest channel difference per pixel:")
+        add("")
+        add("| whitted's shadow rule | largest difference (codes) | pixels differing | pixels off by more than 8 codes |")
+        add("|---|---:|---:|---:|")
+        for rule, c in check.items():
+            name = f"`{rule}`" + (" (the scene's)" if rule == "opaque" else " (`--shadow-rule`, POV-Ray's)")
+            add(f"| {name} | {c['max_code']} | {c['share_differing']:.2%} | {c['share_over_8']:.2%} |")
+        add("")
+        add("POV-Ray lets light through transparent objects in shadow rays (kt at each surface), as whitted's")
+        add("`transmissive` rule does; the showcase uses the `opaque` rule, so with it the glass sphere's shadows differ.")
+    add("")
+    return "\n".join(lines)
+
+
+def povray_version() -> str:
+    proc = subprocess.run(["povray", "--version"], capture_output=True, text=True)
+    for line in (proc.stdout + proc.stderr).splitlines():
+        if "Ray Tracer Version" in line:
+            return line.split("Version", 1)[1].strip().split(" ")[0]
+    return "installed (version unknown)"
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
+    parser.add_argument("--output", help="markdown file to write (default: print to stdout)")
+    parser.add_argument("--rounds", type=int, default=15, help="interleaved rounds (default 15)")
+    args = parser.parse_args(argv)
+    if args.rounds < 1:
+        parser.error("--rounds must be >= 1")
+    env = child_environment()
+    with tempfile.TemporaryDirectory(prefix="whitted-startup-") as folder:
+        workdir = Path(folder)
+        ir_path = workdir / "whitted_1980.npz"
+        subprocess.run([whitted_script(), "compile", SCENE, "-o", str(ir_path)], check=True, env=env, cwd=ROOT, capture_output=True)
+        cmds = commands(ir_path, workdir)
+        if cmds["povray"] is None:
+            print("POV-Ray is not installed: measuring whitted alone (Debian package povray)", file=sys.stderr)
+        runs = measure(cmds, args.rounds, env)
+        profile = import_profile(cmds["whitted_ir"][0], env, IMPORT_RUNS)
+        check = compare_images(ir_path, workdir, env)
+    text = report(runs, profile, check, environment(), args.rounds, "PYTHONDONTWRITEBYTECODE" in os.environ)
+    if args.output:
+        Path(args.output).write_text(text, encoding="utf-8")
+        print(f"wrote {args.output}", file=sys.stderr)
+    else:
+        print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
