@@ -98,8 +98,14 @@ def test_snapshots_are_canonical_and_reproducible(showcase, glass_probe, tmp_pat
     assert a == b
     data = json.loads(a)
     assert list(data) == sorted(data)
-    numbers = [v for r in walk(data["probes"][0]["samples"][0]) for v in r["origin"] + r["direction"] + r["color"]]
-    assert all(round(v, trace_format.DECIMALS) == v for v in numbers)
+    written = list(walk(data["probes"][0]["samples"][0]))
+    recorded = list(walk(snapshot(showcase, [glass_probe])["probes"][0]["samples"][0]))
+    colours = [v for r in written for v in r["color"] + ([] if r["hit"] is None else r["hit"]["local"])]
+    assert all(round(v, trace_format.DECIMALS) == v for v in colours)  # fixed scale: 6 decimals
+    assert any(round(v, trace_format.DECIMALS) != v for r in written for v in r["origin"] + r["direction"])
+    for w, r in zip(written, recorded, strict=True):  # positions and directions: exactly what was traced
+        assert w["origin"] == r["origin"] and w["direction"] == r["direction"]
+        assert w["hit"] is None or (w["hit"]["t"], w["hit"]["point"]) == (r["hit"]["t"], r["hit"]["point"])
     assert not re.search(r"-0\.0(?![0-9])", a)  # no negative zeros
 
 
@@ -116,7 +122,7 @@ def broken(doc_text, change):
         (lambda d: d["probes"][0]["samples"][0].update(depth=2), "root must be a primary ray of depth 1"),
         (lambda d: d["probes"][0]["samples"][0]["children"][0].update(depth=5), "depth 5 under a ray of depth 1"),
         (lambda d: d["probes"][0]["samples"][0].update(direction=[1, 1, 0]), "unit vector"),
-        (lambda d: d["probes"][0]["samples"][0]["hit"].update(t=-1), "-1 is less than or equal to the minimum of 0"),
+        (lambda d: d["probes"][0]["samples"][0]["hit"].update(t=-1), "-1 is less than the minimum of 0"),
         (lambda d: d["probes"][0]["samples"][0].pop("color"), "'color' is a required property"),
         (lambda d: d["probes"][0]["samples"][0]["children"][0].update(kind="refracted"), "at most one reflected"),
     ],

@@ -19,7 +19,17 @@ from pathlib import Path
 FORMAT = "whitted-ray-tree"
 VERSION = 1
 DECIMALS = 6
-"""Floats are rounded to this many decimal places (half to even) in canonical files."""
+"""Decimal places (half to even) of the fixed-scale numbers (:data:`FIXED_SCALE_KEYS`) in canonical files."""
+FIXED_SCALE_KEYS = frozenset(
+    {"color", "local", "background", "diffuse_color", "weight", "transmittance", "fresnel", "ka", "kd", "ks", "kr", "kt"}
+)
+"""Keys whose numbers have a fixed scale, whatever the scene's size: colours (linear RGB), the
+weights and shadow factors that multiply them, the Fresnel reflectance and the material
+coefficients. Six decimals are far below what an 8- or 16-bit image can show. Every other
+number (positions, ``t``, directions, normals, lengths, spans, the camera, the index of
+refraction, the specular exponent) scales with the scene or is exact input, and is written
+exactly: the shortest decimal that reads back as the same binary64 float (Python's ``repr``,
+at most 17 significant digits), so a hit at ``t = 1e-16`` stays ``1e-16``."""
 MAX_BYTES = 64 * 1024 * 1024
 MAX_NESTING = 400  # 64 levels of rays, each a few JSON levels deep
 
@@ -44,20 +54,24 @@ def iter_rays(probe: dict):
         stack.extend(reversed(ray["children"]))
 
 
-def canonical(value):
-    """``value`` with floats rounded to :data:`DECIMALS` and ``-0.0`` made ``0.0``."""
+def canonical(value, fixed_scale: bool = False):
+    """``value`` as a canonical file holds it: ``-0.0`` made ``0.0``, and floats under a key of
+    :data:`FIXED_SCALE_KEYS` (at any depth below it) rounded to :data:`DECIMALS`; every other
+    float unchanged (``json`` writes it exactly). ``fixed_scale`` says ``value`` is under such a key.
+    """
     if isinstance(value, float):
-        rounded = round(value, DECIMALS)
-        return 0.0 if rounded == 0 else rounded
+        if fixed_scale:
+            value = round(value, DECIMALS)
+        return 0.0 if value == 0 else value
     if isinstance(value, dict):
-        return {k: canonical(v) for k, v in value.items()}
+        return {k: canonical(v, fixed_scale or k in FIXED_SCALE_KEYS) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [canonical(v) for v in value]
+        return [canonical(v, fixed_scale) for v in value]
     return value
 
 
 def dumps(snapshot: dict) -> str:
-    """Canonical text: rounded floats, sorted keys, two-space indent, trailing newline.
+    """Canonical text (:func:`canonical` numbers), sorted keys, two-space indent, trailing newline.
 
     Two runs that trace the same rays write identical files, and a diff of two
     snapshots shows only what changed.
