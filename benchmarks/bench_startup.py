@@ -21,7 +21,7 @@ apart under the same load; tables give medians over the rounds, ratios the
 median of the per-round ratios with their range. An untimed round runs first
 (it writes Python's bytecode caches and fills the page cache).
 
-Then ``python -X importtime`` of the IR render (median over a few runs) and,
+Then ``python -X importtime`` of both renders (median over a few runs) and,
 as a check of the translation, the 160x120 images of both programs compared
 code by code. Nothing here asserts anything about time.
 """
@@ -48,6 +48,8 @@ WIDTH, HEIGHT = 8, 6
 CHECK_WIDTH, CHECK_HEIGHT = 160, 120
 CPU_GOAL_SECONDS = 0.3  # issue 16: an IR render under 0.3 s of CPU
 IMPORT_RUNS = 5
+LIBRARIES = ("numpy", "OpenImageIO", "tqdm", "threadpoolctl", "pxr", "colour", "jsonschema")
+"""The third-party packages whose import time the profile sums (absent ones are reported absent)."""
 TOP_IMPORTS = 15
 
 
@@ -59,13 +61,18 @@ def whitted_script() -> str:
     return str(script)
 
 
+UNSET_IN_CHILDREN = ("PYTHONDONTWRITEBYTECODE", "OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")
+
+
 def child_environment() -> dict:
-    """The environment of the measured processes: ours, with Python's default bytecode caching.
+    """The environment of the measured processes: ours, without :data:`UNSET_IN_CHILDREN`.
 
     ``PYTHONDONTWRITEBYTECODE`` would make every run compile the project's
-    modules from source again (about 30 ms), which no installed copy does.
+    modules from source again (about 30 ms), which no installed copy does; the
+    BLAS thread variables are left to each command (the library defaults, or
+    what whitted's CLI sets), as on a machine where nobody set them.
     """
-    return {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    return {k: v for k, v in os.environ.items() if k not in UNSET_IN_CHILDREN}
 
 
 def povray_command(width: int, height: int, output: Path) -> list[str] | None:
@@ -138,35 +145,59 @@ def measure(cmds: dict, rounds: int, env: dict) -> dict[str, list[dict]]:
 # ---------------------------------------------------------------------------
 
 
+def parse_importtime(text: str) -> list[dict]:
+    """The modules of one ``-X importtime`` report, in its order, with self and cumulative microseconds,
+    nesting level and importer (``parent``: the module that imported it, None at top level)."""
+    modules: list[dict] = []
+    pending: list[dict] = []  # importtime prints a module after everything it imported
+    for line in text.splitlines():
+        if not line.startswith("import time:") or "self [us]" in line:
+            continue
+        self_us, cumulative_us, name = line[len("import time:") :].split("|")
+        module = name[1:]  # one space after the bar, then two per level of nesting
+        entry = {"module": module.strip(), "level": (len(module) - len(module.lstrip(" "))) // 2, "parent": None,
+                 "self": int(self_us), "cumulative": int(cumulative_us)}  # fmt: skip
+        while pending and pending[-1]["level"] > entry["level"]:
+            pending.pop()["parent"] = entry["module"]
+        pending.append(entry)
+        modules.append(entry)
+    return modules
+
+
 def import_profile(command: list[str], env: dict, runs: int) -> list[dict]:
-    """Per module (in first-import order): median self and cumulative microseconds, and its nesting level."""
-    samples: dict[str, dict] = {}
-    order: list[str] = []
+    """:func:`parse_importtime` of ``runs`` runs of ``command`` (a whitted command line) under
+    ``python -X importtime``: the first run's modules, with median times over the runs."""
+    reports = []
     for _ in range(runs):
         proc = subprocess.run(
             [sys.executable, "-X", "importtime", "-m", "whitted.cli", *command[1:]],
             capture_output=True, text=True, env=env, cwd=ROOT, check=True,
         )  # fmt: skip
-        for line in proc.stderr.splitlines():
-            if not line.startswith("import time:") or "self [us]" in line:
-                continue
-            _, self_us, cumulative_us, name = (part for part in line.replace("import time:", "|", 1).split("|"))
-            level = (len(name) - len(name.lstrip(" "))) // 2
-            key = name.strip()
-            if key not in samples:
-                samples[key] = {"module": key, "level": level, "self": [], "cumulative": []}
-                order.append(key)
-            samples[key]["self"].append(int(self_us))
-            samples[key]["cumulative"].append(int(cumulative_us))
-    return [
-        {**samples[k], "self": statistics.median(samples[k]["self"]), "cumulative": statistics.median(samples[k]["cumulative"])}
-        for k in order
-    ]
+        reports.append({m["module"]: m for m in parse_importtime(proc.stderr)})
+    profile = []
+    for module in reports[0].values():
+        seen = [r[module["module"]] for r in reports if module["module"] in r]
+        profile.append({**module, **{key: statistics.median(m[key] for m in seen) for key in ("self", "cumulative")}})
+    return profile
 
 
 # ---------------------------------------------------------------------------
 # The translation check: the same picture?
 # ---------------------------------------------------------------------------
+
+
+def package_times(profile: list[dict], packages) -> dict[str, float]:
+    """Microseconds each package's imports took: its outermost entries' cumulative times (lazy ones too)."""
+    by_name = {p["module"]: p for p in profile}
+    top = lambda name: name.split(".")[0]  # noqa: E731
+    times = {}
+    for package in packages:
+        times[package] = sum(
+            p["cumulative"]
+            for p in profile
+            if top(p["module"]) == package and (p["parent"] is None or top(by_name[p["parent"]]["module"]) != package)
+        )
+    return times
 
 
 def compare_images(ir_path: Path, workdir: Path, env: dict) -> dict | None:
@@ -211,7 +242,9 @@ def ratio_cell(runs: dict, numerator: str, denominator: str, key: str = "wall") 
     return f"**{statistics.median(ratios):.2f}** ({min(ratios):.2f}-{max(ratios):.2f})"
 
 
-def report(runs: dict, profile: list[dict], check: dict | None, env: dict, rounds: int, bytecode_note: bool) -> str:
+def report(runs: dict, profiles: tuple[list[dict], list[dict]], check: dict | None, env: dict, rounds: int, unset: list[str]) -> str:
+    """The Markdown report; ``profiles`` are the import profiles of the IR and of the USD render."""
+    profile, usd_profile = profiles
     lines: list[str] = []
     add = lines.append
     add("# Start-up benchmark")
@@ -226,8 +259,8 @@ def report(runs: dict, profile: list[dict], check: dict | None, env: dict, round
     add(f"- POV-Ray: {povray_version() if povray else 'not installed (Debian package povray; `make bench` installs it when run as root)'}")
     add(f"- Scene: `{SCENE}` (POV-Ray: `{POV_SCENE}`), {WIDTH}x{HEIGHT} pixels, max depth 5, 1 spp")
     add(f"- {rounds} interleaved rounds after an untimed one; each command a fresh process; medians over the rounds.")
-    if bytecode_note:
-        add("- `PYTHONDONTWRITEBYTECODE` was set here; the measured processes ran without it (Python's default caching).")
+    if unset:
+        add(f"- Set here and unset for the measured processes (see `benchmarks/README.md`): {', '.join(f'`{name}`' for name in unset)}.")
     add("")
     add("Ratios were measured side by side in this run and are the figures to quote; absolute times depend on the")
     add("machine and its load. A ratio cell reads **median** (lowest-highest of the per-round ratios).")
@@ -269,11 +302,26 @@ def report(runs: dict, profile: list[dict], check: dict | None, env: dict, round
         )
     add(f"- CPU time of the IR render under {CPU_GOAL_SECONDS} s: **{'yes' if ir_cpu < CPU_GOAL_SECONDS else 'no'}** ({ir_cpu:.3f} s).")
     add("")
-    add(f"## `python -X importtime` of the IR render (median of {IMPORT_RUNS} runs)")
+    add(f"## `python -X importtime` (median of {IMPORT_RUNS} runs each)")
     add("")
-    total_self = sum(p["self"] for p in profile)
+    add("Import time by package, in ms (share of all imports), for the two renders:")
+    add("")
+    add("| package | render of the IR file | render of the USD file |")
+    add("|---|---:|---:|")
+    columns = []
+    for prof in (profile, usd_profile):
+        total = sum(p["self"] for p in prof)
+        own = sum(p["self"] for p in prof if p["module"].split(".")[0] == "whitted")
+        libraries = package_times(prof, LIBRARIES)
+        rest = total - own - sum(libraries.values())
+        columns.append({**libraries, "whitted's own modules (self times)": own, "the rest (Python's standard library)": rest, "all imports": total})
+    for name in columns[0]:
+        cells = [f"{c[name] / 1000:.1f} ({c[name] / c['all imports']:.0%})" if c[name] else "not imported" for c in columns]
+        add(f"| {name if ' ' in name else f'`{name}`'} | {cells[0]} | {cells[1]} |")
+    add("")
     roots = sorted((p for p in profile if p["level"] == 0), key=lambda p: -p["cumulative"])
-    add(f"All imports together: {total_self / 1e6:.3f} s (the sum of self times). Top-level imports, largest first:")
+    add("The IR render in detail. Top-level imports (what the interpreter, the CLI and its commands import")
+    add("directly; a module's cumulative time includes what it imported first, such as NumPy), largest first:")
     add("")
     add("| module (imported at top level) | cumulative ms | self ms |")
     add("|---|---:|---:|")
@@ -309,8 +357,8 @@ def report(runs: dict, profile: list[dict], check: dict | None, env: dict, round
 def povray_version() -> str:
     proc = subprocess.run(["povray", "--version"], capture_output=True, text=True)
     for line in (proc.stdout + proc.stderr).splitlines():
-        if "Ray Tracer Version" in line:
-            return line.split("Version", 1)[1].strip().split(" ")[0]
+        if line.startswith("POV-Ray ") or "Ray Tracer Version" in line:
+            return line.split("Version", 1)[-1].replace("POV-Ray", "").strip().split(" ")[0]
     return "installed (version unknown)"
 
 
@@ -331,8 +379,9 @@ def main(argv=None) -> int:
             print("POV-Ray is not installed: measuring whitted alone (Debian package povray)", file=sys.stderr)
         runs = measure(cmds, args.rounds, env)
         profile = import_profile(cmds["whitted_ir"][0], env, IMPORT_RUNS)
+        usd_profile = import_profile(cmds["whitted_usd"][0], env, IMPORT_RUNS)
         check = compare_images(ir_path, workdir, env)
-    text = report(runs, profile, check, environment(), args.rounds, "PYTHONDONTWRITEBYTECODE" in os.environ)
+    text = report(runs, (profile, usd_profile), check, environment(), args.rounds, [v for v in UNSET_IN_CHILDREN if v in os.environ])
     if args.output:
         Path(args.output).write_text(text, encoding="utf-8")
         print(f"wrote {args.output}", file=sys.stderr)
