@@ -132,3 +132,13 @@ def test_the_wheel_has_one_top_level_package(tmp_path):
         "whitted/grader/__init__.py",
     ):
         assert expected in names
+
+
+def test_importing_whitted_loads_no_numpy_until_the_api_is_used():
+    """The command sets OpenBLAS's thread count before NumPy loads; ``import whitted`` must not load it first."""
+    code = (
+        "import sys, whitted; assert 'numpy' not in sys.modules, 'import whitted loaded numpy';"
+        "from whitted import SceneBuilder, load; assert 'numpy' in sys.modules and callable(load);"
+        "assert whitted.render is whitted.api.render and 'Trace' in dir(whitted)"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)

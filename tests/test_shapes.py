@@ -259,3 +259,18 @@ def test_polygon_drawables_are_the_corners_of_the_bounded_plane_in_order():
     np.testing.assert_allclose(corners, [(-3, -2, -3), (3, -2, -3), (3, -2, 3), (-3, -2, 3)])
     edges = np.roll(corners, -1, axis=0) - corners
     assert np.allclose(np.einsum("ij,ij->i", edges, np.roll(edges, -1, axis=0)), 0)  # a rectangle, walked around
+
+
+def test_a_ray_all_but_parallel_to_a_plane_misses_it_without_a_numpy_warning():
+    import warnings
+
+    from whitted.tracer.scene import build_render_scene
+    from whitted.tracer.intersect import nearest_hits
+
+    scene = build_render_scene(make_ir(planes=[((0, 0, 0), (1, 0, 0), (0, 0, 1), (0, 1, 0), 0)]))
+    origins = np.array([[0.0, 1.0, 0.0]])
+    directions = np.array([[-1.0, -1e-320, 0.0]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        hits = nearest_hits(scene, origins, directions)
+    assert hits.primitive[0] == -1 and hits.t[0] == np.inf

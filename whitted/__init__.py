@@ -14,8 +14,11 @@ The public API (``docs/python-api.md``)::
     tree.save_svg("px.svg"); tree.save_ply("px.ply"); tree.save_json("px.tree.json")
     scene = whitted.SceneBuilder().sphere((0, 0, 0), 1.0).camera((0, 0, 5), (0, 0, 0)).build()
 
-Importing ``whitted`` is cheap: the tracer, the compiler (USD) and
-OpenImageIO load when a call first needs them.
+Importing ``whitted`` loads nothing but this file: the API's names resolve on
+first use, and the tracer, the compiler (USD) and OpenImageIO load when a call
+first needs them. Keeping NumPy out of ``import whitted`` is what lets the
+``whitted`` command ask OpenBLAS for one thread before NumPy loads (OpenBLAS
+reads that setting once; see ``whitted.cli``).
 
 The installed package is this one name, with the stages below it:
 
@@ -31,8 +34,33 @@ The installed package is this one name, with the stages below it:
 
 __version__ = "0.1.0"
 
-from whitted.api import load, render, trace  # noqa: E402
-from whitted.builder import SceneBuilder  # noqa: E402
-from whitted.results import Image, Trace  # noqa: E402
+import importlib
+from typing import TYPE_CHECKING
 
-__all__ = ["load", "render", "trace", "SceneBuilder", "Image", "Trace", "__version__"]
+_API = {
+    "load": "whitted.api",
+    "render": "whitted.api",
+    "trace": "whitted.api",
+    "SceneBuilder": "whitted.builder",
+    "Image": "whitted.results",
+    "Trace": "whitted.results",
+}
+
+__all__ = [*_API, "__version__"]
+
+if TYPE_CHECKING:
+    from whitted.api import load, render, trace
+    from whitted.builder import SceneBuilder
+    from whitted.results import Image, Trace
+
+
+def __getattr__(name: str):
+    if name in _API:
+        value = getattr(importlib.import_module(_API[name]), name)
+        globals()[name] = value  # resolve once
+        return value
+    raise AttributeError(f"module 'whitted' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_API))

@@ -46,10 +46,13 @@ def roots(origins: np.ndarray, directions: np.ndarray, planes: PlaneArrays) -> n
     denom = directions @ planes.normal.T
     numer = planes.offset[None, :] - origins @ planes.normal.T
     parallel = denom == 0
-    t = numer / np.where(parallel, 1, denom)
-    a = origins @ planes.dual_u.T - planes.center_u[None, :] + t * (directions @ planes.dual_u.T)
-    b = origins @ planes.dual_v.T - planes.center_v[None, :] + t * (directions @ planes.dual_v.T)
-    inside = (np.abs(a) <= 1) & (np.abs(b) <= 1) & ~parallel
+    # A ray all but parallel to a plane (a subnormal denominator) meets it beyond the float range:
+    # t overflows to inf, and inf (or inf * 0 = nan) fails the containment test, a miss, which is right.
+    with np.errstate(over="ignore", invalid="ignore"):
+        t = numer / np.where(parallel, 1, denom)
+        a = origins @ planes.dual_u.T - planes.center_u[None, :] + t * (directions @ planes.dual_u.T)
+        b = origins @ planes.dual_v.T - planes.center_v[None, :] + t * (directions @ planes.dual_v.T)
+        inside = (np.abs(a) <= 1) & (np.abs(b) <= 1) & ~parallel
     return np.where(inside, t, np.asarray(np.inf, dtype=t.dtype))
 
 
