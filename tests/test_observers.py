@@ -7,7 +7,8 @@ from whitted.core import ir as irmod
 from whitted.tracer import render
 from whitted.tracer.camera import row_samples
 from whitted.tracer.observers import NO_OBSERVER, TraceObserver
-from whitted.tracer.raytree import RAY_KINDS, RayTreeRecorder
+from whitted.tracer.rays import RAY_KINDS
+from whitted.tracer.raytree import RayTreeRecorder
 from whitted.tracer.scene import build_render_scene
 from whitted.tracer.stats import RenderStats
 from whitted.tracer.wavefront import trace

@@ -14,7 +14,7 @@ import numpy as np
 
 from .intersect import Hits, csg_span_records, first_blockers
 from .observers import Shading, ShadowRays, TraceObserver
-from .rays import PRIMARY, RAY_KINDS, REFLECTED, REFRACTED, Rays  # noqa: F401 (the kinds: part of this module's interface)
+from .rays import Rays
 from .scene import RenderScene
 
 

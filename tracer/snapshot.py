@@ -13,7 +13,8 @@ from whitted.core.ir import FRESNEL_MODES, SceneIR
 
 from .lights import light_kind
 from .probe import Probe
-from .raytree import RAY_KINDS, RayTree
+from .rays import RAY_KINDS
+from .raytree import RayTree
 from .shapes import SHAPES
 
 

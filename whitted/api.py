@@ -35,7 +35,7 @@ def load(path: str | os.PathLike, variants: dict[str, str] | None = None) -> Sce
     with errors (every error in ``diagnostics``) and
     :class:`whitted.core.ir.IRError` (a ``ValueError``) for a bad IR file.
     """
-    from whitted.cli import BadInput, load_scene
+    from whitted.scene_files import load_scene
 
     if not isinstance(path, (str, os.PathLike)):
         raise TypeError(f"path must be a file name, got {type(path).__name__}")
@@ -43,10 +43,7 @@ def load(path: str | os.PathLike, variants: dict[str, str] | None = None) -> Sce
         not isinstance(variants, dict) or not all(isinstance(k, str) and isinstance(v, str) for k, v in variants.items())
     ):
         raise TypeError(f"variants must map variant-set names to variant names (str to str), got {variants!r}")
-    try:
-        scene = load_scene(os.fspath(path), variants)
-    except BadInput as exc:
-        raise ValueError(str(exc)) from None
+    scene = load_scene(os.fspath(path), variants)  # SceneFileError is a ValueError
     for message in scene.warnings:
         warnings.warn(message, stacklevel=2)
     return scene

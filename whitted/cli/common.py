@@ -1,0 +1,147 @@
+"""What every command shares: bad-input errors, scene loading with --strict, option types, output folders."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+from typing import NoReturn
+
+from whitted.core.diagnostics import CompileError, Diagnostic
+from whitted.core.ir import SHADOW_RULES, TEXTURE_FILTERS, SceneIR
+
+EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT = 0, 1, 2
+
+
+class BadInput(Exception):
+    """A problem with what the user gave us; reported without a traceback."""
+
+
+def parse_variants(items: list[str] | None) -> dict[str, str]:
+    """``--variant SET=NAME`` options as a mapping."""
+    variants: dict[str, str] = {}
+    for item in items or []:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip() or not value.strip():
+            raise BadInput(f"--variant must look like SET=NAME, got {item!r}")
+        variants[name.strip()] = value.strip()
+    return variants
+
+
+def warn(messages) -> None:
+    for message in messages:
+        print(f"warning: {message}", file=sys.stderr)
+
+
+def refuse(option: str, other: str, reason: str) -> NoReturn:
+    """Stop on two options that do not combine, rather than drop one silently."""
+    raise BadInput(f"{option} does not combine with {other}: {reason}")
+
+
+def load_checked_scene(args: argparse.Namespace) -> SceneIR:
+    """The scene of ``args``; with ``--strict``, a compile warning stops here as an error (all of them listed)."""
+    from whitted.scene_files import load_scene
+
+    scene = load_scene(args.scene, parse_variants(args.variant))
+    if args.strict and scene.warnings:
+        count = len(scene.warnings)
+        verdict = "the compile warning above is an error" if count == 1 else f"the {count} compile warnings above are errors"
+        raise CompileError([Diagnostic(w) for w in scene.warnings] + [Diagnostic(f"--strict: {verdict}")])
+    return scene
+
+
+def apply_overrides(scene: SceneIR, args: argparse.Namespace) -> SceneIR:
+    """The scene with the render settings given on the command line."""
+    return scene.with_settings(
+        width=getattr(args, "width", None),
+        height=getattr(args, "height", None),
+        samples_per_pixel=getattr(args, "spp", None),
+        max_depth=getattr(args, "depth", None),
+        seed=getattr(args, "seed", None),
+        shadow_rule=getattr(args, "shadow_rule", None),
+        background=tuple(args.background) if getattr(args, "background", None) else None,
+        ambient=tuple(args.ambient) if getattr(args, "ambient", None) else None,
+        texture_filter=getattr(args, "texture_filter", None),
+    )
+
+
+def tune_this_process() -> None:
+    """Process tuning for fast renders (whitted.tracer.tuning): this process is the command's own."""
+    from whitted.tracer.tuning import tune_this_process as tune
+
+    tune()
+
+
+def writable_folder(folder: Path) -> Path:
+    """Make ``folder`` (and parents) or say why not, before any long work starts."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise BadInput(f"cannot write into {folder}: {exc.strerror or exc}") from None
+    if not os.access(folder, os.W_OK):
+        raise BadInput(f"cannot write into {folder}: permission denied")
+    return folder
+
+
+def write_text(path: Path, text: str) -> Path:
+    from whitted.core.files import atomic_path
+
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
+    return path
+
+
+# --------------------------------------------------------------------------- option types and groups
+
+
+def positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
+def finite_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if value != value or value in (float("inf"), float("-inf")):
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
+    return value
+
+
+def non_negative_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not value >= 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text!r}")
+    return value
+
+
+def compile_options(p: argparse.ArgumentParser) -> None:
+    """How a USD scene is compiled: variant selections, and --strict."""
+    p.add_argument("--variant", action="append", metavar="SET=NAME", help="select variant NAME of variant set SET (repeatable)")
+    p.add_argument("--strict", action="store_true", help="every compile warning is an error (exit 2, all listed)")
+
+
+def scene_options(p: argparse.ArgumentParser) -> None:
+    """The render settings every command that traces can override, and how it traces."""
+    p.add_argument("--width", type=positive_int, help="image width in pixels (alone: keeps the aspect ratio)")
+    p.add_argument("--height", type=positive_int, help="image height in pixels (alone: keeps the aspect ratio)")
+    p.add_argument("--spp", type=positive_int, help="samples per pixel (stratified, jittered)")
+    p.add_argument("--depth", type=positive_int, help="max recursion depth; 1 = no reflection or refraction")
+    p.add_argument("--seed", type=int, help="seed of the sample jitter")
+    p.add_argument("--shadow-rule", choices=SHADOW_RULES, help="opaque: anything blocks; transmissive: occluders pass kt")
+    p.add_argument("--background", type=non_negative_float, nargs=3, metavar=("R", "G", "B"), help="linear RGB of escaped rays")
+    p.add_argument("--ambient", type=non_negative_float, nargs=3, metavar=("R", "G", "B"), help="ambient light Ia, linear RGB")
+    p.add_argument("--texture-filter", choices=TEXTURE_FILTERS, help="filter every texture this way (default: each texture's own)")
+    p.add_argument("--precision", choices=("float64", "float32"), default="float64", help="floating-point precision (default float64)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    compile_options(p)

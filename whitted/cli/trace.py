@@ -1,0 +1,146 @@
+"""``whitted trace``: the ray trees of pixels or rays (JSON snapshots), their SVG drawings and PLY files."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from whitted.core.ir import SceneIR
+
+from .common import (
+    EXIT_OK, BadInput, apply_overrides, finite_float, load_checked_scene, positive_int, refuse, scene_options,
+    tune_this_process, warn, writable_folder, write_text,
+)
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser(
+        "trace",
+        help="probe pixels or rays: ray trees as JSON snapshots, SVG drawings (the process simulation) and PLY",
+        description="Trace the ray tree of pixels (0 0 is the top-left pixel) or of any ray, with the render's own code.",
+    )
+    p.add_argument("scene", help="USD scene or compiled IR (.npz)")
+    p.add_argument("--pixel", type=int, nargs=2, action="append", metavar=("X", "Y"), help="probe pixel X Y (repeatable)")
+    p.add_argument("--ray", type=finite_float, nargs=6, metavar=("OX", "OY", "OZ", "DX", "DY", "DZ"), help="probe one ray (world space)")
+    p.add_argument("--grid", type=positive_int, metavar="N",
+                   help="probe every N-th pixel in both directions, with any --pixel and --ray, into one JSON snapshot")
+    p.add_argument("-o", "--output", default="out", help="folder for the files (default: out)")
+    p.add_argument("--format", help="which files: any of json,svg,ply (default: all three; with --grid: json)")
+    p.add_argument("--animate", action="store_true", help="SVG: draw the rays one generation at a time (SMIL)")
+    p.add_argument("--with-scene", action="store_true", help="also write SCENE.scene.ply: objects, frustum and view plane")
+    p.add_argument("--observer", type=finite_float, nargs=2, metavar=("AZIMUTH", "ELEVATION"),
+                   help="SVG viewpoint in degrees around the camera (default 60 25; 0 0 is behind the camera)")
+    p.add_argument("--image", help="rendered image to show in the SVG (default: render it now)")
+    scene_options(p)
+    p.set_defaults(run=run)
+
+
+TRACE_FORMATS = ("json", "svg", "ply")
+DEFAULT_OBSERVER = (60.0, 25.0)  # degrees of azimuth and elevation around the camera
+MAX_GRID_PROBES = 10000  # a snapshot stays readable (and under the format's limits)
+
+
+def _trace_formats(text: str) -> list[str]:
+    formats = [f.strip().lower() for f in text.split(",") if f.strip()]
+    unknown = [f for f in formats if f not in TRACE_FORMATS]
+    if unknown or not formats:
+        raise BadInput(f"--format takes a comma-separated list of {', '.join(TRACE_FORMATS)}; got {text!r}")
+    return formats
+
+
+def _rendered_png(scene: SceneIR, args: argparse.Namespace, directory: Path, name: str) -> bytes:
+    """The image for the simulation's third panel: --image, or rendered now (and kept)."""
+    if args.image:
+        path = Path(args.image)
+        if not path.is_file():
+            raise BadInput(f"--image {path}: no such file")
+        return path.read_bytes()
+    from whitted.core.image_io import write_image
+    from whitted.tracer import render
+
+    result = render(scene, precision=args.precision, progress=not args.quiet)
+    warn(result.warnings)
+    path = write_image(directory / f"{name}.png", result.image, metadata={"ImageDescription": scene.source})
+    print(f"wrote {path} (rendered {result.summary()})")
+    return path.read_bytes()
+
+
+def _trace_outputs(args: argparse.Namespace) -> list[str]:
+    """The formats ``trace`` writes; refuse options that would have nothing to act on.
+
+    A grid probe writes one JSON snapshot (with every --pixel and --ray probe
+    in it), so it takes no SVG or PLY format and no option of the SVG.
+    """
+    if args.grid:
+        formats = _trace_formats(args.format or "json")
+        if formats != ["json"]:
+            refuse(f"--format {args.format}", "--grid", "a grid probe writes one JSON snapshot; use --format json")
+    else:
+        formats = _trace_formats(args.format or ",".join(TRACE_FORMATS))
+    for option, given in (("--animate", args.animate), ("--image", args.image is not None), ("--observer", args.observer is not None)):
+        if not given:
+            continue
+        if args.grid:
+            refuse(option, "--grid", f"{option} is an option of the SVG drawing, and a grid probe writes only a JSON snapshot")
+        if "svg" not in formats:
+            refuse(option, f"--format {args.format}", f"{option} is an option of the SVG drawing, which --format leaves out")
+    return formats
+
+
+def run(args: argparse.Namespace) -> int:
+    tune_this_process()
+    formats = _trace_outputs(args)
+    scene = apply_overrides(load_checked_scene(args), args)
+    warn(scene.warnings)
+    from whitted.tracer.probe import probe_pixels, probe_ray
+    from whitted.tracer.scene import build_render_scene
+    from whitted.tracer.snapshot import snapshot, write_snapshot
+    from whitted.core import trace_format
+    from whitted.simulation.ply import write_scene_ply, write_tree_ply
+    from whitted.simulation.svg import simulation_svg
+
+    s = scene.settings
+    pixels = [tuple(p) for p in args.pixel or []]
+    for x, y in pixels:
+        if not (0 <= x < s.width and 0 <= y < s.height):
+            raise BadInput(f"--pixel {x} {y} is outside the {s.width}x{s.height} image (0 0 is the top-left pixel)")
+    if args.grid:
+        count = -(-s.width // args.grid) * -(-s.height // args.grid)
+        if count > MAX_GRID_PROBES:
+            raise BadInput(f"--grid {args.grid} probes {count} pixels; at most {MAX_GRID_PROBES}: use a larger N")
+        pixels += [(x, y) for y in range(0, s.height, args.grid) for x in range(0, s.width, args.grid)]
+    if not pixels and not args.ray:
+        raise BadInput("say what to probe: --pixel X Y, --grid N or --ray OX OY OZ DX DY DZ")
+    directory = writable_folder(Path(args.output))
+    name = Path(args.scene).stem
+    render_scene = build_render_scene(scene, args.precision)
+    written: list[Path] = []
+    probes = probe_pixels(scene, pixels, scene=render_scene)
+    if args.ray:
+        try:
+            probes.append(probe_ray(scene, args.ray[:3], args.ray[3:], scene=render_scene))
+        except ValueError as exc:
+            raise BadInput(f"--ray: {exc}") from None
+    if args.grid:
+        path = write_snapshot(directory / f"{name}.grid{args.grid}.tree.json", scene, probes)
+        print(f"wrote {path} ({len(probes)} probes)")
+    one_file_each = [] if args.grid else probes  # a grid's probes are all in its one snapshot
+    image_png = _rendered_png(scene, args, directory, name) if one_file_each and "svg" in formats else None
+    observer = args.observer or DEFAULT_OBSERVER
+    for probe in one_file_each:
+        stem = directory / f"{name}.{probe.label}"
+        document = snapshot(scene, [probe])
+        if "json" in formats:
+            written.append(write_snapshot(stem.with_name(stem.name + ".tree.json"), scene, [probe]))
+        canonical = trace_format.loads(trace_format.dumps(document))  # draw exactly what the file says
+        if "svg" in formats:
+            text = simulation_svg(canonical, 0, image_png, azimuth=observer[0], elevation=observer[1], animate=args.animate)
+            written.append(write_text(stem.with_name(stem.name + ".svg"), text))
+        if "ply" in formats:
+            written.append(write_tree_ply(stem.with_name(stem.name + ".tree.ply"), canonical))
+    if args.with_scene:
+        scene_only = trace_format.loads(trace_format.dumps(snapshot(scene, [])))  # draw exactly what a file says
+        written.append(write_scene_ply(directory / f"{name}.scene.ply", scene_only))
+    for path in written:
+        print(f"wrote {path}")
+    return EXIT_OK
