@@ -1,6 +1,6 @@
 """Writing images through OpenImageIO, atomically.
 
-* ``.png``: sRGB-encoded (colour-science's sRGB inverse EOTF) after clipping
+* ``.png``: sRGB-encoded (the IEC 61966-2-1 curve of :mod:`whitted.core.colours`) after clipping
   to [0, 1], quantized to 8 or 16 bits, tagged ``oiio:ColorSpace = sRGB``.
 * ``.exr``: linear float32, tagged ``lin_rec709``.
 
