@@ -9,23 +9,17 @@ compiler reader and one module here.
 
 from __future__ import annotations
 
-import importlib
-import pkgutil
-
 from whitted.core.ir import IRError
 
+from ..registry import defined_in_package
 from .base import LightKind
 
 
 def _discover() -> dict[int, LightKind]:
     found: dict[int, LightKind] = {}
-    for module_info in pkgutil.iter_modules(__path__):
-        module = importlib.import_module(f"{__name__}.{module_info.name}")
-        kind = getattr(module, "LIGHT", None)
-        if kind is None:
-            continue  # a helper module (base)
+    for module, kind in defined_in_package(__name__, __path__, "LIGHT"):
         if kind.code in found:
-            raise ImportError(f"{module.__name__} and {found[kind.code].name!r} both claim light kind code {kind.code}")
+            raise ImportError(f"{module} and {found[kind.code].name!r} both claim light kind code {kind.code}")
         found[kind.code] = kind
     return dict(sorted(found.items()))
 

@@ -11,23 +11,17 @@ one module here; the generic code (nearest hits, shadows, surface geometry,
 
 from __future__ import annotations
 
-import importlib
-import pkgutil
-
 from whitted.core.ir import PRIMITIVE_KINDS
 
+from ..registry import defined_in_package
 from .base import Shape
 
 
 def _discover() -> dict[str, Shape]:
     found: dict[str, Shape] = {}
-    for module_info in pkgutil.iter_modules(__path__):
-        module = importlib.import_module(f"{__name__}.{module_info.name}")
-        shape = getattr(module, "SHAPE", None)
-        if shape is None:
-            continue  # a helper module (base)
+    for module, shape in defined_in_package(__name__, __path__, "SHAPE"):
         if shape.table in found:
-            raise ImportError(f"{module.__name__} and another shape module both serve the IR table {shape.table!r}")
+            raise ImportError(f"{module} and another shape module both serve the IR table {shape.table!r}")
         found[shape.table] = shape
     unknown = sorted(set(found) - set(PRIMITIVE_KINDS))
     if unknown:
