@@ -52,18 +52,10 @@ def load_checked_scene(args: argparse.Namespace) -> SceneIR:
 
 
 def apply_overrides(scene: SceneIR, args: argparse.Namespace) -> SceneIR:
-    """The scene with the render settings given on the command line."""
-    return scene.with_settings(
-        width=getattr(args, "width", None),
-        height=getattr(args, "height", None),
-        samples_per_pixel=getattr(args, "spp", None),
-        max_depth=getattr(args, "depth", None),
-        seed=getattr(args, "seed", None),
-        shadow_rule=getattr(args, "shadow_rule", None),
-        background=tuple(args.background) if getattr(args, "background", None) else None,
-        ambient=tuple(args.ambient) if getattr(args, "ambient", None) else None,
-        texture_filter=getattr(args, "texture_filter", None),
-    )
+    """The scene with the render settings given on the command line (the API's option names, one map)."""
+    from whitted.options import SETTING_FIELDS, settings_changes
+
+    return scene.with_settings(**settings_changes(**{name: getattr(args, name, None) for name in SETTING_FIELDS}))
 
 
 def tune_this_process() -> None:
