@@ -166,7 +166,7 @@ def test_compiled_tables(solids):
 
 
 def test_lens_hits_at_its_vertices(solids):
-    scene = build_render_scene(solids)
+    scene = build_render_scene(solids, camera_relative=False)
     o, d = one((0, 0, -10), (0, 0, 1))
     hits = nearest_hits(scene, o, d)
     assert hits.t[0] == pytest.approx(9.5)  # the back sphere's surface bounds the lens at z = -0.5
@@ -176,7 +176,7 @@ def test_lens_hits_at_its_vertices(solids):
 
 
 def test_ray_from_inside_the_lens_exits(solids):
-    scene = build_render_scene(solids)
+    scene = build_render_scene(solids, camera_relative=False)
     o, d = one((0, 0, 0.1), (0, 0, 1))
     hits = nearest_hits(scene, o, d)
     assert hits.t[0] == pytest.approx(0.4)
@@ -185,7 +185,7 @@ def test_ray_from_inside_the_lens_exits(solids):
 
 
 def test_cavity_normals_point_into_the_hole(solids):
-    scene = build_render_scene(solids)
+    scene = build_render_scene(solids, camera_relative=False)
     # Straight down into the cup's mouth: the first surface is the inner sphere's floor.
     o, d = one((10, 5, 0), (0, -1, 0))
     hits = nearest_hits(scene, o, d)
@@ -197,7 +197,7 @@ def test_cavity_normals_point_into_the_hole(solids):
 
 
 def test_shadow_rays_pass_through_the_cavity_but_not_the_wall(solids):
-    scene = build_render_scene(solids)
+    scene = build_render_scene(solids, camera_relative=False)
     inside = np.array([[10.0, 0.0, 0.0]])  # centre of the hollow
     up = np.array([[0.0, 1.0, 0.0]])
     side = np.array([[1.0, 0.0, 0.0]])
@@ -282,7 +282,7 @@ def test_drawings_show_csg_operands(solids, tmp_path):
 
 
 def test_tangent_rays_and_grazing_boundaries_stay_finite(solids):
-    scene = build_render_scene(solids)
+    scene = build_render_scene(solids, camera_relative=False)
     # Tangent to the cup's body (radius 2 at x = 10): touches at one point, which is no span.
     o, d = one((12, 0, -10), (0, 0, 1))
     hits = nearest_hits(scene, o, d)

@@ -23,7 +23,7 @@ def test_the_registry_serves_every_ir_light_kind():
 
 
 def two_lights():
-    return build_render_scene(make_ir(lights=[("point", (0, 4, 0), (1, 1, 1)), ("distant", (0, 0, 2), (1, 1, 1))]))
+    return build_render_scene(make_ir(lights=[("point", (0, 4, 0), (1, 1, 1)), ("distant", (0, 0, 2), (1, 1, 1))]), camera_relative=False)
 
 
 def test_a_point_light_is_at_its_distance_along_the_unit_direction():
@@ -46,7 +46,7 @@ def test_a_distant_light_is_infinitely_far_in_one_direction():
 
 
 def test_float32_scenes_get_float32_light_columns():
-    scene = build_render_scene(make_ir(lights=[("point", (0, 4, 0), (1, 1, 1))]), "float32")
+    scene = build_render_scene(make_ir(lights=[("point", (0, 4, 0), (1, 1, 1))]), "float32", camera_relative=False)
     assert scene.lights.position.dtype == np.float32 and scene.lights.color.dtype == np.float32
     assert scene.lights.kind.dtype == np.int8
 
@@ -61,7 +61,7 @@ def test_a_light_kind_no_module_traces_is_a_clear_error():
     scene = make_ir(lights=[("point", (0, 4, 0), (1, 1, 1))])
     bad = dataclasses.replace(scene, lights=dataclasses.replace(scene.lights, kind=np.array([7], dtype=np.int8)))
     with pytest.raises(ir.IRError, match="lights.kind: 7 is not a light kind whitted traces"):
-        build_render_scene(bad)
+        build_render_scene(bad, camera_relative=False)
 
 
 def test_shading_lights_a_point_by_the_kind_of_each_light():
@@ -71,7 +71,7 @@ def test_shading_lights_a_point_by_the_kind_of_each_light():
         materials=[dict(ka=0, kd=1, diffuse_color=(1, 1, 1))],
         spheres=[((0, -100, 0), 1.0, 0)],  # uses the material (unused ones are dropped) and blocks neither light
     )
-    scene = build_render_scene(ir_scene)
+    scene = build_render_scene(ir_scene, camera_relative=False)
     point, normal = np.zeros((1, 3)), np.array([[0.0, 1.0, 0.0]])
     color = local_illumination(scene, point, normal, normal, np.zeros(1, np.int64), point + normal)[0]
     np.testing.assert_allclose(color, [1, np.sqrt(0.5), 0], atol=1e-12)
@@ -91,7 +91,7 @@ def test_a_light_kind_decides_the_intensity_arriving_at_each_point(monkeypatch):
         lights=[("point", (0, 4, 0), (1, 1, 1))], materials=[dict(ka=0, kd=1, diffuse_color=(1, 1, 1))],
         spheres=[((0, -100, 0), 1.0, 0)],
     )
-    scene = build_render_scene(ir_scene)
+    scene = build_render_scene(ir_scene, camera_relative=False)
     point, normal = np.zeros((1, 3)), np.array([[0.0, 1.0, 0.0]])
     full = shading.local_illumination(scene, point, normal, normal, np.zeros(1, np.int64), point + normal)[0]
     monkeypatch.setitem(LIGHTS, ir.LIGHT_POINT, HalfPoint())

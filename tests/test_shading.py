@@ -10,7 +10,7 @@ from conftest import make_ir
 
 
 def shade(ir, point, normal, view):
-    scene = build_render_scene(ir)
+    scene = build_render_scene(ir, camera_relative=False)
     p = np.array([point], dtype=np.float64)
     n = np.array([normal], dtype=np.float64)
     v = np.array([view], dtype=np.float64) / np.linalg.norm(view)
@@ -54,7 +54,7 @@ def occluded_scene(rule):
             materials=[dict(kt=0.5), dict(kt=0.2)],
             shadow_rule=rule,
         )
-    )
+    , camera_relative=False)
 
 
 def test_opaque_rule_blocks_with_any_object():
@@ -84,7 +84,7 @@ def test_glass_sphere_and_glass_box_cast_the_same_transmissive_shadow():
         ((1, 3, 0), (0, 1, 0), (0, 0, 1), (1, 0, 0), 0), ((-1, 3, 0), (0, 1, 0), (0, 0, 1), (-1, 0, 0), 0),
         ((0, 3, 1), (1, 0, 0), (0, 1, 0), (0, 0, 1), 0), ((0, 3, -1), (1, 0, 0), (0, 1, 0), (0, 0, -1), 0),
     ]
-    sphere = build_render_scene(make_ir(spheres=[((0, 3, 0), 1, 0)], lights=light, materials=[kt], shadow_rule="transmissive"))
-    cube = build_render_scene(make_ir(planes=box, lights=light, materials=[kt], shadow_rule="transmissive"))
+    sphere = build_render_scene(make_ir(spheres=[((0, 3, 0), 1, 0)], lights=light, materials=[kt], shadow_rule="transmissive"), camera_relative=False)
+    cube = build_render_scene(make_ir(planes=box, lights=light, materials=[kt], shadow_rule="transmissive"), camera_relative=False)
     o, d, t = np.zeros((1, 3)), np.array([[0.0, 1.0, 0.0]]), np.array([10.0])
     assert transmittance(sphere, o, d, t)[0] == pytest.approx(transmittance(cube, o, d, t)[0]) == pytest.approx(0.36)

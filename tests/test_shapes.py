@@ -21,7 +21,7 @@ def one_ray(origin, direction):
 
 
 def sphere_scene(center=(0, 0, 0), radius=1.0, precision="float64"):
-    return build_render_scene(make_ir(spheres=[(center, radius, 0)]), precision)
+    return build_render_scene(make_ir(spheres=[(center, radius, 0)]), precision, camera_relative=False)
 
 
 def test_sphere_head_on_hits_both_surfaces():
@@ -89,7 +89,7 @@ def test_sphere_hits_lie_on_the_sphere(center, radius, aim_offset):
 def plane_scene(precision="float64"):
     # A 2 x 1 rectangle in the z = 0 plane, facing +z.
     ir = make_ir(planes=[((0, 0, 0), (1, 0, 0), (0, 0.5, 0), (0, 0, 1), 0)])
-    return build_render_scene(ir, precision)
+    return build_render_scene(ir, precision, camera_relative=False)
 
 
 @pytest.mark.parametrize(
@@ -121,7 +121,7 @@ def test_nearest_hit_picks_closest_across_kinds():
         spheres=[((0, 0, -5), 1.0, 0)],
         planes=[((0, 0, -2), (3, 0, 0), (0, 3, 0), (0, 0, 1), 0)],
     )
-    scene = build_render_scene(ir)
+    scene = build_render_scene(ir, camera_relative=False)
     hits = nearest_hits(scene, *one_ray((0, 0, 0), (0, 0, -1)))
     assert hits.t[0] == pytest.approx(2.0)
     assert hits.primitive[0] == scene.kind_offsets["planes"]
@@ -131,7 +131,7 @@ def ellipsoid_scene(a, b, c, rotation=np.eye(3), center=(0, 0, 0)):
     m = np.eye(4)
     m[:3, :3] = rotation @ np.diag([a, b, c])
     m[:3, 3] = center
-    return build_render_scene(make_ir(ellipsoids=[(m, 0)]))
+    return build_render_scene(make_ir(ellipsoids=[(m, 0)]), camera_relative=False)
 
 
 def test_ellipsoid_axis_hits():
@@ -209,7 +209,7 @@ def every_kind_scene():
 
 
 def test_each_kind_numbers_its_primitives_after_the_previous_kinds():
-    scene = build_render_scene(every_kind_scene())
+    scene = build_render_scene(every_kind_scene(), camera_relative=False)
     assert list(scene.primitives) == list(ir.PRIMITIVE_KINDS)
     assert scene.kind_offsets == {"spheres": 0, "ellipsoids": 1, "planes": 2, "csg": 3}
     assert scene.kind_counts == {kind: 1 for kind in ir.PRIMITIVE_KINDS}
@@ -217,7 +217,7 @@ def test_each_kind_numbers_its_primitives_after_the_previous_kinds():
 
 def test_a_closer_hit_of_a_kind_without_parts_clears_the_part_of_an_earlier_one():
     """nearest_hits follows whatever order the scene's kinds come in: a sphere in front of a CSG solid wins, leaf -1."""
-    scene = build_render_scene(every_kind_scene())
+    scene = build_render_scene(every_kind_scene(), camera_relative=False)
     reordered = dataclasses.replace(scene, primitives={"csg": scene.primitives["csg"], "spheres": scene.primitives["spheres"]})
     # From x = -10 along +x at y = z = 0 the unit sphere (t = 9) is in front of the lens (also centred at 0 but
     # thinner along z: through it from x = -sqrt(0.75) at t = 9.13).
@@ -267,7 +267,7 @@ def test_a_ray_all_but_parallel_to_a_plane_misses_it_without_a_numpy_warning():
     from whitted.tracer.scene import build_render_scene
     from whitted.tracer.intersect import nearest_hits
 
-    scene = build_render_scene(make_ir(planes=[((0, 0, 0), (1, 0, 0), (0, 0, 1), (0, 1, 0), 0)]))
+    scene = build_render_scene(make_ir(planes=[((0, 0, 0), (1, 0, 0), (0, 0, 1), (0, 1, 0), 0)]), camera_relative=False)
     origins = np.array([[0.0, 1.0, 0.0]])
     directions = np.array([[-1.0, -1e-320, 0.0]])
     with warnings.catch_warnings():

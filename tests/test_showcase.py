@@ -47,7 +47,7 @@ def segment_hits_sphere(points, target, center, radius):
 def test_floor_shading_and_shadows_match_an_analytic_oracle(showcase):
     scene = showcase.with_settings(max_depth=1)
     image = render(scene, progress=False).image.reshape(-1, 3)
-    rs = build_render_scene(scene)
+    rs = build_render_scene(scene, camera_relative=False)
     origins, directions = pixel_rays(rs)
     hits = nearest_hits(rs, origins, directions)
     first_plane = rs.kind_offsets["planes"]
@@ -86,7 +86,7 @@ def tile_colour(points, scene):
 def test_mirror_sphere_shows_the_checker_it_faces(showcase):
     scene = showcase.with_settings(max_depth=2)
     image = render(scene, progress=False).image.reshape(-1, 3)
-    rs = build_render_scene(scene)
+    rs = build_render_scene(scene, camera_relative=False)
     origins, directions = pixel_rays(rs)
     hits = nearest_hits(rs, origins, directions)
     mirror = int(np.flatnonzero(np.char.endswith(np.array(scene.prim_paths)[scene.spheres.prim], "MirrorSphere"))[0])
@@ -111,7 +111,7 @@ def test_mirror_sphere_shows_the_checker_it_faces(showcase):
 
 
 def test_glass_sphere_shows_the_floor_upside_down(showcase):
-    rs1 = build_render_scene(showcase)
+    rs1 = build_render_scene(showcase, camera_relative=False)
     origins, directions = pixel_rays(rs1)
     hits = nearest_hits(rs1, origins, directions)
     glass = int(np.flatnonzero(np.char.endswith(np.array(showcase.prim_paths)[showcase.spheres.prim], "GlassSphere"))[0])

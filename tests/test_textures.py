@@ -21,7 +21,7 @@ TEXTURES = SCENES / "textures"
 
 
 def test_plane_uv_spans_its_extent():
-    scene = build_render_scene(make_ir(planes=[((1, 0, 0), (2, 0, 0), (0, 0, 1), (0, 1, 0), 0)]))
+    scene = build_render_scene(make_ir(planes=[((1, 0, 0), (2, 0, 0), (0, 0, 1), (0, 1, 0), 0)]), camera_relative=False)
     points = np.array([[-1, 0, -1], [3, 0, 1], [1, 0, 0], [2, 0, 0.5]], float)
     uv, rate, _, _ = surface_uv(scene, Hits(np.ones(4), np.zeros(4, np.int64)), points)
     np.testing.assert_allclose(uv, [[0, 0], [1, 1], [0.5, 0.5], [0.75, 0.75]])
@@ -31,7 +31,7 @@ def test_plane_uv_spans_its_extent():
 def test_sphere_uv_is_longitude_and_latitude():
     m = np.eye(4)
     m[:3, 3] = (0, 5, 0)
-    scene = build_render_scene(make_ir(ellipsoids=[(m @ np.diag([2.0, 2.0, 2.0, 1.0]), 0)]))
+    scene = build_render_scene(make_ir(ellipsoids=[(m @ np.diag([2.0, 2.0, 2.0, 1.0]), 0)]), camera_relative=False)
     points = np.array([[0, 7, 0], [0, 3, 0], [0, 5, 2], [2, 5, 0], [1e-9, 5, -2], [-2, 5, 0]], float)
     uv, _, q, object_rate = surface_uv(scene, Hits(np.ones(6), np.zeros(6, np.int64)), points)
     np.testing.assert_allclose(object_rate, 0.5)  # radius 2: object units are twice as small
@@ -270,7 +270,7 @@ def test_float32_path_with_textures_and_csg(room):
     assert image32.dtype == np.float32
     assert np.mean(np.abs(image32 - image64).max(axis=2) < 1e-3) > 0.99
     solids = compile_file(SCENES / "csg_showcase.usda")
-    rs = build_render_scene(solids, "float32")
+    rs = build_render_scene(solids, "float32", camera_relative=False)
     hits = nearest_hits(rs, np.array([[0, 1, 10]], np.float32), np.array([[0, 0, -1]], np.float32))
     assert hits.t.dtype == np.float32
     image = render(solids.with_settings(width=48), precision="float32", progress=False).image

@@ -46,7 +46,10 @@ def sample_offsets(seed: int, row: int, width: int, spp: int) -> np.ndarray:
 def rays_through(scene: RenderScene, x: np.ndarray, y: np.ndarray):
     """Rays through continuous image positions ``x, y`` (pixels, from the top-left corner).
 
-    Returns ``(origins, directions)``, each ``(N, 3)`` in the scene's dtype.
+    Returns ``(origins, directions)``, each ``(N, 3)`` in the scene's dtype, in
+    render space (world minus :attr:`RenderScene.origin_shift`: the eye is at
+    the origin, so ``window - eye`` loses nothing to the eye's distance from
+    the world's origin).
     """
     s = scene.settings
     fx = (np.asarray(x, dtype=scene.dtype) / s.width)[:, None]

@@ -62,5 +62,5 @@ def probe_ray(ir: SceneIR, origin, direction, precision: str = "float64", scene:
     length = np.linalg.norm(d)
     if not np.isfinite(length) or length == 0:
         raise ValueError(f"the ray direction must be a finite non-zero vector, got {tuple(direction)}")
-    o = np.asarray(origin, dtype=scene.dtype)[None, :]
+    o = (np.asarray(origin, dtype=np.float64) - scene.origin_shift).astype(scene.dtype)[None, :]
     return _probe(scene, "ray", None, o, (d / length).astype(scene.dtype)[None, :])

@@ -42,6 +42,10 @@ class RayTree:
 
     ``csg`` maps the rows of rays that hit a CSG solid to the spans of each
     operand and of the solid along that ray (the Boolean operation, visible).
+
+    Positions (``origin``, ``point``, ``shadow_origin``) are world coordinates
+    in float64: the tracer works camera-relative and the recorder adds the
+    scene's ``origin_shift`` back.
     """
 
     root: np.ndarray
@@ -157,6 +161,8 @@ class RayTreeRecorder(TraceObserver):
             point[ids], normal[ids], entering[ids] = g["point"], g["normal"], g["entering"]
             material[ids], local[ids] = g["material"], g["local"]
             fresnel[ids], total_internal[ids] = g["fresnel"], g["total_internal"]
+        shift = self.scene.origin_shift
+        point += shift  # render space -> world (NaN rows of escaped rays stay NaN)
         color = returned_colors(rays["parent"], rays["depth"], rays["weight"], local)
         shadow = {
             key: (np.concatenate([g[key] for g in self._shadows]) if self._shadows else np.zeros((0,) + shape))
@@ -165,10 +171,11 @@ class RayTreeRecorder(TraceObserver):
                 ("transmittance", ()), ("blocker", ()), ("blocker_t", ()),
             )
         }
+        shadow["origin"] = shadow["origin"].astype(np.float64) + shift
         order = np.lexsort((shadow["light"], shadow["ray"])) if len(shadow["ray"]) else np.zeros(0, int)
         return RayTree(
             root=rays["root"], parent=rays["parent"], kind=rays["kind"], depth=rays["depth"],
-            origin=rays["origin"].astype(np.float64), direction=rays["direction"].astype(np.float64),
+            origin=rays["origin"].astype(np.float64) + shift, direction=rays["direction"].astype(np.float64),
             weight=rays["weight"].astype(np.float64), t=rays["t"].astype(np.float64), primitive=rays["primitive"],
             point=point, normal=normal, entering=entering, material=material, local=local,
             fresnel=fresnel, total_internal=total_internal, color=color,

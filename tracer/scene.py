@@ -5,6 +5,14 @@ Everything the hot loop needs is built here, once, from a
 arrays in the working dtype (each primitive kind's from its module in
 :mod:`whitted.tracer.shapes`), one global numbering of the primitives, and the
 feature flags that let the tracer skip absent work.
+
+The render scene is *camera-relative*: the whole world is moved by minus the
+eye, in float64, before anything is cast to the working dtype
+(:attr:`RenderScene.origin_shift`). Rounding errors then grow with the
+distance from the eye instead of the distance from the world's origin, so a
+scene far from the origin renders as it does at the origin, and float32
+keeps its precision where the camera looks. Values that leave the tracer
+(ray trees, world-space textures) are moved back by ``origin_shift``.
 """
 
 from __future__ import annotations
@@ -70,6 +78,8 @@ class RenderScene:
     material_textures: object = None  # whitted.core.ir.MaterialTextures
     cone_spread: float = 0.0  # ray-cone widening per unit distance (pixel size over eye distance)
     cone_width: float = 0.0  # ray-cone width at the primary rays' origin
+    origin_shift: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
+    """(3,) float64: world position of the render scene's origin (the eye); world = render + origin_shift."""
 
 
 def hits_by_kind(scene: "RenderScene", primitive: np.ndarray):
@@ -90,8 +100,14 @@ def cast_float_columns(table, dtype):
     return dataclasses.replace(table, **columns)
 
 
-def build_render_scene(ir: SceneIR, precision: str = "float64") -> RenderScene:
-    """Cast ``ir`` to ``precision`` (``"float64"`` or ``"float32"``) and derive render data."""
+def build_render_scene(ir: SceneIR, precision: str = "float64", *, camera_relative: bool = True) -> RenderScene:
+    """Cast ``ir`` to ``precision`` (``"float64"`` or ``"float32"``) and derive render data.
+
+    With ``camera_relative`` (the default, and what every render and trace
+    uses) the render scene's origin is the eye; ``False`` keeps world
+    coordinates (``origin_shift`` zero), for code that works on the render
+    arrays directly with world-space rays.
+    """
     if precision not in PRECISIONS:
         raise ValueError(f"precision must be one of {', '.join(PRECISIONS)}, got {precision!r}")
     dtype = PRECISIONS[precision]
@@ -99,6 +115,8 @@ def build_render_scene(ir: SceneIR, precision: str = "float64") -> RenderScene:
     def cast(array) -> np.ndarray:
         return np.ascontiguousarray(array, dtype=dtype)
 
+    camera = ir.camera
+    shift = np.array(camera.eye, dtype=np.float64) if camera_relative else np.zeros(3)
     primitives: dict[str, object] = {}
     offsets: dict[str, int] = {}
     counts: dict[str, int] = {}
@@ -106,7 +124,7 @@ def build_render_scene(ir: SceneIR, precision: str = "float64") -> RenderScene:
     for kind, shape in SHAPES.items():
         table = getattr(ir, kind)
         if table is not None:
-            primitives[kind] = shape.build(table, dtype)
+            primitives[kind] = shape.build(shape.translated(table, shift), dtype)
             offsets[kind] = count
             counts[kind] = shape.count(primitives[kind])
             count += counts[kind]
@@ -128,21 +146,21 @@ def build_render_scene(ir: SceneIR, precision: str = "float64") -> RenderScene:
     if ir.lights is not None:
         for code in np.unique(ir.lights.kind):
             light_kind(code)  # a clear error for a kind no module traces
-        lights = cast_float_columns(ir.lights, dtype)
-    camera = ir.camera
+        lights = cast_float_columns(dataclasses.replace(ir.lights, position=ir.lights.position - shift), dtype)
     features = ir.features
+    window_origin = camera.window_origin - shift  # float64, before the cast: the window's offset from the eye
     pixel = float(np.linalg.norm(camera.window_u)) / ir.settings.width
     if camera.projection == "orthographic":
         cone_spread, cone_width = 0.0, pixel
     else:
-        centre = camera.window_origin + 0.5 * (camera.window_u + camera.window_v)
-        cone_spread, cone_width = pixel / float(np.linalg.norm(centre - camera.eye)), 0.0
+        centre = window_origin + 0.5 * (camera.window_u + camera.window_v)
+        cone_spread, cone_width = pixel / float(np.linalg.norm(centre)), 0.0
     return RenderScene(
         dtype=dtype,
         settings=ir.settings,
-        camera_eye=cast(camera.eye),
+        camera_eye=cast(camera.eye - shift),
         camera_forward=cast(camera.forward),
-        window_origin=cast(camera.window_origin),
+        window_origin=cast(window_origin),
         window_u=cast(camera.window_u),
         window_v=cast(camera.window_v),
         orthographic=camera.projection == "orthographic",
@@ -162,4 +180,5 @@ def build_render_scene(ir: SceneIR, precision: str = "float64") -> RenderScene:
         material_textures=ir.material_textures,
         cone_spread=cone_spread,
         cone_width=cone_width,
+        origin_shift=shift,
     )

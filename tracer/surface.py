@@ -50,7 +50,7 @@ def textured_coefficients(scene: RenderScene, material: np.ndarray, hits: Hits, 
         if not np.any(mine):
             continue
         value = scene.textures.evaluate(
-            int(texture), uv[mine], {k: v[mine] for k, v in footprint.items()}, object_point[mine], points[rows][mine],
+            int(texture), uv[mine], {k: v[mine] for k, v in footprint.items()}, object_point[mine], points[rows][mine] + scene.origin_shift,
             scene.settings.texture_filter,
         )
         target = rows[mine]

@@ -83,6 +83,21 @@ def nearest_of(t: np.ndarray) -> Nearest:
     return Nearest(t[np.arange(t.shape[0]), index], index)
 
 
+def translated_maps(object_to_world: np.ndarray, world_to_object: np.ndarray, offset: np.ndarray):
+    """``(object_to_world, world_to_object)`` ``(P, 4, 4)`` of affine maps after the world moved by ``-offset``.
+
+    A world point ``p`` becomes ``p - offset``: object-to-world maps lose
+    ``offset`` from their translation, world-to-object maps gain ``L offset``
+    (``L`` their linear part), all in float64.
+    """
+    offset = np.asarray(offset, dtype=np.float64)
+    to_world = np.array(object_to_world, dtype=np.float64)
+    to_object = np.array(world_to_object, dtype=np.float64)
+    to_world[:, :3, 3] -= offset
+    to_object[:, :3, 3] += np.einsum("pij,j->pi", to_object[:, :3, :3], offset)
+    return to_world, to_object
+
+
 def quadric_drawable(prim: str, object_to_world: np.ndarray, color, role: str = "solid") -> dict:
     """The drawing of the unit sphere under the affine map ``object_to_world`` (4 x 4)."""
     return {"prim": prim, "shape": "quadric", "object_to_world": np.asarray(object_to_world, float).tolist(),
@@ -109,6 +124,16 @@ class Shape(ABC):
     @abstractmethod
     def build(self, table, dtype: type):
         """The kind's render-time arrays, in ``dtype``, from its IR table."""
+
+    @abstractmethod
+    def translated(self, table, offset: np.ndarray):
+        """The kind's IR table moved by ``-offset`` (``(3,)``, float64), computed in float64.
+
+        The tracer renders camera-relative (the eye at the origin, see
+        :func:`whitted.tracer.scene.build_render_scene`): the move happens here,
+        before any cast to the working dtype, so the working precision is spent
+        on the scene around the eye rather than on its distance from the origin.
+        """
 
     @abstractmethod
     def count(self, arrays) -> int:

@@ -11,13 +11,14 @@ operands are drawn as dashed outlines.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..csg import boundaries_within, first_boundary, solid_spans
 from . import ellipsoid
-from .base import Crossings, Hits, Nearest, Shape, SurfaceUV, quadric_drawable
+from .base import Crossings, Hits, Nearest, Shape, SurfaceUV, quadric_drawable, translated_maps
 
 
 @dataclass(frozen=True)
@@ -44,6 +45,10 @@ class Csg(Shape):
 
     def build(self, table, dtype):
         return CsgArrays(table, ellipsoid.unit_sphere_maps(table.leaf_world_to_object, table.leaf_material, dtype))
+
+    def translated(self, table, offset):
+        to_world, to_object = translated_maps(table.leaf_object_to_world, table.leaf_world_to_object, offset)
+        return dataclasses.replace(table, leaf_object_to_world=to_world, leaf_world_to_object=to_object)
 
     def count(self, arrays: CsgArrays) -> int:
         return len(arrays.table.root)

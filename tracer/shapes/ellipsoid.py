@@ -11,11 +11,12 @@ affine maps too and use the functions here.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
-from .base import Crossings, Hits, Nearest, Shape, SurfaceUV, first_positive, nearest_of, quadric_drawable
+from .base import Crossings, Hits, Nearest, Shape, SurfaceUV, first_positive, nearest_of, quadric_drawable, translated_maps
 from .sphere import UV_PER_OBJECT_UNIT, chord_crossings, longitude_latitude, quadratic_roots
 
 
@@ -78,6 +79,10 @@ class Ellipsoid(Shape):
 
     def build(self, table, dtype):
         return unit_sphere_maps(table.world_to_object, table.material, dtype)
+
+    def translated(self, table, offset):
+        to_world, to_object = translated_maps(table.object_to_world, table.world_to_object, offset)
+        return dataclasses.replace(table, object_to_world=to_world, world_to_object=to_object)
 
     def count(self, arrays: EllipsoidArrays) -> int:
         return len(arrays.material)

@@ -9,6 +9,7 @@ basis of its half axes. (u, v) come from the same coordinates:
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -75,6 +76,9 @@ class Plane(Shape):
             center_v=cast(np.einsum("ij,ij->i", center, dual_v)),
             material=table.material,
         )
+
+    def translated(self, table, offset):
+        return dataclasses.replace(table, center=np.asarray(table.center, np.float64) - offset)
 
     def count(self, arrays: PlaneArrays) -> int:
         return len(arrays.material)

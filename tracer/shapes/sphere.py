@@ -13,6 +13,7 @@ ellipsoid table, so they turn with their transform.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -73,6 +74,9 @@ class Sphere(Shape):
 
     def build(self, table, dtype):
         return SphereArrays(np.ascontiguousarray(table.center, dtype), np.ascontiguousarray(table.radius, dtype), table.material)
+
+    def translated(self, table, offset):
+        return dataclasses.replace(table, center=np.asarray(table.center, np.float64) - offset)
 
     def count(self, arrays: SphereArrays) -> int:
         return len(arrays.radius)
