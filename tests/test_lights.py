@@ -73,7 +73,7 @@ def test_shading_lights_a_point_by_the_kind_of_each_light():
     )
     scene = build_render_scene(ir_scene, camera_relative=False)
     point, normal = np.zeros((1, 3)), np.array([[0.0, 1.0, 0.0]])
-    color = local_illumination(scene, point, normal, normal, np.zeros(1, np.int64), point + normal)[0]
+    color = local_illumination(scene, point, normal, normal, np.zeros(1, np.int64))[0]
     np.testing.assert_allclose(color, [1, np.sqrt(0.5), 0], atol=1e-12)
 
 
@@ -93,8 +93,8 @@ def test_a_light_kind_decides_the_intensity_arriving_at_each_point(monkeypatch):
     )
     scene = build_render_scene(ir_scene, camera_relative=False)
     point, normal = np.zeros((1, 3)), np.array([[0.0, 1.0, 0.0]])
-    full = shading.local_illumination(scene, point, normal, normal, np.zeros(1, np.int64), point + normal)[0]
+    full = shading.local_illumination(scene, point, normal, normal, np.zeros(1, np.int64))[0]
     monkeypatch.setitem(LIGHTS, ir.LIGHT_POINT, HalfPoint())
-    half = shading.local_illumination(scene, point, normal, normal, np.zeros(1, np.int64), point + normal)[0]
+    half = shading.local_illumination(scene, point, normal, normal, np.zeros(1, np.int64))[0]
     np.testing.assert_allclose(half, 0.5 * full, atol=1e-12)
     assert full[0] == pytest.approx(1.0)

@@ -14,7 +14,7 @@ def shade(ir, point, normal, view):
     p = np.array([point], dtype=np.float64)
     n = np.array([normal], dtype=np.float64)
     v = np.array([view], dtype=np.float64) / np.linalg.norm(view)
-    return local_illumination(scene, p, n, v, np.zeros(1, np.int64), p + v)[0]
+    return local_illumination(scene, p, n, v, np.zeros(1, np.int64))[0]
 
 
 MATERIAL = dict(diffuse_color=(0.5, 0.25, 1.0), ka=0.2, kd=0.6, ks=0.3, specular_exponent=10.0)

@@ -12,9 +12,21 @@ import numpy as np
 
 from .scene import RenderScene, hits_by_kind
 from .shapes import SHAPES
-from .shapes.base import Hits
+from .shapes.base import Hits, Leaving
 
-__all__ = ["Hits", "nearest_hits", "hit_materials", "first_blockers", "segment_crossings", "surface_geometry", "csg_span_records"]
+__all__ = [
+    "Hits", "Leaving", "nearest_hits", "hit_materials", "first_blockers", "segment_crossings", "surface_geometry",
+    "point_errors", "csg_span_records",
+]
+
+
+def _within_kind(scene: RenderScene, kind: str, leaving: Leaving | None) -> Leaving | None:
+    """``leaving`` with global ids turned into indices within ``kind`` (-1 for the rays that leave another kind)."""
+    if leaving is None:
+        return None
+    first = scene.kind_offsets[kind]
+    mine = (leaving.primitive >= first) & (leaving.primitive < first + scene.kind_counts[kind])
+    return Leaving(np.where(mine, leaving.primitive - first, -1), leaving.inward)
 
 
 def _hits_by_shape(scene: RenderScene, hits: Hits):
@@ -23,17 +35,21 @@ def _hits_by_shape(scene: RenderScene, hits: Hits):
         yield SHAPES[kind], scene.primitives[kind], mask, index, hits.subset(mask)
 
 
-def nearest_hits(scene: RenderScene, origins: np.ndarray, directions: np.ndarray) -> Hits:
+def nearest_hits(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, leaving: Leaving | None = None) -> Hits:
     """The closest hit in front of each ray, over every primitive kind present.
 
-    Ties go to the kind first in the registry, then to the lower index.
+    ``leaving`` (global ids) names the surface each ray starts on, which it
+    cannot meet again (see :class:`whitted.tracer.shapes.base.Leaving`).
+    Ties go to the kind first in the registry, then to the lower index (the
+    prim order of the scene file within a kind): coplanar surfaces show the
+    first one, the same way at every pixel.
     """
     n = origins.shape[0]
     best_t = np.full(n, np.inf, dtype=scene.dtype)
     best = np.full(n, -1, dtype=np.int64)
     leaf = flip = None
     for kind, arrays in scene.primitives.items():
-        found = SHAPES[kind].nearest(arrays, origins, directions)
+        found = SHAPES[kind].nearest(arrays, origins, directions, _within_kind(scene, kind, leaving))
         closer = found.t < best_t
         best_t = np.where(closer, found.t, best_t)
         best = np.where(closer, found.index + scene.kind_offsets[kind], best)
@@ -66,19 +82,19 @@ def hit_materials(scene: RenderScene, hits: Hits) -> np.ndarray:
     return material
 
 
-def first_blockers(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, t_max: np.ndarray):
+def first_blockers(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, t_max: np.ndarray, leaving: Leaving | None = None):
     """The first primitive on each segment ``0 < t < t_max`` and its ``t``; ``(-1, inf)`` if none.
 
     Used to explain shadow verdicts in ray trees; the verdict itself comes from
     :func:`segment_crossings`.
     """
-    hits = nearest_hits(scene, origins, directions)
+    hits = nearest_hits(scene, origins, directions, leaving)
     inside = hits.hit & (hits.t < t_max)
     inf = np.asarray(np.inf, dtype=hits.t.dtype)
     return np.where(inside, hits.primitive, -1), np.where(inside, hits.t, inf)
 
 
-def segment_crossings(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, t_max: np.ndarray):
+def segment_crossings(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, t_max: np.ndarray, leaving: Leaving | None = None):
     """Yield :class:`whitted.tracer.shapes.base.Crossings`: the surfaces each segment ``0 < t < t_max`` crosses.
 
     A sphere or ellipsoid counts 2 when the segment passes through it and 1
@@ -86,7 +102,7 @@ def segment_crossings(scene: RenderScene, origins: np.ndarray, directions: np.nd
     CSG solid counts each boundary of its spans.
     """
     for kind, arrays in scene.primitives.items():
-        yield from SHAPES[kind].crossings(arrays, origins, directions, t_max)
+        yield from SHAPES[kind].crossings(arrays, origins, directions, t_max, _within_kind(scene, kind, leaving))
 
 
 def surface_geometry(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, hits: Hits):
@@ -100,4 +116,12 @@ def surface_geometry(scene: RenderScene, origins: np.ndarray, directions: np.nda
     for shape, arrays, mask, index, kind_hits in _hits_by_shape(scene, hits):
         point[mask], normal[mask] = shape.surface(arrays, index, kind_hits, point[mask])
     return point, normal
+
+
+def point_errors(scene: RenderScene, hits: Hits, points: np.ndarray) -> np.ndarray:
+    """``(N,)`` how far rays spawned at the hit ``points`` start off the surface (each kind's ``point_error``)."""
+    error = np.zeros(points.shape[0], dtype=points.dtype)
+    for shape, arrays, mask, index, kind_hits in _hits_by_shape(scene, hits):
+        error[mask] = shape.point_error(arrays, index, kind_hits, points[mask])
+    return error
 

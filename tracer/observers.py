@@ -34,10 +34,11 @@ class ShadowRays(NamedTuple):
 
     rows: np.ndarray  # (S,) int: rows of the hits, into the generation's rays that hit (as given to ``shaded``)
     light: int  # index into the scene's lights
-    origin: np.ndarray  # (S, 3) offset hit points
+    origin: np.ndarray  # (S, 3) hit points (offset off the surface where its kind needs it)
     direction: np.ndarray  # (S, 3) unit vectors towards the light
     length: np.ndarray  # (S,) distance to the light along the ray (+inf for a distant light)
     transmittance: np.ndarray  # (S,) the shadow factor used: 0 (blocked) to 1 (free)
+    leaving: object = None  # whitted.tracer.shapes.base.Leaving: the surface each shadow ray starts on
 
 
 class Shading(NamedTuple):

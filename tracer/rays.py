@@ -30,6 +30,8 @@ class Rays(NamedTuple):
     parent: np.ndarray  # (N,) int: id of the ray whose hit spawned this one; -1 for primary rays
     kind: np.ndarray  # (N,) int: index into RAY_KINDS
     attenuation: np.ndarray  # (N,) the factor (w_r or w_t) applied at the parent's hit; 1 for primary rays
+    leaving: np.ndarray  # (N,) int: global id of the primitive the ray starts on, -1 for primary rays
+    inward: np.ndarray  # (N,) bool: the ray goes into that primitive (see whitted.tracer.shapes.base.Leaving)
 
     @classmethod
     def primary(cls, origins: np.ndarray, directions: np.ndarray, cone_width: float, dtype) -> "Rays":
@@ -45,6 +47,8 @@ class Rays(NamedTuple):
             parent=np.full(n, -1),
             kind=np.full(n, PRIMARY),
             attenuation=np.ones(n, dtype=dtype),
+            leaving=np.full(n, -1, dtype=np.int64),
+            inward=np.zeros(n, dtype=bool),
         )
 
     @property

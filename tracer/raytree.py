@@ -130,7 +130,7 @@ class RayTreeRecorder(TraceObserver):
             )
         )
         for shadows in self._pending_shadows:
-            blocker, blocker_t = first_blockers(self.scene, shadows.origin, shadows.direction, shadows.length)
+            blocker, blocker_t = first_blockers(self.scene, shadows.origin, shadows.direction, shadows.length, shadows.leaving)
             self._shadows.append(
                 dict(
                     ray=rays.id[shadows.rows], light=np.full(len(shadows.rows), shadows.light), origin=shadows.origin,

@@ -30,12 +30,6 @@ from .texture import TextureArrays
 
 PRECISIONS = {"float64": np.float64, "float32": np.float32}
 
-# Self-intersection offsets are relative to the magnitude of the coordinates:
-# a point's rounding error grows with |p|, so a fixed epsilon is too large for
-# tiny scenes and too small for large ones. These leave a wide margin over the
-# error of the stable intersection formulas (a few ulps).
-RELATIVE_OFFSET = {np.float64: 2.0**-32, np.float32: 2.0**-13}
-
 
 @dataclass(frozen=True)
 class MaterialArrays:
@@ -73,7 +67,6 @@ class RenderScene:
     transmissive_shadows: bool
     any_reflection: bool
     any_refraction: bool
-    relative_offset: float
     textures: object = None  # tracer.texture.TextureArrays, if the scene has textures
     material_textures: object = None  # whitted.core.ir.MaterialTextures
     cone_spread: float = 0.0  # ray-cone widening per unit distance (pixel size over eye distance)
@@ -175,7 +168,6 @@ def build_render_scene(ir: SceneIR, precision: str = "float64", *, camera_relati
         transmissive_shadows=ir.settings.shadow_rule == "transmissive",
         any_reflection="reflection" in features,
         any_refraction="refraction" in features and bool(np.any(m.kt[used] > 0)),
-        relative_offset=RELATIVE_OFFSET[dtype],
         textures=None if ir.textures is None else TextureArrays.build(ir.textures),
         material_textures=ir.material_textures,
         cone_spread=cone_spread,

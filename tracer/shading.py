@@ -16,36 +16,38 @@ import time
 
 import numpy as np
 
-from .intersect import segment_crossings
+from .intersect import Leaving, segment_crossings
 from .lights import LIGHTS
 from .observers import NO_OBSERVER, ShadowRays, TraceObserver
 from .optics import dot
 from .scene import RenderScene
 
 
-def offset_origins(points: np.ndarray, normals: np.ndarray, side: np.ndarray, origins: np.ndarray, scene: RenderScene):
-    """Move new ray origins off the surface along ``side * normal``.
+def offset_origins(points: np.ndarray, normals: np.ndarray, side: np.ndarray, error: np.ndarray) -> np.ndarray:
+    """New ray origins ``(N, 3)``: ``points`` moved along ``side * normals`` by twice their error bound ``error`` ``(N,)``.
 
-    The offset scales with the magnitude of the coordinates involved (the hit
-    and the ray it came from), which bounds their rounding error; a fixed
-    epsilon would be too large for a scene in millimetres and too small for
-    one in kilometres.
+    ``error`` comes from each kind's ``point_error``: zero for kinds whose
+    rays skip the surface they leave (spheres, ellipsoids, planes; see
+    :class:`whitted.tracer.shapes.base.Leaving`), so those rays start exactly
+    on the surface; a rounding-error bound for CSG solids, where a ray may
+    meet its own solid again. The factor 2 also covers the rounding of the
+    intersection arithmetic at the new origin.
     """
-    magnitude = np.maximum(np.abs(points).max(axis=1), np.abs(origins).max(axis=1))
-    eps = scene.relative_offset * np.maximum(magnitude, np.finfo(scene.dtype).tiny)
-    return points + (side * eps)[:, None] * normals
+    return points + (2 * side * error)[:, None] * normals
 
 
-def transmittance(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, t_max: np.ndarray) -> np.ndarray:
+def transmittance(
+    scene: RenderScene, origins: np.ndarray, directions: np.ndarray, t_max: np.ndarray, leaving: Leaving | None = None
+) -> np.ndarray:
     """Fraction of light that passes each segment ``o + t d``, ``0 < t < t_max``: ``(N,)``.
 
     ``opaque`` rule: 0 if any surface is crossed. ``transmissive`` rule: a
     factor kt for every surface crossed, so a glass sphere and a glass box
     made of planes (two surfaces each along a segment through them) dim the
-    light alike.
+    light alike. ``leaving`` names the surface each segment starts on.
     """
     passed = np.ones(origins.shape[0], dtype=scene.dtype)
-    for crossings in segment_crossings(scene, origins, directions, t_max):
+    for crossings in segment_crossings(scene, origins, directions, t_max, leaving):
         if not scene.transmissive_shadows:
             passed = np.where(crossings.count.any(axis=1), 0, passed)
             continue
@@ -60,7 +62,8 @@ def local_illumination(
     normals: np.ndarray,
     view: np.ndarray,
     material: np.ndarray,
-    ray_origins: np.ndarray,
+    leaving: Leaving | None = None,
+    point_error: np.ndarray | None = None,
     od: np.ndarray | None = None,
     ks: np.ndarray | None = None,
     observer: TraceObserver = NO_OBSERVER,
@@ -68,8 +71,11 @@ def local_illumination(
     """Ambient, diffuse and specular light at each hit, shadows included: ``(N, 3)``.
 
     ``normals`` face the viewer (``N . V >= 0``); ``material`` indexes the
-    material table; ``ray_origins`` are the origins of the rays that hit
-    (for the shadow-ray offset). ``od`` and ``ks`` replace the material's
+    material table; ``leaving`` names the surface of each hit (its global
+    primitive id, and ``inward`` where ``normals`` face into the primitive)
+    and ``point_error`` ``(N,)`` the hit points' error bound, for where the
+    shadow rays start (:func:`offset_origins`); ``None`` for points on no
+    surface. ``od`` and ``ks`` replace the material's
     values per hit where textures feed them. Each light's shadow rays go to
     ``observer.shadow_rays`` as they are traced (rows of the hits, origins,
     directions, lengths, and the transmittance used).
@@ -90,12 +96,16 @@ def local_illumination(
         lit = np.nonzero(n_dot_l > 0)[0]
         if lit.size == 0:
             continue
-        start = offset_origins(points[lit], normals[lit], np.ones(lit.size, scene.dtype), ray_origins[lit], scene)
+        start = points[lit] if point_error is None else offset_origins(points[lit], normals[lit], 1, point_error[lit])
+        starts_on = None if leaving is None else Leaving(leaving.primitive[lit], leaving.inward[lit])
         t_max = kind.shadow_length(lights, light, start, distance[lit])
         started = time.perf_counter()
-        shadow = transmittance(scene, start, direction[lit], t_max)
+        shadow = transmittance(scene, start, direction[lit], t_max, starts_on)
         observer.shadow_rays(
-            ShadowRays(rows=lit, light=light, origin=start, direction=direction[lit], length=t_max, transmittance=shadow),
+            ShadowRays(
+                rows=lit, light=light, origin=start, direction=direction[lit], length=t_max, transmittance=shadow,
+                leaving=starts_on,
+            ),
             time.perf_counter() - started,
         )
         nl = n_dot_l[lit]

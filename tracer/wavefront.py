@@ -22,7 +22,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .intersect import hit_materials, nearest_hits, surface_geometry
+from .intersect import Leaving, hit_materials, nearest_hits, point_errors, surface_geometry
 from .observers import NO_OBSERVER, Shading, TraceObserver
 from .optics import dot, reflect, refract, schlick
 from .rays import REFLECTED, REFRACTED, Rays
@@ -90,7 +90,7 @@ def trace(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, obser
     max_depth = scene.settings.max_depth
     for depth in range(1, max_depth + 1):
         started = time.perf_counter()
-        hits = nearest_hits(scene, rays.origin, rays.direction)
+        hits = nearest_hits(scene, rays.origin, rays.direction, Leaving(rays.leaving, rays.inward))
         observer.intersected(depth, rays, hits, time.perf_counter() - started)
         missed = ~hits.hit
         if np.any(missed):
@@ -104,12 +104,16 @@ def trace(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, obser
         hit_subset = hits.subset(keep)
         points, outward = surface_geometry(scene, o, d, hit_subset)
         cos_outward = dot(d, outward)
-        entering = cos_outward < 0
+        # A ray exactly tangent (d . N = 0) meets the surface from outside, as the rays beside it do:
+        # counted as leaving, it would reflect into the solid and be trapped there.
+        entering = cos_outward <= 0
         facing = np.where(entering[:, None], outward, -outward)
         material = hit_materials(scene, hit_subset)
         widths = footprint_widths(scene, hit_rays.cone, hit_subset.t)
         od, ks, kr = coefficients(scene, material, hit_subset, points, outward, d, widths)
-        local = local_illumination(scene, points, facing, -d, material, o, od, ks, observer)
+        error = point_errors(scene, hit_subset, points)
+        surface = Leaving(hit_subset.primitive, ~entering)  # shadow rays leave on the facing side
+        local = local_illumination(scene, points, facing, -d, material, surface, error, od=od, ks=ks, observer=observer)
         _accumulate(radiance, hit_rays.sample, w * local)
         last = depth == max_depth or not (scene.any_reflection or scene.any_refraction)
         secondary = None if last else secondary_weights(scene, material, d, facing, entering, kr)
@@ -131,10 +135,11 @@ def trace(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, obser
             spawn = np.nonzero(coefficient > 0)[0]
             if spawn.size == 0:
                 continue
+            directions = direction[spawn]
             spawned.append(
                 Rays(
-                    origin=offset_origins(points[spawn], facing[spawn], np.full(spawn.size, side, dtype), o[spawn], scene),
-                    direction=direction[spawn],
+                    origin=offset_origins(points[spawn], facing[spawn], np.full(spawn.size, side, dtype), error[spawn]),
+                    direction=directions,
                     weight=w[spawn] * coefficient[spawn, None],
                     sample=hit_rays.sample[spawn],
                     cone=widths[spawn],
@@ -142,6 +147,8 @@ def trace(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, obser
                     parent=hit_rays.id[spawn],
                     kind=np.full(spawn.size, code),
                     attenuation=coefficient[spawn],
+                    leaving=hit_subset.primitive[spawn],
+                    inward=dot(directions, outward[spawn]) < 0,
                 )
             )
             next_id += spawn.size

@@ -42,6 +42,46 @@ class Hits:
         return Hits(self.t[index], self.primitive[index], pick(self.leaf), pick(self.flip))
 
 
+class Leaving(NamedTuple):
+    """The surface each of N rays starts on, so that the ray cannot meet it again by rounding error.
+
+    Secondary and shadow rays start *on* the surface they were spawned at.
+    A convex surface (sphere, ellipsoid) cannot be met again by a ray that
+    leaves it outward, and a ray that goes into it meets only its far side; a
+    plane is never met again. So those kinds skip the start surface (or its
+    near root) instead of moving the origin off it by an epsilon: no offset,
+    hence no acne and no light leaking through thin gaps, at any scale and in
+    either precision. Kinds that are not convex (CSG solids) ignore this and
+    their rays start offset by :meth:`Shape.point_error`.
+    """
+
+    primitive: np.ndarray  # (N,) int64: the primitive (global id in intersect; index within the kind in Shape methods), -1 for none
+    inward: np.ndarray  # (N,) bool: the ray goes into that primitive's interior (against its outward normal)
+
+
+def leaving_none(n: int) -> Leaving:
+    """N rays that start on no surface (primary rays, probes)."""
+    return Leaving(np.full(n, -1, dtype=np.int64), np.zeros(n, dtype=bool))
+
+
+def without_start(near: np.ndarray, far: np.ndarray, leaving: Leaving | None):
+    """Convex kinds: ``(near, far)`` ``(N, P)`` roots with the surface each ray leaves skipped, in place.
+
+    The start primitive's near root is dropped (it is the start point, up to
+    rounding); its far root too unless the ray goes inward. Dropped roots
+    become ``-inf``: behind the ray, so no test of ``t > 0`` counts them.
+    """
+    if leaving is None:
+        return near, far
+    rows = np.flatnonzero(leaving.primitive >= 0)
+    if rows.size:
+        behind = np.asarray(-np.inf, dtype=near.dtype)
+        near[rows, leaving.primitive[rows]] = behind
+        outward = rows[~leaving.inward[rows]]
+        far[outward, leaving.primitive[outward]] = behind
+    return near, far
+
+
 class Nearest(NamedTuple):
     """A kind's nearest hit in front of each of N rays (``t > 0``; ``t = inf`` and any index where none)."""
 
@@ -140,12 +180,29 @@ class Shape(ABC):
         """How many primitives the tracer numbers (a CSG solid counts once)."""
 
     @abstractmethod
-    def nearest(self, arrays, origins: np.ndarray, directions: np.ndarray) -> Nearest:
-        """The nearest hit in front of each ray over the kind's primitives."""
+    def nearest(self, arrays, origins: np.ndarray, directions: np.ndarray, leaving: Leaving | None = None) -> Nearest:
+        """The nearest hit in front of each ray over the kind's primitives.
+
+        ``leaving`` names the surface each ray starts on (indices within the
+        kind, see :class:`Leaving`); ``None`` for rays that start on none.
+        """
 
     @abstractmethod
-    def crossings(self, arrays, origins: np.ndarray, directions: np.ndarray, t_max: np.ndarray) -> Iterator[Crossings]:
-        """The surfaces each segment ``0 < t < t_max`` crosses, for the shadow rules."""
+    def crossings(
+        self, arrays, origins: np.ndarray, directions: np.ndarray, t_max: np.ndarray, leaving: Leaving | None = None
+    ) -> Iterator[Crossings]:
+        """The surfaces each segment ``0 < t < t_max`` crosses, for the shadow rules (``leaving`` as in :meth:`nearest`)."""
+
+    @abstractmethod
+    def point_error(self, arrays, index: np.ndarray, hits: Hits, points: np.ndarray) -> np.ndarray:
+        """``(n,)`` how far new rays start off the surface at n hits, scene units (0 for none).
+
+        Kinds that skip the surface a ray leaves (:class:`Leaving`) return
+        zeros. Others return a bound on the rounding error of the
+        :meth:`surface` points along the normal (pbrt's approach: an error
+        bound carried from the arithmetic, not a fixed epsilon), so a ray
+        started that far off the surface cannot meet it again at ``t > 0``.
+        """
 
     @abstractmethod
     def surface(self, arrays, index: np.ndarray, hits: Hits, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

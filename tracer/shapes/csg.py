@@ -53,7 +53,8 @@ class Csg(Shape):
     def count(self, arrays: CsgArrays) -> int:
         return len(arrays.table.root)
 
-    def nearest(self, arrays: CsgArrays, origins, directions) -> Nearest:
+    def nearest(self, arrays: CsgArrays, origins, directions, leaving=None) -> Nearest:
+        # A solid need not be convex: its rays start offset by point_error instead of skipping it.
         n = origins.shape[0]
         best_t = np.full(n, np.inf, dtype=origins.dtype)
         best = np.full(n, -1, dtype=np.int64)
@@ -68,7 +69,7 @@ class Csg(Shape):
             flip = np.where(closer, solid_flip, flip)
         return Nearest(best_t, best, leaf, flip)
 
-    def crossings(self, arrays: CsgArrays, origins, directions, t_max):
+    def crossings(self, arrays: CsgArrays, origins, directions, t_max, leaving=None):
         for spans in solids_spans(arrays, origins, directions):
             crossed, leaves = boundaries_within(spans, t_max)
             yield Crossings(crossed.astype(np.int8), arrays.leaves.material[np.where(crossed, leaves, 0)])
@@ -77,6 +78,9 @@ class Csg(Shape):
         # The surface of the operand that bounds the span; reversed for subtracted operands.
         on_surface, normal = ellipsoid.geometry(arrays.leaves, hits.leaf, points)
         return on_surface, np.where(hits.flip[:, None], -normal, normal)
+
+    def point_error(self, arrays: CsgArrays, index, hits: Hits, points):
+        return ellipsoid.point_error_bound(arrays.leaves, hits.leaf, points)
 
     def uv(self, arrays: CsgArrays, index, hits: Hits, points) -> SurfaceUV:
         return ellipsoid.surface_uv(arrays.leaves, hits.leaf, points)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .base import Crossings, Hits, Nearest, Shape, SurfaceUV, first_positive, nearest_of, quadric_drawable, translated_maps
+from .base import Crossings, Hits, Nearest, Shape, SurfaceUV, first_positive, nearest_of, quadric_drawable, translated_maps, without_start
 from .sphere import UV_PER_OBJECT_UNIT, chord_crossings, longitude_latitude, quadratic_roots
 
 
@@ -64,6 +64,30 @@ def geometry(ellipsoids: EllipsoidArrays, index: np.ndarray, points: np.ndarray)
     return on_surface, normal
 
 
+def point_error_bound(ellipsoids: EllipsoidArrays, index: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """``(n,)`` bound on the world-space rounding error of :func:`geometry`'s surface points, scene units.
+
+    The point is rebuilt as ``L^-1 (q - b)`` from a unit object-space point
+    ``q`` (``L``, ``b`` the world-to-object map): each component's error is
+    at most ``gamma(k) (|L^-1| (|q| + |b|))`` (pbrt-v4's running error
+    bounds, ``gamma(k) = k u / (1 - k u)`` with ``u`` the unit roundoff),
+    times the solve's condition number ``|L| |L^-1|``; the norm of that
+    vector bounds the error.
+    """
+    linear = ellipsoids.linear[index].astype(np.float64)
+    inverse = np.linalg.inv(linear)
+    size = 1 + np.abs(ellipsoids.translation[index]).astype(np.float64)  # |q| <= 1 on the unit sphere
+    condition = np.abs(linear).sum(axis=2).max(axis=1) * np.abs(inverse).sum(axis=2).max(axis=1)
+    component = np.einsum("nij,nj->ni", np.abs(inverse), size)
+    return (gamma(16, points.dtype) * condition * np.linalg.norm(component, axis=1)).astype(points.dtype)
+
+
+def gamma(k: int, dtype) -> float:
+    """pbrt's ``gamma(k) = k u / (1 - k u)``: the relative error bound of k rounded operations, ``u`` half an ulp of 1."""
+    u = float(np.finfo(dtype).eps) / 2
+    return k * u / (1 - k * u)
+
+
 def surface_uv(ellipsoids: EllipsoidArrays, index: np.ndarray, points: np.ndarray) -> SurfaceUV:
     """(u, v) of points on ellipsoids ``index``; the object point is on the unit sphere."""
     linear = ellipsoids.linear[index]
@@ -87,11 +111,14 @@ class Ellipsoid(Shape):
     def count(self, arrays: EllipsoidArrays) -> int:
         return len(arrays.material)
 
-    def nearest(self, arrays: EllipsoidArrays, origins, directions) -> Nearest:
-        return nearest_of(first_positive(*roots(origins, directions, arrays)))
+    def nearest(self, arrays: EllipsoidArrays, origins, directions, leaving=None) -> Nearest:
+        return nearest_of(first_positive(*without_start(*roots(origins, directions, arrays), leaving)))
 
-    def crossings(self, arrays: EllipsoidArrays, origins, directions, t_max):
-        yield Crossings(chord_crossings(*roots(origins, directions, arrays), t_max), arrays.material)
+    def crossings(self, arrays: EllipsoidArrays, origins, directions, t_max, leaving=None):
+        yield Crossings(chord_crossings(*without_start(*roots(origins, directions, arrays), leaving), t_max), arrays.material)
+
+    def point_error(self, arrays: EllipsoidArrays, index, hits: Hits, points):
+        return np.zeros(points.shape[0], dtype=points.dtype)  # convex: rays skip the ellipsoid they leave
 
     def surface(self, arrays: EllipsoidArrays, index, hits: Hits, points):
         return geometry(arrays, index, points)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .base import Crossings, Hits, Nearest, Shape, SurfaceUV, nearest_of, polygon_drawable
+from .base import Crossings, Hits, Leaving, Nearest, Shape, SurfaceUV, nearest_of, polygon_drawable
 
 
 @dataclass(frozen=True)
@@ -57,6 +57,14 @@ def roots(origins: np.ndarray, directions: np.ndarray, planes: PlaneArrays) -> n
     return np.where(inside, t, np.asarray(np.inf, dtype=t.dtype))
 
 
+def without_start_plane(t: np.ndarray, leaving: Leaving | None) -> np.ndarray:
+    """``(N, P)`` plane roots with the plane each ray leaves skipped (a ray cannot meet its flat start again), in place."""
+    if leaving is not None:
+        rows = np.flatnonzero(leaving.primitive >= 0)
+        t[rows, leaving.primitive[rows]] = -np.inf  # behind the ray: no test of t > 0 counts it
+    return t
+
+
 class Plane(Shape):
     table = "planes"
 
@@ -83,13 +91,16 @@ class Plane(Shape):
     def count(self, arrays: PlaneArrays) -> int:
         return len(arrays.material)
 
-    def nearest(self, arrays: PlaneArrays, origins, directions) -> Nearest:
-        t = roots(origins, directions, arrays)
+    def nearest(self, arrays: PlaneArrays, origins, directions, leaving=None) -> Nearest:
+        t = without_start_plane(roots(origins, directions, arrays), leaving)
         return nearest_of(np.where(t > 0, t, np.asarray(np.inf, dtype=t.dtype)))
 
-    def crossings(self, arrays: PlaneArrays, origins, directions, t_max):
-        t = roots(origins, directions, arrays)
+    def crossings(self, arrays: PlaneArrays, origins, directions, t_max, leaving=None):
+        t = without_start_plane(roots(origins, directions, arrays), leaving)
         yield Crossings(((t > 0) & (t < t_max[:, None])).astype(np.int8), arrays.material)
+
+    def point_error(self, arrays: PlaneArrays, index, hits: Hits, points):
+        return np.zeros(points.shape[0], dtype=points.dtype)  # flat: rays skip the plane they leave
 
     def surface(self, arrays: PlaneArrays, index, hits: Hits, points):
         normal = arrays.normal[index]

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .base import Crossings, Hits, Nearest, Shape, SurfaceUV, first_positive, nearest_of, quadric_drawable
+from .base import Crossings, Hits, Nearest, Shape, SurfaceUV, first_positive, nearest_of, quadric_drawable, without_start
 
 UV_PER_OBJECT_UNIT = (1 / (2 * np.pi) + 1 / np.pi) / 2
 """How fast (u, v) change per unit of arc on the unit sphere, averaged over u (longitude) and v (latitude)."""
@@ -81,11 +81,14 @@ class Sphere(Shape):
     def count(self, arrays: SphereArrays) -> int:
         return len(arrays.radius)
 
-    def nearest(self, arrays: SphereArrays, origins, directions) -> Nearest:
-        return nearest_of(first_positive(*roots(origins, directions, arrays)))
+    def nearest(self, arrays: SphereArrays, origins, directions, leaving=None) -> Nearest:
+        return nearest_of(first_positive(*without_start(*roots(origins, directions, arrays), leaving)))
 
-    def crossings(self, arrays: SphereArrays, origins, directions, t_max):
-        yield Crossings(chord_crossings(*roots(origins, directions, arrays), t_max), arrays.material)
+    def crossings(self, arrays: SphereArrays, origins, directions, t_max, leaving=None):
+        yield Crossings(chord_crossings(*without_start(*roots(origins, directions, arrays), leaving), t_max), arrays.material)
+
+    def point_error(self, arrays: SphereArrays, index, hits: Hits, points):
+        return np.zeros(points.shape[0], dtype=points.dtype)  # convex: rays skip the sphere they leave
 
     def surface(self, arrays: SphereArrays, index, hits: Hits, points):
         radial = points - arrays.center[index]
