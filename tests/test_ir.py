@@ -189,7 +189,7 @@ def set_column(key, value):
         (set_column("lights.color", -1), r"lights\.color: must be >= 0, got -1"),
         (set_column("materials.ka", -0.1), r"materials\.ka: must be >= 0"),
         (set_column("materials.ior", 0), r"materials\.ior: must be > 0, got 0"),
-        (set_column("materials.fresnel", 2), r"materials\.fresnel: unknown code 2"),
+        (set_column("materials.fresnel", len(ir.FRESNEL_MODES)), rf"materials\.fresnel: unknown code {len(ir.FRESNEL_MODES)}"),
         (set_column("spheres.radius", 0), r"spheres\.radius: must be > 0"),
         (set_column("planes.material", 5), r"planes\.material: index 5 out of range of the 2 rows of materials"),
         (set_column("lights.prim", -1), r"lights\.prim: index -1 out of range"),

@@ -1,4 +1,4 @@
-"""Reflection, refraction (Snell's law) and Schlick's Fresnel approximation.
+"""Reflection, refraction (Snell's law), the Fresnel equations and Schlick's approximation of them.
 
 All functions take row arrays: ``d (N, 3)`` unit incident directions and
 ``n (N, 3)`` unit normals that face the incoming ray (``d . n <= 0``).
@@ -47,8 +47,27 @@ def schlick(cos_i: np.ndarray, cos_t: np.ndarray, n1: np.ndarray, n2: np.ndarray
 
     ``cos`` is the cosine on the side of the lower index (the incident angle
     when entering a denser medium, the transmitted angle when leaving it), the
-    form that stays right beyond the critical angle.
+    form that stays right beyond the critical angle. Where ``n1 == n2`` there
+    is no interface and F is 0 (the formula itself would leave a rim of
+    ``(1 - cos)^5`` where the glass should vanish).
     """
     r0 = ((n1 - n2) / (n1 + n2)) ** 2
     cosine = np.where(n1 <= n2, cos_i, cos_t)
-    return r0 + (1 - r0) * (1 - cosine) ** 5
+    return np.where(n1 == n2, 0, r0 + (1 - r0) * (1 - cosine) ** 5)
+
+
+def dielectric(cos_i: np.ndarray, cos_t: np.ndarray, n1: np.ndarray, n2: np.ndarray) -> np.ndarray:
+    """The exact Fresnel reflectance of unpolarized light at a dielectric interface (the mean of s and p).
+
+    ``r_s = (n1 cos_i - n2 cos_t) / (n1 cos_i + n2 cos_t)``,
+    ``r_p = (n2 cos_i - n1 cos_t) / (n2 cos_i + n1 cos_t)``, ``F = (r_s^2 + r_p^2) / 2``,
+    with ``cos_t`` the cosine of the transmission angle (from :func:`refract`;
+    callers set F = 1 under total internal reflection). F is 0 where
+    ``n1 == n2`` and 1 at grazing incidence.
+    """
+    s_den = n1 * cos_i + n2 * cos_t
+    p_den = n2 * cos_i + n1 * cos_t
+    grazing = (s_den == 0) | (p_den == 0)  # cos_i = cos_t = 0
+    r_s = (n1 * cos_i - n2 * cos_t) / np.where(grazing, 1, s_den)
+    r_p = (n2 * cos_i - n1 * cos_t) / np.where(grazing, 1, p_den)
+    return np.where(n1 == n2, 0, np.where(grazing, 1, (r_s * r_s + r_p * r_p) / 2))

@@ -14,6 +14,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from . import media
+
 RAY_KINDS = ("primary", "reflected", "refracted")
 PRIMARY, REFLECTED, REFRACTED = range(3)
 
@@ -32,6 +34,7 @@ class Rays(NamedTuple):
     attenuation: np.ndarray  # (N,) the factor (w_r or w_t) applied at the parent's hit; 1 for primary rays
     leaving: np.ndarray  # (N,) int: global id of the primitive the ray starts on, -1 for primary rays
     inward: np.ndarray  # (N,) bool: the ray goes into that primitive (see whitted.tracer.shapes.base.Leaving)
+    media: np.ndarray  # (N, K) int32: materials of the solids the ray is inside, innermost last (whitted.tracer.media)
 
     @classmethod
     def primary(cls, origins: np.ndarray, directions: np.ndarray, cone_width: float, dtype) -> "Rays":
@@ -49,6 +52,7 @@ class Rays(NamedTuple):
             attenuation=np.ones(n, dtype=dtype),
             leaving=np.full(n, -1, dtype=np.int64),
             inward=np.zeros(n, dtype=bool),
+            media=media.empty(n),
         )
 
     @property
@@ -63,4 +67,7 @@ class Rays(NamedTuple):
     @staticmethod
     def concatenate(parts: list["Rays"]) -> "Rays":
         """One generation made of ``parts`` in order (at least one part)."""
-        return Rays(*(np.concatenate(fields) for fields in zip(*parts)))
+        fields = list(zip(*parts))
+        stacks = Rays._fields.index("media")
+        fields[stacks] = media.pad(list(fields[stacks]))  # stacks of the parts may differ in width
+        return Rays(*(np.concatenate(group) for group in fields))

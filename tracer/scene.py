@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from whitted.core.ir import FRESNEL_MODES, Lights, SceneIR, Settings
+from whitted.core.ir import Lights, SceneIR, Settings
 
 from .lights import light_kind
 from .shapes import SHAPES
@@ -41,7 +41,7 @@ class MaterialArrays:
     kr: np.ndarray
     kt: np.ndarray
     ior: np.ndarray
-    schlick: np.ndarray  # (M,) bool
+    fresnel: np.ndarray  # (M,) int: index into whitted.core.ir.FRESNEL_MODES
 
 
 @dataclass(frozen=True)
@@ -133,7 +133,7 @@ def build_render_scene(ir: SceneIR, precision: str = "float64", *, camera_relati
         kr=cast(m.kr),
         kt=cast(m.kt),
         ior=cast(m.ior),
-        schlick=m.fresnel == FRESNEL_MODES.index("schlick"),
+        fresnel=np.asarray(m.fresnel, dtype=np.int8),
     )
     lights = None
     if ir.lights is not None:

@@ -67,6 +67,7 @@ def local_illumination(
     od: np.ndarray | None = None,
     ks: np.ndarray | None = None,
     observer: TraceObserver = NO_OBSERVER,
+    unlit: np.ndarray | None = None,
 ) -> np.ndarray:
     """Ambient, diffuse and specular light at each hit, shadows included: ``(N, 3)``.
 
@@ -78,11 +79,15 @@ def local_illumination(
     surface. ``od`` and ``ks`` replace the material's
     values per hit where textures feed them. Each light's shadow rays go to
     ``observer.shadow_rays`` as they are traced (rows of the hits, origins,
-    directions, lengths, and the transmittance used).
+    directions, lengths, and the transmittance used). ``unlit`` ``(N,)`` bool
+    marks hits that are no surface (between two solids of one material,
+    :func:`whitted.tracer.media.seamless`): they get no light at all.
     """
     m = scene.materials
     od = m.diffuse_color[material] if od is None else od
     color = m.ka[material][:, None] * scene.ambient[None, :] * od
+    if unlit is not None:
+        color[unlit] = 0
     lights = scene.lights
     if lights is None:
         return color
@@ -93,7 +98,7 @@ def local_illumination(
         kind = LIGHTS[int(lights.kind[light])]
         direction, distance = kind.towards(lights, light, points)
         n_dot_l = dot(normals, direction)
-        lit = np.nonzero(n_dot_l > 0)[0]
+        lit = np.nonzero((n_dot_l > 0) if unlit is None else (n_dot_l > 0) & ~unlit)[0]
         if lit.size == 0:
             continue
         start = points[lit] if point_error is None else offset_origins(points[lit], normals[lit], 1, point_error[lit])

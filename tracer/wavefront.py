@@ -10,9 +10,14 @@ are spawned only while ``depth < max_depth``. See ``docs/illumination.md``.
 Energy at a dielectric (weights of the reflected and refracted rays):
 
 * ``fresnel = none``: ``w_r = kr``, ``w_t = kt``;
-* ``fresnel = schlick``: ``w_r = kr + kt F``, ``w_t = kt (1 - F)``;
-* total internal reflection (either mode): ``w_r = kr + kt``, ``w_t = 0``;
+* ``fresnel = schlick`` or ``dielectric``: ``w_r = kr + kt F``, ``w_t = kt (1 - F)``
+  with F Schlick's approximation or the exact Fresnel equations;
+* total internal reflection (any mode): ``w_r = kr + kt``, ``w_t = 0``;
   the transmitted share is reflected, not lost.
+
+n1 and n2 come from the medium stack each ray carries (:mod:`whitted.tracer.media`).
+A hit with the same material on both sides is no surface: the ray goes on as
+a refracted ray of weight 1, unbent, with no local light.
 """
 
 from __future__ import annotations
@@ -24,7 +29,8 @@ import numpy as np
 
 from .intersect import Leaving, hit_materials, nearest_hits, point_errors, surface_geometry
 from .observers import NO_OBSERVER, Shading, TraceObserver
-from .optics import dot, reflect, refract, schlick
+from . import media
+from .optics import dielectric, dot, reflect, refract, schlick
 from .rays import REFLECTED, REFRACTED, Rays
 from .scene import RenderScene
 from .shading import local_illumination, offset_origins
@@ -50,11 +56,19 @@ class Secondary(NamedTuple):
     total_internal: np.ndarray  # (N,) bool, at a transmissive surface
 
 
-def secondary_weights(scene: RenderScene, material: np.ndarray, d: np.ndarray, normal: np.ndarray, entering, kr=None) -> Secondary:
+FRESNEL = {1: schlick, 2: dielectric}
+"""Code in whitted.core.ir.FRESNEL_MODES -> F(cos_i, cos_t, n1, n2); code 0 (none) is F = 0."""
+
+
+def secondary_weights(
+    scene: RenderScene, material: np.ndarray, d: np.ndarray, normal: np.ndarray, entering, kr=None, n1=None, n2=None
+) -> Secondary:
     """Weights and directions of the reflected and refracted rays at each hit.
 
     ``normal`` is the facing normal (``d . normal <= 0``); ``entering`` marks
-    rays that cross into the material (outside -> inside).
+    rays that cross into the material (outside -> inside). ``n1`` and ``n2``
+    ``(N,)`` are the indices on the incident and the far side; by default
+    vacuum outside the material (``n1 = 1`` entering, ``n2 = 1`` exiting).
     """
     m = scene.materials
     kr = m.kr[material] if kr is None else kr
@@ -64,11 +78,16 @@ def secondary_weights(scene: RenderScene, material: np.ndarray, d: np.ndarray, n
         none = np.zeros_like(kr)
         return Secondary(kr, none, reflected, None, none, np.zeros(kr.shape, dtype=bool))
     ior = m.ior[material]
-    n1 = np.where(entering, 1, ior)
-    n2 = np.where(entering, ior, 1)
+    n1 = np.where(entering, 1, ior) if n1 is None else n1
+    n2 = np.where(entering, ior, 1) if n2 is None else n2
     refracted, total, cos_t = refract(d, normal, n1 / n2)
-    fresnel = schlick(np.clip(-dot(d, normal), 0, 1), cos_t, n1, n2)
-    fresnel = np.where(m.schlick[material], fresnel, 0)
+    mode = m.fresnel[material]
+    fresnel = np.zeros_like(kt)
+    cos_i = np.clip(-dot(d, normal), 0, 1)
+    for code, reflectance in FRESNEL.items():
+        rows = np.flatnonzero(mode == code)
+        if rows.size:
+            fresnel[rows] = reflectance(cos_i[rows], cos_t[rows], n1[rows], n2[rows])
     fresnel = np.where(total, 1, fresnel)
     w_r = kr + kt * fresnel
     w_t = kt * (1 - fresnel)
@@ -113,10 +132,20 @@ def trace(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, obser
         od, ks, kr = coefficients(scene, material, hit_subset, points, outward, d, widths)
         error = point_errors(scene, hit_subset, points)
         surface = Leaving(hit_subset.primitive, ~entering)  # shadow rays leave on the facing side
-        local = local_illumination(scene, points, facing, -d, material, surface, error, od=od, ks=ks, observer=observer)
+        through = None
+        n1 = n2 = None
+        if scene.any_refraction:
+            n1, n2, _ = media.indices(scene.materials.ior, hit_rays.media, material, entering)
+            through = media.seamless(hit_rays.media, material, entering)
+            through = through if np.any(through) else None
+        local = local_illumination(
+            scene, points, facing, -d, material, surface, error, od=od, ks=ks, observer=observer, unlit=through
+        )
         _accumulate(radiance, hit_rays.sample, w * local)
         last = depth == max_depth or not (scene.any_reflection or scene.any_refraction)
-        secondary = None if last else secondary_weights(scene, material, d, facing, entering, kr)
+        secondary = None if last else secondary_weights(scene, material, d, facing, entering, kr, n1, n2)
+        if secondary is not None and through is not None:
+            secondary = _seamless(secondary, through, d)
         observer.shaded(
             hit_rays, hit_subset,
             Shading(
@@ -135,6 +164,9 @@ def trace(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, obser
             spawn = np.nonzero(coefficient > 0)[0]
             if spawn.size == 0:
                 continue
+            stacks = hit_rays.media[spawn]
+            if code == REFRACTED:
+                stacks = media.refracted_media(stacks, material[spawn], entering[spawn])
             directions = direction[spawn]
             spawned.append(
                 Rays(
@@ -149,6 +181,7 @@ def trace(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, obser
                     attenuation=coefficient[spawn],
                     leaving=hit_subset.primitive[spawn],
                     inward=dot(directions, outward[spawn]) < 0,
+                    media=stacks,
                 )
             )
             next_id += spawn.size
@@ -157,6 +190,19 @@ def trace(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, obser
             break
         rays = Rays.concatenate(spawned)
     return radiance
+
+
+def _seamless(secondary: Secondary, through: np.ndarray, d: np.ndarray) -> Secondary:
+    """``secondary`` where hits ``through`` (``(N,)`` bool) are no surface: the ray goes on, unbent, at weight 1."""
+    keep = ~through
+    return Secondary(
+        w_r=np.where(keep, secondary.w_r, 0),
+        w_t=np.where(keep, secondary.w_t, 1),
+        reflected=secondary.reflected,
+        refracted=np.where(keep[:, None], secondary.refracted, d),
+        fresnel=np.where(keep, secondary.fresnel, 0),
+        total_internal=secondary.total_internal & keep,
+    )
 
 
 def _surface_coefficients(scene, material, hits, points, normals, directions, widths):

@@ -96,7 +96,7 @@ class SceneBuilder:
         ambient, diffuse and Phong specular terms, ``specular_exponent`` is
         Phong's n; ``kr`` and ``kt`` (``kr + kt <= 1``) weigh the reflected and
         transmitted rays; ``ior`` is the index of refraction (outside is
-        vacuum); ``fresnel`` is ``"none"`` or ``"schlick"``. Defaults are
+        vacuum); ``fresnel`` is ``"none"``, ``"schlick"`` or ``"dielectric"``. Defaults are
         :data:`DEFAULT_MATERIAL`. Primitives refer to it by ``name``.
         """
         if not isinstance(name, str) or not name:

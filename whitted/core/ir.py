@@ -44,7 +44,7 @@ from .files import atomic_path
 IR_VERSION = 1
 """Version of the array layout. Loading a file of another version fails."""
 
-FRESNEL_MODES = ("none", "schlick")
+FRESNEL_MODES = ("none", "schlick", "dielectric")
 SHADOW_RULES = ("opaque", "transmissive")
 PROJECTIONS = ("perspective", "orthographic")
 LIGHT_KINDS = ("point", "distant")
@@ -494,8 +494,9 @@ class SceneIR:
                 found.append("reflection")
             if np.any(self.materials.kt[used] > 0):
                 found.append("refraction")
-        if np.any(self.materials.fresnel[used] == FRESNEL_MODES.index("schlick")):
-            found.append("fresnel_schlick")
+        for mode in FRESNEL_MODES[1:]:
+            if np.any(self.materials.fresnel[used] == FRESNEL_MODES.index(mode)):
+                found.append(f"fresnel_{mode}")
         if self.material_textures is not None and np.any(np.isin(self.material_textures.material, used)):
             found.append("textures")
         return tuple(found)
