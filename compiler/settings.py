@@ -29,6 +29,8 @@ _WHITTED_ATTRIBUTES = {
     "background": "whitted:backgroundColor",
     "ambient": "whitted:ambientLight",
     "shadow_rule": "whitted:shadowRule",
+    "min_weight": "whitted:minWeight",
+    "ray_budget": "whitted:rayBudget",
 }
 
 
@@ -66,7 +68,10 @@ def read_settings(stage: Usd.Stage, collector: Collector) -> RenderSettingsPrim:
     policy = "expandAperture"
     pixel_aspect = 1.0
     if prim is not None:
-        kinds = {"max_depth": "int", "samples_per_pixel": "int", "seed": "int", "background": "color3", "ambient": "color3", "shadow_rule": "token"}
+        kinds = {
+            "max_depth": "int", "samples_per_pixel": "int", "seed": "int", "background": "color3", "ambient": "color3",
+            "shadow_rule": "token", "min_weight": "float", "ray_budget": "int",
+        }
         typed_ok = True
         for field, attr_name in _WHITTED_ATTRIBUTES.items():
             value = read(prim, attr_name, kinds[field], collector, values[field])
@@ -105,6 +110,8 @@ def read_settings(stage: Usd.Stage, collector: Collector) -> RenderSettingsPrim:
         background=tuple(float(c) for c in values["background"]),
         ambient=tuple(float(c) for c in values["ambient"]),
         shadow_rule=str(values["shadow_rule"]) if str(values["shadow_rule"]) in SHADOW_RULES else "opaque",
+        min_weight=float(values["min_weight"]) if 0 <= float(values["min_weight"]) < 1 else Settings.min_weight,
+        ray_budget=int(values["ray_budget"]) if int(values["ray_budget"]) >= 0 else Settings.ray_budget,
     )
     return RenderSettingsPrim(settings, camera_path, policy, pixel_aspect)
 
@@ -120,6 +127,10 @@ def _check_whitted_values(prim: Usd.Prim, values: dict, collector: Collector) ->
         color = tuple(values[field])
         if not all(math.isfinite(c) and c >= 0 for c in color):
             collector.error_at(prim, "colour must be three finite values >= 0", _WHITTED_ATTRIBUTES[field], color)
+    if not 0 <= float(values["min_weight"]) < 1:
+        collector.error_at(prim, "must be a number from 0 to below 1", _WHITTED_ATTRIBUTES["min_weight"], values["min_weight"])
+    if int(values["ray_budget"]) < 0:
+        collector.error_at(prim, "must be a whole number >= 0 (0 = no limit)", _WHITTED_ATTRIBUTES["ray_budget"], values["ray_budget"])
     if str(values["shadow_rule"]) not in SHADOW_RULES:
         collector.error_at(
             prim,

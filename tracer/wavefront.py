@@ -15,6 +15,13 @@ Energy at a dielectric (weights of the reflected and refracted rays):
 * total internal reflection (any mode): ``w_r = kr + kt``, ``w_t = 0``;
   the transmitted share is reflected, not lost.
 
+Adaptive depth control (Hall and Greenberg 1983): a reflected or refracted
+ray is spawned only if its weight reaches ``settings.min_weight`` in some
+channel, so a path ends when what it could add is negligible, whatever the
+depth; ``settings.ray_budget`` bounds the rays traced per primary sample and
+stops the trace with :class:`RayBudgetExceeded` (bad input, exit 2) instead
+of running out of memory.
+
 n1 and n2 come from the medium stack each ray carries (:mod:`whitted.tracer.media`).
 A hit with the same material on both sides is no surface: the ray goes on as
 a refracted ray of weight 1, unbent, with no local light.
@@ -28,6 +35,8 @@ from typing import NamedTuple
 import numpy as np
 
 from .intersect import Leaving, hit_materials, nearest_hits, point_errors, surface_geometry
+from whitted.core.ir import IRError
+
 from .observers import NO_OBSERVER, Shading, TraceObserver
 from . import media
 from .optics import dielectric, dot, reflect, refract, schlick
@@ -54,6 +63,21 @@ class Secondary(NamedTuple):
     refracted: np.ndarray | None  # (N, 3) direction (zero under total internal reflection)
     fresnel: np.ndarray  # (N,) F: 0 without Fresnel, 1 under total internal reflection
     total_internal: np.ndarray  # (N,) bool, at a transmissive surface
+
+
+class RayBudgetExceeded(IRError):
+    """The ray trees of a trace grew past ``settings.ray_budget`` rays per primary sample."""
+
+
+def _check_budget(scene: RenderScene, traced: int, samples: int, depth: int) -> None:
+    budget = scene.settings.ray_budget
+    if budget and traced > budget * samples:
+        raise RayBudgetExceeded(
+            f"settings: the ray trees need more than the ray budget of {budget:,} rays per sample "
+            f"({traced:,} rays for {samples:,} samples by depth {depth} of {scene.settings.max_depth}); "
+            "raise the cut-off (--min-weight, whitted:minWeight), lower the depth (--depth) "
+            "or raise the budget (--ray-budget, whitted:rayBudget; 0 = no limit)"
+        )
 
 
 FRESNEL = {1: schlick, 2: dielectric}
@@ -107,6 +131,9 @@ def trace(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, obser
     next_id = rays.size
     coefficients = _surface_coefficients if scene.textures is None else textured_coefficients
     max_depth = scene.settings.max_depth
+    min_weight = scene.settings.min_weight
+    samples = rays.size
+    traced = rays.size
     for depth in range(1, max_depth + 1):
         started = time.perf_counter()
         hits = nearest_hits(scene, rays.origin, rays.direction, Leaving(rays.leaving, rays.inward))
@@ -161,7 +188,7 @@ def trace(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, obser
             (REFLECTED, secondary.w_r, secondary.reflected, 1),
             (REFRACTED, secondary.w_t, secondary.refracted, -1),
         ):
-            spawn = np.nonzero(coefficient > 0)[0]
+            spawn = np.nonzero((coefficient > 0) & ((w * coefficient[:, None]).max(axis=1) >= min_weight))[0]
             if spawn.size == 0:
                 continue
             stacks = hit_rays.media[spawn]
@@ -188,6 +215,8 @@ def trace(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, obser
         observer.generation_done(depth, time.perf_counter() - started)
         if not spawned:
             break
+        traced += sum(part.size for part in spawned)
+        _check_budget(scene, traced, samples, depth + 1)
         rays = Rays.concatenate(spawned)
     return radiance
 

@@ -61,6 +61,8 @@ def render(
     background: Sequence[float] | None = None,
     ambient: Sequence[float] | None = None,
     texture_filter: str | None = None,
+    min_weight: float | None = None,
+    ray_budget: int | None = None,
     precision: str = "float64",
     workers: int = 1,
     progress: bool = False,
@@ -69,7 +71,9 @@ def render(
 
     ``width`` or ``height`` alone keeps the aspect ratio; ``spp`` samples per
     pixel; ``depth`` the recursion depth (1 = no reflection or refraction);
-    ``background`` and ``ambient`` linear RGB; ``precision`` ``"float64"``
+    ``background`` and ``ambient`` linear RGB; ``min_weight`` the weight below
+    which no reflected or refracted ray is spawned and ``ray_budget`` the most
+    rays per sample (see ``docs/stability.md``); ``precision`` ``"float64"``
     or ``"float32"``; ``workers`` processes (the image is the same for any
     number); ``progress`` shows a progress bar on stderr. Non-finite pixels
     (never expected) are set to 0 with a ``RuntimeWarning``.
@@ -78,7 +82,8 @@ def render(
 
     scene = _with_options(
         scene, width=width, height=height, spp=spp, depth=depth, seed=seed, shadow_rule=shadow_rule,
-        background=background, ambient=ambient, texture_filter=texture_filter,
+        background=background, ambient=ambient, texture_filter=texture_filter, min_weight=min_weight,
+        ray_budget=ray_budget,
     )
     if isinstance(workers, bool) or not isinstance(workers, int):
         raise TypeError(f"workers must be an integer, got {workers!r}")
@@ -103,6 +108,8 @@ def trace(
     background: Sequence[float] | None = None,
     ambient: Sequence[float] | None = None,
     texture_filter: str | None = None,
+    min_weight: float | None = None,
+    ray_budget: int | None = None,
     precision: str = "float64",
 ) -> Trace:
     """The ray tree of one ``pixel`` ``(x, y)`` (``(0, 0)`` is the top-left) or one ``ray`` ``(origin, direction)``.
@@ -117,7 +124,8 @@ def trace(
         raise TypeError("trace() takes exactly one of pixel=(x, y) or ray=(origin, direction)")
     scene = _with_options(
         scene, width=width, height=height, spp=spp, depth=depth, seed=seed, shadow_rule=shadow_rule,
-        background=background, ambient=ambient, texture_filter=texture_filter,
+        background=background, ambient=ambient, texture_filter=texture_filter, min_weight=min_weight,
+        ray_budget=ray_budget,
     )
     if pixel is not None:
         x, y = _pixel(pixel)

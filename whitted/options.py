@@ -21,10 +21,13 @@ SETTING_FIELDS = {
     "background": "background",
     "ambient": "ambient",
     "texture_filter": "texture_filter",
+    "min_weight": "min_weight",
+    "ray_budget": "ray_budget",
 }
 """Option name (as on the command line, ``--shadow-rule`` -> ``shadow_rule``) -> Settings field."""
 
-_INTEGERS = ("width", "height", "spp", "depth", "seed")
+_INTEGERS = ("width", "height", "spp", "depth", "seed", "ray_budget")
+_REALS = ("min_weight",)
 _COLOURS = ("background", "ambient")
 
 
@@ -51,6 +54,10 @@ def _checked(name: str, value):
         if isinstance(value, bool) or not isinstance(value, numbers.Integral):
             raise TypeError(f"{name} must be an integer, got {value!r}")
         return int(value)
+    if name in _REALS:
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
+            raise TypeError(f"{name} must be a number, got {value!r}")
+        return float(value)
     if name in _COLOURS:
         try:
             rgb = tuple(value)

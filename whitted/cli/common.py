@@ -63,6 +63,8 @@ def apply_overrides(scene: SceneIR, args: argparse.Namespace) -> SceneIR:
         background=tuple(args.background) if getattr(args, "background", None) else None,
         ambient=tuple(args.ambient) if getattr(args, "ambient", None) else None,
         texture_filter=getattr(args, "texture_filter", None),
+        min_weight=getattr(args, "min_weight", None),
+        ray_budget=getattr(args, "ray_budget", None),
     )
 
 
@@ -105,6 +107,16 @@ def positive_int(text: str) -> int:
     return value
 
 
+def non_negative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be at least 0, got {value}")
+    return value
+
+
 def finite_float(text: str) -> float:
     try:
         value = float(text)
@@ -142,6 +154,14 @@ def scene_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--background", type=non_negative_float, nargs=3, metavar=("R", "G", "B"), help="linear RGB of escaped rays")
     p.add_argument("--ambient", type=non_negative_float, nargs=3, metavar=("R", "G", "B"), help="ambient light Ia, linear RGB")
     p.add_argument("--texture-filter", choices=TEXTURE_FILTERS, help="filter every texture this way (default: each texture's own)")
+    p.add_argument(
+        "--min-weight", type=non_negative_float, metavar="W",
+        help="adaptive depth control: spawn no ray whose weight is below W in every channel (scene default 1e-5; 0 = off)",
+    )
+    p.add_argument(
+        "--ray-budget", type=non_negative_int, metavar="N",
+        help="stop with an error when more than N rays per sample would be traced (scene default 4096; 0 = no limit)",
+    )
     p.add_argument("--precision", choices=("float64", "float32"), default="float64", help="floating-point precision (default float64)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     compile_options(p)

@@ -259,6 +259,8 @@ class Settings:
     ambient: tuple[float, float, float] = (1.0, 1.0, 1.0)  # Ia, linear RGB
     shadow_rule: str = "opaque"
     texture_filter: str = ""  # "" = each texture's own filter; or one of TEXTURE_FILTERS for all
+    min_weight: float = 1e-5  # adaptive depth control: no ray whose weight (every channel) is below this is spawned
+    ray_budget: int = 4096  # most rays (shadow rays aside) traced per primary sample; 0 = no limit
 
     def replace(self, **changes) -> "Settings":
         """A copy with the given fields changed (``None`` values are ignored)."""
@@ -588,6 +590,10 @@ def validate_settings(s: Settings) -> None:
         raise IRError(f"settings: texture filter must be one of {', '.join(TEXTURE_FILTERS)}, got {s.texture_filter!r}")
     if s.shadow_rule not in SHADOW_RULES:
         raise IRError(f"settings: shadow rule must be one of {', '.join(SHADOW_RULES)}, got {s.shadow_rule!r}")
+    if isinstance(s.min_weight, bool) or not (isinstance(s.min_weight, (int, float)) and 0 <= s.min_weight < 1):
+        raise IRError(f"settings: min weight must be a number from 0 (no cut-off) to below 1, got {s.min_weight!r}")
+    if isinstance(s.ray_budget, bool) or not (isinstance(s.ray_budget, int) and s.ray_budget >= 0):
+        raise IRError(f"settings: ray budget must be a non-negative integer (0 = no limit), got {s.ray_budget!r}")
 
 
 def validate(scene: SceneIR) -> SceneIR:
