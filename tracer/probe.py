@@ -31,7 +31,8 @@ class Probe:
 
 def _probe(scene: RenderScene, label: str, pixel, origins: np.ndarray, directions: np.ndarray) -> Probe:
     recorder = RayTreeRecorder(scene)
-    trace(scene, origins, directions, recorder)
+    with np.errstate(all="ignore"):  # as in a render: a non-finite value shows in the tree, not as a NumPy warning
+        trace(scene, origins, directions, recorder)
     tree = recorder.build()
     return Probe(label, pixel, tree, tree.color[tree.roots()].mean(axis=0))
 

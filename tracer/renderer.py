@@ -14,6 +14,7 @@ from tqdm import tqdm
 from whitted.core.ir import SceneIR
 
 from .camera import row_samples
+from .precision import precision_warnings
 from .scene import RenderScene, build_render_scene
 from .stats import RenderStats, merge_stats
 from .tuning import one_blas_thread, tune_this_process, tuned_process
@@ -65,7 +66,8 @@ def _init_worker(scene: RenderScene) -> None:
 
 
 def _render_rows_in_worker(rows: range):
-    return render_rows(_WORKER_SCENE, rows)
+    with np.errstate(all="ignore"):
+        return render_rows(_WORKER_SCENE, rows)
 
 
 def render(
@@ -83,7 +85,10 @@ def render(
     default nothing outlives the call. Worker processes (``workers > 1``) are
     render's own and always tuned.
     Non-finite pixels (which the math should never produce) are set to 0 and
-    reported in ``warnings`` rather than written to a file.
+    reported in ``warnings`` rather than written to a file; NumPy's own
+    floating-point warnings are silenced on the render path (their effect, a
+    non-finite pixel, is what is reported). In float32, ``warnings`` also
+    carries :func:`whitted.tracer.precision.precision_warnings`' advice.
     """
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
@@ -95,7 +100,7 @@ def render(
     stats: dict = {}
     bar = tqdm(total=len(tiles), desc="render", unit="tile", delay=1.0, disable=None if progress else True, file=sys.stderr)
     try:
-        with tuned_process() if tune_process else one_blas_thread():
+        with tuned_process() if tune_process else one_blas_thread(), np.errstate(all="ignore"):
             if workers == 1 or len(tiles) == 1:
                 results = (render_rows(scene, rows) for rows in tiles)
                 for rows, (pixels, tile_stats) in zip(tiles, results):
@@ -111,7 +116,7 @@ def render(
                         bar.update()
     finally:
         bar.close()
-    warnings = []
+    warnings = precision_warnings(ir, precision)
     bad = ~np.isfinite(image)
     if np.any(bad):
         warnings.append(f"{int(bad.any(axis=2).sum())} pixels were not finite and were set to 0")

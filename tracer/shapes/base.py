@@ -138,6 +138,12 @@ def translated_maps(object_to_world: np.ndarray, world_to_object: np.ndarray, of
     return to_world, to_object
 
 
+def semi_axes(object_to_world: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(centre, smallest, largest)`` semi-axes of unit spheres under ``(P, 4, 4)`` affine maps."""
+    singular = np.linalg.svd(np.asarray(object_to_world, np.float64)[:, :3, :3], compute_uv=False)
+    return np.asarray(object_to_world, np.float64)[:, :3, 3], singular.min(axis=1), singular.max(axis=1)
+
+
 def quadric_drawable(prim: str, object_to_world: np.ndarray, color, role: str = "solid") -> dict:
     """The drawing of the unit sphere under the affine map ``object_to_world`` (4 x 4)."""
     return {"prim": prim, "shape": "quadric", "object_to_world": np.asarray(object_to_world, float).tolist(),
@@ -173,6 +179,18 @@ class Shape(ABC):
         :func:`whitted.tracer.scene.build_render_scene`): the move happens here,
         before any cast to the working dtype, so the working precision is spent
         on the scene around the eye rather than on its distance from the origin.
+        """
+
+    @abstractmethod
+    def sizes(self, table) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(centre (P, 3), smallest (P,), largest (P,), prim (P,))`` of the IR table's parts, world space, float64.
+
+        A part is a primitive, or an operand of a CSG solid; ``prim`` indexes
+        ``SceneIR.prim_paths``.
+
+        ``smallest`` is the primitive's smallest feature (a radius, a half
+        side, a semi-axis) and ``largest`` its largest; the float32 advice of
+        :mod:`whitted.tracer.precision` weighs the one against the other.
         """
 
     @abstractmethod

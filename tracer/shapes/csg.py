@@ -18,7 +18,7 @@ import numpy as np
 
 from ..csg import boundaries_within, first_boundary, solid_spans
 from . import ellipsoid
-from .base import Crossings, Hits, Nearest, Shape, SurfaceUV, quadric_drawable, translated_maps
+from .base import Crossings, Hits, Nearest, Shape, SurfaceUV, quadric_drawable, semi_axes, translated_maps
 
 
 @dataclass(frozen=True)
@@ -49,6 +49,9 @@ class Csg(Shape):
     def translated(self, table, offset):
         to_world, to_object = translated_maps(table.leaf_object_to_world, table.leaf_world_to_object, offset)
         return dataclasses.replace(table, leaf_object_to_world=to_world, leaf_world_to_object=to_object)
+
+    def sizes(self, table):
+        return (*semi_axes(table.leaf_object_to_world), table.leaf_prim)  # per operand: the solid's features are its operands'
 
     def count(self, arrays: CsgArrays) -> int:
         return len(arrays.table.root)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .base import Crossings, Hits, Nearest, Shape, SurfaceUV, first_positive, nearest_of, quadric_drawable, translated_maps, without_start
+from .base import Crossings, Hits, Nearest, Shape, SurfaceUV, first_positive, nearest_of, quadric_drawable, semi_axes, translated_maps, without_start
 from .sphere import UV_PER_OBJECT_UNIT, chord_crossings, longitude_latitude, quadratic_roots
 
 
@@ -107,6 +107,9 @@ class Ellipsoid(Shape):
     def translated(self, table, offset):
         to_world, to_object = translated_maps(table.object_to_world, table.world_to_object, offset)
         return dataclasses.replace(table, object_to_world=to_world, world_to_object=to_object)
+
+    def sizes(self, table):
+        return (*semi_axes(table.object_to_world), table.prim)
 
     def count(self, arrays: EllipsoidArrays) -> int:
         return len(arrays.material)

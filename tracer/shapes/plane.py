@@ -30,8 +30,13 @@ class PlaneArrays:
 
 
 def duals(half_u: np.ndarray, half_v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Dual basis of each parallelogram: ``dual_u . half_u = 1``, ``dual_u . half_v = 0``."""
+    """Dual basis of each parallelogram: ``dual_u . half_u = 1``, ``dual_u . half_v = 0``.
+
+    The normal direction is scaled to about unit length first, so that the
+    products stay in range for planes of any size (1e-150 as 1e150).
+    """
     n = np.cross(half_u, half_v)
+    n = n / np.abs(n).max(axis=1, keepdims=True)
     dual_u = np.cross(half_v, n)
     dual_v = np.cross(n, half_u)
     dual_u /= np.einsum("ij,ij->i", dual_u, half_u)[:, None]
@@ -87,6 +92,10 @@ class Plane(Shape):
 
     def translated(self, table, offset):
         return dataclasses.replace(table, center=np.asarray(table.center, np.float64) - offset)
+
+    def sizes(self, table):
+        half = np.stack([np.linalg.norm(table.half_u, axis=1), np.linalg.norm(table.half_v, axis=1)], axis=1)
+        return np.asarray(table.center, np.float64), half.min(axis=1), half.max(axis=1), table.prim
 
     def count(self, arrays: PlaneArrays) -> int:
         return len(arrays.material)

@@ -78,6 +78,9 @@ class Sphere(Shape):
     def translated(self, table, offset):
         return dataclasses.replace(table, center=np.asarray(table.center, np.float64) - offset)
 
+    def sizes(self, table):
+        return np.asarray(table.center, np.float64), np.asarray(table.radius, np.float64), np.asarray(table.radius, np.float64), table.prim
+
     def count(self, arrays: SphereArrays) -> int:
         return len(arrays.radius)
 

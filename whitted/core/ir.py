@@ -626,7 +626,7 @@ def validate(scene: SceneIR) -> SceneIR:
     if scene.csg is not None:
         _check_csg_post_order(scene.csg)
     if scene.planes is not None:
-        _check_plane_parallelograms(scene.planes)
+        _check_plane_parallelograms(scene.planes, scene.prim_paths)
     if scene.textures is not None:
         _check_texture_images(scene.textures)
     _check_camera_window(scene.camera)
@@ -739,10 +739,26 @@ def _check_csg_post_order(csg: Csg) -> None:
         raise IRError("csg.root: each solid's nodes must be first_node .. root")
 
 
-def _check_plane_parallelograms(planes: Planes) -> None:
-    area = np.linalg.norm(np.cross(planes.half_u, planes.half_v), axis=1)
-    if np.any(area <= 0) or not np.allclose(np.linalg.norm(planes.normal, axis=1), 1):
-        raise IRError("planes: half_u and half_v must span a parallelogram, and normals must be unit vectors")
+def _scale_free_unit(v: np.ndarray) -> np.ndarray:
+    """Rows of ``v`` ``(N, 3)`` scaled to unit length without squaring tiny or huge numbers (zero rows stay zero)."""
+    largest = np.abs(v).max(axis=1, keepdims=True)
+    scaled = v / np.where(largest == 0, 1, largest)
+    length = np.linalg.norm(scaled, axis=1, keepdims=True)
+    return scaled / np.where(length == 0, 1, length)
+
+
+def _check_plane_parallelograms(planes: Planes, prim_paths: tuple[str, ...] = ()) -> None:
+    # Directions only, so that the test does not underflow for planes at any scale (1e-300 as 1e300).
+    spanned = np.linalg.norm(np.cross(_scale_free_unit(planes.half_u), _scale_free_unit(planes.half_v)), axis=1)
+    bad = np.flatnonzero((spanned <= 1e-12) | ~np.isclose(np.linalg.norm(planes.normal, axis=1), 1))
+    if bad.size:
+        row = int(bad[0])
+        prim = int(planes.prim[row])
+        name = prim_paths[prim] if 0 <= prim < len(prim_paths) else f"row {row}"
+        raise IRError(
+            f"planes: {name}: half_u {planes.half_u[row].tolist()} and half_v {planes.half_v[row].tolist()} must span "
+            f"a parallelogram, and the normal {planes.normal[row].tolist()} must be a unit vector"
+        )
 
 
 def _check_texture_images(t: Textures) -> None:
@@ -755,7 +771,8 @@ def _check_texture_images(t: Textures) -> None:
 
 
 def _check_camera_window(c: Camera) -> None:
-    if np.linalg.norm(np.cross(c.window_u, c.window_v)) <= 0 or np.linalg.norm(c.forward) == 0:
+    spanned = np.linalg.norm(np.cross(*_scale_free_unit(np.stack([c.window_u, c.window_v]))))  # any scale
+    if spanned <= 1e-12 or np.linalg.norm(c.forward) == 0:
         raise IRError("camera: the view-plane window must have a non-zero width and height")
 
 
