@@ -223,8 +223,8 @@ def cases():
     """``(section, case, precision, test scene builder, reference builder)`` for every image comparison."""
     whitted, refraction = (lambda: load("whitted_1980")), (lambda: load("refraction"))
     out = []
-    for scale in (1e-150, 1e-6, 1e-3, 1e3, 1e6, 1e9, 1e150):
-        for precision in ("float64", "float32"):
+    for scale in (1e-150, 1e-15, 1e-6, 1e-3, 1e3, 1e6, 1e9, 1e15, 1e150):
+        for precision in ("float64", "float32") if 1e-15 <= scale <= 1e15 else ("float64",):
             out.append(("uniform scale", f"whitted_1980 scaled by {scale:g}", precision,
                         lambda s=scale: transformed(whitted(), s), whitted))
     for name, scene in (("whitted_1980", whitted), ("refraction", refraction)):

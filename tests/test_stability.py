@@ -115,6 +115,19 @@ def test_float32_warns_with_a_reason_where_its_rounding_is_large_beside_the_scen
     assert render(sweep.tiny_on_huge(16, 12), progress=False).warnings == []  # float64: no advice
 
 
+@pytest.mark.parametrize("scale", [1e-15, 1e15])
+def test_float32_renders_scaled_scenes_within_its_range(showcase, scale):
+    assert passes(sweep.transformed(showcase, scale), showcase, "float32")
+
+
+@pytest.mark.parametrize("scale", [1e-30, 1e30])
+def test_float32_warns_outside_its_range(showcase, scale):
+    from whitted.tracer.precision import precision_warnings
+
+    (advice,) = precision_warnings(sweep.transformed(showcase, scale), "float32")
+    assert "float32 is advised for 1e-15 to 1e+15 only" in advice
+
+
 @pytest.mark.parametrize("path", sorted((ROOT / "scenes").glob("*.usda")), ids=lambda p: p.stem)
 def test_shipped_scenes_are_estimated_safe_in_float32(path):
     ratio, reason = float32_risk(sweep.load(path.stem, 8, 6))
