@@ -87,6 +87,11 @@ def test_float32_primary_rays_far_from_the_origin_keep_their_directions(showcase
     assert len(np.unique(directions, axis=0)) == W * H
 
 
+def test_a_small_camera_far_from_the_origin_renders(showcase):
+    # The eye at 1e8 with a view-plane window 1e-9 from it: window - eye is below float64's rounding at 1e8.
+    image(sweep.transformed(showcase, 1e-9, (1e8, 1e8, 1e8)))
+
+
 def test_ray_trees_report_world_coordinates_far_from_the_origin(showcase, tmp_path):
     offset = np.array([1e8, -2e8, 3e8])
     moved = sweep.transformed(showcase, 1.0, offset)
@@ -373,6 +378,17 @@ def test_the_command_exits_2_when_the_ray_budget_is_exceeded(tmp_path, capsys):
     assert main(arguments) == 2
     error = capsys.readouterr().err
     assert "ray budget of 3 rays per sample" in error and "--min-weight" in error and "internal" not in error
+
+
+def test_running_out_of_memory_is_reported_with_the_settings_that_bound_it(monkeypatch):
+    from whitted.tracer import render, renderer
+
+    def exhausted(*args):
+        raise MemoryError
+
+    monkeypatch.setattr(renderer, "trace", exhausted)
+    with pytest.raises(RayBudgetExceeded, match="ran out of memory .*--min-weight"):
+        render(sweep.load("shadows", 8, 6), progress=False)
 
 
 def test_weight_and_budget_settings_are_checked():

@@ -18,7 +18,7 @@ from .precision import precision_warnings
 from .scene import RenderScene, build_render_scene
 from .stats import RenderStats, merge_stats
 from .tuning import one_blas_thread, tune_this_process, tuned_process
-from .wavefront import trace
+from .wavefront import RayBudgetExceeded, trace
 
 TILE_SAMPLES = 16384
 """About this many primary samples go through the wavefront together (bounds memory)."""
@@ -50,7 +50,14 @@ def render_rows(scene: RenderScene, rows: range) -> tuple[np.ndarray, dict]:
     s = scene.settings
     stats = RenderStats()
     origins, directions = row_samples(scene, rows)
-    radiance = trace(scene, origins, directions, stats)
+    try:
+        radiance = trace(scene, origins, directions, stats)
+    except MemoryError:
+        raise RayBudgetExceeded(
+            f"settings: the ray trees of rows {rows.start} to {rows.stop - 1} ran out of memory "
+            f"(depth {s.max_depth}, min weight {s.min_weight:g}, ray budget {s.ray_budget:,} per sample); "
+            "raise the cut-off (--min-weight), lower the depth (--depth) or set a smaller ray budget (--ray-budget)"
+        ) from None
     pixels = radiance.reshape(len(rows), s.width, s.samples_per_pixel, 3).mean(axis=2)
     return pixels.astype(scene.dtype, copy=False), stats.values
 
