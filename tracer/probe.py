@@ -31,7 +31,8 @@ class Probe:
 
 def _probe(scene: RenderScene, label: str, pixel, origins: np.ndarray, directions: np.ndarray) -> Probe:
     recorder = RayTreeRecorder(scene)
-    trace(scene, origins, directions, recorder)
+    with np.errstate(all="ignore"):  # as in a render: a non-finite value shows in the tree, not as a NumPy warning
+        trace(scene, origins, directions, recorder)
     tree = recorder.build()
     return Probe(label, pixel, tree, tree.color[tree.roots()].mean(axis=0))
 
@@ -62,5 +63,5 @@ def probe_ray(ir: SceneIR, origin, direction, precision: str = "float64", scene:
     length = np.linalg.norm(d)
     if not np.isfinite(length) or length == 0:
         raise ValueError(f"the ray direction must be a finite non-zero vector, got {tuple(direction)}")
-    o = np.asarray(origin, dtype=scene.dtype)[None, :]
+    o = (np.asarray(origin, dtype=np.float64) - scene.origin_shift).astype(scene.dtype)[None, :]
     return _probe(scene, "ray", None, o, (d / length).astype(scene.dtype)[None, :])

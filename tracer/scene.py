@@ -5,6 +5,14 @@ Everything the hot loop needs is built here, once, from a
 arrays in the working dtype (each primitive kind's from its module in
 :mod:`whitted.tracer.shapes`), one global numbering of the primitives, and the
 feature flags that let the tracer skip absent work.
+
+The render scene is *camera-relative*: the whole world is moved by minus the
+eye, in float64, before anything is cast to the working dtype
+(:attr:`RenderScene.origin_shift`). Rounding errors then grow with the
+distance from the eye instead of the distance from the world's origin, so a
+scene far from the origin renders as it does at the origin, and float32
+keeps its precision where the camera looks. Values that leave the tracer
+(ray trees, world-space textures) are moved back by ``origin_shift``.
 """
 
 from __future__ import annotations
@@ -14,19 +22,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from whitted.core.ir import FRESNEL_MODES, Lights, SceneIR, Settings
+from whitted.core.ir import Lights, SceneIR, Settings
 
 from .lights import light_kind
 from .shapes import SHAPES
 from .texture import TextureArrays
 
 PRECISIONS = {"float64": np.float64, "float32": np.float32}
-
-# Self-intersection offsets are relative to the magnitude of the coordinates:
-# a point's rounding error grows with |p|, so a fixed epsilon is too large for
-# tiny scenes and too small for large ones. These leave a wide margin over the
-# error of the stable intersection formulas (a few ulps).
-RELATIVE_OFFSET = {np.float64: 2.0**-32, np.float32: 2.0**-13}
 
 
 @dataclass(frozen=True)
@@ -39,7 +41,7 @@ class MaterialArrays:
     kr: np.ndarray
     kt: np.ndarray
     ior: np.ndarray
-    schlick: np.ndarray  # (M,) bool
+    fresnel: np.ndarray  # (M,) int: index into whitted.core.ir.FRESNEL_MODES
 
 
 @dataclass(frozen=True)
@@ -65,11 +67,12 @@ class RenderScene:
     transmissive_shadows: bool
     any_reflection: bool
     any_refraction: bool
-    relative_offset: float
     textures: object = None  # tracer.texture.TextureArrays, if the scene has textures
     material_textures: object = None  # whitted.core.ir.MaterialTextures
     cone_spread: float = 0.0  # ray-cone widening per unit distance (pixel size over eye distance)
     cone_width: float = 0.0  # ray-cone width at the primary rays' origin
+    origin_shift: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
+    """(3,) float64: world position of the render scene's origin (the eye); world = render + origin_shift."""
 
 
 def hits_by_kind(scene: "RenderScene", primitive: np.ndarray):
@@ -90,8 +93,14 @@ def cast_float_columns(table, dtype):
     return dataclasses.replace(table, **columns)
 
 
-def build_render_scene(ir: SceneIR, precision: str = "float64") -> RenderScene:
-    """Cast ``ir`` to ``precision`` (``"float64"`` or ``"float32"``) and derive render data."""
+def build_render_scene(ir: SceneIR, precision: str = "float64", *, camera_relative: bool = True) -> RenderScene:
+    """Cast ``ir`` to ``precision`` (``"float64"`` or ``"float32"``) and derive render data.
+
+    With ``camera_relative`` (the default, and what every render and trace
+    uses) the render scene's origin is the eye; ``False`` keeps world
+    coordinates (``origin_shift`` zero), for code that works on the render
+    arrays directly with world-space rays.
+    """
     if precision not in PRECISIONS:
         raise ValueError(f"precision must be one of {', '.join(PRECISIONS)}, got {precision!r}")
     dtype = PRECISIONS[precision]
@@ -99,6 +108,8 @@ def build_render_scene(ir: SceneIR, precision: str = "float64") -> RenderScene:
     def cast(array) -> np.ndarray:
         return np.ascontiguousarray(array, dtype=dtype)
 
+    camera = ir.camera
+    shift = np.array(camera.eye, dtype=np.float64) if camera_relative else np.zeros(3)
     primitives: dict[str, object] = {}
     offsets: dict[str, int] = {}
     counts: dict[str, int] = {}
@@ -106,7 +117,7 @@ def build_render_scene(ir: SceneIR, precision: str = "float64") -> RenderScene:
     for kind, shape in SHAPES.items():
         table = getattr(ir, kind)
         if table is not None:
-            primitives[kind] = shape.build(table, dtype)
+            primitives[kind] = shape.build(shape.translated(table, shift), dtype)
             offsets[kind] = count
             counts[kind] = shape.count(primitives[kind])
             count += counts[kind]
@@ -122,27 +133,27 @@ def build_render_scene(ir: SceneIR, precision: str = "float64") -> RenderScene:
         kr=cast(m.kr),
         kt=cast(m.kt),
         ior=cast(m.ior),
-        schlick=m.fresnel == FRESNEL_MODES.index("schlick"),
+        fresnel=np.asarray(m.fresnel, dtype=np.int8),
     )
     lights = None
     if ir.lights is not None:
         for code in np.unique(ir.lights.kind):
             light_kind(code)  # a clear error for a kind no module traces
-        lights = cast_float_columns(ir.lights, dtype)
-    camera = ir.camera
+        lights = cast_float_columns(dataclasses.replace(ir.lights, position=ir.lights.position - shift), dtype)
     features = ir.features
+    window_origin = camera.window_origin - shift  # float64, before the cast: the window's offset from the eye
     pixel = float(np.linalg.norm(camera.window_u)) / ir.settings.width
     if camera.projection == "orthographic":
         cone_spread, cone_width = 0.0, pixel
     else:
-        centre = camera.window_origin + 0.5 * (camera.window_u + camera.window_v)
-        cone_spread, cone_width = pixel / float(np.linalg.norm(centre - camera.eye)), 0.0
+        centre = window_origin + 0.5 * (camera.window_u + camera.window_v)
+        cone_spread, cone_width = pixel / float(np.linalg.norm(centre)), 0.0
     return RenderScene(
         dtype=dtype,
         settings=ir.settings,
-        camera_eye=cast(camera.eye),
+        camera_eye=cast(camera.eye - shift),
         camera_forward=cast(camera.forward),
-        window_origin=cast(camera.window_origin),
+        window_origin=cast(window_origin),
         window_u=cast(camera.window_u),
         window_v=cast(camera.window_v),
         orthographic=camera.projection == "orthographic",
@@ -157,9 +168,9 @@ def build_render_scene(ir: SceneIR, precision: str = "float64") -> RenderScene:
         transmissive_shadows=ir.settings.shadow_rule == "transmissive",
         any_reflection="reflection" in features,
         any_refraction="refraction" in features and bool(np.any(m.kt[used] > 0)),
-        relative_offset=RELATIVE_OFFSET[dtype],
         textures=None if ir.textures is None else TextureArrays.build(ir.textures),
         material_textures=ir.material_textures,
         cone_spread=cone_spread,
         cone_width=cone_width,
+        origin_shift=shift,
     )

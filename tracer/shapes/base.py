@@ -42,6 +42,46 @@ class Hits:
         return Hits(self.t[index], self.primitive[index], pick(self.leaf), pick(self.flip))
 
 
+class Leaving(NamedTuple):
+    """The surface each of N rays starts on, so that the ray cannot meet it again by rounding error.
+
+    Secondary and shadow rays start *on* the surface they were spawned at.
+    A convex surface (sphere, ellipsoid) cannot be met again by a ray that
+    leaves it outward, and a ray that goes into it meets only its far side; a
+    plane is never met again. So those kinds skip the start surface (or its
+    near root) instead of moving the origin off it by an epsilon: no offset,
+    hence no acne and no light leaking through thin gaps, at any scale and in
+    either precision. Kinds that are not convex (CSG solids) ignore this and
+    their rays start offset by :meth:`Shape.point_error`.
+    """
+
+    primitive: np.ndarray  # (N,) int64: the primitive (global id in intersect; index within the kind in Shape methods), -1 for none
+    inward: np.ndarray  # (N,) bool: the ray goes into that primitive's interior (against its outward normal)
+
+
+def leaving_none(n: int) -> Leaving:
+    """N rays that start on no surface (primary rays, probes)."""
+    return Leaving(np.full(n, -1, dtype=np.int64), np.zeros(n, dtype=bool))
+
+
+def without_start(near: np.ndarray, far: np.ndarray, leaving: Leaving | None):
+    """Convex kinds: ``(near, far)`` ``(N, P)`` roots with the surface each ray leaves skipped, in place.
+
+    The start primitive's near root is dropped (it is the start point, up to
+    rounding); its far root too unless the ray goes inward. Dropped roots
+    become ``-inf``: behind the ray, so no test of ``t > 0`` counts them.
+    """
+    if leaving is None:
+        return near, far
+    rows = np.flatnonzero(leaving.primitive >= 0)
+    if rows.size:
+        behind = np.asarray(-np.inf, dtype=near.dtype)
+        near[rows, leaving.primitive[rows]] = behind
+        outward = rows[~leaving.inward[rows]]
+        far[outward, leaving.primitive[outward]] = behind
+    return near, far
+
+
 class Nearest(NamedTuple):
     """A kind's nearest hit in front of each of N rays (``t > 0``; ``t = inf`` and any index where none)."""
 
@@ -83,6 +123,27 @@ def nearest_of(t: np.ndarray) -> Nearest:
     return Nearest(t[np.arange(t.shape[0]), index], index)
 
 
+def translated_maps(object_to_world: np.ndarray, world_to_object: np.ndarray, offset: np.ndarray):
+    """``(object_to_world, world_to_object)`` ``(P, 4, 4)`` of affine maps after the world moved by ``-offset``.
+
+    A world point ``p`` becomes ``p - offset``: object-to-world maps lose
+    ``offset`` from their translation, world-to-object maps gain ``L offset``
+    (``L`` their linear part), all in float64.
+    """
+    offset = np.asarray(offset, dtype=np.float64)
+    to_world = np.array(object_to_world, dtype=np.float64)
+    to_object = np.array(world_to_object, dtype=np.float64)
+    to_world[:, :3, 3] -= offset
+    to_object[:, :3, 3] += np.einsum("pij,j->pi", to_object[:, :3, :3], offset)
+    return to_world, to_object
+
+
+def semi_axes(object_to_world: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(centre, smallest, largest)`` semi-axes of unit spheres under ``(P, 4, 4)`` affine maps."""
+    singular = np.linalg.svd(np.asarray(object_to_world, np.float64)[:, :3, :3], compute_uv=False)
+    return np.asarray(object_to_world, np.float64)[:, :3, 3], singular.min(axis=1), singular.max(axis=1)
+
+
 def quadric_drawable(prim: str, object_to_world: np.ndarray, color, role: str = "solid") -> dict:
     """The drawing of the unit sphere under the affine map ``object_to_world`` (4 x 4)."""
     return {"prim": prim, "shape": "quadric", "object_to_world": np.asarray(object_to_world, float).tolist(),
@@ -111,16 +172,55 @@ class Shape(ABC):
         """The kind's render-time arrays, in ``dtype``, from its IR table."""
 
     @abstractmethod
+    def translated(self, table, offset: np.ndarray):
+        """The kind's IR table moved by ``-offset`` (``(3,)``, float64), computed in float64.
+
+        The tracer renders camera-relative (the eye at the origin, see
+        :func:`whitted.tracer.scene.build_render_scene`): the move happens here,
+        before any cast to the working dtype, so the working precision is spent
+        on the scene around the eye rather than on its distance from the origin.
+        """
+
+    @abstractmethod
+    def sizes(self, table) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(centre (P, 3), smallest (P,), largest (P,), prim (P,))`` of the IR table's parts, world space, float64.
+
+        A part is a primitive, or an operand of a CSG solid; ``prim`` indexes
+        ``SceneIR.prim_paths``.
+
+        ``smallest`` is the primitive's smallest feature (a radius, a half
+        side, a semi-axis) and ``largest`` its largest; the float32 advice of
+        :mod:`whitted.tracer.precision` weighs the one against the other.
+        """
+
+    @abstractmethod
     def count(self, arrays) -> int:
         """How many primitives the tracer numbers (a CSG solid counts once)."""
 
     @abstractmethod
-    def nearest(self, arrays, origins: np.ndarray, directions: np.ndarray) -> Nearest:
-        """The nearest hit in front of each ray over the kind's primitives."""
+    def nearest(self, arrays, origins: np.ndarray, directions: np.ndarray, leaving: Leaving | None = None) -> Nearest:
+        """The nearest hit in front of each ray over the kind's primitives.
+
+        ``leaving`` names the surface each ray starts on (indices within the
+        kind, see :class:`Leaving`); ``None`` for rays that start on none.
+        """
 
     @abstractmethod
-    def crossings(self, arrays, origins: np.ndarray, directions: np.ndarray, t_max: np.ndarray) -> Iterator[Crossings]:
-        """The surfaces each segment ``0 < t < t_max`` crosses, for the shadow rules."""
+    def crossings(
+        self, arrays, origins: np.ndarray, directions: np.ndarray, t_max: np.ndarray, leaving: Leaving | None = None
+    ) -> Iterator[Crossings]:
+        """The surfaces each segment ``0 < t < t_max`` crosses, for the shadow rules (``leaving`` as in :meth:`nearest`)."""
+
+    @abstractmethod
+    def point_error(self, arrays, index: np.ndarray, hits: Hits, points: np.ndarray) -> np.ndarray:
+        """``(n,)`` how far new rays start off the surface at n hits, scene units (0 for none).
+
+        Kinds that skip the surface a ray leaves (:class:`Leaving`) return
+        zeros. Others return a bound on the rounding error of the
+        :meth:`surface` points along the normal (pbrt's approach: an error
+        bound carried from the arithmetic, not a fixed epsilon), so a ray
+        started that far off the surface cannot meet it again at ``t > 0``.
+        """
 
     @abstractmethod
     def surface(self, arrays, index: np.ndarray, hits: Hits, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -11,13 +11,14 @@ operands are drawn as dashed outlines.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..csg import boundaries_within, first_boundary, solid_spans
 from . import ellipsoid
-from .base import Crossings, Hits, Nearest, Shape, SurfaceUV, quadric_drawable
+from .base import Crossings, Hits, Nearest, Shape, SurfaceUV, quadric_drawable, semi_axes, translated_maps
 
 
 @dataclass(frozen=True)
@@ -45,10 +46,18 @@ class Csg(Shape):
     def build(self, table, dtype):
         return CsgArrays(table, ellipsoid.unit_sphere_maps(table.leaf_world_to_object, table.leaf_material, dtype))
 
+    def translated(self, table, offset):
+        to_world, to_object = translated_maps(table.leaf_object_to_world, table.leaf_world_to_object, offset)
+        return dataclasses.replace(table, leaf_object_to_world=to_world, leaf_world_to_object=to_object)
+
+    def sizes(self, table):
+        return (*semi_axes(table.leaf_object_to_world), table.leaf_prim)  # per operand: the solid's features are its operands'
+
     def count(self, arrays: CsgArrays) -> int:
         return len(arrays.table.root)
 
-    def nearest(self, arrays: CsgArrays, origins, directions) -> Nearest:
+    def nearest(self, arrays: CsgArrays, origins, directions, leaving=None) -> Nearest:
+        # A solid need not be convex: its rays start offset by point_error instead of skipping it.
         n = origins.shape[0]
         best_t = np.full(n, np.inf, dtype=origins.dtype)
         best = np.full(n, -1, dtype=np.int64)
@@ -63,7 +72,7 @@ class Csg(Shape):
             flip = np.where(closer, solid_flip, flip)
         return Nearest(best_t, best, leaf, flip)
 
-    def crossings(self, arrays: CsgArrays, origins, directions, t_max):
+    def crossings(self, arrays: CsgArrays, origins, directions, t_max, leaving=None):
         for spans in solids_spans(arrays, origins, directions):
             crossed, leaves = boundaries_within(spans, t_max)
             yield Crossings(crossed.astype(np.int8), arrays.leaves.material[np.where(crossed, leaves, 0)])
@@ -72,6 +81,9 @@ class Csg(Shape):
         # The surface of the operand that bounds the span; reversed for subtracted operands.
         on_surface, normal = ellipsoid.geometry(arrays.leaves, hits.leaf, points)
         return on_surface, np.where(hits.flip[:, None], -normal, normal)
+
+    def point_error(self, arrays: CsgArrays, index, hits: Hits, points):
+        return ellipsoid.point_error_bound(arrays.leaves, hits.leaf, points)
 
     def uv(self, arrays: CsgArrays, index, hits: Hits, points) -> SurfaceUV:
         return ellipsoid.surface_uv(arrays.leaves, hits.leaf, points)

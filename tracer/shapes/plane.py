@@ -9,11 +9,12 @@ basis of its half axes. (u, v) come from the same coordinates:
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
-from .base import Crossings, Hits, Nearest, Shape, SurfaceUV, nearest_of, polygon_drawable
+from .base import Crossings, Hits, Leaving, Nearest, Shape, SurfaceUV, nearest_of, polygon_drawable
 
 
 @dataclass(frozen=True)
@@ -29,8 +30,13 @@ class PlaneArrays:
 
 
 def duals(half_u: np.ndarray, half_v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Dual basis of each parallelogram: ``dual_u . half_u = 1``, ``dual_u . half_v = 0``."""
+    """Dual basis of each parallelogram: ``dual_u . half_u = 1``, ``dual_u . half_v = 0``.
+
+    The normal direction is scaled to about unit length first, so that the
+    products stay in range for planes of any size (1e-150 as 1e150).
+    """
     n = np.cross(half_u, half_v)
+    n = n / np.abs(n).max(axis=1, keepdims=True)
     dual_u = np.cross(half_v, n)
     dual_v = np.cross(n, half_u)
     dual_u /= np.einsum("ij,ij->i", dual_u, half_u)[:, None]
@@ -56,6 +62,14 @@ def roots(origins: np.ndarray, directions: np.ndarray, planes: PlaneArrays) -> n
     return np.where(inside, t, np.asarray(np.inf, dtype=t.dtype))
 
 
+def without_start_plane(t: np.ndarray, leaving: Leaving | None) -> np.ndarray:
+    """``(N, P)`` plane roots with the plane each ray leaves skipped (a ray cannot meet its flat start again), in place."""
+    if leaving is not None:
+        rows = np.flatnonzero(leaving.primitive >= 0)
+        t[rows, leaving.primitive[rows]] = -np.inf  # behind the ray: no test of t > 0 counts it
+    return t
+
+
 class Plane(Shape):
     table = "planes"
 
@@ -76,16 +90,26 @@ class Plane(Shape):
             material=table.material,
         )
 
+    def translated(self, table, offset):
+        return dataclasses.replace(table, center=np.asarray(table.center, np.float64) - offset)
+
+    def sizes(self, table):
+        half = np.stack([np.linalg.norm(table.half_u, axis=1), np.linalg.norm(table.half_v, axis=1)], axis=1)
+        return np.asarray(table.center, np.float64), half.min(axis=1), half.max(axis=1), table.prim
+
     def count(self, arrays: PlaneArrays) -> int:
         return len(arrays.material)
 
-    def nearest(self, arrays: PlaneArrays, origins, directions) -> Nearest:
-        t = roots(origins, directions, arrays)
+    def nearest(self, arrays: PlaneArrays, origins, directions, leaving=None) -> Nearest:
+        t = without_start_plane(roots(origins, directions, arrays), leaving)
         return nearest_of(np.where(t > 0, t, np.asarray(np.inf, dtype=t.dtype)))
 
-    def crossings(self, arrays: PlaneArrays, origins, directions, t_max):
-        t = roots(origins, directions, arrays)
+    def crossings(self, arrays: PlaneArrays, origins, directions, t_max, leaving=None):
+        t = without_start_plane(roots(origins, directions, arrays), leaving)
         yield Crossings(((t > 0) & (t < t_max[:, None])).astype(np.int8), arrays.material)
+
+    def point_error(self, arrays: PlaneArrays, index, hits: Hits, points):
+        return np.zeros(points.shape[0], dtype=points.dtype)  # flat: rays skip the plane they leave
 
     def surface(self, arrays: PlaneArrays, index, hits: Hits, points):
         normal = arrays.normal[index]

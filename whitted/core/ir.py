@@ -44,7 +44,7 @@ from .files import atomic_path
 IR_VERSION = 1
 """Version of the array layout. Loading a file of another version fails."""
 
-FRESNEL_MODES = ("none", "schlick")
+FRESNEL_MODES = ("none", "schlick", "dielectric")
 SHADOW_RULES = ("opaque", "transmissive")
 PROJECTIONS = ("perspective", "orthographic")
 LIGHT_KINDS = ("point", "distant")
@@ -259,6 +259,8 @@ class Settings:
     ambient: tuple[float, float, float] = (1.0, 1.0, 1.0)  # Ia, linear RGB
     shadow_rule: str = "opaque"
     texture_filter: str = ""  # "" = each texture's own filter; or one of TEXTURE_FILTERS for all
+    min_weight: float = 1e-5  # adaptive depth control: no ray whose weight (every channel) is below this is spawned
+    ray_budget: int = 4096  # most rays (shadow rays aside) traced per primary sample; 0 = no limit
 
     def replace(self, **changes) -> "Settings":
         """A copy with the given fields changed (``None`` values are ignored)."""
@@ -494,8 +496,9 @@ class SceneIR:
                 found.append("reflection")
             if np.any(self.materials.kt[used] > 0):
                 found.append("refraction")
-        if np.any(self.materials.fresnel[used] == FRESNEL_MODES.index("schlick")):
-            found.append("fresnel_schlick")
+        for mode in FRESNEL_MODES[1:]:
+            if np.any(self.materials.fresnel[used] == FRESNEL_MODES.index(mode)):
+                found.append(f"fresnel_{mode}")
         if self.material_textures is not None and np.any(np.isin(self.material_textures.material, used)):
             found.append("textures")
         return tuple(found)
@@ -587,6 +590,10 @@ def validate_settings(s: Settings) -> None:
         raise IRError(f"settings: texture filter must be one of {', '.join(TEXTURE_FILTERS)}, got {s.texture_filter!r}")
     if s.shadow_rule not in SHADOW_RULES:
         raise IRError(f"settings: shadow rule must be one of {', '.join(SHADOW_RULES)}, got {s.shadow_rule!r}")
+    if isinstance(s.min_weight, bool) or not (isinstance(s.min_weight, (int, float)) and 0 <= s.min_weight < 1):
+        raise IRError(f"settings: min weight must be a number from 0 (no cut-off) to below 1, got {s.min_weight!r}")
+    if isinstance(s.ray_budget, bool) or not (isinstance(s.ray_budget, int) and s.ray_budget >= 0):
+        raise IRError(f"settings: ray budget must be a non-negative integer (0 = no limit), got {s.ray_budget!r}")
 
 
 def validate(scene: SceneIR) -> SceneIR:
@@ -619,7 +626,7 @@ def validate(scene: SceneIR) -> SceneIR:
     if scene.csg is not None:
         _check_csg_post_order(scene.csg)
     if scene.planes is not None:
-        _check_plane_parallelograms(scene.planes)
+        _check_plane_parallelograms(scene.planes, scene.prim_paths)
     if scene.textures is not None:
         _check_texture_images(scene.textures)
     _check_camera_window(scene.camera)
@@ -732,10 +739,26 @@ def _check_csg_post_order(csg: Csg) -> None:
         raise IRError("csg.root: each solid's nodes must be first_node .. root")
 
 
-def _check_plane_parallelograms(planes: Planes) -> None:
-    area = np.linalg.norm(np.cross(planes.half_u, planes.half_v), axis=1)
-    if np.any(area <= 0) or not np.allclose(np.linalg.norm(planes.normal, axis=1), 1):
-        raise IRError("planes: half_u and half_v must span a parallelogram, and normals must be unit vectors")
+def _scale_free_unit(v: np.ndarray) -> np.ndarray:
+    """Rows of ``v`` ``(N, 3)`` scaled to unit length without squaring tiny or huge numbers (zero rows stay zero)."""
+    largest = np.abs(v).max(axis=1, keepdims=True)
+    scaled = v / np.where(largest == 0, 1, largest)
+    length = np.linalg.norm(scaled, axis=1, keepdims=True)
+    return scaled / np.where(length == 0, 1, length)
+
+
+def _check_plane_parallelograms(planes: Planes, prim_paths: tuple[str, ...] = ()) -> None:
+    # Directions only, so that the test does not underflow for planes at any scale (1e-300 as 1e300).
+    spanned = np.linalg.norm(np.cross(_scale_free_unit(planes.half_u), _scale_free_unit(planes.half_v)), axis=1)
+    bad = np.flatnonzero((spanned <= 1e-12) | ~np.isclose(np.linalg.norm(planes.normal, axis=1), 1))
+    if bad.size:
+        row = int(bad[0])
+        prim = int(planes.prim[row])
+        name = prim_paths[prim] if 0 <= prim < len(prim_paths) else f"row {row}"
+        raise IRError(
+            f"planes: {name}: half_u {planes.half_u[row].tolist()} and half_v {planes.half_v[row].tolist()} must span "
+            f"a parallelogram, and the normal {planes.normal[row].tolist()} must be a unit vector"
+        )
 
 
 def _check_texture_images(t: Textures) -> None:
@@ -748,7 +771,8 @@ def _check_texture_images(t: Textures) -> None:
 
 
 def _check_camera_window(c: Camera) -> None:
-    if np.linalg.norm(np.cross(c.window_u, c.window_v)) <= 0 or np.linalg.norm(c.forward) == 0:
+    spanned = np.linalg.norm(np.cross(*_scale_free_unit(np.stack([c.window_u, c.window_v]))))  # any scale
+    if spanned <= 1e-12 or np.linalg.norm(c.forward) == 0:
         raise IRError("camera: the view-plane window must have a non-zero width and height")
 
 
