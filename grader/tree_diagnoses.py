@@ -1,0 +1,365 @@
+"""Diagnoses of a ray-tree diff: the student's bug in plain words, under a stable code.
+
+Each rule reads the matched rays of a :class:`whitted.grader.tree_diff.TreeDiff`
+and the student's own numbers, and files a :class:`Diagnosis` when the
+pattern of its bug is there. The codes (documented in ``docs/grading.md``):
+
+* ``self-intersection`` (shadows, reflection, refraction): rays hit the surface they start on;
+* ``refraction-exit`` (refraction): rays leaving a material bend the wrong way;
+* ``no-total-internal-reflection`` (refraction): a ray beyond the critical angle is refracted;
+* ``reflection-unweighted`` (reflection): the reflected colour is added without kr;
+* ``depth-off-by-one`` (depth): recursion one generation too deep or too shallow;
+* ``missing-shadow-rays`` (shadows): a light's shadow rays are not traced;
+* ``light-direction`` (shadows): the direction to a light is reversed;
+* ``missing-tree``, ``missing-probe`` (tree): nothing to compare;
+* one code per concept for a loss that no specific rule explains:
+  ``primary-hit``, ``local-color``, ``shadow-mismatch``, ``reflection-mismatch``,
+  ``refraction-mismatch``, ``depth-mismatch``, ``csg-mismatch``, ``texture-color``.
+
+A correct tree matches everywhere, so no rule fires on it: every rule needs
+a ray that failed a check or a student number that breaks the optics.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .diagnosis import Diagnosis
+from .tree_diff import RayMatch, TreeDiff, angle_degrees, facing_normal, snell_direction, towards_light
+
+EXAMPLES = 5
+"""How many example paths a diagnosis's evidence lists."""
+
+FALLBACK_CODES = {
+    "primary": "primary-hit",
+    "local": "local-color",
+    "shadows": "shadow-mismatch",
+    "reflection": "reflection-mismatch",
+    "refraction": "refraction-mismatch",
+    "depth": "depth-mismatch",
+    "csg": "csg-mismatch",
+    "textures": "texture-color",
+}
+"""The code of a concept's loss that no specific rule explains."""
+
+
+def _prim(match: RayMatch) -> str:
+    hit = (match.golden or match.student)["hit"]
+    return hit["prim"] if hit else "nothing"
+
+
+def _where(match: RayMatch) -> str:
+    return f"{match.path} (a {match.kind} ray of depth {match.depth})"
+
+
+def diagnose(diff: TreeDiff, tree_missing: bool, checks: list, credit: dict) -> list[Diagnosis]:
+    """Every diagnosis of ``diff``; ``checks`` and ``credit`` (from :mod:`whitted.grader.trees`) decide the fallbacks."""
+    if tree_missing:
+        return [
+            Diagnosis("", "tree", "missing-tree", "No ray tree was submitted for this probe, so its tree credit is lost.",
+                      {"golden_rays": len(diff.golden_rays())})
+        ]
+    found = [
+        Diagnosis("", "tree", "missing-probe", f"The snapshot has {message}: its rays earn no credit.", {"probe": index})
+        for index, message in diff.probe_problems
+    ]
+    for rule in (self_intersection, refraction_exit, no_total_internal_reflection, reflection_unweighted, depth_off_by_one):
+        found.extend(rule(diff))
+    light_findings = light_direction(diff)
+    reversed_lights = {d.evidence["light"] for d in light_findings}
+    found.extend(light_findings)
+    found.extend(missing_shadow_rays(diff, reversed_lights))
+    explained = {d.concept for d in found}
+    for concept, share in credit.items():
+        if share < 1 and concept not in explained:
+            found.append(fallback(concept, [c for c in checks if c.concept == concept and not c.passed], diff))
+    return found
+
+
+# ---------------------------------------------------------------- specific rules
+
+
+def self_intersection(diff: TreeDiff) -> list[Diagnosis]:
+    """Shadow rays blocked by their own surface, and secondary rays hitting the surface they leave, at t ~ 0."""
+    out = []
+    shadows = [s for s in diff.shadows if "self_hit" in s.problems]
+    if shadows:
+        traced = sum(s.student is not None and s.ray.compared for s in diff.shadows)
+        first = shadows[0].problems["self_hit"]
+        out.append(Diagnosis(
+            "", "shadows", "self-intersection",
+            f"Shadow rays are blocked by the very surface they start on (surface acne): {len(shadows)} of your "
+            f"{traced} shadow rays hit their own surface, e.g. at {first['prim']} at t = {float(first['t']):.3g}. "
+            "Start shadow rays a small distance off the surface along the normal (scaled to the scene), "
+            "or ignore hits closer than such an epsilon.",
+            {"count": len(shadows), "shadow_rays": traced, "paths": [s.path for s in shadows[:EXAMPLES]],
+             "t": [s.problems["self_hit"]["t"] for s in shadows[:EXAMPLES]]},
+        ))
+    for kind, concept in (("reflected", "reflection"), ("refracted", "refraction")):
+        rays = [m for m in diff.rays if m.kind == kind and "self_hit" in m.problems]
+        if rays:
+            first = rays[0].problems["self_hit"]
+            out.append(Diagnosis(
+                "", concept, "self-intersection",
+                f"{kind.capitalize()} rays hit the surface they leave: {len(rays)} of them, e.g. at {first['prim']} "
+                f"at t = {float(first['t']):.3g}. Move a new ray's origin off the surface (outwards for a "
+                "reflected ray, inwards for a refracted one) before tracing it.",
+                {"count": len(rays), "paths": [m.path for m in rays[:EXAMPLES]], "t": [m.problems["self_hit"]["t"] for m in rays[:EXAMPLES]]},
+            ))
+    return out
+
+
+def _refraction_angles(match: RayMatch) -> tuple[float, float]:
+    """(incidence, transmission) angles in degrees of the student's refracted ray ``match``, from the normal at its parent's hit."""
+    parent = match.parent.student
+    d = np.asarray(parent["direction"], dtype=np.float64)
+    n = facing_normal(parent["hit"]["normal"], d)
+    return angle_degrees(-d, n), angle_degrees(match.student["direction"], -n)
+
+
+def refraction_exit(diff: TreeDiff) -> list[Diagnosis]:
+    """Refracted rays wrong where a ray leaves a material (n1 > n2), while rays entering are right
+    or the student's exit bends towards the normal."""
+    exits, entries = [], []
+    for m in diff.rays:
+        if m.kind != "refracted" or m.golden is None or m.student is None or m.status == "unmatched":
+            continue
+        (exits if not m.parent.golden["hit"]["entering"] else entries).append(m)
+    wrong_exits = [m for m in exits if "direction" in m.problems]
+    if not wrong_exits:
+        return []
+    wrong_way = []
+    for m in wrong_exits:
+        incidence, transmission = _refraction_angles(m)
+        if transmission < incidence:
+            wrong_way.append((m, incidence, transmission))
+    entries_right = entries and not any("direction" in m.problems for m in entries)
+    if not wrong_way and not entries_right:
+        return []
+    m, incidence, transmission = wrong_way[0] if wrong_way else (wrong_exits[0], *_refraction_angles(wrong_exits[0]))
+    ior = m.parent.golden["hit"].get("material", {}).get("ior")
+    expected = "" if ior is None else _expected_exit(m, float(ior))
+    return [Diagnosis(
+        "", "refraction", "refraction-exit",
+        f"Refracted rays leaving a material bend the wrong way: at {_prim(m.parent)} ({m.path}) a ray leaving it at "
+        f"{incidence:.1f} degrees from the normal goes on at {transmission:.1f} degrees{expected}. Leaving a denser "
+        "material a ray bends away from the normal: swap the indices (n1 = ior, n2 = 1, eta = ior) and use the "
+        "normal that faces the ray.",
+        {"wrong_exits": len(wrong_exits), "exits": len(exits), "bending_towards_normal": len(wrong_way),
+         "entries_right": bool(entries_right), "paths": [x.path for x in wrong_exits[:EXAMPLES]],
+         "incidence_degrees": incidence, "student_degrees": transmission},
+    )]
+
+
+def _expected_exit(match: RayMatch, ior: float) -> str:
+    parent = match.parent.student
+    d = np.asarray(parent["direction"], dtype=np.float64)
+    n = facing_normal(parent["hit"]["normal"], d)
+    t = snell_direction(d, -n, ior)  # leaving: the outward normal is the one away from the ray
+    if t is None:
+        return " where it should be totally reflected"
+    return f" where Snell's law gives {angle_degrees(t, -n):.1f} degrees"
+
+
+def _golden_tir(match: RayMatch, max_depth: int | None) -> bool:
+    """The golden hit of ``match`` reflects totally: its flag, or a transmissive exit with no refracted child."""
+    hit = match.golden["hit"]
+    if hit is None:
+        return False
+    if "total_internal_reflection" in hit:
+        return bool(hit["total_internal_reflection"])
+    kinds = {c["kind"] for c in match.golden["children"]}
+    kt = float(hit.get("material", {}).get("kt", 0))
+    below_limit = max_depth is None or match.depth < max_depth
+    return kt > 0 and not hit["entering"] and below_limit and "reflected" in kinds and "refracted" not in kinds
+
+
+def no_total_internal_reflection(diff: TreeDiff) -> list[Diagnosis]:
+    """Golden hits under total internal reflection where the student refracts anyway or loses the kt share."""
+    found = []
+    for m in diff.rays:
+        if not m.compared or m.golden is None or not _golden_tir(m, diff.max_depth):
+            continue
+        student_kinds = {c["kind"]: c for c in m.student["children"]}
+        golden_reflected = next((c for c in m.golden["children"] if c["kind"] == "reflected"), None)
+        refracts = "refracted" in student_kinds
+        lost = (
+            golden_reflected is not None
+            and "reflected" in student_kinds
+            and float(golden_reflected["weight"]) - float(student_kinds["reflected"]["weight"]) > diff.tolerances.weight
+        )
+        if refracts or lost:
+            found.append((m, refracts, lost))
+    if not found:
+        return []
+    m, refracts, lost = found[0]
+    d = np.asarray(m.student["direction"], dtype=np.float64)
+    incidence = angle_degrees(-d, facing_normal(m.student["hit"]["normal"], d))
+    material = m.golden["hit"].get("material", {})
+    ior = material.get("ior")
+    critical = "" if not ior or ior <= 1 else f", beyond the critical angle of {math.degrees(math.asin(1 / float(ior))):.1f} degrees"
+    what = "refracts it out of the material" if refracts else "drops the share that should be reflected"
+    return [Diagnosis(
+        "", "refraction", "no-total-internal-reflection",
+        f"Total internal reflection is missing: at {_prim(m)} ({m.path}) a ray inside the material meets the surface "
+        f"at {incidence:.1f} degrees from the normal{critical}, so all of it is reflected (the reflected ray takes "
+        f"kr + kt), but your tracer {what}. When 1 - eta^2 (1 - cos^2) < 0 spawn no refracted ray and give its "
+        "weight to the reflected one.",
+        {"count": len(found), "paths": [x.path for x, _, _ in found[:EXAMPLES]], "refracted": sum(r for _, r, _ in found),
+         "weight_lost": sum(w for _, _, w in found), "incidence_degrees": incidence},
+    )]
+
+
+def reflection_unweighted(diff: TreeDiff) -> list[Diagnosis]:
+    """Reflected rays of weight 1 where the golden has kr < 1, or colours that sum the children without weights."""
+    tol = diff.tolerances
+    found = []
+    for m in diff.rays:
+        if m.kind != "reflected" or m.golden is None or m.student is None or m.status == "unmatched":
+            continue
+        golden_w, student_w = float(m.golden["weight"]), float(m.student["weight"])
+        if golden_w < 1 - tol.weight and abs(student_w - 1) <= tol.weight:
+            found.append((m, golden_w, student_w))
+    summed = [
+        m for m in diff.rays
+        if "composition" in m.problems and m.problems["composition"]["unweighted_delta_e"] <= tol.delta_e
+        and any(c["kind"] == "reflected" and float(c["weight"]) < 1 - tol.weight for c in m.student["children"])
+    ]
+    if not found and not summed:
+        return []
+    if found:
+        m, golden_w, student_w = found[0]
+        kr = m.parent.golden["hit"].get("material", {}).get("kr")
+        detail = f"the reflected ray at {_prim(m.parent)} ({m.path}) has weight {student_w:g} where it should be {golden_w:g}"
+        if kr is not None:
+            detail += f" (kr = {float(kr):g})"
+    else:
+        detail = f"at {_prim(summed[0])} ({summed[0].path}) your colour is the local term plus the children's colours unweighted"
+    return [Diagnosis(
+        "", "reflection", "reflection-unweighted",
+        f"Reflected light is not weighted by kr: {detail}. Multiply the colour a reflected ray returns by kr "
+        "(kr + kt F with Fresnel) before adding it.",
+        {"count": len(found) + len(summed), "paths": [x.path for x, _, _ in found[:EXAMPLES]] + [x.path for x in summed[:EXAMPLES]]},
+    )]
+
+
+def depth_off_by_one(diff: TreeDiff) -> list[Diagnosis]:
+    """Rays one generation beyond the depth limit, or the last generation missing everywhere it should be."""
+    limit = diff.max_depth
+    if limit is None:
+        return []
+    too_deep = [m for m in diff.extra_rays() if m.depth > limit and m.parent is not None and m.parent.compared]
+    last_generation = [m for m in diff.golden_rays() if m.depth == limit and m.status != "unmatched"]
+    too_shallow = [m for m in last_generation if m.status == "missing" and m.parent is not None and not m.parent.student["children"]]
+    student_depths = [m.depth for m in diff.rays if m.student is not None]
+    deepest = max(student_depths, default=0)
+    if too_deep:
+        beyond = deepest - limit
+        code = "depth-off-by-one" if beyond == 1 else "depth-mismatch"
+        words = "one level too deep" if beyond == 1 else f"{beyond} levels too deep"
+        return [Diagnosis(
+            "", "depth", code,
+            f"Recursion goes {words}: the depth limit is {limit} (a primary ray and {limit - 1} bounces), but your "
+            f"tracer spawns rays of depth {limit + 1} at {len(too_deep)} hits, e.g. {too_deep[0].path}. "
+            "Spawn reflected and refracted rays only while the depth is below the limit.",
+            {"max_depth": limit, "student_depth": deepest, "count": len(too_deep), "paths": [m.path for m in too_deep[:EXAMPLES]]},
+        )]
+    if too_shallow and len(too_shallow) == len(last_generation) and deepest == limit - 1:
+        return [Diagnosis(
+            "", "depth", "depth-off-by-one",
+            f"Recursion stops one level too early: the depth limit is {limit} (a primary ray and {limit - 1} bounces), "
+            f"but your deepest rays have depth {deepest}, so {len(too_shallow)} rays of depth {limit} are missing, "
+            f"e.g. {too_shallow[0].path}. The primary ray has depth 1; spawn rays while the depth is below the limit.",
+            {"max_depth": limit, "student_depth": deepest, "count": len(too_shallow), "paths": [m.path for m in too_shallow[:EXAMPLES]]},
+        )]
+    return []
+
+
+def light_direction(diff: TreeDiff) -> list[Diagnosis]:
+    """Per light: the student's shadow rays pointing away from it (by the golden header, or the golden shadow ray)."""
+    per_light: dict[str, list] = {}
+    for s in diff.shadows:
+        if s.student is None or not s.ray.compared:
+            continue
+        start = s.student.get("origin", s.ray.student["hit"]["point"])
+        expected = towards_light(diff.lights, s.light, start)
+        if expected is None and s.golden is not None:
+            expected = np.asarray(s.golden["direction"], dtype=np.float64)
+        if expected is None:
+            continue
+        per_light.setdefault(s.light, []).append((s, angle_degrees(expected, s.student["direction"])))
+    out = []
+    for light, records in per_light.items():
+        away = [(s, a) for s, a in records if a > 90]
+        if away and 2 * len(away) >= len(records):
+            s, angle = away[0]
+            out.append(Diagnosis(
+                "", "shadows", "light-direction",
+                f"The direction to the light {light} is reversed: {len(away)} of your {len(records)} shadow rays towards "
+                f"it point away from it (e.g. at {s.ray.student['hit']['prim']}, {angle:.0f} degrees from the direction "
+                "to the light), so the wrong side of each surface is lit. L goes from the surface point towards the "
+                "light: L = normalize(light position - P).",
+                {"light": light, "count": len(away), "shadow_rays": len(records), "paths": [x.path for x, _ in away[:EXAMPLES]],
+                 "degrees": [a for _, a in away[:EXAMPLES]]},
+            ))
+    return out
+
+
+def missing_shadow_rays(diff: TreeDiff, reversed_lights: set) -> list[Diagnosis]:
+    """Per light (not already diagnosed as reversed): at least half of its golden shadow rays at matched hits missing."""
+    per_light: dict[str, list] = {}
+    for s in diff.shadows:
+        if s.golden is not None and s.ray.compared:
+            per_light.setdefault(s.light, []).append(s)
+    out = []
+    for light, records in per_light.items():
+        missing = [s for s in records if s.status == "missing"]
+        if light in reversed_lights or not missing or 2 * len(missing) < len(records):
+            continue
+        traced_anywhere = any(s.student is not None for s in diff.shadows if s.light == light)
+        words = "none at all" if not traced_anywhere else f"none at {len(missing)} of the {len(records)} hits it lights"
+        out.append(Diagnosis(
+            "", "shadows", "missing-shadow-rays",
+            f"Shadow rays towards the light {light} are missing: your tree has {words}, e.g. at "
+            f"{missing[0].ray.golden['hit']['prim']} ({missing[0].ray.path}), so that light's diffuse and specular "
+            "terms cannot be right. Trace a shadow ray to every light on the lit side of the surface (N.L > 0).",
+            {"light": light, "missing": len(missing), "golden": len(records), "paths": [s.path for s in missing[:EXAMPLES]]},
+        ))
+    return out
+
+
+# ---------------------------------------------------------------- fallbacks
+
+
+def fallback(concept: str, failed: list, diff: TreeDiff) -> Diagnosis:
+    """A concept's loss that no specific rule explains, with its first failed checks as evidence."""
+    by_path = {m.path: m for m in diff.rays if m.golden is not None}
+    first = failed[0] if failed else None
+    detail = ""
+    if first is not None:
+        match = by_path.get(first.path.split("/shadow=")[0])
+        detail = f" First at {first.path}: {first.reason}"
+        if match is not None and "prim" in match.problems:
+            p = match.problems["prim"]
+            detail += f" (it hits {p['student'] or 'nothing'} where the golden ray hits {p['golden'] or 'nothing'})"
+        elif match is not None and concept in ("local", "textures") and "local" in match.problems:
+            p = match.problems["local"]
+            detail += f" (colour {p['student']} where the golden is {p['golden']}, a CIEDE2000 difference of {p['delta_e']:.1f})"
+        detail += "."
+    names = {
+        "primary": "Eye rays hit other surfaces or points than the golden ones",
+        "local": "The local illumination (ambient, diffuse, specular) differs",
+        "shadows": "Shadow rays differ from the golden ones",
+        "reflection": "Reflected rays differ from the golden ones",
+        "refraction": "Refracted rays differ from the golden ones",
+        "depth": "The tree ends at another depth than the golden one",
+        "csg": "Hits on CSG solids differ from the golden ones",
+        "textures": "Colours on textured surfaces differ",
+    }
+    return Diagnosis(
+        "", concept, FALLBACK_CODES[concept],
+        f"{names[concept]}: {len(failed)} checks failed.{detail}",
+        {"failed": len(failed), "paths": [c.path for c in failed[:EXAMPLES]], "reasons": [c.reason for c in failed[:EXAMPLES]]},
+    )

@@ -1,0 +1,627 @@
+"""The structural diff of a student's ray-tree snapshot against the golden one.
+
+Rays are matched by their place in the tree: probe (by pixel, else label,
+else order), sample (in order; by nearest primary direction when the sample
+counts differ), then the path of kinds from the root (``primary`` ->
+``reflected`` -> ``refracted`` ...). Shadow rays are matched by light at a
+matched hit. Each matched pair is compared field by field against
+:class:`Tolerances`; what differs is recorded as a *problem* of the pair, with
+both values, for the credit (:mod:`whitted.grader.trees`) and the diagnoses
+(:mod:`whitted.grader.tree_diagnoses`) to read.
+
+Two comparison modes, per sample:
+
+* **strict**, when the student's primary ray is the golden one (same origin
+  and direction within tolerance: same samples, another precision): every
+  position, direction and colour is compared with the golden value;
+* **consistent**, when the student sampled the pixel elsewhere (another spp
+  or jitter): positions are not comparable, so directions are checked
+  against the optics of the student's own hit (the mirror direction, Snell's
+  law with the golden material's index, the direction to the golden scene's
+  light), and colours and weights with looser tolerances; the discrete facts
+  (prims, which rays exist, shadow verdicts, entering, total internal
+  reflection) are compared as in strict mode.
+
+Hits at ``t = 0`` or ``t ~ 1e-16`` are data: a hit (or a shadow blocker) on
+the ray's own starting surface, closer than ``Tolerances.self_hit`` of the
+scene's size, is recorded as a ``self_hit`` problem, never dropped.
+
+Paths name rays for reports and drawings: ``p0/s1/reflected/refracted`` is
+probe 0, sample 1, the refracted child of its reflected child; a shadow ray
+is ``<ray path>/shadow=<light prim>``. :func:`ray_at` finds a path's ray in a
+document.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+RAY_KINDS = ("primary", "reflected", "refracted")
+SHADOW_MARK = "/shadow="
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """How far a student's value may be from the golden one and still match.
+
+    Lengths are fractions of the scene's size (:func:`scene_size`), so a
+    scene in millimetres and one in kilometres are graded alike. Colours are
+    CIEDE2000 differences of the linear RGB values (sRGB primaries, D65),
+    about 1 being a just noticeable difference. ``loose_*`` apply in the
+    consistent mode (a student who sampled the pixel elsewhere).
+
+    Rounding differences grow down the tree (a float32 tracer's reflected
+    rays off curved glass drift by 0.4 degrees at depth 5 of the showcase),
+    so the tolerances on points, directions and normals *against the golden
+    values* are multiplied by ``depth_growth ** (depth - 1)``. A ray's
+    direction is also checked, at the base tolerance and any depth, against
+    the optics of the student's own parent hit, which rounding does not move.
+    """
+
+    def grown(self, value: float, depth: int) -> float:
+        """``value`` widened for a ray of ``depth`` (1 for primary rays)."""
+        return value * self.depth_growth ** (depth - 1)
+
+    point: float = 1e-3  # hit points, as a fraction of the scene's size
+    angle_degrees: float = 0.25  # directions and normals
+    delta_e: float = 1.0  # local and returned colours (CIEDE2000)
+    weight: float = 1e-3  # weights w_r, w_t (absolute)
+    transmittance: float = 0.01  # shadow factors (absolute)
+    self_hit: float = 1e-4  # a hit closer than this fraction of the scene's size to its own surface is a self-hit
+    depth_growth: float = 4.0  # tolerances against golden values grow by this factor per generation
+    same_sample_degrees: float = 1e-4  # primary rays this close are the same sample (strict mode)
+    loose_angle_degrees: float = 10.0  # normals in the consistent mode
+    loose_delta_e: float = 5.0
+    loose_weight: float = 0.05  # Fresnel weights change with the angle
+
+    @classmethod
+    def from_mapping(cls, mapping: dict | None) -> "Tolerances":
+        """Defaults overridden by ``mapping`` (e.g. a rubric's table); unknown keys and values <= 0 are refused."""
+        if mapping is None:
+            return cls()
+        if isinstance(mapping, Tolerances):
+            return mapping
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(mapping) - known)
+        if unknown:
+            raise ValueError(f"unknown tree tolerance {unknown[0]!r} (known: {', '.join(sorted(known))})")
+        for key, value in mapping.items():
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+                raise ValueError(f"tree tolerance {key} must be a number > 0, got {value!r}")
+        return cls(**{k: float(v) for k, v in mapping.items()})
+
+
+@dataclass
+class ShadowMatch:
+    """A golden shadow ray and the student's for the same light at the matched hit (either may be None)."""
+
+    path: str
+    light: str
+    ray: "RayMatch"
+    golden: dict | None
+    student: dict | None
+    status: str = "ok"  # ok | mismatch | missing | extra
+    problems: dict = field(default_factory=dict)
+
+
+@dataclass
+class RayMatch:
+    """A golden ray and the student's ray at the same path (either may be None).
+
+    ``status``: ``ok``; ``mismatch`` (same prim, some field out of tolerance,
+    see ``problems``); ``wrong-hit`` (another prim, or a hit against an
+    escape); ``edge`` (another prim hit at the golden point, within the point
+    tolerance: where two prims meet; right, but its subtree is not compared);
+    ``missing`` (the student has no such ray); ``unmatched`` (below
+    a ray that did not match: not compared); ``extra`` (only the student has
+    it). ``strict`` tells the comparison mode of its sample.
+    """
+
+    path: str
+    kind: str
+    depth: int
+    golden: dict | None
+    student: dict | None
+    parent: "RayMatch | None"
+    strict: bool
+    status: str = "ok"
+    problems: dict = field(default_factory=dict)
+    children: list = field(default_factory=list)
+    shadows: list = field(default_factory=list)
+
+    @property
+    def ray(self) -> dict:
+        """The golden ray, or the student's for an extra one."""
+        return self.golden if self.golden is not None else self.student
+
+    @property
+    def compared(self) -> bool:
+        """Both rays exist and hit the same prim (or both escaped): their fields were compared."""
+        return self.status in ("ok", "mismatch")
+
+
+@dataclass
+class TreeDiff:
+    """All matches of one golden document against one student document."""
+
+    rays: list  # RayMatch, depth-first, parents before children, golden and extra alike
+    shadows: list  # ShadowMatch
+    size: float  # the scene's size (scene units)
+    max_depth: int | None  # the golden scene's depth limit, if its header gives it
+    lights: dict  # light prim -> the golden header's light record
+    probe_problems: list = field(default_factory=list)  # (golden probe index, message) of probes not found
+    tolerances: Tolerances = field(default_factory=Tolerances)
+
+    def golden_rays(self) -> list:
+        return [m for m in self.rays if m.golden is not None]
+
+    def extra_rays(self) -> list:
+        return [m for m in self.rays if m.golden is None]
+
+
+# ---------------------------------------------------------------- vectors
+
+
+def _vec(value) -> np.ndarray:
+    return np.asarray(value, dtype=np.float64)
+
+
+def angle_degrees(a, b) -> float:
+    """Angle between two vectors in degrees (0 for a zero vector)."""
+    a, b = _vec(a), _vec(b)
+    norms = np.linalg.norm(a) * np.linalg.norm(b)
+    if norms == 0:
+        return 0.0
+    return float(np.degrees(np.arccos(np.clip(np.dot(a, b) / norms, -1.0, 1.0))))
+
+
+def facing_normal(normal, direction) -> np.ndarray:
+    """``normal`` (unit) flipped, if needed, to face a ray going along ``direction``."""
+    n = _vec(normal)
+    n = n / max(np.linalg.norm(n), np.finfo(float).tiny)
+    return -n if np.dot(n, _vec(direction)) > 0 else n
+
+
+def mirror_direction(direction, normal) -> np.ndarray:
+    """``d - 2 (d . n) n`` (any orientation of ``n``)."""
+    d, n = _vec(direction), _vec(normal)
+    n = n / max(np.linalg.norm(n), np.finfo(float).tiny)
+    return d - 2 * np.dot(d, n) * n
+
+
+def snell_direction(direction, normal, ior: float) -> np.ndarray | None:
+    """The refracted direction through a surface of index ``ior`` in vacuum, or None under total internal reflection.
+
+    ``normal`` is the outward normal: the ray enters when it meets it from outside.
+    """
+    d = _vec(direction) / max(np.linalg.norm(direction), np.finfo(float).tiny)
+    outward = _vec(normal)
+    entering = np.dot(d, outward) < 0
+    n = facing_normal(outward, d)
+    eta = 1 / ior if entering else ior
+    cos_i = min(max(-np.dot(d, n), 0.0), 1.0)
+    k = 1 - eta * eta * (1 - cos_i * cos_i)
+    if k < 0:
+        return None
+    t = eta * d + (eta * cos_i - math.sqrt(k)) * n
+    return t / np.linalg.norm(t)
+
+
+def scene_size(document: dict) -> float:
+    """The diagonal of the box holding the scene's eye, window, objects, lights and the document's rays (> 0).
+
+    Tolerances on lengths are fractions of it.
+    """
+    points = []
+    scene = document.get("scene", {})
+    camera = scene.get("camera", {})
+    for key in ("eye", "window_origin"):
+        if key in camera:
+            points.append(_vec(camera[key]))
+    if "window_origin" in camera and "window_u" in camera and "window_v" in camera:
+        origin = _vec(camera["window_origin"])
+        points.append(origin + _vec(camera["window_u"]) + _vec(camera["window_v"]))
+    for obj in scene.get("objects", []):
+        if obj.get("shape") == "polygon":
+            points.extend(_vec(p) for p in obj["points"])
+        elif obj.get("shape") == "quadric":
+            matrix = _vec(obj["object_to_world"])
+            centre, reach = matrix[:3, 3], np.abs(matrix[:3, :3]).sum(axis=1)
+            points.extend((centre - reach, centre + reach))
+    for light in scene.get("lights", []):
+        if "position" in light:
+            points.append(_vec(light["position"]))
+    for probe in document.get("probes", []):
+        for sample in probe["samples"]:
+            stack = [sample]
+            while stack:
+                ray = stack.pop()
+                points.append(_vec(ray["origin"]))
+                if ray["hit"] is not None:
+                    points.append(_vec(ray["hit"]["point"]))
+                stack.extend(ray["children"])
+    if not points:
+        return 1.0
+    box = np.array(points)
+    size = float(np.linalg.norm(box.max(axis=0) - box.min(axis=0)))
+    return size if size > 0 else max(1.0, float(np.abs(box).max()))
+
+
+def ray_at(document: dict, path: str) -> dict | None:
+    """The ray (or shadow ray) of ``document`` at ``path`` (see the module's docstring), or None if there is none."""
+    ray_path, _, light = path.partition(SHADOW_MARK)
+    parts = ray_path.split("/")
+    try:
+        probe = document["probes"][int(parts[0].removeprefix("p"))]
+        ray = probe["samples"][int(parts[1].removeprefix("s"))]
+    except (IndexError, ValueError, KeyError):
+        return None
+    for kind in parts[2:]:
+        ray = next((child for child in ray["children"] if child["kind"] == kind), None)
+        if ray is None:
+            return None
+    if light:
+        if ray["hit"] is None:
+            return None
+        return next((s for s in ray["hit"]["shadows"] if s["light"] == light), None)
+    return ray
+
+
+# ---------------------------------------------------------------- matching
+
+
+def _match_probes(golden: dict, student: dict | None) -> list[tuple[int, dict, dict | None]]:
+    """Each golden probe with the student's probe of the same pixel, else label, else position."""
+    found = []
+    student_probes = [] if student is None else student["probes"]
+    by_pixel = {tuple(p["pixel"]): p for p in student_probes if "pixel" in p}
+    by_label = {p["label"]: p for p in student_probes}
+    same_count = len(student_probes) == len(golden["probes"])
+    for index, probe in enumerate(golden["probes"]):
+        match = None
+        if "pixel" in probe:
+            match = by_pixel.get(tuple(probe["pixel"]))
+        if match is None and not ("pixel" in probe and by_pixel):
+            match = by_label.get(probe["label"])
+            if match is None and same_count:
+                match = student_probes[index]
+        found.append((index, probe, match))
+    return found
+
+
+def _pair_samples(golden: dict, golden_samples: list, student_samples: list, tolerances: "Tolerances") -> list:
+    """The student sample for each golden one: in order when the counts agree; else (another spp or
+    pattern) the student sample whose tree matches the golden sample's best, the nearest primary
+    direction breaking ties."""
+    if len(golden_samples) == len(student_samples):
+        return list(student_samples)
+    if not student_samples:
+        return [None] * len(golden_samples)
+    directions = np.array([s["direction"] for s in student_samples], dtype=np.float64)
+    paired = []
+    for sample in golden_samples:
+        cosines = directions @ _vec(sample["direction"])
+        scores = []
+        for index, candidate in enumerate(student_samples):
+            trial = _Matcher(golden, tolerances)
+            trial.sample("", sample, candidate)
+            scores.append((sum(m.status == "ok" and not m.problems for m in trial.rays), cosines[index]))
+        paired.append(student_samples[max(range(len(scores)), key=scores.__getitem__)])
+    return paired
+
+
+class _Matcher:
+    def __init__(self, golden: dict, tolerances: Tolerances):
+        self.tol = tolerances
+        self.size = scene_size(golden)
+        header = golden.get("scene", {})
+        self.lights = {light["prim"]: light for light in header.get("lights", [])}
+        self.rays: list[RayMatch] = []
+        self.shadows: list[ShadowMatch] = []
+
+    @property
+    def point_tolerance(self) -> float:
+        return self.tol.point * self.size
+
+    @property
+    def self_hit_distance(self) -> float:
+        return self.tol.self_hit * self.size
+
+    def sample(self, path: str, golden: dict, student: dict | None) -> None:
+        strict = student is not None and (
+            angle_degrees(golden["direction"], student["direction"]) <= self.tol.same_sample_degrees
+            and np.linalg.norm(_vec(golden["origin"]) - _vec(student["origin"])) <= self.point_tolerance
+        )
+        self.ray(path, golden, student, None, strict)
+
+    def ray(self, path: str, golden: dict | None, student: dict | None, parent: RayMatch | None, strict: bool) -> RayMatch:
+        base = golden if golden is not None else student
+        match = RayMatch(path, base["kind"], int(base["depth"]), golden, student, parent, strict)
+        self.rays.append(match)
+        if golden is None:
+            match.status = "extra"
+        elif student is None:
+            match.status = "missing" if parent is None or parent.compared else "unmatched"
+        elif (golden["hit"] is None) != (student["hit"] is None) or (
+            golden["hit"] is not None and golden["hit"]["prim"] != student["hit"]["prim"]
+        ):
+            match.status = "edge" if self.on_shared_edge(match) else "wrong-hit"
+            match.problems["prim"] = {
+                "golden": None if golden["hit"] is None else golden["hit"]["prim"],
+                "student": None if student["hit"] is None else student["hit"]["prim"],
+            }
+            self.compare_ray(match)  # where it went wrong tells why it hit another prim
+        else:
+            self.compare_ray(match)
+            self.compare_hit(match)
+        self.children(match)
+        return match
+
+    def on_shared_edge(self, match: RayMatch) -> bool:
+        """Both rays hit, other prims, at points closer than the point tolerance: where two prims meet
+        (tiles of a floor, faces of a box), rounding may pick either, so neither is wrong."""
+        g, s = match.golden["hit"], match.student["hit"]
+        if g is None or s is None:
+            return False
+        distance = np.linalg.norm(_vec(g["point"]) - _vec(s["point"]))
+        return bool(distance <= self.tol.grown(self.point_tolerance, match.depth))
+
+    def children(self, match: RayMatch) -> None:
+        golden_children = {} if match.golden is None else {c["kind"]: c for c in match.golden["children"]}
+        student_children = {} if match.student is None else {c["kind"]: c for c in match.student["children"]}
+        for kind in RAY_KINDS[1:]:
+            g, s = golden_children.get(kind), student_children.get(kind)
+            if g is None and s is None:
+                continue
+            if not match.compared:
+                # Below a ray that did not match nothing is compared: the golden rays are
+                # unmatched, the student's are extra.
+                child = self.ray(f"{match.path}/{kind}", g, None, match, match.strict) if g is not None else None
+                if s is not None:
+                    self.ray(f"{match.path}/{kind}", None, s, match, match.strict)
+                if child is not None:
+                    match.children.append(child)
+                continue
+            match.children.append(self.ray(f"{match.path}/{kind}", g, s, match, match.strict))
+
+    def compare_ray(self, match: RayMatch) -> None:
+        """Direction and weight of a ray present in both trees."""
+        g, s, problems = match.golden, match.student, match.problems
+        tol = self.tol
+        if match.strict:
+            angle = angle_degrees(g["direction"], s["direction"])
+            if angle > tol.grown(tol.angle_degrees, match.depth):
+                problems["direction"] = {"golden": g["direction"], "student": s["direction"], "degrees": angle}
+        if match.parent is not None and "direction" not in problems:
+            expected = self.expected_direction(match)
+            if expected is not None:
+                angle = angle_degrees(expected, s["direction"])
+                if angle > tol.angle_degrees:
+                    problems["direction"] = {"expected": expected.tolist(), "student": s["direction"], "degrees": angle}
+            elif match.kind == "refracted" and self.ior_of(match.parent) is not None:
+                problems["direction"] = {"expected": None, "student": s["direction"], "degrees": None}
+        if match.parent is not None:
+            limit = tol.weight if match.strict else tol.loose_weight
+            if abs(float(g["weight"]) - float(s["weight"])) > limit:
+                problems["weight"] = {"golden": g["weight"], "student": s["weight"]}
+
+    def compare_hit(self, match: RayMatch) -> None:
+        """The hits (same prim) and their shadow rays."""
+        g, s, problems, tol = match.golden, match.student, match.problems, self.tol
+        if g["hit"] is None:
+            return
+        gh, sh = g["hit"], s["hit"]
+        if match.strict:
+            distance = float(np.linalg.norm(_vec(gh["point"]) - _vec(sh["point"])))
+            if distance > tol.grown(self.point_tolerance, match.depth):
+                problems["point"] = {"golden": gh["point"], "student": sh["point"], "distance": distance}
+        normal_limit = tol.grown(tol.angle_degrees if match.strict else tol.loose_angle_degrees, match.depth)
+        angle = angle_degrees(gh["normal"], sh["normal"])
+        if angle > normal_limit:
+            problems["normal"] = {"golden": gh["normal"], "student": sh["normal"], "degrees": angle}
+        if bool(gh["entering"]) != bool(sh["entering"]):
+            problems["entering"] = {"golden": gh["entering"], "student": sh["entering"]}
+        if "total_internal_reflection" in gh and "total_internal_reflection" in sh:
+            if bool(gh["total_internal_reflection"]) != bool(sh["total_internal_reflection"]):
+                problems["total_internal_reflection"] = {"golden": gh["total_internal_reflection"], "student": sh["total_internal_reflection"]}
+        parent_student = None if match.parent is None else match.parent.student
+        if (
+            parent_student is not None
+            and parent_student["hit"] is not None
+            and sh["prim"] == parent_student["hit"]["prim"]
+            and float(sh["t"]) <= self.self_hit_distance
+            and not float(gh["t"]) <= self.self_hit_distance
+        ):
+            problems["self_hit"] = {"prim": sh["prim"], "t": sh["t"], "golden_t": gh["t"]}
+        self.compare_shadows(match)
+
+    def expected_direction(self, match: RayMatch) -> np.ndarray | None:
+        """The direction the student's own parent hit implies for this ray (consistent mode)."""
+        parent = match.parent.student
+        hit = parent["hit"]
+        if match.kind == "reflected":
+            return mirror_direction(parent["direction"], hit["normal"])
+        ior = self.ior_of(match.parent)
+        if ior is None:
+            return None
+        return snell_direction(parent["direction"], self._outward(match.parent), ior)
+
+    @staticmethod
+    def ior_of(match: RayMatch) -> float | None:
+        """The index of refraction at ``match``'s hit: the golden material's, else the student's, else None."""
+        for ray in (match.golden, match.student):
+            material = (ray["hit"] or {}).get("material") or {}
+            if "ior" in material:
+                return float(material["ior"])
+        return None
+
+    @staticmethod
+    def _outward(match: RayMatch) -> np.ndarray:
+        """The student's normal at ``match``'s hit made outward by the golden ``entering`` of that hit."""
+        d = _vec(match.student["direction"])
+        n = facing_normal(match.student["hit"]["normal"], d)  # faces the ray: outward when entering
+        return n if match.golden["hit"]["entering"] else -n
+
+    def compare_shadows(self, match: RayMatch) -> None:
+        golden = {s["light"]: s for s in match.golden["hit"]["shadows"]}
+        student = {}
+        for s in match.student["hit"]["shadows"]:
+            student.setdefault(s["light"], s)
+        for light in list(golden) + [name for name in student if name not in golden]:
+            g, s = golden.get(light), student.get(light)
+            shadow = ShadowMatch(f"{match.path}{SHADOW_MARK}{light}", light, match, g, s)
+            self.shadows.append(shadow)
+            match.shadows.append(shadow)
+            if g is None:
+                shadow.status = "extra"
+            elif s is None:
+                shadow.status = "missing"
+            else:
+                self.compare_shadow(shadow)
+                shadow.status = "mismatch" if shadow.problems else "ok"
+
+    def compare_shadow(self, shadow: ShadowMatch) -> None:
+        g, s, problems, tol = shadow.golden, shadow.student, shadow.problems, self.tol
+        if abs(float(g["transmittance"]) - float(s["transmittance"])) > tol.transmittance:
+            problems["transmittance"] = {"golden": g["transmittance"], "student": s["transmittance"]}
+        g_block = None if g["blocked_by"] is None else g["blocked_by"]["prim"]
+        s_block = None if s["blocked_by"] is None else s["blocked_by"]["prim"]
+        if g_block != s_block:
+            problems["blocked_by"] = {"golden": g["blocked_by"], "student": s["blocked_by"]}
+        own = shadow.ray.student["hit"]["prim"]
+        if s_block == own and float(s["blocked_by"]["t"]) <= self.self_hit_distance and not (
+            g_block == own and float(g["blocked_by"]["t"]) <= self.self_hit_distance
+        ):
+            problems["self_hit"] = {"prim": own, "t": s["blocked_by"]["t"]}
+        if shadow.ray.strict:
+            angle = angle_degrees(g["direction"], s["direction"])
+            expected = g["direction"]
+        else:
+            expected = self.light_direction(shadow.light, s.get("origin", shadow.ray.student["hit"]["point"]))
+            angle = None if expected is None else angle_degrees(expected, s["direction"])
+        if angle is not None and angle > tol.angle_degrees:
+            problems["direction"] = {"expected": list(expected), "student": s["direction"], "degrees": angle}
+
+    def light_direction(self, light: str, point) -> np.ndarray | None:
+        return towards_light(self.lights, light, point)
+
+
+def towards_light(lights: dict, light: str, point) -> np.ndarray | None:
+    """The unit direction from ``point`` towards ``light`` by a header's lights (prim -> record), or None if they do not place it."""
+    record = lights.get(light)
+    if record is None:
+        return None
+    if "position" in record:
+        v = _vec(record["position"]) - _vec(point)
+        length = np.linalg.norm(v)
+        return v / length if length > 0 else None
+    if "direction" in record:
+        v = _vec(record["direction"])
+        return v / np.linalg.norm(v)
+    return None
+
+
+def diff_trees(golden: dict, student: dict | None, tolerances: Tolerances | dict | None = None) -> TreeDiff:
+    """Match and compare every ray of ``student`` against ``golden`` (validated snapshot documents).
+
+    ``student`` None (no tree submitted) leaves every golden ray ``missing``.
+    Colours are compared by :func:`compare_colours` afterwards, in one batch.
+    """
+    tol = Tolerances.from_mapping(tolerances)
+    matcher = _Matcher(golden, tol)
+    probe_problems = []
+    for index, probe, match in _match_probes(golden, student):
+        samples = probe["samples"]
+        if match is None:
+            if student is not None:
+                where = f"pixel {probe['pixel']}" if "pixel" in probe else f"label {probe['label']!r}"
+                probe_problems.append((index, f"no probe of {where} in the student's snapshot"))
+            paired = [None] * len(samples)
+        else:
+            paired = _pair_samples(golden, samples, match["samples"], tol)
+        for number, (g, s) in enumerate(zip(samples, paired)):
+            matcher.sample(f"p{index}/s{number}", g, s)
+    scene = golden.get("scene", {})
+    diff = TreeDiff(
+        rays=matcher.rays,
+        shadows=matcher.shadows,
+        size=matcher.size,
+        max_depth=scene.get("max_depth"),
+        lights=matcher.lights,
+        probe_problems=probe_problems,
+        tolerances=tol,
+    )
+    compare_colours(diff)
+    for match in diff.rays:
+        if match.status == "ok" and match.problems:
+            match.status = "mismatch"
+    return diff
+
+
+# ---------------------------------------------------------------- colours
+
+
+def linear_rgb_to_lab(rgb) -> np.ndarray:
+    """CIE Lab (L on the 0-100 scale) of linear RGB values with sRGB primaries and D65 white: ``(..., 3)``.
+
+    Snapshot colours are linear (no transfer function), so no decoding is applied.
+    """
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # colour-science warns about optional packages it does not need here
+        import colour
+
+    space = colour.RGB_COLOURSPACES["sRGB"]
+    xyz = colour.RGB_to_XYZ(np.asarray(rgb, dtype=np.float64), space, apply_cctf_decoding=False)
+    return colour.XYZ_to_Lab(xyz, space.whitepoint)
+
+
+def delta_e_2000(a, b) -> np.ndarray:
+    """CIEDE2000 between linear RGB colours ``a`` and ``b`` ``(N, 3)``: ``(N,)``."""
+    import warnings
+
+    a, b = np.atleast_2d(np.asarray(a, dtype=np.float64)), np.atleast_2d(np.asarray(b, dtype=np.float64))
+    if a.size == 0:
+        return np.zeros(0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        import colour
+    return np.atleast_1d(colour.delta_E(linear_rgb_to_lab(a), linear_rgb_to_lab(b), method="CIE 2000"))
+
+
+def composed_colour(ray: dict, weighted: bool = True) -> np.ndarray:
+    """``local + sum(weight * child colour)`` of a ray that hit (``weighted=False``: the children's colours unweighted)."""
+    total = _vec(ray["hit"]["local"]).copy()
+    for child in ray["children"]:
+        total += (float(child["weight"]) if weighted else 1.0) * _vec(child["color"])
+    return total
+
+
+def compare_colours(diff: TreeDiff) -> None:
+    """Record ``local`` problems of compared hits, and ``composition`` problems of student rays whose
+    returned colour is not ``local + sum(weight * child colour)`` (with what the unweighted sum gives), in one batch."""
+    tol = diff.tolerances
+    hits = [m for m in diff.rays if m.compared and m.golden["hit"] is not None]
+    composed = [m for m in diff.rays if m.student is not None and m.student["hit"] is not None and m.student["children"]]
+    golden_local = [m.golden["hit"]["local"] for m in hits]
+    student_local = [m.student["hit"]["local"] for m in hits]
+    returned = [m.student["color"] for m in composed]
+    weighted = [composed_colour(m.student) for m in composed]
+    unweighted = [composed_colour(m.student, weighted=False) for m in composed]
+    n, k = len(hits), len(composed)
+    differences = delta_e_2000(golden_local + returned + returned, student_local + weighted + unweighted) if n + k else np.zeros(0)
+    for match, de in zip(hits, differences[:n]):
+        if de > (tol.delta_e if match.strict else tol.loose_delta_e):
+            match.problems["local"] = {"golden": match.golden["hit"]["local"], "student": match.student["hit"]["local"], "delta_e": float(de)}
+    for match, de, de_unweighted in zip(composed, differences[n : n + k], differences[n + k :]):
+        if de > tol.delta_e:
+            match.problems["composition"] = {
+                "color": match.student["color"],
+                "weighted_sum": composed_colour(match.student).tolist(),
+                "delta_e": float(de),
+                "unweighted_delta_e": float(de_unweighted),
+            }

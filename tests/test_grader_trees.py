@@ -1,0 +1,242 @@
+"""Ray-tree credit and diagnoses: whitted's own tracer, made wrong one bug at a time, against its goldens.
+
+Each wrong tracer patches one of whitted's functions (the bug a student
+makes); its trees of small shipped scenes must lose credit under the right
+concept with the right code, while correct trees (float64, float32, another
+spp) get full credit and no diagnosis at all.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+
+import numpy as np
+import pytest
+
+import whitted
+from whitted.core import trace_format
+from whitted.grader.diagnosis import Diagnosis
+from whitted.grader.tree_diff import Tolerances, delta_e_2000, linear_rgb_to_lab, ray_at
+from whitted.grader.trees import grade_trees, mismatched_paths
+from whitted.tracer import optics, probe, snapshot, wavefront
+from whitted.tracer.lights import point
+
+from conftest import SCENES
+
+WIDTH = 32  # 32x24: tiny images, a grid of 48 probes
+
+
+@pytest.fixture(scope="module")
+def scenes():
+    return {name: whitted.load(SCENES / f"{name}.usda").with_settings(width=WIDTH) for name in ("whitted_1980", "refraction")}
+
+
+def grid(ir):
+    s = ir.settings
+    return [(x, y) for y in range(2, s.height, 4) for x in range(2, s.width, 4)]
+
+
+def document(ir, pixels, precision="float64"):
+    """The snapshot of ``pixels`` as a student's file would be read: written canonically, then validated."""
+    probes = probe.probe_pixels(ir, pixels, precision)
+    return trace_format.loads(trace_format.dumps(snapshot.snapshot(ir, probes)))
+
+
+# ---------------------------------------------------------------- the wrong tracers
+
+
+def no_offset(points, normals, side, origins, scene):
+    """Shadow rays start exactly on the surface."""
+    return points
+
+
+_refract = wavefront.refract
+
+
+def exit_with_entry_ratio(d, n, eta):
+    """Leaving a material, the entering ratio 1/ior is used: the ray bends towards the normal."""
+    return _refract(d, n, np.where(eta > 1, 1 / eta, eta))
+
+
+def _clipped_refraction(d, n, eta):
+    cos_i = np.clip(-optics.dot(d, n), 0, 1)
+    cos_t = np.sqrt(np.maximum(1 - eta * eta * (1 - cos_i * cos_i), 0))
+    return optics.normalize(eta[:, None] * d + (eta * cos_i - cos_t)[:, None] * n)
+
+
+_secondary_weights = wavefront.secondary_weights
+
+
+def refracts_beyond_critical(scene, material, d, normal, entering, kr=None):
+    """No total internal reflection: beyond the critical angle the ray is refracted anyway, with kt."""
+    s = _secondary_weights(scene, material, d, normal, entering, kr)
+    if s.refracted is None:
+        return s
+    m = scene.materials
+    total = s.total_internal
+    eta = np.where(entering, 1 / m.ior[material], m.ior[material])
+    return s._replace(
+        w_r=np.where(total, m.kr[material] if kr is None else kr, s.w_r),
+        w_t=np.where(total, m.kt[material], s.w_t),
+        refracted=np.where(total[:, None], _clipped_refraction(d, normal, eta), s.refracted),
+        fresnel=np.where(total, 0, s.fresnel),
+        total_internal=np.zeros_like(total),
+    )
+
+
+def reflection_weight_one(*args, **kwargs):
+    """The reflected colour is added without kr."""
+    s = _secondary_weights(*args, **kwargs)
+    return s._replace(w_r=np.where(s.w_r > 0, 1.0, 0.0))
+
+
+_trace = probe.trace
+
+
+def depth_shifted(by):
+    """The depth test off by ``by`` generations."""
+
+    def trace(scene, *args, **kwargs):
+        settings = scene.settings.replace(max_depth=scene.settings.max_depth + by)
+        return _trace(dataclasses.replace(scene, settings=settings), *args, **kwargs)
+
+    return trace
+
+
+_local_illumination = wavefront.local_illumination
+
+
+def first_light_only(scene, *args, **kwargs):
+    """Every light but the first is forgotten."""
+    lights = scene.lights
+    first = dataclasses.replace(lights, **{f.name: getattr(lights, f.name)[:1] for f in dataclasses.fields(lights)})
+    return _local_illumination(dataclasses.replace(scene, lights=first), *args, **kwargs)
+
+
+_towards = point.PointLight.towards
+
+
+def away_from_light(self, lights, light, points):
+    """L = P - light instead of light - P."""
+    direction, distance = _towards(self, lights, light, points)
+    return -direction, distance
+
+
+BUGS = [
+    ("whitted_1980", "whitted.tracer.shading.offset_origins", no_offset, "shadows", "self-intersection"),
+    ("whitted_1980", "whitted.tracer.wavefront.refract", exit_with_entry_ratio, "refraction", "refraction-exit"),
+    ("refraction", "whitted.tracer.wavefront.secondary_weights", refracts_beyond_critical, "refraction", "no-total-internal-reflection"),
+    ("whitted_1980", "whitted.tracer.wavefront.secondary_weights", reflection_weight_one, "reflection", "reflection-unweighted"),
+    ("whitted_1980", "whitted.tracer.probe.trace", depth_shifted(+1), "depth", "depth-off-by-one"),
+    ("refraction", "whitted.tracer.probe.trace", depth_shifted(-1), "depth", "depth-off-by-one"),
+    ("whitted_1980", "whitted.tracer.wavefront.local_illumination", first_light_only, "shadows", "missing-shadow-rays"),
+    ("whitted_1980", "whitted.tracer.lights.point.PointLight.towards", away_from_light, "shadows", "light-direction"),
+]
+
+
+@pytest.mark.parametrize("scene, target, wrong, concept, code", BUGS, ids=[f"{b[4]}:{b[2].__name__}" for b in BUGS])
+def test_a_wrong_tracer_loses_credit_under_its_concept_with_its_code(scenes, monkeypatch, scene, target, wrong, concept, code):
+    ir = scenes[scene]
+    pixels = grid(ir)
+    golden = document(ir, pixels)
+    monkeypatch.setattr(target, wrong)
+    student = document(ir, pixels)
+    monkeypatch.undo()
+    grade = grade_trees(golden, student, features=ir.features, case="a3")
+    assert grade.credit[concept] < 1
+    found = [(d.concept, d.code) for d in grade.diagnoses]
+    assert (concept, code) in found, found
+    diagnosis = next(d for d in grade.diagnoses if d.code == code)
+    assert diagnosis.case == "a3" and diagnosis.message and diagnosis.evidence
+    assert set(diagnosis.to_json()) == {"case", "concept", "code", "message", "evidence"}
+    assert grade.matched_rays < grade.golden_rays or grade.extra_rays or any(s != "ok" for s in grade.shadow_status.values())
+
+
+SPP_PROBES = {"whitted_1980": [(18, 10), (10, 10), (14, 6)], "refraction": [(6, 10), (10, 10), (22, 10), (10, 14), (22, 14), (26, 14)]}
+
+
+@pytest.mark.parametrize("scene", ["whitted_1980", "refraction"])
+def test_correct_trees_get_full_credit_and_no_diagnosis(scenes, scene):
+    ir = scenes[scene]
+    pixels = grid(ir)
+    golden = document(ir, pixels)
+    for student in (document(ir, pixels), document(ir, pixels, "float32")):
+        grade = grade_trees(golden, student, features=ir.features)
+        assert grade.diagnoses == []
+        assert set(grade.credit) >= {"primary", "local", "shadows", "reflection", "refraction", "depth"}
+        assert all(share == 1 for share in grade.credit.values()), grade.credit
+        assert grade.matched_rays == grade.golden_rays
+    # Another spp samples other points of each pixel: compared by the optics of the student's own hits.
+    pixels = SPP_PROBES[scene]
+    golden = document(ir, pixels)
+    grade = grade_trees(golden, document(ir.with_settings(samples_per_pixel=4), pixels), features=ir.features)
+    assert grade.diagnoses == [] and all(share == 1 for share in grade.credit.values()), grade.credit
+    assert grade.golden_rays > len(pixels)  # the probes reach reflected and refracted rays
+
+
+def test_a_missing_tree_loses_all_tree_credit(scenes):
+    ir = scenes["whitted_1980"]
+    golden = document(ir, [(18, 10)])
+    grade = grade_trees(golden, None, features=ir.features)
+    assert grade.credit and all(share == 0 for share in grade.credit.values())
+    assert [d.code for d in grade.diagnoses] == ["missing-tree"]
+    assert set(grade.ray_status.values()) <= {"missing", "unmatched"} and grade.matched_rays == 0
+
+
+def test_a_self_hit_at_t_zero_is_read_and_diagnosed(scenes):
+    """A snapshot rounded to 6 decimals turns t ~ 1e-16 into 0: legal data, diagnosed, never dropped."""
+    ir = scenes["whitted_1980"]
+    golden = document(ir, [(18, 10)])
+    student = copy.deepcopy(golden)
+    hit = student["probes"][0]["samples"][0]["hit"]
+    shadow = next(s for s in hit["shadows"] if s["blocked_by"] is None)
+    shadow.update(transmittance=0.0, blocked_by={"prim": hit["prim"], "t": 0.0})
+    student = trace_format.loads(trace_format.dumps(student))
+    grade = grade_trees(golden, student, features=ir.features)
+    assert ("shadows", "self-intersection") in [(d.concept, d.code) for d in grade.diagnoses]
+    assert grade.credit["shadows"] < 1
+
+
+def test_mismatched_paths_name_golden_rays_for_the_drawing(scenes, monkeypatch):
+    ir = scenes["whitted_1980"]
+    pixels = grid(ir)
+    golden = document(ir, pixels)
+    monkeypatch.setattr("whitted.tracer.wavefront.refract", exit_with_entry_ratio)
+    student = document(ir, pixels)
+    grade = grade_trees(golden, student, features=ir.features)
+    paths = mismatched_paths(grade)
+    assert paths and set(paths.values()) <= {"mismatch", "wrong-hit", "missing", "unmatched", "extra"}
+    for path, status in paths.items():
+        assert ray_at(student if status == "extra" else golden, path) is not None, path
+    assert all(grade.ray_status[p] in ("ok", "edge") for p in grade.ray_status if p not in paths)
+    assert ray_at(golden, "p0/s0/refracted/refracted/refracted/refracted") is None
+
+
+def test_colour_differences_use_linear_rgb_in_lab():
+    white = linear_rgb_to_lab([[1.0, 1.0, 1.0]])[0]
+    # sRGB's published matrix maps white to D65 to 4 digits: a* and b* of white stay below 0.01.
+    assert white[0] == pytest.approx(100) and abs(white[1]) < 0.01 and abs(white[2]) < 0.01
+    # Linear 0.214 is sRGB-encoded 0.5: mid grey, L about 53.4 (a decoded reading would give about 21).
+    assert linear_rgb_to_lab([[0.214041, 0.214041, 0.214041]])[0, 0] == pytest.approx(53.39, abs=0.05)
+    assert delta_e_2000([[0.2, 0.3, 0.4]], [[0.2, 0.3, 0.4]]) == pytest.approx([0])
+    assert delta_e_2000([[0.2, 0.3, 0.4]], [[0.4, 0.3, 0.2]])[0] > 10
+
+
+def test_tolerances_are_checked_and_scale_with_the_scene(scenes):
+    with pytest.raises(ValueError, match="unknown tree tolerance 'pointt'"):
+        Tolerances.from_mapping({"pointt": 1})
+    with pytest.raises(ValueError, match="angle_degrees must be a number > 0"):
+        Tolerances.from_mapping({"angle_degrees": -1})
+    ir = scenes["whitted_1980"]
+    golden = document(ir, [(18, 10)])
+    moved = copy.deepcopy(golden)
+    hit = moved["probes"][0]["samples"][0]["hit"]
+    hit["point"] = [c + 0.05 for c in hit["point"]]  # 0.09 scene units: beyond 1e-3 of the scene's size
+    assert grade_trees(golden, moved, features=ir.features).credit["primary"] == 0
+    assert grade_trees(golden, moved, features=ir.features, tolerances={"point": 0.05}).credit["primary"] == 1
+
+
+def test_a_diagnosis_is_json_ready():
+    d = Diagnosis("", "depth", "depth-off-by-one", "words", {"count": 1}).for_case("showcase")
+    assert d.to_json() == {"case": "showcase", "concept": "depth", "code": "depth-off-by-one", "message": "words", "evidence": {"count": 1}}
