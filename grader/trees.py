@@ -183,12 +183,15 @@ def concept_checks(diff: TreeDiff) -> list[Check]:
             continue
         if m.status == "unmatched":
             continue
+        # A CSG solid's normal and inside/outside are the csg concept's (a cavity's normal not
+        # flipped shows nowhere else); the ray that hit it is judged on the rest.
+        problems = m.problems.keys() - (CSG_PROBLEMS - {"point"} if g["hit"] is not None and "csg" in g["hit"] else set())
         if m.kind == "primary":
-            ok = m.status == "edge" or m.compared and not (GEOMETRY_PROBLEMS & m.problems.keys())
+            ok = m.status == "edge" or m.compared and not (GEOMETRY_PROBLEMS & problems)
             checks.append(Check("primary", m.path, ok, "" if ok else _reason(m)))
         elif not _depth_limited(m, max_depth):
             concept = "reflection" if m.kind == "reflected" else "refraction"
-            ok = m.status == "edge" or m.compared and not (SECONDARY_PROBLEMS & m.problems.keys())
+            ok = m.status == "edge" or m.compared and not (SECONDARY_PROBLEMS & problems)
             if ok and m.kind == "reflected" and "composition" in m.parent.problems:
                 ok = False
             checks.append(Check(concept, m.path, ok, "" if ok else _reason(m) if not m.compared or m.problems else "composition"))

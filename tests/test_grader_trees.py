@@ -29,7 +29,13 @@ WIDTH = 32  # 32x24: tiny images, a grid of 48 probes
 
 @pytest.fixture(scope="module")
 def scenes():
-    return {name: whitted.load(SCENES / f"{name}.usda").with_settings(width=WIDTH) for name in ("whitted_1980", "refraction")}
+    return {name: whitted.load(SCENES / f"{name}.usda").with_settings(width=WIDTH) for name in ("whitted_1980", "refraction", "csg_showcase")}
+
+
+@pytest.fixture(scope="module")
+def goldens(scenes):
+    """The golden snapshot of each scene's probe grid, traced once for the module."""
+    return {name: document(ir, grid(ir)) for name, ir in scenes.items()}
 
 
 def grid(ir):
@@ -136,10 +142,10 @@ BUGS = [
 
 
 @pytest.mark.parametrize("scene, target, wrong, concept, code", BUGS, ids=[f"{b[4]}:{b[2].__name__}" for b in BUGS])
-def test_a_wrong_tracer_loses_credit_under_its_concept_with_its_code(scenes, monkeypatch, scene, target, wrong, concept, code):
+def test_a_wrong_tracer_loses_credit_under_its_concept_with_its_code(scenes, goldens, monkeypatch, scene, target, wrong, concept, code):
     ir = scenes[scene]
     pixels = grid(ir)
-    golden = document(ir, pixels)
+    golden = goldens[scene]
     monkeypatch.setattr(target, wrong)
     student = document(ir, pixels)
     monkeypatch.undo()
@@ -157,11 +163,11 @@ SPP_PROBES = {"whitted_1980": [(18, 10), (10, 10), (14, 6)], "refraction": [(6, 
 
 
 @pytest.mark.parametrize("scene", ["whitted_1980", "refraction"])
-def test_correct_trees_get_full_credit_and_no_diagnosis(scenes, scene):
+def test_correct_trees_get_full_credit_and_no_diagnosis(scenes, goldens, scene):
     ir = scenes[scene]
     pixels = grid(ir)
-    golden = document(ir, pixels)
-    for student in (document(ir, pixels), document(ir, pixels, "float32")):
+    golden = goldens[scene]
+    for student in (copy.deepcopy(golden), document(ir, pixels, "float32")):
         grade = grade_trees(golden, student, features=ir.features)
         assert grade.diagnoses == []
         assert set(grade.credit) >= {"primary", "local", "shadows", "reflection", "refraction", "depth"}
@@ -198,10 +204,10 @@ def test_a_self_hit_at_t_zero_is_read_and_diagnosed(scenes):
     assert grade.credit["shadows"] < 1
 
 
-def test_mismatched_paths_name_golden_rays_for_the_drawing(scenes, monkeypatch):
+def test_mismatched_paths_name_golden_rays_for_the_drawing(scenes, goldens, monkeypatch):
     ir = scenes["whitted_1980"]
     pixels = grid(ir)
-    golden = document(ir, pixels)
+    golden = goldens["whitted_1980"]
     monkeypatch.setattr("whitted.tracer.wavefront.refract", exit_with_entry_ratio)
     student = document(ir, pixels)
     grade = grade_trees(golden, student, features=ir.features)
@@ -240,3 +246,25 @@ def test_tolerances_are_checked_and_scale_with_the_scene(scenes):
 def test_a_diagnosis_is_json_ready():
     d = Diagnosis("", "depth", "depth-off-by-one", "words", {"count": 1}).for_case("showcase")
     assert d.to_json() == {"case": "showcase", "concept": "depth", "code": "depth-off-by-one", "message": "words", "evidence": {"count": 1}}
+
+
+def test_a_csg_cavity_normal_not_flipped_costs_csg_credit_only(scenes, goldens):
+    """The image of an opaque solid is the same either way: only the tree's normal and entering show it."""
+    ir = scenes["csg_showcase"]
+    golden = goldens["csg_showcase"]
+    grade = grade_trees(golden, document(ir, grid(ir), "float32"), features=ir.features)
+    assert grade.credit["csg"] == 1 and grade.diagnoses == []
+    student = copy.deepcopy(golden)
+    flipped = 0
+    for probe_record in student["probes"]:
+        for ray in trace_format.iter_rays(probe_record):
+            hit = ray["hit"]
+            if hit is not None and "csg" in hit and ray["kind"] == "primary":
+                # The operand's own normal kept (a difference's cavity not flipped): the ray seems to leave the solid.
+                hit["normal"] = [-c for c in hit["normal"]]
+                hit["entering"] = not hit["entering"]
+                flipped += 1
+    assert flipped  # the probes see CSG solids
+    grade = grade_trees(golden, student, features=ir.features)
+    assert grade.credit["csg"] < 1 and grade.credit["primary"] == 1
+    assert ("csg", "csg-mismatch") in [(d.concept, d.code) for d in grade.diagnoses]
