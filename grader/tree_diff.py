@@ -454,7 +454,7 @@ class _Matcher:
         """The index of refraction at ``match``'s hit: the golden material's, else the student's, else None."""
         for ray in (match.golden, match.student):
             material = (ray["hit"] or {}).get("material") or {}
-            if "ior" in material:
+            if "ior" in material and float(material["ior"]) > 0:
                 return float(material["ior"])
         return None
 

@@ -131,6 +131,7 @@ def away_from_light(self, lights, light, points):
 
 BUGS = [
     ("whitted_1980", "whitted.tracer.shading.offset_origins", no_offset, "shadows", "self-intersection"),
+    ("whitted_1980", "whitted.tracer.wavefront.offset_origins", no_offset, "reflection", "self-intersection"),
     ("whitted_1980", "whitted.tracer.wavefront.refract", exit_with_entry_ratio, "refraction", "refraction-exit"),
     ("refraction", "whitted.tracer.wavefront.secondary_weights", refracts_beyond_critical, "refraction", "no-total-internal-reflection"),
     ("whitted_1980", "whitted.tracer.wavefront.secondary_weights", reflection_weight_one, "reflection", "reflection-unweighted"),
@@ -141,7 +142,7 @@ BUGS = [
 ]
 
 
-@pytest.mark.parametrize("scene, target, wrong, concept, code", BUGS, ids=[f"{b[4]}:{b[2].__name__}" for b in BUGS])
+@pytest.mark.parametrize("scene, target, wrong, concept, code", BUGS, ids=[f"{b[4]}:{b[1].rsplit('.', 1)[1]}" for b in BUGS])
 def test_a_wrong_tracer_loses_credit_under_its_concept_with_its_code(scenes, goldens, monkeypatch, scene, target, wrong, concept, code):
     ir = scenes[scene]
     pixels = grid(ir)
@@ -268,3 +269,37 @@ def test_a_csg_cavity_normal_not_flipped_costs_csg_credit_only(scenes, goldens):
     grade = grade_trees(golden, student, features=ir.features)
     assert grade.credit["csg"] < 1 and grade.credit["primary"] == 1
     assert ("csg", "csg-mismatch") in [(d.concept, d.code) for d in grade.diagnoses]
+
+
+SCENE_UNIT_KEYS = ("origin", "point", "t", "length", "eye", "window_origin", "window_u", "window_v", "position", "points", "span", "spans")
+
+
+def scaled(document: dict, factor: float):
+    """``document`` with the whole scene scaled by ``factor``: positions and lengths, not directions or colours."""
+
+    def walk(value, key=None):
+        if isinstance(value, dict):
+            if key == "blocked_by":
+                return {k: walk(v, "t" if k == "t" else None) for k, v in value.items()}
+            return {k: walk(v, k) for k, v in value.items()}
+        if isinstance(value, list):
+            if key == "object_to_world":
+                return [[c * factor for c in row] if i < 3 else row for i, row in enumerate(value)]
+            return [walk(v, key) for v in value]
+        if isinstance(value, float | int) and not isinstance(value, bool) and key in SCENE_UNIT_KEYS:
+            return value * factor
+        return value
+
+    return trace_format.loads(trace_format.dumps(walk(document)))
+
+
+def test_the_grade_does_not_depend_on_the_scene_units(scenes, goldens, monkeypatch):
+    ir = scenes["whitted_1980"]
+    golden = goldens["whitted_1980"]
+    monkeypatch.setattr("whitted.tracer.wavefront.refract", exit_with_entry_ratio)
+    student = document(ir, grid(ir))
+    reference = grade_trees(golden, student, features=ir.features)
+    for factor in (1e-3, 1e3):
+        grade = grade_trees(scaled(golden, factor), scaled(student, factor), features=ir.features)
+        assert grade.credit == reference.credit and grade.ray_status == reference.ray_status
+        assert [d.code for d in grade.diagnoses] == [d.code for d in reference.diagnoses]
