@@ -231,10 +231,11 @@ def reflection_unweighted(diff: TreeDiff) -> list[Diagnosis]:
         return []
     if found:
         m, golden_w, student_w = found[0]
-        kr = m.parent.golden["hit"].get("material", {}).get("kr")
+        material = m.parent.golden["hit"].get("material", {})
         detail = f"the reflected ray at {_prim(m.parent)} ({m.path}) has weight {student_w:g} where it should be {golden_w:g}"
-        if kr is not None:
-            detail += f" (kr = {float(kr):g})"
+        if "kr" in material:
+            fresnel = " plus kt F, with Fresnel," if material.get("fresnel") == "schlick" and float(material.get("kt", 0)) > 0 else ""
+            detail += f" (kr = {float(material['kr']):g}{fresnel} at that hit)".replace(",,", ",")
     else:
         detail = f"at {_prim(summed[0])} ({summed[0].path}) your colour is the local term plus the children's colours unweighted"
     return [Diagnosis(

@@ -112,7 +112,9 @@ class RayMatch:
     """A golden ray and the student's ray at the same path (either may be None).
 
     ``status``: ``ok``; ``mismatch`` (same prim, some field out of tolerance,
-    see ``problems``); ``wrong-hit`` (another prim, or a hit against an
+    see ``problems``); ``off-course`` (the same prim from a wrong direction
+    or at a wrong point: its hit, shadow rays and subtree are consequences,
+    not compared); ``wrong-hit`` (another prim, or a hit against an
     escape); ``edge`` (another prim hit at the golden point, within the point
     tolerance: where two prims meet; right, but its subtree is not compared);
     ``missing`` (the student has no such ray); ``unmatched`` (below
@@ -345,18 +347,21 @@ class _Matcher:
             match.status = "extra"
         elif student is None:
             match.status = "missing" if parent is None or parent.compared else "unmatched"
-        elif (golden["hit"] is None) != (student["hit"] is None) or (
-            golden["hit"] is not None and golden["hit"]["prim"] != student["hit"]["prim"]
-        ):
-            match.status = "edge" if self.on_shared_edge(match) else "wrong-hit"
-            match.problems["prim"] = {
-                "golden": None if golden["hit"] is None else golden["hit"]["prim"],
-                "student": None if student["hit"] is None else student["hit"]["prim"],
-            }
-            self.compare_ray(match)  # where it went wrong tells why it hit another prim
         else:
             self.compare_ray(match)
-            self.compare_hit(match)
+            self.check_self_hit(match)
+            if (golden["hit"] is None) != (student["hit"] is None) or (
+                golden["hit"] is not None and golden["hit"]["prim"] != student["hit"]["prim"]
+            ):
+                match.status = "edge" if self.on_shared_edge(match) else "wrong-hit"
+                match.problems["prim"] = {
+                    "golden": None if golden["hit"] is None else golden["hit"]["prim"],
+                    "student": None if student["hit"] is None else student["hit"]["prim"],
+                }
+            elif "direction" in match.problems:
+                match.status = "off-course"
+            else:
+                self.compare_hit(match)
         self.children(match)
         return match
 
@@ -408,6 +413,23 @@ class _Matcher:
             if abs(float(g["weight"]) - float(s["weight"])) > limit:
                 problems["weight"] = {"golden": g["weight"], "student": s["weight"]}
 
+    def check_self_hit(self, match: RayMatch) -> None:
+        """A student ray that hits the surface its parent hit, at t ~ 0, where the golden ray does not."""
+        g, s, problems = match.golden, match.student, match.problems
+        if s["hit"] is None:
+            return
+        sh = s["hit"]
+        golden_t = None if g["hit"] is None or g["hit"]["prim"] != sh["prim"] else float(g["hit"]["t"])
+        parent_student = None if match.parent is None else match.parent.student
+        if (
+            parent_student is not None
+            and parent_student["hit"] is not None
+            and sh["prim"] == parent_student["hit"]["prim"]
+            and float(sh["t"]) <= self.self_hit_distance
+            and not (golden_t is not None and golden_t <= self.self_hit_distance)
+        ):
+            problems["self_hit"] = {"prim": sh["prim"], "t": sh["t"], "golden_t": golden_t}
+
     def compare_hit(self, match: RayMatch) -> None:
         """The hits (same prim) and their shadow rays."""
         g, s, problems, tol = match.golden, match.student, match.problems, self.tol
@@ -418,6 +440,8 @@ class _Matcher:
             distance = float(np.linalg.norm(_vec(gh["point"]) - _vec(sh["point"])))
             if distance > tol.grown(self.point_tolerance, match.depth):
                 problems["point"] = {"golden": gh["point"], "student": sh["point"], "distance": distance}
+                match.status = "off-course"
+                return
         normal_limit = tol.grown(tol.angle_degrees if match.strict else tol.loose_angle_degrees, match.depth)
         angle = angle_degrees(gh["normal"], sh["normal"])
         if angle > normal_limit:
@@ -427,15 +451,6 @@ class _Matcher:
         if "total_internal_reflection" in gh and "total_internal_reflection" in sh:
             if bool(gh["total_internal_reflection"]) != bool(sh["total_internal_reflection"]):
                 problems["total_internal_reflection"] = {"golden": gh["total_internal_reflection"], "student": sh["total_internal_reflection"]}
-        parent_student = None if match.parent is None else match.parent.student
-        if (
-            parent_student is not None
-            and parent_student["hit"] is not None
-            and sh["prim"] == parent_student["hit"]["prim"]
-            and float(sh["t"]) <= self.self_hit_distance
-            and not float(gh["t"]) <= self.self_hit_distance
-        ):
-            problems["self_hit"] = {"prim": sh["prim"], "t": sh["t"], "golden_t": gh["t"]}
         self.compare_shadows(match)
 
     def expected_direction(self, match: RayMatch) -> np.ndarray | None:
@@ -502,7 +517,7 @@ class _Matcher:
         else:
             expected = self.light_direction(shadow.light, s.get("origin", shadow.ray.student["hit"]["point"]))
             angle = None if expected is None else angle_degrees(expected, s["direction"])
-        if angle is not None and angle > tol.angle_degrees:
+        if angle is not None and angle > tol.grown(tol.angle_degrees, shadow.ray.depth):
             problems["direction"] = {"expected": list(expected), "student": s["direction"], "degrees": angle}
 
     def light_direction(self, light: str, point) -> np.ndarray | None:

@@ -203,17 +203,20 @@ def concept_checks(diff: TreeDiff) -> list[Check]:
                 checks.append(Check("depth", m.path, False, "missing at the depth limit"))
         if g["hit"] is None:
             continue
-        if "csg" in g["hit"] and m.status in ("ok", "mismatch", "wrong-hit"):
+        if "csg" in g["hit"] and m.status in ("ok", "mismatch", "wrong-hit", "off-course"):
             ok = m.compared and not (CSG_PROBLEMS & m.problems.keys())
             checks.append(Check("csg", m.path, ok, "" if ok else _reason(m)))
         if not m.compared:
             continue
         if g["hit"].get("total_internal_reflection"):
             # Total internal reflection: no refracted ray, and the reflected one takes kr + kt.
+            # (A reflected weight above the golden one is the reflection's fault, not this.)
             reflected = next((c for c in m.children if c.kind == "reflected"), None)
-            ok = not any(c["kind"] == "refracted" for c in m.student["children"]) and (
-                reflected is None or reflected.student is not None and "weight" not in reflected.problems
+            lost = reflected is not None and (
+                reflected.student is None
+                or float(reflected.golden["weight"]) - float(reflected.student["weight"]) > diff.tolerances.weight
             )
+            ok = not any(c["kind"] == "refracted" for c in m.student["children"]) and not lost
             checks.append(Check("refraction", m.path, ok, "" if ok else "no total internal reflection"))
         shadows_agree = all(s.status == "ok" for s in m.shadows)
         if shadows_agree:

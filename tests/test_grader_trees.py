@@ -213,7 +213,7 @@ def test_mismatched_paths_name_golden_rays_for_the_drawing(scenes, goldens, monk
     student = document(ir, pixels)
     grade = grade_trees(golden, student, features=ir.features)
     paths = mismatched_paths(grade)
-    assert paths and set(paths.values()) <= {"mismatch", "wrong-hit", "missing", "unmatched", "extra"}
+    assert paths and set(paths.values()) <= {"mismatch", "off-course", "wrong-hit", "missing", "unmatched", "extra"}
     for path, status in paths.items():
         assert ray_at(student if status == "extra" else golden, path) is not None, path
     assert all(grade.ray_status[p] in ("ok", "edge") for p in grade.ray_status if p not in paths)
