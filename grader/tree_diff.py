@@ -73,9 +73,10 @@ class Tolerances:
     self_hit: float = 1e-4  # a hit closer than this fraction of the scene's size to its own surface is a self-hit
     depth_growth: float = 4.0  # tolerances against golden values grow by this factor per generation
     same_sample_degrees: float = 1e-4  # primary rays this close are the same sample (strict mode)
-    loose_angle_degrees: float = 10.0  # normals in the consistent mode
+    loose_angle_degrees: float = 60.0  # normals in the consistent mode, at any depth: catches a reversed normal
     loose_delta_e: float = 5.0
     loose_weight: float = 0.05  # Fresnel weights change with the angle
+    loose_colour_margin: float = 0.01  # linear RGB, around the range of a pixel's samples
 
     @classmethod
     def from_mapping(cls, mapping: dict | None) -> "Tolerances":
@@ -133,6 +134,7 @@ class RayMatch:
     problems: dict = field(default_factory=dict)
     children: list = field(default_factory=list)
     shadows: list = field(default_factory=list)
+    pixel_locals: list = field(default_factory=list)  # consistent mode: the local colours of every student sample at this path
 
     @property
     def ray(self) -> dict:
@@ -295,24 +297,53 @@ def _match_probes(golden: dict, student: dict | None) -> list[tuple[int, dict, d
 
 
 def _pair_samples(golden: dict, golden_samples: list, student_samples: list, tolerances: "Tolerances") -> list:
-    """The student sample for each golden one: in order when the counts agree; else (another spp or
-    pattern) the student sample whose tree matches the golden sample's best, the nearest primary
-    direction breaking ties."""
+    """``(student sample, paths right elsewhere, local colours by path)`` for each golden sample.
+
+    In order when the counts agree (nothing is right elsewhere). Otherwise
+    (another spp or pattern) the student sample whose tree matches the golden
+    sample's best, the nearest primary direction breaking ties; and the
+    paths (relative to the sample) at which *some* student sample of the
+    pixel matches the golden one: where an edge or a shadow boundary crosses
+    the pixel, the golden centre's answer is one of the student's.
+    """
     if len(golden_samples) == len(student_samples):
-        return list(student_samples)
+        return [(s, frozenset(), {}) for s in student_samples]
     if not student_samples:
-        return [None] * len(golden_samples)
+        return [(None, frozenset(), {})] * len(golden_samples)
     directions = np.array([s["direction"] for s in student_samples], dtype=np.float64)
     paired = []
     for sample in golden_samples:
         cosines = directions @ _vec(sample["direction"])
-        scores = []
-        for index, candidate in enumerate(student_samples):
+        trials = []
+        for candidate in student_samples:
             trial = _Matcher(golden, tolerances)
             trial.sample("", sample, candidate)
-            scores.append((sum(m.status == "ok" and not m.problems for m in trial.rays), cosines[index]))
-        paired.append(student_samples[max(range(len(scores)), key=scores.__getitem__)])
+            trials.append(trial)
+        scores = [(sum(m.status == "ok" and not m.problems for m in t.rays), cosines[i]) for i, t in enumerate(trials)]
+        best = max(range(len(scores)), key=scores.__getitem__)
+        right = {m.path for t in trials for m in t.rays if m.status == "ok" and not m.problems}
+        right.update(s.path for t in trials for s in t.shadows if s.status == "ok")
+        local_colours: dict[str, list] = {}
+        for t in trials:
+            for m in t.rays:
+                if m.compared and m.student["hit"] is not None:
+                    local_colours.setdefault(m.path, []).append(m.student["hit"]["local"])
+        paired.append((student_samples[best], frozenset(right), local_colours))
     return paired
+
+
+def _excuse_edges(rays: list, shadows: list, prefix: str, right: frozenset) -> None:
+    """Loose-mode rays and shadow rays of sample ``prefix`` that failed but are right in another
+    sample of the pixel become ``edge``; a self-hit is never excused (acne comes and goes)."""
+    if not right:
+        return
+    for item in rays + shadows:
+        if item.golden is None or not item.path.startswith(prefix) or "self_hit" in item.problems:
+            continue
+        if isinstance(item, RayMatch) and item.strict:
+            continue
+        if item.status in ("mismatch", "off-course", "wrong-hit", "missing") and item.path[len(prefix):] in right:
+            item.status = "edge"
 
 
 class _Matcher:
@@ -442,7 +473,9 @@ class _Matcher:
                 problems["point"] = {"golden": gh["point"], "student": sh["point"], "distance": distance}
                 match.status = "off-course"
                 return
-        normal_limit = tol.grown(tol.angle_degrees if match.strict else tol.loose_angle_degrees, match.depth)
+        # Sampled elsewhere in the pixel, a small sphere's normal turns by many degrees: only a
+        # normal turned by more than loose_angle_degrees (a reversed one) is then wrong, at any depth.
+        normal_limit = tol.grown(tol.angle_degrees, match.depth) if match.strict else tol.loose_angle_degrees
         angle = angle_degrees(gh["normal"], sh["normal"])
         if angle > normal_limit:
             problems["normal"] = {"golden": gh["normal"], "student": sh["normal"], "degrees": angle}
@@ -490,13 +523,26 @@ class _Matcher:
             shadow = ShadowMatch(f"{match.path}{SHADOW_MARK}{light}", light, match, g, s)
             self.shadows.append(shadow)
             match.shadows.append(shadow)
-            if g is None:
-                shadow.status = "extra"
-            elif s is None:
-                shadow.status = "missing"
+            if g is None or s is None:
+                shadow.status = "edge" if self.near_terminator(match, light) else "extra" if g is None else "missing"
             else:
                 self.compare_shadow(shadow)
                 shadow.status = "mismatch" if shadow.problems else "ok"
+
+    def near_terminator(self, match: RayMatch, light: str) -> bool:
+        """Consistent mode: the light grazes the golden hit (N.L within the angle between the golden
+        and the student's normals of zero), so whether it is on the lit side depends on where in
+        the pixel the sample fell."""
+        if match.strict:
+            return False
+        gh, sh = match.golden["hit"], match.student["hit"]
+        towards = self.light_direction(light, gh["point"])
+        if towards is None:
+            return False
+        n = _vec(gh["normal"]) / max(np.linalg.norm(gh["normal"]), np.finfo(float).tiny)
+        n = n if gh["entering"] else -n  # the side the ray sees
+        grazing = abs(90.0 - angle_degrees(n, towards))
+        return grazing <= angle_degrees(gh["normal"], sh["normal"]) + self.tol.angle_degrees
 
     def compare_shadow(self, shadow: ShadowMatch) -> None:
         g, s, problems, tol = shadow.golden, shadow.student, shadow.problems, self.tol
@@ -554,11 +600,17 @@ def diff_trees(golden: dict, student: dict | None, tolerances: Tolerances | dict
             if student is not None:
                 where = f"pixel {probe['pixel']}" if "pixel" in probe else f"label {probe['label']!r}"
                 probe_problems.append((index, f"no probe of {where} in the student's snapshot"))
-            paired = [None] * len(samples)
+            paired = [(None, frozenset(), {})] * len(samples)
         else:
             paired = _pair_samples(golden, samples, match["samples"], tol)
-        for number, (g, s) in enumerate(zip(samples, paired)):
-            matcher.sample(f"p{index}/s{number}", g, s)
+        for number, (g, (s, right, local_colours)) in enumerate(zip(samples, paired)):
+            first_ray, first_shadow = len(matcher.rays), len(matcher.shadows)
+            prefix = f"p{index}/s{number}"
+            matcher.sample(prefix, g, s)
+            rays = matcher.rays[first_ray:]
+            _excuse_edges(rays, [x for x in matcher.shadows[first_shadow:] if not x.ray.strict], prefix, right)
+            for m in rays:
+                m.pixel_locals = local_colours.get(m.path[len(prefix):], [])
     scene = golden.get("scene", {})
     diff = TreeDiff(
         rays=matcher.rays,
@@ -616,6 +668,19 @@ def composed_colour(ray: dict, weighted: bool = True) -> np.ndarray:
     return total
 
 
+def _between_samples(match: RayMatch, tol: Tolerances) -> bool:
+    """Consistent mode: the golden local colour lies, channel by channel, within the range of the
+    student's samples of the pixel at this path (widened by ``loose_colour_margin``): where the
+    colour changes fast across the pixel (a highlight, a texture, a small sphere) the golden
+    centre's value is between the student's samples, not at any one of them."""
+    if match.strict or len(match.pixel_locals) < 2:
+        return False
+    colours = np.asarray(match.pixel_locals, dtype=np.float64)
+    golden = _vec(match.golden["hit"]["local"])
+    margin = tol.loose_colour_margin
+    return bool(np.all(golden >= colours.min(axis=0) - margin) and np.all(golden <= colours.max(axis=0) + margin))
+
+
 def compare_colours(diff: TreeDiff) -> None:
     """Record ``local`` problems of compared hits, and ``composition`` problems of student rays whose
     returned colour is not ``local + sum(weight * child colour)`` (with what the unweighted sum gives), in one batch."""
@@ -630,7 +695,7 @@ def compare_colours(diff: TreeDiff) -> None:
     n, k = len(hits), len(composed)
     differences = delta_e_2000(golden_local + returned + returned, student_local + weighted + unweighted) if n + k else np.zeros(0)
     for match, de in zip(hits, differences[:n]):
-        if de > (tol.delta_e if match.strict else tol.loose_delta_e):
+        if de > (tol.delta_e if match.strict else tol.loose_delta_e) and not _between_samples(match, tol):
             match.problems["local"] = {"golden": match.golden["hit"]["local"], "student": match.student["hit"]["local"], "delta_e": float(de)}
     for match, de, de_unweighted in zip(composed, differences[n : n + k], differences[n + k :]):
         if de > tol.delta_e:

@@ -224,7 +224,7 @@ def concept_checks(diff: TreeDiff) -> list[Check]:
             for concept in ("local", "textures"):
                 checks.append(Check(concept, m.path, ok, "" if ok else "local colour"))
         for s in m.shadows:
-            ok = s.status == "ok"
+            ok = s.status in ("ok", "edge")
             checks.append(Check("shadows", s.path, ok, "" if ok else s.status if not s.problems else f"{s.status}: {', '.join(sorted(s.problems))}"))
     return checks
 
@@ -236,7 +236,7 @@ def mismatched_paths(grade: TreeGrade) -> dict[str, str]:
     finds each path's ray in the golden document (extra rays are in the student's).
     """
     found = {path: status for path, status in grade.ray_status.items() if status not in ("ok", "edge")}
-    found.update({path: status for path, status in grade.shadow_status.items() if status != "ok"})
+    found.update({path: status for path, status in grade.shadow_status.items() if status not in ("ok", "edge")})
     found.update({path: "extra" for path in grade.extra_rays})
     return found
 

@@ -160,10 +160,12 @@ def test_a_wrong_tracer_loses_credit_under_its_concept_with_its_code(scenes, gol
     assert grade.matched_rays < grade.golden_rays or grade.extra_rays or any(s != "ok" for s in grade.shadow_status.values())
 
 
-SPP_PROBES = {"whitted_1980": [(18, 10), (10, 10), (14, 6)], "refraction": [(6, 10), (10, 10), (22, 10), (10, 14), (22, 14), (26, 14)]}
+# At 32x24 one of whitted_1980's grid probes lies on a shadow's edge, which another sampling
+# of the pixel crosses: its spp test probes the pixels inside regions that reach glass and mirror.
+SPP_PROBES = {"whitted_1980": [(18, 10), (10, 10), (14, 6), (22, 10), (26, 14)], "refraction": None, "csg_showcase": None}
 
 
-@pytest.mark.parametrize("scene", ["whitted_1980", "refraction"])
+@pytest.mark.parametrize("scene", ["whitted_1980", "refraction", "csg_showcase"])
 def test_correct_trees_get_full_credit_and_no_diagnosis(scenes, goldens, scene):
     ir = scenes[scene]
     pixels = grid(ir)
@@ -171,15 +173,30 @@ def test_correct_trees_get_full_credit_and_no_diagnosis(scenes, goldens, scene):
     for student in (copy.deepcopy(golden), document(ir, pixels, "float32")):
         grade = grade_trees(golden, student, features=ir.features)
         assert grade.diagnoses == []
-        assert set(grade.credit) >= {"primary", "local", "shadows", "reflection", "refraction", "depth"}
+        assert set(grade.credit) >= {"primary", "local", "shadows", "reflection", "depth"}
         assert all(share == 1 for share in grade.credit.values()), grade.credit
         assert grade.matched_rays == grade.golden_rays
     # Another spp samples other points of each pixel: compared by the optics of the student's own hits.
-    pixels = SPP_PROBES[scene]
-    golden = document(ir, pixels)
+    pixels = SPP_PROBES[scene] or pixels
+    golden = goldens[scene] if SPP_PROBES[scene] is None else document(ir, pixels)
     grade = grade_trees(golden, document(ir.with_settings(samples_per_pixel=4), pixels), features=ir.features)
     assert grade.diagnoses == [] and all(share == 1 for share in grade.credit.values()), grade.credit
     assert grade.golden_rays > len(pixels)  # the probes reach reflected and refracted rays
+
+
+SAMPLED_ELSEWHERE = [BUGS[i] for i in (0, 4, 5, 8)]  # self-intersection, reflection-unweighted, depth, light-direction
+
+
+@pytest.mark.parametrize("scene, target, wrong, concept, code", SAMPLED_ELSEWHERE, ids=[b[4] for b in SAMPLED_ELSEWHERE])
+def test_a_wrong_tracer_sampling_elsewhere_is_diagnosed_too(scenes, goldens, monkeypatch, scene, target, wrong, concept, code):
+    """The leniency for another spp (edges, highlights, terminators) does not hide a bug."""
+    ir = scenes[scene]
+    monkeypatch.setattr(target, wrong)
+    student = document(ir.with_settings(samples_per_pixel=4), grid(ir))
+    monkeypatch.undo()
+    grade = grade_trees(goldens[scene], student, features=ir.features)
+    assert grade.credit[concept] < 1
+    assert (concept, code) in [(d.concept, d.code) for d in grade.diagnoses]
 
 
 def test_a_missing_tree_loses_all_tree_credit(scenes):
