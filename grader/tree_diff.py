@@ -40,6 +40,8 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 RAY_KINDS = ("primary", "reflected", "refracted")
+MAX_CANDIDATES = 16
+"""With other sample counts, the student samples (nearest by primary direction) tried against each golden sample."""
 SHADOW_MARK = "/shadow="
 
 
@@ -174,11 +176,11 @@ def _vec(value) -> np.ndarray:
 
 
 def angle_degrees(a, b) -> float:
-    """Angle between two vectors in degrees (0 for a zero vector)."""
+    """Angle between two vectors in degrees; 180 when either is zero (a zero normal points nowhere, so matches nothing)."""
     a, b = _vec(a), _vec(b)
     norms = np.linalg.norm(a) * np.linalg.norm(b)
     if norms == 0:
-        return 0.0
+        return 180.0
     return float(np.degrees(np.arccos(np.clip(np.dot(a, b) / norms, -1.0, 1.0))))
 
 
@@ -314,13 +316,15 @@ def _pair_samples(golden: dict, golden_samples: list, student_samples: list, tol
     paired = []
     for sample in golden_samples:
         cosines = directions @ _vec(sample["direction"])
+        # The nearest samples only: a file may hold thousands, and the pixel's are the nearest.
+        candidates = np.argsort(-cosines, kind="stable")[:MAX_CANDIDATES]
         trials = []
-        for candidate in student_samples:
+        for index in candidates:
             trial = _Matcher(golden, tolerances)
-            trial.sample("", sample, candidate)
+            trial.sample("", sample, student_samples[index])
             trials.append(trial)
-        scores = [(sum(m.status == "ok" and not m.problems for m in t.rays), cosines[i]) for i, t in enumerate(trials)]
-        best = max(range(len(scores)), key=scores.__getitem__)
+        scores = [(sum(m.status == "ok" and not m.problems for m in t.rays), cosines[i]) for i, t in zip(candidates, trials)]
+        best = int(candidates[max(range(len(scores)), key=scores.__getitem__)])
         right = {m.path for t in trials for m in t.rays if m.status == "ok" and not m.problems}
         right.update(s.path for t in trials for s in t.shadows if s.status == "ok")
         local_colours: dict[str, list] = {}

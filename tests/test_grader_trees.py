@@ -320,3 +320,26 @@ def test_the_grade_does_not_depend_on_the_scene_units(scenes, goldens, monkeypat
         grade = grade_trees(scaled(golden, factor), scaled(student, factor), features=ir.features)
         assert grade.credit == reference.credit and grade.ray_status == reference.ray_status
         assert [d.code for d in grade.diagnoses] == [d.code for d in reference.diagnoses]
+
+
+def test_odd_but_valid_student_trees_are_graded_not_crashed_on(scenes, goldens):
+    """Student files are untrusted: a zero normal, a material without an index, thousands of samples."""
+    ir = scenes["whitted_1980"]
+    golden = document(ir, [(18, 10)])
+    student = copy.deepcopy(golden)
+    root = student["probes"][0]["samples"][0]
+    root["hit"]["normal"] = [0.0, 0.0, 0.0]
+    for ray in trace_format.iter_rays(student["probes"][0]):
+        if ray["hit"] is not None:
+            ray["hit"]["material"] = {"name": "mine"}
+    grade = grade_trees(golden, trace_format.loads(trace_format.dumps(student)), features=ir.features)
+    assert grade.credit["primary"] == 0 and any(d.concept == "primary" for d in grade.diagnoses)
+    many = copy.deepcopy(golden)
+    many["probes"][0]["samples"] = [golden["probes"][0]["samples"][0]] * 4096  # the schema's limit; valid as copied
+    grade = grade_trees(golden, many, features=ir.features)
+    assert grade.diagnoses == [] and all(share == 1 for share in grade.credit.values())
+    other_pixel = copy.deepcopy(golden)
+    other_pixel["probes"][0]["pixel"] = [0, 0]
+    grade = grade_trees(golden, other_pixel, features=ir.features)
+    assert "missing-probe" in [d.code for d in grade.diagnoses]
+    assert grade.matched_rays == 0
