@@ -72,9 +72,11 @@ def diagnose(diff: TreeDiff, tree_missing: bool, checks: list, credit: dict) -> 
     found.extend(light_findings)
     found.extend(missing_shadow_rays(diff, reversed_lights))
     explained = {d.concept for d in found}
+    absent = tuple(f"p{index}/" for index, _ in diff.probe_problems)  # already said: missing-probe
     for concept, share in credit.items():
-        if share < 1 and concept not in explained:
-            found.append(fallback(concept, [c for c in checks if c.concept == concept and not c.passed], diff))
+        failed = [c for c in checks if c.concept == concept and not c.passed and not c.path.startswith(absent)]
+        if share < 1 and concept not in explained and failed:
+            found.append(fallback(concept, failed, diff))
     return found
 
 

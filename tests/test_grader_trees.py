@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import json
 
 import numpy as np
 import pytest
@@ -157,6 +158,7 @@ def test_a_wrong_tracer_loses_credit_under_its_concept_with_its_code(scenes, gol
     diagnosis = next(d for d in grade.diagnoses if d.code == code)
     assert diagnosis.case == "a3" and diagnosis.message and diagnosis.evidence
     assert set(diagnosis.to_json()) == {"case", "concept", "code", "message", "evidence"}
+    assert json.loads(json.dumps(grade.to_json()))["diagnoses"][0]["case"] == "a3"
     assert grade.matched_rays < grade.golden_rays or grade.extra_rays or any(s != "ok" for s in grade.shadow_status.values())
 
 
@@ -341,5 +343,5 @@ def test_odd_but_valid_student_trees_are_graded_not_crashed_on(scenes, goldens):
     other_pixel = copy.deepcopy(golden)
     other_pixel["probes"][0]["pixel"] = [0, 0]
     grade = grade_trees(golden, other_pixel, features=ir.features)
-    assert "missing-probe" in [d.code for d in grade.diagnoses]
+    assert [d.code for d in grade.diagnoses] == ["missing-probe"]
     assert grade.matched_rays == 0
