@@ -27,7 +27,8 @@ import math
 import numpy as np
 
 from .diagnosis import Diagnosis
-from .tree_diff import RayMatch, TreeDiff, angle_degrees, facing_normal, snell_direction, towards_light
+from .tree_diff import RayMatch, TreeDiff
+from .tree_geometry import angle_degrees, facing_normal, snell_direction, towards_light
 
 EXAMPLES = 5
 """How many example paths a diagnosis's evidence lists."""

@@ -39,6 +39,9 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from .tree_colours import composed_colour, delta_e_2000
+from .tree_geometry import vector, angle_degrees, facing_normal, mirror_direction, scene_size, snell_direction, towards_light
+
 RAY_KINDS = ("primary", "reflected", "refracted")
 MAX_CANDIDATES = 16
 """With other sample counts, the student samples (nearest by primary direction) tried against each golden sample."""
@@ -168,94 +171,6 @@ class TreeDiff:
         return [m for m in self.rays if m.golden is None]
 
 
-# ---------------------------------------------------------------- vectors
-
-
-def _vec(value) -> np.ndarray:
-    return np.asarray(value, dtype=np.float64)
-
-
-def angle_degrees(a, b) -> float:
-    """Angle between two vectors in degrees; 180 when either is zero (a zero normal points nowhere, so matches nothing)."""
-    a, b = _vec(a), _vec(b)
-    norms = np.linalg.norm(a) * np.linalg.norm(b)
-    if norms == 0:
-        return 180.0
-    return float(np.degrees(np.arccos(np.clip(np.dot(a, b) / norms, -1.0, 1.0))))
-
-
-def facing_normal(normal, direction) -> np.ndarray:
-    """``normal`` (unit) flipped, if needed, to face a ray going along ``direction``."""
-    n = _vec(normal)
-    n = n / max(np.linalg.norm(n), np.finfo(float).tiny)
-    return -n if np.dot(n, _vec(direction)) > 0 else n
-
-
-def mirror_direction(direction, normal) -> np.ndarray:
-    """``d - 2 (d . n) n`` (any orientation of ``n``)."""
-    d, n = _vec(direction), _vec(normal)
-    n = n / max(np.linalg.norm(n), np.finfo(float).tiny)
-    return d - 2 * np.dot(d, n) * n
-
-
-def snell_direction(direction, normal, ior: float) -> np.ndarray | None:
-    """The refracted direction through a surface of index ``ior`` in vacuum, or None under total internal reflection.
-
-    ``normal`` is the outward normal: the ray enters when it meets it from outside.
-    """
-    d = _vec(direction) / max(np.linalg.norm(direction), np.finfo(float).tiny)
-    outward = _vec(normal)
-    entering = np.dot(d, outward) < 0
-    n = facing_normal(outward, d)
-    eta = 1 / ior if entering else ior
-    cos_i = min(max(-np.dot(d, n), 0.0), 1.0)
-    k = 1 - eta * eta * (1 - cos_i * cos_i)
-    if k < 0:
-        return None
-    t = eta * d + (eta * cos_i - math.sqrt(k)) * n
-    return t / np.linalg.norm(t)
-
-
-def scene_size(document: dict) -> float:
-    """The diagonal of the box holding the scene's eye, window, objects, lights and the document's rays (> 0).
-
-    Tolerances on lengths are fractions of it.
-    """
-    points = []
-    scene = document.get("scene", {})
-    camera = scene.get("camera", {})
-    for key in ("eye", "window_origin"):
-        if key in camera:
-            points.append(_vec(camera[key]))
-    if "window_origin" in camera and "window_u" in camera and "window_v" in camera:
-        origin = _vec(camera["window_origin"])
-        points.append(origin + _vec(camera["window_u"]) + _vec(camera["window_v"]))
-    for obj in scene.get("objects", []):
-        if obj.get("shape") == "polygon":
-            points.extend(_vec(p) for p in obj["points"])
-        elif obj.get("shape") == "quadric":
-            matrix = _vec(obj["object_to_world"])
-            centre, reach = matrix[:3, 3], np.abs(matrix[:3, :3]).sum(axis=1)
-            points.extend((centre - reach, centre + reach))
-    for light in scene.get("lights", []):
-        if "position" in light:
-            points.append(_vec(light["position"]))
-    for probe in document.get("probes", []):
-        for sample in probe["samples"]:
-            stack = [sample]
-            while stack:
-                ray = stack.pop()
-                points.append(_vec(ray["origin"]))
-                if ray["hit"] is not None:
-                    points.append(_vec(ray["hit"]["point"]))
-                stack.extend(ray["children"])
-    if not points:
-        return 1.0
-    box = np.array(points)
-    size = float(np.linalg.norm(box.max(axis=0) - box.min(axis=0)))
-    return size if size > 0 else max(1.0, float(np.abs(box).max()))
-
-
 def ray_at(document: dict, path: str) -> dict | None:
     """The ray (or shadow ray) of ``document`` at ``path`` (see the module's docstring), or None if there is none."""
     ray_path, _, light = path.partition(SHADOW_MARK)
@@ -315,7 +230,7 @@ def _pair_samples(golden: dict, golden_samples: list, student_samples: list, tol
     directions = np.array([s["direction"] for s in student_samples], dtype=np.float64)
     paired = []
     for sample in golden_samples:
-        cosines = directions @ _vec(sample["direction"])
+        cosines = directions @ vector(sample["direction"])
         # The nearest samples only: a file may hold thousands, and the pixel's are the nearest.
         candidates = np.argsort(-cosines, kind="stable")[:MAX_CANDIDATES]
         trials = []
@@ -370,7 +285,7 @@ class _Matcher:
     def sample(self, path: str, golden: dict, student: dict | None) -> None:
         strict = student is not None and (
             angle_degrees(golden["direction"], student["direction"]) <= self.tol.same_sample_degrees
-            and np.linalg.norm(_vec(golden["origin"]) - _vec(student["origin"])) <= self.point_tolerance
+            and np.linalg.norm(vector(golden["origin"]) - vector(student["origin"])) <= self.point_tolerance
         )
         self.ray(path, golden, student, None, strict)
 
@@ -406,7 +321,7 @@ class _Matcher:
         g, s = match.golden["hit"], match.student["hit"]
         if g is None or s is None:
             return False
-        distance = np.linalg.norm(_vec(g["point"]) - _vec(s["point"]))
+        distance = np.linalg.norm(vector(g["point"]) - vector(s["point"]))
         return bool(distance <= self.tol.grown(self.point_tolerance, match.depth))
 
     def children(self, match: RayMatch) -> None:
@@ -472,7 +387,7 @@ class _Matcher:
             return
         gh, sh = g["hit"], s["hit"]
         if match.strict:
-            distance = float(np.linalg.norm(_vec(gh["point"]) - _vec(sh["point"])))
+            distance = float(np.linalg.norm(vector(gh["point"]) - vector(sh["point"])))
             if distance > tol.grown(self.point_tolerance, match.depth):
                 problems["point"] = {"golden": gh["point"], "student": sh["point"], "distance": distance}
                 match.status = "off-course"
@@ -513,7 +428,7 @@ class _Matcher:
     @staticmethod
     def _outward(match: RayMatch) -> np.ndarray:
         """The student's normal at ``match``'s hit made outward by the golden ``entering`` of that hit."""
-        d = _vec(match.student["direction"])
+        d = vector(match.student["direction"])
         n = facing_normal(match.student["hit"]["normal"], d)  # faces the ray: outward when entering
         return n if match.golden["hit"]["entering"] else -n
 
@@ -543,7 +458,7 @@ class _Matcher:
         towards = self.light_direction(light, gh["point"])
         if towards is None:
             return False
-        n = _vec(gh["normal"]) / max(np.linalg.norm(gh["normal"]), np.finfo(float).tiny)
+        n = vector(gh["normal"]) / max(np.linalg.norm(gh["normal"]), np.finfo(float).tiny)
         n = n if gh["entering"] else -n  # the side the ray sees
         grazing = abs(90.0 - angle_degrees(n, towards))
         return grazing <= angle_degrees(gh["normal"], sh["normal"]) + self.tol.angle_degrees
@@ -572,21 +487,6 @@ class _Matcher:
 
     def light_direction(self, light: str, point) -> np.ndarray | None:
         return towards_light(self.lights, light, point)
-
-
-def towards_light(lights: dict, light: str, point) -> np.ndarray | None:
-    """The unit direction from ``point`` towards ``light`` by a header's lights (prim -> record), or None if they do not place it."""
-    record = lights.get(light)
-    if record is None:
-        return None
-    if "position" in record:
-        v = _vec(record["position"]) - _vec(point)
-        length = np.linalg.norm(v)
-        return v / length if length > 0 else None
-    if "direction" in record:
-        v = _vec(record["direction"])
-        return v / np.linalg.norm(v)
-    return None
 
 
 def diff_trees(golden: dict, student: dict | None, tolerances: Tolerances | dict | None = None) -> TreeDiff:
@@ -635,43 +535,6 @@ def diff_trees(golden: dict, student: dict | None, tolerances: Tolerances | dict
 # ---------------------------------------------------------------- colours
 
 
-def linear_rgb_to_lab(rgb) -> np.ndarray:
-    """CIE Lab (L on the 0-100 scale) of linear RGB values with sRGB primaries and D65 white: ``(..., 3)``.
-
-    Snapshot colours are linear (no transfer function), so no decoding is applied.
-    """
-    import warnings
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # colour-science warns about optional packages it does not need here
-        import colour
-
-    space = colour.RGB_COLOURSPACES["sRGB"]
-    xyz = colour.RGB_to_XYZ(np.asarray(rgb, dtype=np.float64), space, apply_cctf_decoding=False)
-    return colour.XYZ_to_Lab(xyz, space.whitepoint)
-
-
-def delta_e_2000(a, b) -> np.ndarray:
-    """CIEDE2000 between linear RGB colours ``a`` and ``b`` ``(N, 3)``: ``(N,)``."""
-    import warnings
-
-    a, b = np.atleast_2d(np.asarray(a, dtype=np.float64)), np.atleast_2d(np.asarray(b, dtype=np.float64))
-    if a.size == 0:
-        return np.zeros(0)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        import colour
-    return np.atleast_1d(colour.delta_E(linear_rgb_to_lab(a), linear_rgb_to_lab(b), method="CIE 2000"))
-
-
-def composed_colour(ray: dict, weighted: bool = True) -> np.ndarray:
-    """``local + sum(weight * child colour)`` of a ray that hit (``weighted=False``: the children's colours unweighted)."""
-    total = _vec(ray["hit"]["local"]).copy()
-    for child in ray["children"]:
-        total += (float(child["weight"]) if weighted else 1.0) * _vec(child["color"])
-    return total
-
-
 def _between_samples(match: RayMatch, tol: Tolerances) -> bool:
     """Consistent mode: the golden local colour lies, channel by channel, within the range of the
     student's samples of the pixel at this path (widened by ``loose_colour_margin``): where the
@@ -680,7 +543,7 @@ def _between_samples(match: RayMatch, tol: Tolerances) -> bool:
     if match.strict or len(match.pixel_locals) < 2:
         return False
     colours = np.asarray(match.pixel_locals, dtype=np.float64)
-    golden = _vec(match.golden["hit"]["local"])
+    golden = vector(match.golden["hit"]["local"])
     margin = tol.loose_colour_margin
     return bool(np.all(golden >= colours.min(axis=0) - margin) and np.all(golden <= colours.max(axis=0) + margin))
 

@@ -18,7 +18,8 @@ import pytest
 import whitted
 from whitted.core import trace_format
 from whitted.grader.diagnosis import Diagnosis
-from whitted.grader.tree_diff import Tolerances, delta_e_2000, linear_rgb_to_lab, ray_at
+from whitted.grader.tree_colours import delta_e_2000, linear_rgb_to_lab
+from whitted.grader.tree_diff import Tolerances, ray_at
 from whitted.grader.trees import grade_trees, mismatched_paths
 from whitted.tracer import optics, probe, snapshot, wavefront
 from whitted.tracer.lights import point
