@@ -21,7 +21,7 @@ from whitted.grader.diagnosis import Diagnosis
 from whitted.grader.tree_colours import delta_e_2000, linear_rgb_to_lab
 from whitted.grader.tree_diff import Tolerances, ray_at
 from whitted.grader.trees import grade_trees, mismatched_paths
-from whitted.tracer import optics, probe, snapshot, wavefront
+from whitted.tracer import optics, probe, raytree, shading, snapshot, wavefront
 from whitted.tracer.lights import point
 
 from conftest import SCENES
@@ -54,9 +54,38 @@ def document(ir, pixels, precision="float64"):
 # ---------------------------------------------------------------- the wrong tracers
 
 
-def no_offset(points, normals, side, origins, scene):
-    """Shadow rays start exactly on the surface."""
-    return points
+_transmittance = shading.transmittance
+_nearest_hits = wavefront.nearest_hits
+
+
+def shadows_meet_their_own_surface(scene, origins, directions, t_max, leaving=None):
+    """Shadow rays start on the surface and may meet it again at t ~ 0: no self-intersection handling."""
+    return _transmittance(scene, origins, directions, t_max, None)
+
+
+_first_blockers = raytree.first_blockers
+
+
+def blockers_of_a_tracer_without_self_intersection_handling(scene, origins, directions, t_max, leaving=None):
+    """What that tracer's tree records as the blocker: its own surface, at t ~ 0."""
+    return _first_blockers(scene, origins, directions, t_max, None)
+
+
+ALSO_PATCHED = {
+    # A tracer's bug shows in its image and in the tree it writes: patch both places it acts.
+    shadows_meet_their_own_surface: [("whitted.tracer.raytree.first_blockers", blockers_of_a_tracer_without_self_intersection_handling)],
+}
+
+
+def patch(monkeypatch, target, wrong):
+    monkeypatch.setattr(target, wrong)
+    for other_target, other in ALSO_PATCHED.get(wrong, []):
+        monkeypatch.setattr(other_target, other)
+
+
+def rays_meet_their_own_surface(scene, origins, directions, leaving=None):
+    """Secondary rays start on the surface and may meet it again at t ~ 0."""
+    return _nearest_hits(scene, origins, directions, None)
 
 
 _refract = wavefront.refract
@@ -76,14 +105,15 @@ def _clipped_refraction(d, n, eta):
 _secondary_weights = wavefront.secondary_weights
 
 
-def refracts_beyond_critical(scene, material, d, normal, entering, kr=None):
+def refracts_beyond_critical(scene, material, d, normal, entering, kr=None, n1=None, n2=None):
     """No total internal reflection: beyond the critical angle the ray is refracted anyway, with kt."""
-    s = _secondary_weights(scene, material, d, normal, entering, kr)
+    s = _secondary_weights(scene, material, d, normal, entering, kr, n1, n2)
     if s.refracted is None:
         return s
     m = scene.materials
     total = s.total_internal
-    eta = np.where(entering, 1 / m.ior[material], m.ior[material])
+    ior = m.ior[material]
+    eta = (np.where(entering, 1, ior) if n1 is None else n1) / (np.where(entering, ior, 1) if n2 is None else n2)
     return s._replace(
         w_r=np.where(total, m.kr[material] if kr is None else kr, s.w_r),
         w_t=np.where(total, m.kt[material], s.w_t),
@@ -132,8 +162,8 @@ def away_from_light(self, lights, light, points):
 
 
 BUGS = [
-    ("whitted_1980", "whitted.tracer.shading.offset_origins", no_offset, "shadows", "self-intersection"),
-    ("whitted_1980", "whitted.tracer.wavefront.offset_origins", no_offset, "reflection", "self-intersection"),
+    ("whitted_1980", "whitted.tracer.shading.transmittance", shadows_meet_their_own_surface, "shadows", "self-intersection"),
+    ("whitted_1980", "whitted.tracer.wavefront.nearest_hits", rays_meet_their_own_surface, "reflection", "self-intersection"),
     ("whitted_1980", "whitted.tracer.wavefront.refract", exit_with_entry_ratio, "refraction", "refraction-exit"),
     ("refraction", "whitted.tracer.wavefront.secondary_weights", refracts_beyond_critical, "refraction", "no-total-internal-reflection"),
     ("whitted_1980", "whitted.tracer.wavefront.secondary_weights", reflection_weight_one, "reflection", "reflection-unweighted"),
@@ -149,7 +179,7 @@ def test_a_wrong_tracer_loses_credit_under_its_concept_with_its_code(scenes, gol
     ir = scenes[scene]
     pixels = grid(ir)
     golden = goldens[scene]
-    monkeypatch.setattr(target, wrong)
+    patch(monkeypatch, target, wrong)
     student = document(ir, pixels)
     monkeypatch.undo()
     grade = grade_trees(golden, student, features=ir.features, case="a3")
@@ -194,7 +224,7 @@ SAMPLED_ELSEWHERE = [BUGS[i] for i in (0, 4, 5, 8)]  # self-intersection, reflec
 def test_a_wrong_tracer_sampling_elsewhere_is_diagnosed_too(scenes, goldens, monkeypatch, scene, target, wrong, concept, code):
     """The leniency for another spp (edges, highlights, terminators) does not hide a bug."""
     ir = scenes[scene]
-    monkeypatch.setattr(target, wrong)
+    patch(monkeypatch, target, wrong)
     student = document(ir.with_settings(samples_per_pixel=4), grid(ir))
     monkeypatch.undo()
     grade = grade_trees(goldens[scene], student, features=ir.features)
