@@ -1,0 +1,313 @@
+"""Golden folders: every case of an assignment rendered on Dask, resumably, into files the grader reads.
+
+The folder's layout is the contract with the grader (``docs/assignments.md``):
+per case ``<case>.exr``, ``<case>.png`` and ``<case>.px<X>_<Y>.tree.json`` per
+probe, and ``manifest.json``, written last. Every file is written atomically
+by this process (the workers return bytes). A finished case is recorded at
+once in ``.partial/<case>.json``, so a batch stopped at any point resumes; a
+rerun renders only the cases whose scene files, settings, probes or whitted
+version changed, or whose outputs are missing or altered, and says why.
+Outputs are byte-identical for any number of workers and across runs.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.metadata
+import json
+import platform
+import re
+import shutil
+import sys
+import time
+import uuid
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from whitted import __version__
+
+from .assignment import Assignment, Case, expand_variants, load_assignment
+from .worker import output_names, render_case
+
+MANIFEST = "manifest.json"
+PARTIAL = ".partial"
+FORMAT, VERSION = "whitted-golden", 1
+GENERATOR = f"whitted {__version__}"
+# atomic_path's temporary files: ".<stem>.<random><suffix>" beside the file.
+_TEMPORARY = re.compile(r"^\..+\.(exr|png|json)$")
+
+
+@dataclass
+class Outcome:
+    """What happened to one case: ``status`` is ``rendered``, ``reused`` or ``failed``."""
+
+    name: str
+    status: str
+    reason: str = ""
+    seconds: float = 0.0
+    rays: int = 0
+    size: int = 0
+    error: str = ""
+
+
+@dataclass
+class GoldenReport:
+    folder: Path
+    outcomes: list[Outcome] = field(default_factory=list)
+    removed: list[str] = field(default_factory=list)
+    seconds: float = 0.0
+
+    @property
+    def failed(self) -> list[Outcome]:
+        return [o for o in self.outcomes if o.status == "failed"]
+
+
+def environment() -> dict:
+    """Versions of whitted and of what its outputs depend on."""
+    versions = {"whitted": __version__, "python": platform.python_version()}
+    for name in ("numpy", "usd-core", "OpenImageIO", "dask", "distributed"):
+        try:
+            versions[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            versions[name] = None
+    return versions
+
+
+def sha256_file(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def case_inputs(assignment: Assignment, case: Case) -> dict[str, str]:
+    """``{path in the folder: sha256}`` of every layer and texture the case's scene composes.
+
+    Raises ``ValueError`` for a file outside the assignment folder.
+    """
+    from whitted.compiler.inputs import composed_files
+
+    root = assignment.folder.resolve()
+    inputs = {}
+    for path in composed_files(assignment.scene_path(case), case.variants or None):
+        if not path.is_relative_to(root):
+            raise ValueError(f"{case.scene} uses {path.name}, which is outside the assignment folder; copy it in")
+        inputs[path.relative_to(root).as_posix()] = sha256_file(path)
+    return inputs
+
+
+def _job(assignment: Assignment, case: Case, inputs: dict) -> dict:
+    return {
+        "name": case.name, "scene_path": str(assignment.scene_path(case).resolve()), "scene": case.scene,
+        "variants": case.variants, "settings": case.settings, "probes": [list(p) for p in case.probes],
+        "inputs": inputs,
+    }
+
+
+def why_render(job: dict, previous: dict | None, folder: Path) -> str:
+    """Why ``job`` must be rendered again given its ``previous`` record, or ``""`` when its outputs stand."""
+    if previous is None:
+        return "new case"
+    if previous.get("status") != "ok":
+        return "it failed last time"
+    if previous.get("generator") != GENERATOR:
+        return f"whitted changed ({previous.get('generator')} -> {GENERATOR})"
+    if previous.get("scene") != job["scene"] or previous.get("variants") != job["variants"]:
+        return "its scene or variant selection changed"
+    old_inputs = previous.get("inputs", {})
+    changed = sorted(k for k in set(old_inputs) | set(job["inputs"]) if old_inputs.get(k) != job["inputs"].get(k))
+    if changed:
+        return f"inputs changed: {', '.join(changed)}"
+    old_settings = previous.get("assigned_settings", {})
+    changed = sorted(k for k in set(old_settings) | set(job["settings"]) if old_settings.get(k) != job["settings"].get(k))
+    if changed:
+        return "settings changed: " + ", ".join(f"{k} {old_settings.get(k)!r} -> {job['settings'].get(k)!r}" for k in changed)
+    if previous.get("probes") != job["probes"]:
+        return "probes changed"
+    for name, digest in previous.get("sha256", {}).items():
+        path = folder / name
+        if not path.is_file():
+            return f"{name} is missing"
+        if sha256_file(path) != digest:
+            return f"{name} was altered"
+    return ""
+
+
+def _read_json(path: Path) -> dict | None:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def previous_records(folder: Path) -> dict[str, dict]:
+    """Each case's last record: the manifest's, overridden by those of a batch that did not finish."""
+    records: dict[str, dict] = {}
+    manifest = _read_json(folder / MANIFEST)
+    if manifest and manifest.get("format") == FORMAT:
+        for entry in manifest.get("cases", []):
+            records[entry.get("name")] = {**entry, "generator": manifest.get("generator")}
+    for path in sorted((folder / PARTIAL).glob("*.json")):
+        record = _read_json(path)
+        if record and "name" in record:
+            records[record["name"]] = record
+    return records
+
+
+def _dumps(document: dict) -> str:
+    return json.dumps(document, indent=2, sort_keys=False) + "\n"
+
+
+def _write(path: Path, data: bytes) -> None:
+    from whitted.core.files import atomic_path
+
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
+
+
+def _entry(case: Case, job: dict, result: dict | None, error: str = "") -> dict:
+    """The manifest's record of a case (the golden-folder contract), plus ``assigned_settings``."""
+    entry = {"name": case.name, "scene": case.scene, "variants": case.variants, "points": case.points}
+    if result is None:
+        entry.update(settings=None, assigned_settings=case.settings, probes=job["probes"], inputs=job.get("inputs", {}),
+                     status="failed", error=error)
+        return entry
+    names = output_names(case.name, case.probes)
+    entry.update(
+        settings=result["settings"], assigned_settings=case.settings, features=result["features"], probes=job["probes"],
+        inputs=job["inputs"], outputs=names,
+        sha256={name: hashlib.sha256(data).hexdigest() for name, data in sorted(result["files"].items())},
+        status="ok",
+    )
+    return entry
+
+
+def _error_text(exc: BaseException) -> str:
+    from whitted.core.diagnostics import CompileError
+
+    if isinstance(exc, CompileError):
+        return "; ".join(str(d) for d in exc.diagnostics)
+    return str(exc) or type(exc).__name__
+
+
+def build_goldens(
+    assignment_folder: str | Path, golden_folder: str | Path, *, workers: int | None = None,
+    scheduler: str | None = None, progress: bool = True, say=print,
+) -> GoldenReport:
+    """Render every case of the assignment into ``golden_folder``; see the module's docstring.
+
+    ``workers`` processes of a LocalCluster on 127.0.0.1 (default: the usable
+    cores), or the cluster of the Dask ``scheduler`` at ``tcp://HOST:PORT``.
+    ``say`` receives one line per case rendered again and why. Raises
+    :class:`whitted.batch.assignment.AssignmentError` for a bad assignment; a
+    case that fails is recorded as failed and the others go on.
+    """
+    from tqdm import tqdm
+
+    started = time.perf_counter()
+    assignment = expand_variants(load_assignment(assignment_folder))
+    folder = Path(golden_folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    for leftover in folder.iterdir():  # the temporary files of a batch that was killed
+        if leftover.is_file() and _TEMPORARY.match(leftover.name):
+            leftover.unlink()
+    previous = previous_records(folder)
+    report = GoldenReport(folder)
+    entries: dict[str, dict] = {}
+    jobs: dict[str, dict] = {}
+    to_render: list[Case] = []
+    for case in assignment.cases:
+        try:
+            job = _job(assignment, case, case_inputs(assignment, case))
+        except Exception as exc:  # noqa: BLE001 - one bad case is reported in its own row
+            jobs[case.name] = _job(assignment, case, {})
+            entries[case.name] = _entry(case, jobs[case.name], None, _error_text(exc))
+            report.outcomes.append(Outcome(case.name, "failed", error=_error_text(exc)))
+            continue
+        jobs[case.name] = job
+        reason = why_render(job, previous.get(case.name), folder)
+        if reason:
+            say(f"{case.name}: rendering ({reason})")
+            to_render.append(case)
+        else:
+            old = previous[case.name]
+            entries[case.name] = {k: v for k, v in old.items() if k != "generator"} | {"points": case.points}
+            size = sum((folder / n).stat().st_size for n in old.get("sha256", {}))
+            report.outcomes.append(Outcome(case.name, "reused", "unchanged", size=size))
+    if to_render:
+        _render_cases(assignment, to_render, jobs, entries, report, folder, workers, scheduler, progress, tqdm)
+    order = {case.name: i for i, case in enumerate(assignment.cases)}
+    report.outcomes.sort(key=lambda o: order[o.name])
+    manifest = {
+        "format": FORMAT, "version": VERSION, "generator": GENERATOR,
+        "assignment": {"title": assignment.title, "sha256": assignment.sha256},
+        "rubric": assignment.rubric,
+        "environment": environment(),
+        "cases": [entries[case.name] for case in assignment.cases],
+    }
+    _write(folder / MANIFEST, _dumps(manifest).encode())
+    kept = {MANIFEST} | {name for entry in entries.values() for name in entry.get("sha256", {})}
+    stale = {name for record in previous.values() for name in record.get("sha256", {})} - kept
+    for name in sorted(stale):
+        if Path(name).name == name and (folder / name).is_file():
+            (folder / name).unlink()
+            report.removed.append(name)
+    shutil.rmtree(folder / PARTIAL, ignore_errors=True)
+    report.seconds = time.perf_counter() - started
+    return report
+
+
+def _render_cases(assignment, cases, jobs, entries, report, folder, workers, scheduler, progress, tqdm) -> None:
+    from dask.distributed import as_completed
+
+    from .scheduler import dask_client
+
+    by_key = {}
+    with dask_client(min(workers, len(cases)) if workers else None, scheduler) as client:
+        futures = []
+        for case in cases:
+            job = {k: v for k, v in jobs[case.name].items() if k != "inputs"}
+            future = client.submit(render_case, job, key=f"golden-{case.name}-{uuid.uuid4().hex}", pure=False, retries=0)
+            by_key[future.key] = case
+            futures.append(future)
+        bar = tqdm(total=len(cases), desc="golden", unit="case", disable=None if progress else True, file=sys.stderr)
+        try:
+            for future in as_completed(futures):
+                case = by_key[future.key]
+                try:
+                    result = future.result()
+                except Exception as exc:  # noqa: BLE001 - the case failed; the batch goes on
+                    entries[case.name] = _entry(case, jobs[case.name], None, _error_text(exc))
+                    report.outcomes.append(Outcome(case.name, "failed", error=_error_text(exc)))
+                else:
+                    for name, data in result["files"].items():
+                        _write(folder / name, data)
+                    entry = _entry(case, jobs[case.name], result)
+                    _write(folder / PARTIAL / f"{case.name}.json", _dumps({**entry, "generator": GENERATOR}).encode())
+                    entries[case.name] = entry
+                    report.outcomes.append(Outcome(
+                        case.name, "rendered", seconds=result["seconds"], rays=sum(result["rays"].values()),
+                        size=sum(len(d) for d in result["files"].values()),
+                    ))
+                bar.update()
+        finally:
+            bar.close()
+
+
+def summary_table(report: GoldenReport) -> str:
+    """The end-of-batch table: case, status, time, rays, output size."""
+    rows = [("case", "status", "time (s)", "rays", "output")]
+    for o in report.outcomes:
+        rows.append((o.name, o.status, f"{o.seconds:.2f}" if o.status == "rendered" else "-",
+                     f"{o.rays:,}" if o.status == "rendered" else "-", _size(o.size) if o.status != "failed" else "-"))
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    lines = ["  ".join(cell.ljust(w) if i < 2 else cell.rjust(w) for i, (cell, w) in enumerate(zip(row, widths))) for row in rows]
+    lines.insert(1, "  ".join("-" * w for w in widths))
+    rendered = sum(o.status == "rendered" for o in report.outcomes)
+    reused = sum(o.status == "reused" for o in report.outcomes)
+    lines.append(f"{rendered} rendered, {reused} reused, {len(report.failed)} failed in {report.seconds:.1f} s -> {report.folder}")
+    return "\n".join(lines)
+
+
+def _size(size: int) -> str:
+    return f"{size / 1024:.1f} KiB" if size < 1024**2 else f"{size / 1024**2:.2f} MiB"
+
+
+__all__ = ["GoldenReport", "Outcome", "build_goldens", "summary_table", "why_render", "environment", "MANIFEST"]

@@ -1,0 +1,84 @@
+"""One case rendered, as a task on a Dask worker: its image files and probe snapshots as bytes.
+
+The worker compiles the case's scene itself (the assignment folder must be
+readable at the same path on every worker), renders it with one process and
+traces its probe pixels with the renderer's own code. It writes nothing: the
+files come back as bytes, and only the process that runs the batch writes the
+golden folder, atomically. So a cluster needs a shared file system for the
+assignment, not for the goldens.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+
+RAY_KINDS = ("primary", "reflected", "refracted", "shadow")
+
+
+def output_names(case_name: str, probes) -> dict:
+    """The files of a case in the golden folder: ``{"exr": ..., "png": ..., "trees": {"X,Y": ...}}``."""
+    return {
+        "exr": f"{case_name}.exr",
+        "png": f"{case_name}.png",
+        "trees": {f"{x},{y}": f"{case_name}.px{x}_{y}.tree.json" for x, y in probes},
+    }
+
+
+def render_case(job: dict) -> dict:
+    """Render one case; ``job`` is made by :func:`whitted.batch.golden.plan`.
+
+    ``job`` holds ``name``, ``scene_path`` (absolute), ``scene`` (relative, for
+    the metadata), ``variants``, ``settings`` (assignment.toml names) and
+    ``probes``. Returns ``settings`` (as rendered: the scene's own values where
+    the assignment gives none), ``features``, ``rays`` (count per kind),
+    ``seconds``, ``warnings`` and ``files`` (file name -> bytes). Raises on
+    any problem; the batch records it as the case's failure.
+    """
+    from whitted.core import trace_format
+    from whitted.core.image_io import write_image
+    from whitted.options import settings_changes
+    from whitted.scene_files import load_scene
+    from whitted.tracer import render
+    from whitted.tracer.probe import probe_pixels
+    from whitted.tracer.snapshot import snapshot
+
+    started = time.perf_counter()
+    asked = dict(job["settings"])
+    precision = asked.pop("precision", "float64")
+    scene = load_scene(job["scene_path"], job["variants"] or None)
+    scene = scene.with_settings(**settings_changes(**asked))
+    s = scene.settings
+    for x, y in job["probes"]:
+        if not (0 <= x < s.width and 0 <= y < s.height):
+            raise ValueError(f"probe pixel ({x}, {y}) is outside the {s.width}x{s.height} image")
+    result = render(scene, precision=precision, workers=1, progress=False)
+    if result.warnings:
+        raise ValueError("; ".join(result.warnings))
+    settings = {
+        "width": s.width, "height": s.height, "spp": s.samples_per_pixel, "depth": s.max_depth,
+        "precision": precision, "shadow_rule": s.shadow_rule, "seed": s.seed, "texture_filter": s.texture_filter,
+    }
+    # Nothing in the files may vary between runs or machines: the scene is named by
+    # its path in the assignment folder, and OpenImageIO's DateTime tag (the time of
+    # writing, in EXR files) is left out.
+    metadata = {"ImageDescription": job["scene"], "whitted:settings": settings, "DateTime": ""}
+    names = output_names(job["name"], job["probes"])
+    files: dict[str, bytes] = {}
+    with tempfile.TemporaryDirectory(prefix="whitted-case-") as folder:
+        for kind in ("exr", "png"):
+            path = write_image(Path(folder) / f"image.{kind}", result.image, metadata=metadata)
+            files[names[kind]] = path.read_bytes()
+    probes = probe_pixels(scene, [tuple(p) for p in job["probes"]], precision)
+    for probe, (x, y) in zip(probes, job["probes"]):
+        files[names["trees"][f"{x},{y}"]] = trace_format.dumps(snapshot(scene, [probe])).encode()
+    return {
+        "name": job["name"],
+        "settings": settings,
+        "features": list(scene.features),
+        "rays": {kind: int(result.stats.get(kind, 0)) for kind in RAY_KINDS},
+        "seconds": time.perf_counter() - started,
+        "warnings": list(scene.warnings),
+        "files": files,
+    }
