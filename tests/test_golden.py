@@ -1,0 +1,182 @@
+"""Golden folders: the contract with the grader, determinism, resuming, failures, and a batch killed mid-way."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+from whitted.batch.golden import MANIFEST, PARTIAL, build_goldens
+from whitted.cli import main
+from whitted.core import trace_format
+from whitted.core.image_io import read_image
+
+from conftest import ROOT, SCENES
+
+A3 = SCENES / "assignments" / "a3"
+
+
+def folder_bytes(folder: Path) -> dict[str, bytes]:
+    """Every file under ``folder`` (hidden ones too), by relative path."""
+    return {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def tiny_assignment(folder: Path, cases: int = 3, width: int = 32) -> Path:
+    """An assignment of ``cases`` small cases of the depth ladder and the shadows scene."""
+    (folder / "scenes").mkdir(parents=True, exist_ok=True)
+    for name in ("depth_ladder.usda", "shadows.usda"):
+        shutil.copy(SCENES / name, folder / "scenes" / name)
+    text = f'title = "tiny"\n[defaults]\nwidth = {width}\nheight = {width * 3 // 4}\n'
+    for i in range(cases):
+        scene = "shadows.usda" if i % 2 else "depth_ladder.usda"
+        text += f'[[cases]]\nname = "c{i}"\nscene = "scenes/{scene}"\ndepth = {1 + i % 4}\nprobes = [[{i}, 3], [5, 5]]\n'
+    (folder / "assignment.toml").write_text(text)
+    return folder
+
+
+@pytest.fixture(scope="module")
+def a3_golden(tmp_path_factory):
+    out = tmp_path_factory.mktemp("a3") / "golden"
+    report = build_goldens(A3, out, workers=2, progress=False, say=lambda line: None)
+    assert not report.failed, [(o.name, o.error) for o in report.failed]
+    return out
+
+
+@pytest.mark.slow
+def test_the_a3_probes_show_every_ray_kind_total_internal_reflection_and_a_blocked_shadow(a3_golden):
+    manifest = json.loads((a3_golden / MANIFEST).read_text())
+    kinds, tir, blocked = set(), False, False
+    for case in manifest["cases"]:
+        for name in case["outputs"]["trees"].values():
+            document = trace_format.load(a3_golden / name)
+            for ray in trace_format.iter_rays(document["probes"][0]):
+                kinds.add(ray["kind"])
+                if ray["hit"]:
+                    tir |= ray["hit"]["total_internal_reflection"]
+                    blocked |= any(shadow["blocked_by"] is not None for shadow in ray["hit"]["shadows"])
+    assert kinds == {"primary", "reflected", "refracted"}
+    assert tir and blocked
+
+
+@pytest.mark.slow
+def test_the_a3_manifest_follows_the_golden_contract(a3_golden):
+    manifest = json.loads((a3_golden / MANIFEST).read_text())
+    assert manifest["format"] == "whitted-golden" and manifest["version"] == 1 and manifest["generator"] == "whitted 0.1.0"
+    assert manifest["assignment"]["title"] == "Assignment 3: recursive ray tracing" and manifest["rubric"] == {}
+    assert {"whitted", "python", "numpy", "usd-core", "OpenImageIO"} <= set(manifest["environment"])
+    cases = {c["name"]: c for c in manifest["cases"]}
+    assert list(cases)[:3] == ["one-level", "showcase-one", "showcase-two"]
+    for case in cases.values():
+        assert case["status"] == "ok"
+        assert set(case["settings"]) == {"width", "height", "spp", "depth", "precision", "shadow_rule", "seed", "texture_filter"}
+        names = [case["outputs"]["exr"], case["outputs"]["png"], *case["outputs"]["trees"].values()]
+        assert sorted(names) == sorted(case["sha256"])
+        for name, digest in case["sha256"].items():
+            assert "/" not in name and not name.startswith(".")
+            assert hashlib.sha256((a3_golden / name).read_bytes()).hexdigest() == digest
+        assert set(case["outputs"]["trees"]) == {f"{x},{y}" for x, y in case["probes"]}
+    assert cases["showcase-one"]["variants"] == {"lighting": "one"}
+    assert set(cases["showcase-one"]["inputs"]) == {"showcase.usda", "scenes/whitted_1980.usda"}
+    assert set(cases["textured-floor"]["inputs"]) == {"scenes/textured_room.usda", "scenes/textures/bricks.png", "scenes/textures/globe.png"}
+    assert "csg" in cases["csg-lens"]["features"] and "textures" in cases["textured-floor"]["features"]
+    assert "reflection" not in cases["depth-1"]["features"] and "reflection" in cases["depth-2"]["features"]
+    assert [cases[f"depth-{d}"]["settings"]["depth"] for d in range(1, 6)] == [1, 2, 3, 4, 5]
+    image, metadata = read_image(a3_golden / "one-level.exr")
+    assert image.shape == (120, 160, 3) and "DateTime" not in metadata
+    assert metadata["ImageDescription"] == "scenes/shadows.usda"
+
+
+@pytest.mark.slow
+def test_a3_goldens_are_byte_identical_for_one_and_two_workers_and_a_rerun_changes_nothing(a3_golden, tmp_path, capsys):
+    before = folder_bytes(a3_golden)
+    assert main(["golden", str(A3), "-o", str(tmp_path / "g1"), "--workers", "1", "--quiet"]) == 0
+    assert folder_bytes(tmp_path / "g1") == before
+    capsys.readouterr()
+    assert main(["golden", str(A3), "-o", str(a3_golden), "--workers", "2", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "rendering" not in out and "0 rendered, 12 reused, 0 failed" in out
+    assert folder_bytes(a3_golden) == before
+
+
+def test_a_rerun_renders_only_what_changed_and_says_why(tmp_path, capsys):
+    folder = tiny_assignment(tmp_path / "a", cases=4)
+    out = tmp_path / "g"
+    assert main(["golden", str(folder), "-o", str(out), "--workers", "2", "--quiet"]) == 0
+    first = folder_bytes(out)
+    toml = folder / "assignment.toml"
+    toml.write_text(toml.read_text().replace('name = "c0"\nscene = "scenes/depth_ladder.usda"\ndepth = 1', 'name = "c0"\nscene = "scenes/depth_ladder.usda"\ndepth = 5'))
+    with open(folder / "scenes" / "shadows.usda", "a") as scene:  # c1 and c3 use it
+        scene.write("\n")
+    (out / "c2.png").unlink()
+    capsys.readouterr()
+    assert main(["golden", str(folder), "-o", str(out), "--workers", "2", "--quiet"]) == 0
+    said = capsys.readouterr().out
+    assert "c0: rendering (settings changed: depth 1 -> 5)" in said
+    assert "c1: rendering (inputs changed: scenes/shadows.usda)" in said
+    assert "c3: rendering (inputs changed: scenes/shadows.usda)" in said
+    assert "c2: rendering (c2.png is missing)" in said
+    assert "4 rendered, 0 reused" in said
+    again = folder_bytes(out)
+    assert again["c2.png"] == first["c2.png"] and again["c1.exr"] == first["c1.exr"]  # same pixels, re-rendered
+    assert again["c0.exr"] != first["c0.exr"]
+    # A case that is gone takes its files with it.
+    toml.write_text(toml.read_text().split('[[cases]]\nname = "c3"')[0])
+    capsys.readouterr()
+    assert main(["golden", str(folder), "-o", str(out), "--workers", "1", "--quiet"]) == 0
+    said = capsys.readouterr().out
+    assert "removed c3.exr" in said and "0 rendered, 3 reused" in said
+    assert not any(name.startswith("c3") for name in os.listdir(out))
+
+
+def test_a_failed_case_has_its_row_and_the_others_are_written(tmp_path, capsys):
+    folder = tiny_assignment(tmp_path / "a", cases=3)
+    toml = folder / "assignment.toml"
+    toml.write_text(toml.read_text().replace("probes = [[1, 3], [5, 5]]", "probes = [[1, 3], [500, 5]]"))
+    out = tmp_path / "g"
+    assert main(["golden", str(folder), "-o", str(out), "--workers", "2", "--quiet"]) == 2
+    captured = capsys.readouterr()
+    assert "error: case c1 failed: probe pixel (500, 5) is outside the 32x24 image" in captured.err
+    assert "1 case(s) failed: c1" in captured.err
+    manifest = json.loads((out / MANIFEST).read_text())
+    c0, c1, c2 = manifest["cases"]
+    assert c0["status"] == c2["status"] == "ok" and (out / "c0.exr").is_file() and (out / "c2.png").is_file()
+    assert c1["status"] == "failed" and "outside" in c1["error"] and "outputs" not in c1 and "sha256" not in c1
+    assert not any(name.startswith("c1.") for name in os.listdir(out))
+
+
+def test_golden_refuses_workers_with_a_scheduler(tmp_path, capsys):
+    folder = tiny_assignment(tmp_path / "a", cases=1)
+    assert main(["golden", str(folder), "-o", str(tmp_path / "g"), "--workers", "2", "--scheduler", "tcp://127.0.0.1:1"]) == 2
+    assert "--workers does not combine with --scheduler" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_a_batch_killed_mid_way_resumes_to_the_same_folder(tmp_path):
+    """SIGKILL of the whole process group (command, scheduler, workers) while cases are being written."""
+    folder = tiny_assignment(tmp_path / "a", cases=8, width=96)
+    command = [sys.executable, "-m", "whitted.cli", "golden", str(folder), "--workers", "1", "--quiet", "-o"]
+    reference = tmp_path / "reference"
+    subprocess.run([*command, str(reference)], check=True, capture_output=True, cwd=ROOT)
+    killed = tmp_path / "killed"
+    batch = subprocess.Popen([*command, str(killed)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True, cwd=ROOT)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and len(list((killed / PARTIAL).glob("*.json"))) < 2:
+        time.sleep(0.005)
+    os.killpg(batch.pid, signal.SIGKILL)
+    batch.wait()
+    done = len(list((killed / PARTIAL).glob("*.json")))
+    assert 2 <= done < 8 and not (killed / MANIFEST).exists(), "the batch was not stopped mid-way"
+    for name in os.listdir(killed):  # what was written is whole: every recorded case's files match their hashes
+        assert not name.endswith(".tmp")
+    resumed = subprocess.run([*command, str(killed)], check=True, capture_output=True, text=True, cwd=ROOT)
+    assert f"{8 - done} rendered, {done} reused" in resumed.stdout
+    assert folder_bytes(killed) == folder_bytes(reference)
