@@ -175,8 +175,11 @@ def test_a_batch_killed_mid_way_resumes_to_the_same_folder(tmp_path):
     batch.wait()
     done = len(list((killed / PARTIAL).glob("*.json")))
     assert 2 <= done < 8 and not (killed / MANIFEST).exists(), "the batch was not stopped mid-way"
-    for name in os.listdir(killed):  # what was written is whole: every recorded case's files match their hashes
-        assert not name.endswith(".tmp")
+    # Nothing is half-written: every file under its final name is whole, byte for byte the uninterrupted run's.
+    expected = folder_bytes(reference)
+    for name, data in folder_bytes(killed).items():
+        if not Path(name).name.startswith("."):
+            assert data == expected[name], name
     resumed = subprocess.run([*command, str(killed)], check=True, capture_output=True, text=True, cwd=ROOT)
     assert f"{8 - done} rendered, {done} reused" in resumed.stdout
     assert folder_bytes(killed) == folder_bytes(reference)
