@@ -178,7 +178,7 @@ def test_a_batch_killed_mid_way_resumes_to_the_same_folder(tmp_path):
     # Nothing is half-written: every file under its final name is whole, byte for byte the uninterrupted run's.
     expected = folder_bytes(reference)
     for name, data in folder_bytes(killed).items():
-        if not Path(name).name.startswith("."):
+        if not name.startswith("."):  # not .partial/ nor a temporary file
             assert data == expected[name], name
     resumed = subprocess.run([*command, str(killed)], check=True, capture_output=True, text=True, cwd=ROOT)
     assert f"{8 - done} rendered, {done} reused" in resumed.stdout
