@@ -1,27 +1,38 @@
-"""``whitted render``: a scene to a PNG (sRGB) or EXR (linear) image."""
+"""``whitted render``: a scene to a PNG (sRGB) or EXR (linear) image; several scenes, or an assignment folder, to a folder."""
 
 from __future__ import annotations
 
 import argparse
+import sys
+import time
 from pathlib import Path
 
 from .common import (
-    EXIT_OK, BadInput, apply_overrides, load_checked_scene, positive_int, refuse, scene_options, tune_this_process, warn,
-    writable_folder,
+    EXIT_BAD_INPUT, EXIT_OK, BadInput, apply_overrides, load_checked_scene, parse_variants, positive_int, refuse,
+    scene_options, tune_this_process, warn, writable_folder,
 )
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("render", help="render a USD scene or an IR file to PNG or EXR")
-    p.add_argument("scene", help="USD scene or compiled IR (.npz)")
-    p.add_argument("-o", "--output", help="image to write, .png (sRGB) or .exr (linear); default out/SCENE.png")
+    p = sub.add_parser("render", help="render USD scenes or IR files to PNG or EXR (several, or an assignment folder, on Dask)")
+    p.add_argument("scene", nargs="+", help="USD scene or compiled IR (.npz); several, or an assignment folder, render as a batch")
+    p.add_argument("-o", "--output", help="one scene: the image, .png (sRGB) or .exr (linear), default out/SCENE.png; "
+                   "a batch: the folder (default out/)")
     scene_options(p)
-    p.add_argument("--workers", type=positive_int, default=1, help="worker processes (the image is identical for any number)")
+    p.add_argument("--workers", type=positive_int, help="worker processes (one scene: default 1, the image is identical for any "
+                   "number; a batch: the local Dask cluster's, default the usable cores)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="a batch: use the existing Dask cluster of this scheduler (tcp://HOST:PORT)")
+    p.add_argument("--format", choices=("png", "exr"), default="png", help="a batch: the image format (default png)")
     p.add_argument("--bits", type=int, choices=(8, 16), help="PNG bit depth (default 8; not for EXR)")
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    if len(args.scene) > 1 or Path(args.scene[0]).is_dir():
+        return run_batch(args)
+    if args.scheduler:
+        refuse("--scheduler", "one scene", "a single image renders in this process; give several scenes or a folder")
+    args.scene = args.scene[0]
     tune_this_process()
     output = Path(args.output or Path("out") / (Path(args.scene).stem + ".png"))
     if output.suffix.lower() not in (".png", ".exr"):
@@ -35,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
     from whitted.core.image_io import write_image
     from whitted.tracer import render
 
-    result = render(scene, precision=args.precision, workers=args.workers, progress=not args.quiet)
+    result = render(scene, precision=args.precision, workers=args.workers or 1, progress=not args.quiet)
     warn(result.warnings)
     metadata = {
         "ImageDescription": scene.source,
@@ -44,3 +55,71 @@ def run(args: argparse.Namespace) -> int:
     write_image(output, result.image, bits=args.bits or 8, metadata=metadata)
     print(f"rendered {result.summary()} -> {output}")
     return EXIT_OK
+
+
+# The command's setting options by their assignment.toml names (what a batch job carries).
+_OVERRIDES = ("width", "height", "spp", "depth", "seed", "shadow_rule", "texture_filter", "background", "ambient")
+
+
+def run_batch(args: argparse.Namespace) -> int:
+    """Several scenes, or the cases of an assignment folder, each a Dask task; the images go into one folder."""
+    from whitted.batch.golden import GoldenReport, summary_table
+    from whitted.batch.images import ImageJob, render_images
+
+    if args.scheduler and args.workers:
+        refuse("--workers", "--scheduler", "the workers are those of the scheduler's cluster")
+    if args.bits is not None and args.format == "exr":
+        refuse("--bits", "--format exr", "--bits is the bit depth of a PNG; an EXR holds 32-bit floats")
+    if args.strict:
+        refuse("--strict", "several scenes", "check an assignment with `whitted check`, or compile each scene with --strict")
+    folder = Path(args.output or "out")
+    if folder.suffix.lower() in (".png", ".exr"):
+        raise BadInput(f"-o {folder}: several scenes render into a folder, not one image")
+    overrides = {name: getattr(args, name) for name in _OVERRIDES if getattr(args, name) is not None}
+    overrides = {k: tuple(v) if isinstance(v, list) else v for k, v in overrides.items()}
+    overrides["precision"] = args.precision
+    variants = parse_variants(args.variant)
+    jobs = []
+    for item in args.scene:
+        path = Path(item)
+        if path.is_dir():
+            jobs.extend(_assignment_jobs(path, overrides, variants))
+        else:
+            if not path.is_file():
+                raise BadInput(f"{path}: no such scene file or folder")
+            jobs.append(ImageJob(path.stem, path, variants, dict(overrides)))
+    seen: dict[str, Path] = {}
+    for job in jobs:
+        if job.name in seen:
+            raise BadInput(f"{job.scene_path} and {seen[job.name]} would both be written as {job.name}.{args.format}; render them apart")
+        seen[job.name] = job.scene_path
+    writable_folder(folder)
+    started = time.perf_counter()
+    outcomes = render_images(jobs, folder, suffix=f".{args.format}", bits=args.bits or 8, workers=args.workers,
+                             scheduler=args.scheduler, progress=not args.quiet)
+    report = GoldenReport(folder, outcomes, seconds=time.perf_counter() - started)
+    print(summary_table(report).replace("0 reused, ", ""))
+    failed = [o for o in outcomes if o.status == "failed"]
+    for outcome in failed:
+        print(f"error: {outcome.name} failed: {outcome.error}", file=sys.stderr)
+    return EXIT_BAD_INPUT if failed else EXIT_OK
+
+
+def _assignment_jobs(folder: Path, overrides: dict, variants: dict):
+    """An assignment folder's cases as image jobs: each case's settings, then the command line's."""
+    from whitted.batch.assignment import AssignmentError, expand_variants, load_assignment
+    from whitted.batch.images import ImageJob
+
+    try:
+        assignment = expand_variants(load_assignment(folder))
+    except AssignmentError as exc:
+        raise BadInput("\n".join(exc.problems)) from None
+    jobs = []
+    for case in assignment.cases:
+        # The command line's settings win, but a case that sets its precision keeps it (--precision has a default).
+        settings = {**case.settings, **overrides, "precision": case.settings.get("precision", overrides["precision"])}
+        for given, other in (("width", "height"), ("height", "width")):
+            if given in overrides and other not in overrides:
+                settings.pop(other, None)  # --width alone keeps the scene's aspect ratio, as for one scene
+        jobs.append(ImageJob(case.name, assignment.scene_path(case), {**case.variants, **variants}, settings))
+    return jobs

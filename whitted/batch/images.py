@@ -1,0 +1,66 @@
+"""Several scenes rendered to image files through the Dask scheduler of a golden batch (``whitted render A B ...``)."""
+
+from __future__ import annotations
+
+import sys
+import uuid
+from dataclasses import dataclass
+from pathlib import Path
+
+from .golden import Outcome, _error_text, _write
+from .worker import render_image
+
+
+@dataclass(frozen=True)
+class ImageJob:
+    """One scene to render: ``name`` (the output file's stem), its file, variants and settings (assignment.toml names)."""
+
+    name: str
+    scene_path: Path
+    variants: dict
+    settings: dict
+
+
+def render_images(
+    jobs: list[ImageJob], folder: Path, *, suffix: str = ".png", bits: int = 8, workers: int | None = None,
+    scheduler: str | None = None, progress: bool = True,
+) -> list[Outcome]:
+    """Render every job into ``folder/NAME{suffix}`` (written atomically), one Dask task each; one outcome per job.
+
+    A job that fails is an outcome with ``status = "failed"``; the others are still written.
+    """
+    from dask.distributed import as_completed
+    from tqdm import tqdm
+
+    from .scheduler import dask_client
+
+    outcomes: dict[str, Outcome] = {}
+    with dask_client(min(workers, len(jobs)) if workers else None, scheduler) as client:
+        futures, by_key = [], {}
+        for job in jobs:
+            task = {
+                "name": job.name, "scene_path": str(job.scene_path.resolve()), "scene": str(job.scene_path),
+                "variants": job.variants, "settings": job.settings, "output": f"{job.name}{suffix}", "bits": bits,
+            }
+            future = client.submit(render_image, task, key=f"render-{job.name}-{uuid.uuid4().hex}", pure=False, retries=0)
+            futures.append(future)
+            by_key[future.key] = job
+        bar = tqdm(total=len(jobs), desc="render", unit="scene", disable=None if progress else True, file=sys.stderr)
+        try:
+            for future in as_completed(futures):
+                job = by_key[future.key]
+                try:
+                    result = future.result()
+                except Exception as exc:  # noqa: BLE001 - one bad scene is its own row; the others go on
+                    outcomes[job.name] = Outcome(job.name, "failed", error=_error_text(exc))
+                else:
+                    for name, data in result["files"].items():
+                        _write(folder / name, data)
+                    outcomes[job.name] = Outcome(
+                        job.name, "rendered", seconds=result["seconds"], rays=sum(result["rays"].values()),
+                        size=sum(len(d) for d in result["files"].values()),
+                    )
+                bar.update()
+        finally:
+            bar.close()
+    return [outcomes[job.name] for job in jobs]
