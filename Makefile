@@ -29,6 +29,7 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(BIN)/whitted render scenes/whitted_1980.usda -o out/whitted_1980.png
 	$(BIN)/whitted trace scenes/whitted_1980.usda --pixel 400 230 --with-scene --image out/whitted_1980.png -o out
+	$(BIN)/whitted golden scenes/assignments/a3 -o out/a3-golden
 
 test: $(STAMP) tools
 	$(BIN)/python -m pytest -q
@@ -45,6 +46,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_render.py --output benchmarks/results.md
 	$(BIN)/python benchmarks/bench_textures.py --output benchmarks/texture_filters.md
 	$(BIN)/python benchmarks/bench_startup.py --output benchmarks/startup.md
+	$(BIN)/python benchmarks/bench_golden.py --output benchmarks/golden.md
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

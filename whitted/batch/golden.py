@@ -27,7 +27,7 @@ from pathlib import Path
 from whitted import __version__
 
 from .assignment import Assignment, Case, expand_variants, load_assignment
-from .worker import output_names, render_case
+from .worker import import_worker_modules, output_names, render_case
 
 MANIFEST = "manifest.json"
 PARTIAL = ".partial"
@@ -55,7 +55,9 @@ class GoldenReport:
     folder: Path
     outcomes: list[Outcome] = field(default_factory=list)
     removed: list[str] = field(default_factory=list)
-    seconds: float = 0.0
+    seconds: float = 0.0  # the whole batch
+    startup_seconds: float = 0.0  # connecting to (or starting) the cluster, and the workers' imports
+    render_seconds: float = 0.0  # from the first case sent to the last case written
 
     @property
     def failed(self) -> list[Outcome]:
@@ -260,7 +262,11 @@ def _render_cases(assignment, cases, jobs, entries, report, folder, workers, sch
     from .scheduler import dask_client
 
     by_key = {}
+    started = time.perf_counter()
     with dask_client(min(workers, len(cases)) if workers else None, scheduler) as client:
+        client.run(import_worker_modules)  # on every worker at once, not in the first case of each
+        report.startup_seconds = time.perf_counter() - started
+        started = time.perf_counter()
         futures = []
         for case in cases:
             job = {k: v for k, v in jobs[case.name].items() if k != "inputs"}
@@ -289,6 +295,7 @@ def _render_cases(assignment, cases, jobs, entries, report, folder, workers, sch
                 bar.update()
         finally:
             bar.close()
+        report.render_seconds = time.perf_counter() - started
 
 
 def summary_table(report: GoldenReport) -> str:

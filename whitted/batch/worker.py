@@ -17,6 +17,15 @@ from pathlib import Path
 RAY_KINDS = ("primary", "reflected", "refracted", "shadow")
 
 
+def import_worker_modules() -> None:
+    """Import what a case needs (USD, the compiler, the tracer, OpenImageIO) before the first case arrives."""
+    import whitted.compiler  # noqa: F401
+    import whitted.core.image_io  # noqa: F401
+    import whitted.scene_files  # noqa: F401
+    import whitted.tracer.probe  # noqa: F401
+    import whitted.tracer.snapshot  # noqa: F401
+
+
 def output_names(case_name: str, probes) -> dict:
     """The files of a case in the golden folder: ``{"exr": ..., "png": ..., "trees": {"X,Y": ...}}``."""
     return {
