@@ -155,3 +155,14 @@ def test_the_a3_copies_of_shipped_scenes_equal_the_originals():
         if path.is_file():
             original = SCENES / path.relative_to(A3 / "scenes")
             assert path.read_bytes() == original.read_bytes(), f"{path.name} differs from {original}: copy it again"
+
+
+def test_check_names_a_variant_the_scene_does_not_have(tmp_path, capsys):
+    shutil.copytree(A3 / "scenes", tmp_path / "scenes")
+    shutil.copy(A3 / "showcase.usda", tmp_path)
+    (tmp_path / "assignment.toml").write_text(
+        'title = "T"\n[[cases]]\nname = "s"\nscene = "showcase.usda"\nvariants = { lighting = "three" }\nwidth = 32\n'
+    )
+    assert main(["check", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "cases[0].scene: 'showcase.usda'" in err and "variant set 'lighting' has no variant 'three'" in err

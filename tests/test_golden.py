@@ -162,7 +162,7 @@ def test_golden_refuses_workers_with_a_scheduler(tmp_path, capsys):
 @pytest.mark.slow
 def test_a_batch_killed_mid_way_resumes_to_the_same_folder(tmp_path):
     """SIGKILL of the whole process group (command, scheduler, workers) while cases are being written."""
-    folder = tiny_assignment(tmp_path / "a", cases=8, width=96)
+    folder = tiny_assignment(tmp_path / "a", cases=6, width=64)
     command = [sys.executable, "-m", "whitted.cli", "golden", str(folder), "--workers", "1", "--quiet", "-o"]
     reference = tmp_path / "reference"
     subprocess.run([*command, str(reference)], check=True, capture_output=True, cwd=ROOT)
@@ -173,13 +173,32 @@ def test_a_batch_killed_mid_way_resumes_to_the_same_folder(tmp_path):
         time.sleep(0.005)
     os.killpg(batch.pid, signal.SIGKILL)
     batch.wait()
+    gone = time.monotonic() + 10  # the scheduler and the workers were in the group too: none is left
+    while time.monotonic() < gone:
+        try:
+            os.killpg(batch.pid, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.05)
+    else:
+        pytest.fail("a process of the killed batch is still running")
     done = len(list((killed / PARTIAL).glob("*.json")))
-    assert 2 <= done < 8 and not (killed / MANIFEST).exists(), "the batch was not stopped mid-way"
+    assert 2 <= done < 6 and not (killed / MANIFEST).exists(), "the batch was not stopped mid-way"
     # Nothing is half-written: every file under its final name is whole, byte for byte the uninterrupted run's.
     expected = folder_bytes(reference)
     for name, data in folder_bytes(killed).items():
         if not name.startswith("."):  # not .partial/ nor a temporary file
             assert data == expected[name], name
     resumed = subprocess.run([*command, str(killed)], check=True, capture_output=True, text=True, cwd=ROOT)
-    assert f"{8 - done} rendered, {done} reused" in resumed.stdout
+    assert f"{6 - done} rendered, {done} reused" in resumed.stdout
     assert folder_bytes(killed) == folder_bytes(reference)
+
+
+def test_the_local_cluster_listens_on_127_0_0_1_only():
+    from whitted.batch.scheduler import dask_client
+
+    with dask_client(workers=2) as client:
+        info = client.scheduler_info()
+        assert client.scheduler.address.startswith("tcp://127.0.0.1:")
+        assert len(info["workers"]) == 2 and all(address.startswith("tcp://127.0.0.1:") for address in info["workers"])
+        assert all(worker["nthreads"] == 1 for worker in info["workers"].values())

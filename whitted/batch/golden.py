@@ -259,11 +259,11 @@ def build_goldens(
 def _render_cases(assignment, cases, jobs, entries, report, folder, workers, scheduler, progress, tqdm) -> None:
     from dask.distributed import as_completed
 
-    from .scheduler import dask_client
+    from .scheduler import dask_client, usable_cores
 
     by_key = {}
     started = time.perf_counter()
-    with dask_client(min(workers, len(cases)) if workers else None, scheduler) as client:
+    with dask_client(min(workers or usable_cores(), len(cases)), scheduler) as client:
         client.run(import_worker_modules)  # on every worker at once, not in the first case of each
         report.startup_seconds = time.perf_counter() - started
         started = time.perf_counter()

@@ -32,10 +32,10 @@ def render_images(
     from dask.distributed import as_completed
     from tqdm import tqdm
 
-    from .scheduler import dask_client
+    from .scheduler import dask_client, usable_cores
 
     outcomes: dict[str, Outcome] = {}
-    with dask_client(min(workers, len(jobs)) if workers else None, scheduler) as client:
+    with dask_client(min(workers or usable_cores(), len(jobs)), scheduler) as client:
         futures, by_key = [], {}
         for job in jobs:
             task = {
