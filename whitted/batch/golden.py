@@ -27,7 +27,7 @@ from pathlib import Path
 from whitted import __version__
 
 from .assignment import Assignment, Case, expand_variants, load_assignment
-from .worker import import_worker_modules, output_names, render_case
+from .worker import finish_case, import_worker_modules, output_names, prepare_case, render_tile, tile_count
 
 MANIFEST = "manifest.json"
 PARTIAL = ".partial"
@@ -263,16 +263,16 @@ def _render_cases(assignment, cases, jobs, entries, report, folder, workers, sch
 
     by_key = {}
     started = time.perf_counter()
-    with dask_client(min(workers or usable_cores(), len(cases)), scheduler) as client:
+    tasks = sum(planned_tiles(case.settings) for case in cases)  # no more workers than there are tiles
+    with dask_client(min(workers or usable_cores(), tasks), scheduler) as client:
         client.run(import_worker_modules)  # on every worker at once, not in the first case of each
         report.startup_seconds = time.perf_counter() - started
         started = time.perf_counter()
         futures = []
         for case in cases:
             job = {k: v for k, v in jobs[case.name].items() if k != "inputs"}
-            future = client.submit(render_case, job, key=f"golden-{case.name}-{uuid.uuid4().hex}", pure=False, retries=0)
-            by_key[future.key] = case
-            futures.append(future)
+            futures.append(_submit_case(client, job, case))
+            by_key[futures[-1].key] = case
         bar = tqdm(total=len(cases), desc="golden", unit="case", disable=None if progress else True, file=sys.stderr)
         try:
             for future in as_completed(futures):
@@ -296,6 +296,28 @@ def _render_cases(assignment, cases, jobs, entries, report, folder, workers, sch
         finally:
             bar.close()
         report.render_seconds = time.perf_counter() - started
+
+
+def planned_tiles(settings: dict) -> int:
+    """The tiles of a case, planned before its scene is compiled: from its assigned size (else 640x480, 1 spp)."""
+    width, height = settings.get("width"), settings.get("height")
+    if width is None and height is None:
+        width, height = 640, 480
+    width = width or max(1, height * 4 // 3)
+    height = height or max(1, width * 3 // 4)
+    return tile_count(width, height, settings.get("spp", 1))
+
+
+def _submit_case(client, job: dict, case: Case):
+    """A case's task graph: compile, render each tile (on any worker), assemble and encode; the last task's future."""
+    tag = f"{case.name}-{uuid.uuid4().hex}"
+    prepared = client.submit(prepare_case, job, key=f"golden-prepare-{tag}", pure=False, retries=0)
+    count = planned_tiles(case.settings)
+    tiles = [
+        client.submit(render_tile, prepared, index, count, key=f"golden-tile-{index}-{tag}", pure=False, retries=0)
+        for index in range(count)
+    ]
+    return client.submit(finish_case, job, prepared, *tiles, key=f"golden-case-{tag}", pure=False, retries=0)
 
 
 def summary_table(report: GoldenReport) -> str:

@@ -1,11 +1,14 @@
-"""One case rendered, as a task on a Dask worker: its image files and probe snapshots as bytes.
+"""The tasks Dask workers run: a case compiled, rendered in tiles, and encoded into its files, as bytes.
 
-The worker compiles the case's scene itself (the assignment folder must be
-readable at the same path on every worker), renders it with one process and
-traces its probe pixels with the renderer's own code. It writes nothing: the
-files come back as bytes, and only the process that runs the batch writes the
-golden folder, atomically. So a cluster needs a shared file system for the
-assignment, not for the goldens.
+A case of a golden batch is a small graph: :func:`prepare_case` compiles the
+scene (the assignment folder must be readable at the same path on every
+worker) and checks the probes; :func:`render_tile` renders one band of rows
+(the tiles of one case may run on different workers); :func:`finish_case`
+joins the bands, encodes the EXR and PNG and traces the probe pixels with the
+renderer's own code. :func:`render_image` renders a whole scene in one task
+(``whitted render`` of several scenes). No task writes a file: the files come
+back as bytes, and only the process that runs the batch writes, atomically.
+So a cluster needs a shared file system for the assignment, not for the goldens.
 """
 
 from __future__ import annotations
@@ -35,33 +38,91 @@ def output_names(case_name: str, probes) -> dict:
     }
 
 
-def render_case(job: dict) -> dict:
-    """Render one case; ``job`` is made by :func:`whitted.batch.golden.plan`.
+TILE_PIXELS = 8192
+"""A case of more samples than this (width x height x spp) is rendered as several tiles, each a task."""
+
+
+def tile_count(width: int, height: int, spp: int) -> int:
+    """How many bands of rows a case of this size is cut into (at most its height)."""
+    return max(1, min(height, -(-width * height * spp // TILE_PIXELS)))
+
+
+def tile_rows(height: int, index: int, count: int) -> range:
+    """The rows of tile ``index`` of ``count``: equal bands of whole rows, top to bottom."""
+    return range(index * height // count, (index + 1) * height // count)
+
+
+def prepare_case(job: dict) -> dict:
+    """Compile the case's scene with its variants and settings, and check its probes: the first task of a case.
 
     ``job`` holds ``name``, ``scene_path`` (absolute), ``scene`` (relative, for
     the metadata), ``variants``, ``settings`` (assignment.toml names) and
-    ``probes``. Returns ``settings`` (as rendered: the scene's own values where
-    the assignment gives none), ``features``, ``rays`` (count per kind),
-    ``seconds``, ``warnings`` and ``files`` (file name -> bytes). Raises on
-    any problem; the batch records it as the case's failure.
+    ``probes``. Returns ``scene`` (the SceneIR, settings applied),
+    ``settings`` (as rendered: the scene's own values where the assignment
+    gives none) and ``seconds``. Raises on any problem; the batch records it
+    as the case's failure.
     """
+    started = time.perf_counter()
+    scene, settings = _prepare(job)
+    return {"scene": scene, "settings": settings, "seconds": time.perf_counter() - started}
+
+
+def render_tile(prepared: dict, index: int, count: int) -> dict:
+    """Render tile ``index`` of ``count`` of a prepared case: ``pixels`` ``(rows, width, 3)``, ``stats``, ``seconds``.
+
+    The pixels are those of a whole-image render, bit for bit: tiles are whole
+    rows and each row's sample jitter is seeded from (seed, row).
+    """
+    from whitted.tracer import build_render_scene
+    from whitted.tracer.renderer import render_rows
+    from whitted.tracer.tuning import one_blas_thread
+
+    import numpy as np
+
+    started = time.perf_counter()
+    scene = build_render_scene(prepared["scene"], prepared["settings"]["precision"])
+    rows = tile_rows(scene.settings.height, index, count)
+    if not rows:  # more tiles were planned than the image has rows
+        return {"pixels": np.zeros((0, scene.settings.width, 3), scene.dtype), "stats": {}, "seconds": 0.0}
+    with one_blas_thread():
+        pixels, stats = render_rows(scene, rows)
+    return {"pixels": pixels, "stats": stats, "seconds": time.perf_counter() - started}
+
+
+def finish_case(job: dict, prepared: dict, *tiles: dict) -> dict:
+    """The case's files from its tiles (in order): the image as EXR and PNG, a snapshot per probe; the last task.
+
+    Returns ``settings``, ``features``, ``rays`` (count per kind), ``seconds``
+    (the work of all the case's tasks), ``warnings`` and ``files`` (file name
+    -> bytes).
+    """
+    import numpy as np
+
     from whitted.core import trace_format
     from whitted.tracer.probe import probe_pixels
     from whitted.tracer.snapshot import snapshot
+    from whitted.tracer.stats import merge_stats
 
     started = time.perf_counter()
-    scene, result, settings = _render(job)
+    scene, settings = prepared["scene"], prepared["settings"]
+    image = np.concatenate([tile["pixels"] for tile in tiles])
+    if not np.all(np.isfinite(image)):
+        raise ValueError(f"{int((~np.isfinite(image)).any(axis=2).sum())} pixels were not finite")
+    stats: dict = {}
+    for tile in tiles:
+        merge_stats(stats, tile["stats"])
     names = output_names(job["name"], job["probes"])
-    files = _image_files(job, result.image, settings, {"exr": names["exr"], "png": names["png"]})
+    files = _image_files(job, image, settings, {"exr": names["exr"], "png": names["png"]})
     probes = probe_pixels(scene, [tuple(p) for p in job["probes"]], settings["precision"])
     for probe, (x, y) in zip(probes, job["probes"]):
         files[names["trees"][f"{x},{y}"]] = trace_format.dumps(snapshot(scene, [probe])).encode()
+    work = prepared["seconds"] + sum(tile["seconds"] for tile in tiles) + time.perf_counter() - started
     return {
         "name": job["name"],
         "settings": settings,
         "features": list(scene.features),
-        "rays": {kind: int(result.stats.get(kind, 0)) for kind in RAY_KINDS},
-        "seconds": time.perf_counter() - started,
+        "rays": {kind: int(stats.get(kind, 0)) for kind in RAY_KINDS},
+        "seconds": work,
         "warnings": list(scene.warnings),
         "files": files,
     }
@@ -86,11 +147,10 @@ def render_image(job: dict) -> dict:
     }
 
 
-def _render(job: dict):
-    """Compile the job's scene with its variants and settings and render it in this process."""
+def _prepare(job: dict):
+    """The job's scene compiled with its variants and settings, its probes checked; and the settings as rendered."""
     from whitted.options import settings_changes
     from whitted.scene_files import load_scene
-    from whitted.tracer import render
 
     asked = dict(job["settings"])
     precision = asked.pop("precision", "float64")
@@ -100,13 +160,21 @@ def _render(job: dict):
     for x, y in job.get("probes", ()):
         if not (0 <= x < s.width and 0 <= y < s.height):
             raise ValueError(f"probe pixel ({x}, {y}) is outside the {s.width}x{s.height} image")
-    result = render(scene, precision=precision, workers=1, progress=False)
-    if result.warnings:
-        raise ValueError("; ".join(result.warnings))
     settings = {
         "width": s.width, "height": s.height, "spp": s.samples_per_pixel, "depth": s.max_depth,
         "precision": precision, "shadow_rule": s.shadow_rule, "seed": s.seed, "texture_filter": s.texture_filter,
     }
+    return scene, settings
+
+
+def _render(job: dict):
+    """Compile the job's scene and render it whole in this process."""
+    from whitted.tracer import render
+
+    scene, settings = _prepare(job)
+    result = render(scene, precision=settings["precision"], workers=1, progress=False)
+    if result.warnings:
+        raise ValueError("; ".join(result.warnings))
     return scene, result, settings
 
 
