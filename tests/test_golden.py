@@ -202,3 +202,24 @@ def test_the_local_cluster_listens_on_127_0_0_1_only():
         assert client.scheduler.address.startswith("tcp://127.0.0.1:")
         assert len(info["workers"]) == 2 and all(address.startswith("tcp://127.0.0.1:") for address in info["workers"])
         assert all(worker["nthreads"] == 1 for worker in info["workers"].values())
+
+
+def test_the_tiles_of_a_case_join_into_the_image_of_a_whole_render(tmp_path):
+    import numpy as np
+
+    from whitted.batch.golden import planned_tiles
+    from whitted.batch.worker import finish_case, prepare_case, render_tile, tile_rows
+    from whitted.tracer import render
+
+    assert planned_tiles({"width": 160, "height": 120}) == 3 and planned_tiles({"width": 16, "height": 12}) == 1
+    assert planned_tiles({}) == 38 and planned_tiles({"width": 160, "height": 120, "spp": 4}) == 10
+    assert [list(tile_rows(10, i, 3)) for i in range(3)] == [[0, 1, 2], [3, 4, 5], [6, 7, 8, 9]]
+    job = {"name": "c", "scene_path": str(SCENES / "csg_lens.usda"), "scene": "csg_lens.usda", "variants": {},
+           "settings": {"width": 24, "height": 7, "spp": 2}, "probes": [[3, 4]]}
+    prepared = prepare_case(job)
+    tiles = [render_tile(prepared, index, 9) for index in range(9)]  # more tiles than rows: two are empty
+    whole = render(prepared["scene"], progress=False)
+    assert np.array_equal(np.concatenate([t["pixels"] for t in tiles]), whole.image)
+    result = finish_case(job, prepared, *tiles)
+    assert result["rays"]["primary"] == whole.stats["primary"] == 24 * 7 * 2
+    assert sorted(result["files"]) == ["c.exr", "c.png", "c.px3_4.tree.json"]
