@@ -50,7 +50,7 @@ def measure(workers: int) -> dict:
     return result
 
 
-def table(best: dict[int, dict], repeats: int) -> str:
+def table(best: dict[int, dict], repeats: int, load_before: float) -> str:
     one, two = best[1], best[2]
     rows = [
         ("render phase: cases per second", one["cases"] / one["render"], two["cases"] / two["render"]),
@@ -64,13 +64,17 @@ def table(best: dict[int, dict], repeats: int) -> str:
         "# Golden throughput", "",
         f"`whitted golden scenes/assignments/a3` ({one['cases']} cases, 160x120, 1 spp), best of {repeats} interleaved rounds; "
         f"{datetime.date.today()}, Python {platform.python_version()}, {os.cpu_count()} cores, "
-        f"load average before the run {os.getloadavg()[0]:.1f}.", "",
+        f"load average (1 min) {load_before:.1f} before the run and {os.getloadavg()[0]:.1f} after it.", "",
         "| | 1 worker | 2 workers | 2 / 1 |", "|---|---:|---:|---:|",
     ]
     for label, a, b in rows:
         ratio = b / a if "per second" in label else a / b
         lines.append(f"| {label} | {a:.2f} | {b:.2f} | {ratio:.2f}x |")
-    lines += ["", "The ratio is the speed-up of 2 workers (times: 1 worker's over 2 workers'). Goal: 2 workers >= 1.7x one in the render phase."]
+    lines += [
+        "", "The ratio is the speed-up of 2 workers (times: 1 worker's over 2 workers'). Goal: 2 workers >= 1.7x one in the render phase.",
+        "A load average above the number of cores means other processes shared the cores: then 2 workers cannot run side by side",
+        "and the ratio says nothing about whitted; run again on a quiet machine.",
+    ]
     return "\n".join(lines) + "\n"
 
 
@@ -83,6 +87,7 @@ def main() -> int:
     if args.run_one:
         print(json.dumps(run_one(args.run_one)))
         return 0
+    load_before = os.getloadavg()[0]
     best: dict[int, dict] = {}
     for round_ in range(args.repeats):
         for workers in WORKERS:
@@ -90,7 +95,7 @@ def main() -> int:
             print(f"round {round_ + 1}, {workers} worker(s): render {result['render']:.2f} s, batch {result['batch']:.2f} s", file=sys.stderr)
             if workers not in best or result["render"] < best[workers]["render"]:
                 best[workers] = result
-    text = table(best, args.repeats)
+    text = table(best, args.repeats, load_before)
     if args.output:
         Path(args.output).write_text(text)
     print(text)

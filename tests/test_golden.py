@@ -137,12 +137,16 @@ def test_a_rerun_renders_only_what_changed_and_says_why(tmp_path, capsys):
     assert not any(name.startswith("c3") for name in os.listdir(out))
 
 
-def test_a_failed_case_has_its_row_and_the_others_are_written(tmp_path, capsys):
+def test_a_failed_case_has_its_row_and_the_others_are_written_on_a_cluster_given_by_address(tmp_path, capsys):
+    from whitted.batch.scheduler import dask_client
+
     folder = tiny_assignment(tmp_path / "a", cases=3)
     toml = folder / "assignment.toml"
     toml.write_text(toml.read_text().replace("probes = [[1, 3], [5, 5]]", "probes = [[1, 3], [500, 5]]"))
     out = tmp_path / "g"
-    assert main(["golden", str(folder), "-o", str(out), "--workers", "2", "--quiet"]) == 2
+    with dask_client(workers=2) as client:  # an existing cluster, as dask-jobqueue would start
+        assert main(["golden", str(folder), "-o", str(out), "--scheduler", client.scheduler.address, "--quiet"]) == 2
+        assert len(client.scheduler_info()["workers"]) == 2  # still running: the command only joined it
     captured = capsys.readouterr()
     assert "error: case c1 failed: probe pixel (500, 5) is outside the 32x24 image" in captured.err
     assert "1 case(s) failed: c1" in captured.err
