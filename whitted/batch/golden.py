@@ -147,6 +147,8 @@ def previous_records(folder: Path) -> dict[str, dict]:
         for entry in manifest.get("cases", []):
             records[entry.get("name")] = {**entry, "generator": manifest.get("generator")}
     for path in sorted((folder / PARTIAL).glob("*.json")):
+        if path.name.startswith("."):  # a record being written when the batch stopped
+            continue
         record = _read_json(path)
         if record and "name" in record:
             records[record["name"]] = record
@@ -244,13 +246,15 @@ def build_goldens(
         "environment": environment(),
         "cases": [entries[case.name] for case in assignment.cases],
     }
-    _write(folder / MANIFEST, _dumps(manifest).encode())
+    # The files of cases that are gone go before the new manifest is written: stopped in
+    # between, the old manifest still names them, so the next run removes them again.
     kept = {MANIFEST} | {name for entry in entries.values() for name in entry.get("sha256", {})}
     stale = {name for record in previous.values() for name in record.get("sha256", {})} - kept
     for name in sorted(stale):
         if Path(name).name == name and (folder / name).is_file():
             (folder / name).unlink()
             report.removed.append(name)
+    _write(folder / MANIFEST, _dumps(manifest).encode())
     shutil.rmtree(folder / PARTIAL, ignore_errors=True)
     report.seconds = time.perf_counter() - started
     return report
