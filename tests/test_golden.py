@@ -173,7 +173,10 @@ def test_a_batch_killed_mid_way_resumes_to_the_same_folder(tmp_path):
     killed = tmp_path / "killed"
     batch = subprocess.Popen([*command, str(killed)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True, cwd=ROOT)
     deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and len(list((killed / PARTIAL).glob("*.json"))) < 2:
+    def recorded() -> int:  # finished cases (a record being written is a hidden temporary file)
+        return sum(1 for p in (killed / PARTIAL).glob("*.json") if not p.name.startswith("."))
+
+    while time.monotonic() < deadline and recorded() < 2:
         time.sleep(0.005)
     os.killpg(batch.pid, signal.SIGKILL)
     batch.wait()
@@ -186,7 +189,7 @@ def test_a_batch_killed_mid_way_resumes_to_the_same_folder(tmp_path):
         time.sleep(0.05)
     else:
         pytest.fail("a process of the killed batch is still running")
-    done = len(list((killed / PARTIAL).glob("*.json")))
+    done = recorded()
     assert 2 <= done < 6 and not (killed / MANIFEST).exists(), "the batch was not stopped mid-way"
     # Nothing is half-written: every file under its final name is whole, byte for byte the uninterrupted run's.
     expected = folder_bytes(reference)
