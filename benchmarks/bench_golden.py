@@ -37,7 +37,12 @@ def run_one(workers: int) -> dict:
         report = build_goldens(A3, Path(folder) / "golden", workers=workers, progress=False, say=lambda line: None)
     if report.failed:
         raise SystemExit(f"cases failed: {[(o.name, o.error) for o in report.failed]}")
-    return {"cases": len(report.outcomes), "batch": report.seconds, "startup": report.startup_seconds, "render": report.render_seconds}
+    import resource
+
+    # The cluster's processes have ended and were waited for: their CPU time is in RUSAGE_CHILDREN.
+    cpu = sum(r.ru_utime + r.ru_stime for r in (resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)))
+    return {"cases": len(report.outcomes), "batch": report.seconds, "startup": report.startup_seconds, "render": report.render_seconds,
+            "cpu": cpu}
 
 
 def measure(workers: int) -> dict:
@@ -59,6 +64,7 @@ def table(best: dict[int, dict], repeats: int, load_before: float) -> str:
         ("cluster start and workers' imports (s)", one["startup"], two["startup"]),
         ("whole batch (s)", one["batch"], two["batch"]),
         ("whole command, interpreter included (s)", one["command"], two["command"]),
+        ("CPU time of all the batch's processes (s)", one["cpu"], two["cpu"]),
     ]
     lines = [
         "# Golden throughput", "",
@@ -68,10 +74,11 @@ def table(best: dict[int, dict], repeats: int, load_before: float) -> str:
         "| | 1 worker | 2 workers | 2 / 1 |", "|---|---:|---:|---:|",
     ]
     for label, a, b in rows:
-        ratio = b / a if "per second" in label else a / b
+        ratio = b / a if "per second" in label or "CPU" in label else a / b
         lines.append(f"| {label} | {a:.2f} | {b:.2f} | {ratio:.2f}x |")
     lines += [
-        "", "The ratio is the speed-up of 2 workers (times: 1 worker's over 2 workers'). Goal: 2 workers >= 1.7x one in the render phase.",
+        "", "The ratio is the speed-up of 2 workers (times: 1 worker's over 2 workers'; for CPU time, 2 workers' over 1's: the work added).",
+        "Goal: 2 workers >= 1.7x one in the render phase.",
         "A load average above the number of cores means other processes shared the cores: then 2 workers cannot run side by side",
         "and the ratio says nothing about whitted; run again on a quiet machine.",
     ]
