@@ -110,7 +110,7 @@ def test_a3_goldens_are_byte_identical_for_one_and_two_workers_and_a_rerun_chang
 def test_a_rerun_renders_only_what_changed_and_says_why(tmp_path, capsys):
     folder = tiny_assignment(tmp_path / "a", cases=4)
     out = tmp_path / "g"
-    assert main(["golden", str(folder), "-o", str(out), "--workers", "2", "--quiet"]) == 0
+    assert main(["golden", str(folder), "-o", str(out), "--workers", "1", "--quiet"]) == 0
     first = folder_bytes(out)
     toml = folder / "assignment.toml"
     toml.write_text(toml.read_text().replace('name = "c0"\nscene = "scenes/depth_ladder.usda"\ndepth = 1', 'name = "c0"\nscene = "scenes/depth_ladder.usda"\ndepth = 5'))
@@ -118,7 +118,7 @@ def test_a_rerun_renders_only_what_changed_and_says_why(tmp_path, capsys):
         scene.write("\n")
     (out / "c2.png").unlink()
     capsys.readouterr()
-    assert main(["golden", str(folder), "-o", str(out), "--workers", "2", "--quiet"]) == 0
+    assert main(["golden", str(folder), "-o", str(out), "--workers", "1", "--quiet"]) == 0
     said = capsys.readouterr().out
     assert "c0: rendering (settings changed: depth 1 -> 5)" in said
     assert "c1: rendering (inputs changed: scenes/shadows.usda)" in said
@@ -145,6 +145,10 @@ def test_a_failed_case_has_its_row_and_the_others_are_written_on_a_cluster_given
     toml.write_text(toml.read_text().replace("probes = [[1, 3], [5, 5]]", "probes = [[1, 3], [500, 5]]"))
     out = tmp_path / "g"
     with dask_client(workers=2) as client:  # an existing cluster, as dask-jobqueue would start
+        info = client.scheduler_info()  # and a local cluster listens on 127.0.0.1 only, one thread a worker
+        assert client.scheduler.address.startswith("tcp://127.0.0.1:")
+        assert len(info["workers"]) == 2 and all(address.startswith("tcp://127.0.0.1:") for address in info["workers"])
+        assert all(worker["nthreads"] == 1 for worker in info["workers"].values())
         assert main(["golden", str(folder), "-o", str(out), "--scheduler", client.scheduler.address, "--quiet"]) == 2
         assert len(client.scheduler_info()["workers"]) == 2  # still running: the command only joined it
     captured = capsys.readouterr()
@@ -199,16 +203,6 @@ def test_a_batch_killed_mid_way_resumes_to_the_same_folder(tmp_path):
     resumed = subprocess.run([*command, str(killed)], check=True, capture_output=True, text=True, cwd=ROOT)
     assert f"{6 - done} rendered, {done} reused" in resumed.stdout
     assert folder_bytes(killed) == folder_bytes(reference)
-
-
-def test_the_local_cluster_listens_on_127_0_0_1_only():
-    from whitted.batch.scheduler import dask_client
-
-    with dask_client(workers=2) as client:
-        info = client.scheduler_info()
-        assert client.scheduler.address.startswith("tcp://127.0.0.1:")
-        assert len(info["workers"]) == 2 and all(address.startswith("tcp://127.0.0.1:") for address in info["workers"])
-        assert all(worker["nthreads"] == 1 for worker in info["workers"].values())
 
 
 def test_the_tiles_of_a_case_join_into_the_image_of_a_whole_render(tmp_path):
