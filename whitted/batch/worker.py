@@ -183,9 +183,8 @@ def _image_files(job: dict, image, settings: dict, names: dict, bits: int = 8) -
     from whitted.core.image_io import write_image
 
     # Nothing in the files may vary between runs or machines: the scene is named by
-    # its path as given, and OpenImageIO's DateTime tag (the time of writing, in EXR
-    # files) is left out.
-    metadata = {"ImageDescription": job["scene"], "whitted:settings": settings, "DateTime": ""}
+    # its path as given (and write_image leaves out the time of writing).
+    metadata = {"ImageDescription": job["scene"], "whitted:settings": settings}
     files = {}
     with tempfile.TemporaryDirectory(prefix="whitted-case-") as folder:
         for kind, name in names.items():

@@ -5,7 +5,9 @@
 * ``.exr``: linear float32, tagged ``lin_rec709``.
 
 The scene, the settings and the whitted version go into the metadata
-(``ImageDescription``, ``whitted:settings``, ``Software``).
+(``ImageDescription``, ``whitted:settings``, ``Software``); nothing that
+varies between runs does (no ``DateTime``), so the same image gives the same
+bytes.
 """
 
 from __future__ import annotations
@@ -58,6 +60,9 @@ def write_image(path: str | os.PathLike, linear: np.ndarray, *, bits: int = 8, m
         spec.attribute("oiio:ColorSpace", "lin_rec709")
         spec.attribute("compression", "zip")
     spec.attribute("Software", f"whitted {__version__}")
+    # OpenImageIO stamps EXR files with the time of writing; left out, the same image gives
+    # the same bytes on every run (goldens are compared by their hashes).
+    spec.attribute("DateTime", "")
     for key, value in (metadata or {}).items():
         spec.attribute(key, value if isinstance(value, str) else json.dumps(value, sort_keys=True))
     with atomic_path(path) as tmp:
