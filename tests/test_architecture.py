@@ -142,3 +142,10 @@ def test_importing_whitted_loads_no_numpy_until_the_api_is_used():
         "assert whitted.render is whitted.api.render and 'Trace' in dir(whitted)"
     )
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
+
+
+@pytest.mark.parametrize("stage", ["whitted.core", *STAGES])
+def test_no_stage_imports_the_layers_above_it(stage):
+    """The CLI, the Python API and the batch layer call the stages, never the other way."""
+    above = ("whitted.cli", "whitted.batch", "whitted.api", "whitted.results", "whitted.builder", "whitted.scene_files")
+    assert _offending(stage, above) == []
