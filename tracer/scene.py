@@ -22,26 +22,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from whitted.core.ir import Lights, SceneIR, Settings
+from whitted.core.ir import Lights, Materials, SceneIR, Settings, cast_table
 
 from .lights import light_kind
 from .shapes import SHAPES
 from .texture import TextureArrays
 
 PRECISIONS = {"float64": np.float64, "float32": np.float32}
-
-
-@dataclass(frozen=True)
-class MaterialArrays:
-    diffuse_color: np.ndarray  # (M, 3)
-    ka: np.ndarray
-    kd: np.ndarray
-    ks: np.ndarray
-    specular_exponent: np.ndarray
-    kr: np.ndarray
-    kt: np.ndarray
-    ior: np.ndarray
-    fresnel: np.ndarray  # (M,) int: index into whitted.core.ir.FRESNEL_MODES
 
 
 @dataclass(frozen=True)
@@ -60,7 +47,7 @@ class RenderScene:
     kind_offsets: dict  # kind -> first global primitive id
     kind_counts: dict  # kind -> number of primitives (a CSG solid counts once)
     prim_paths: tuple
-    materials: MaterialArrays
+    materials: Materials  # the IR's table, float columns in the working dtype
     lights: Lights | None  # the IR's light table, float columns in the working dtype (kinds: tracer.lights)
     ambient: np.ndarray  # (3,)
     background: np.ndarray  # (3,)
@@ -81,16 +68,6 @@ def hits_by_kind(scene: "RenderScene", primitive: np.ndarray):
         mask = (primitive >= first) & (primitive < first + scene.kind_counts[kind])
         if np.any(mask):
             yield kind, mask, primitive[mask] - first
-
-
-def cast_float_columns(table, dtype):
-    """A copy of an IR table with every floating-point column cast to ``dtype`` (others as they are)."""
-    columns = {
-        field.name: np.ascontiguousarray(value, dtype=dtype)
-        for field in dataclasses.fields(table)
-        if isinstance(value := getattr(table, field.name), np.ndarray) and value.dtype.kind == "f"
-    }
-    return dataclasses.replace(table, **columns)
 
 
 def build_render_scene(ir: SceneIR, precision: str = "float64", *, camera_relative: bool = True) -> RenderScene:
@@ -124,22 +101,12 @@ def build_render_scene(ir: SceneIR, precision: str = "float64", *, camera_relati
 
     m = ir.materials
     used = ir.used_materials()
-    material_arrays = MaterialArrays(
-        diffuse_color=cast(m.diffuse_color),
-        ka=cast(m.ka),
-        kd=cast(m.kd),
-        ks=cast(m.ks),
-        specular_exponent=cast(m.specular_exponent),
-        kr=cast(m.kr),
-        kt=cast(m.kt),
-        ior=cast(m.ior),
-        fresnel=np.asarray(m.fresnel, dtype=np.int8),
-    )
+    material_arrays = cast_table(m, dtype)
     lights = None
     if ir.lights is not None:
         for code in np.unique(ir.lights.kind):
             light_kind(code)  # a clear error for a kind no module traces
-        lights = cast_float_columns(dataclasses.replace(ir.lights, position=ir.lights.position - shift), dtype)
+        lights = cast_table(dataclasses.replace(ir.lights, position=ir.lights.position - shift), dtype)
     features = ir.features
     window_origin = camera.window_origin - shift  # float64, before the cast: the window's offset from the eye
     pixel = float(np.linalg.norm(camera.window_u)) / ir.settings.width

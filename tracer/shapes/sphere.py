@@ -18,17 +18,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from whitted.core.ir import Spheres, cast_table
+
 from .base import Crossings, Hits, Nearest, Shape, SurfaceUV, first_positive, nearest_of, quadric_drawable, without_start
 
 UV_PER_OBJECT_UNIT = (1 / (2 * np.pi) + 1 / np.pi) / 2
 """How fast (u, v) change per unit of arc on the unit sphere, averaged over u (longitude) and v (latitude)."""
-
-
-@dataclass(frozen=True)
-class SphereArrays:
-    center: np.ndarray  # (P, 3)
-    radius: np.ndarray  # (P,)
-    material: np.ndarray  # (P,) int32
 
 
 def quadratic_roots(a, b, c, disc):
@@ -45,7 +40,7 @@ def quadratic_roots(a, b, c, disc):
     return np.where(miss, inf, near), np.where(miss, inf, far)
 
 
-def roots(origins: np.ndarray, directions: np.ndarray, spheres: SphereArrays):
+def roots(origins: np.ndarray, directions: np.ndarray, spheres: Spheres):
     """Entry and exit parameters ``(t_near, t_far)``, each ``(N, P)``, ``+inf`` where a ray misses."""
     oc = origins[:, None, :] - spheres.center[None, :, :]
     b = np.einsum("npk,nk->np", oc, directions)
@@ -73,7 +68,7 @@ class Sphere(Shape):
     table = "spheres"
 
     def build(self, table, dtype):
-        return SphereArrays(np.ascontiguousarray(table.center, dtype), np.ascontiguousarray(table.radius, dtype), table.material)
+        return cast_table(table, dtype)  # the IR's own columns, in the working dtype
 
     def translated(self, table, offset):
         return dataclasses.replace(table, center=np.asarray(table.center, np.float64) - offset)
@@ -81,29 +76,29 @@ class Sphere(Shape):
     def sizes(self, table):
         return np.asarray(table.center, np.float64), np.asarray(table.radius, np.float64), np.asarray(table.radius, np.float64), table.prim
 
-    def count(self, arrays: SphereArrays) -> int:
+    def count(self, arrays: Spheres) -> int:
         return len(arrays.radius)
 
-    def nearest(self, arrays: SphereArrays, origins, directions, leaving=None) -> Nearest:
+    def nearest(self, arrays: Spheres, origins, directions, leaving=None) -> Nearest:
         return nearest_of(first_positive(*without_start(*roots(origins, directions, arrays), leaving)))
 
-    def crossings(self, arrays: SphereArrays, origins, directions, t_max, leaving=None):
+    def crossings(self, arrays: Spheres, origins, directions, t_max, leaving=None):
         yield Crossings(chord_crossings(*without_start(*roots(origins, directions, arrays), leaving), t_max), arrays.material)
 
-    def point_error(self, arrays: SphereArrays, index, hits: Hits, points):
+    def point_error(self, arrays: Spheres, index, hits: Hits, points):
         return np.zeros(points.shape[0], dtype=points.dtype)  # convex: rays skip the sphere they leave
 
-    def surface(self, arrays: SphereArrays, index, hits: Hits, points):
+    def surface(self, arrays: Spheres, index, hits: Hits, points):
         radial = points - arrays.center[index]
         normal = radial / np.linalg.norm(radial, axis=1, keepdims=True)
         return arrays.center[index] + arrays.radius[index, None] * normal, normal
 
-    def uv(self, arrays: SphereArrays, index, hits: Hits, points) -> SurfaceUV:
+    def uv(self, arrays: Spheres, index, hits: Hits, points) -> SurfaceUV:
         radial = points - arrays.center[index]
         q = radial / np.linalg.norm(radial, axis=1, keepdims=True)
         return SurfaceUV(longitude_latitude(q), UV_PER_OBJECT_UNIT / arrays.radius[index], q, 1 / arrays.radius[index])
 
-    def material(self, arrays: SphereArrays, index, hits: Hits):
+    def material(self, arrays: Spheres, index, hits: Hits):
         return arrays.material[index]
 
     def drawables(self, table, prim_paths, diffuse_color):
