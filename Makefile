@@ -9,7 +9,8 @@ STAMP := $(VENV)/.installed
 
 setup: $(STAMP)
 
-# The SVG tests rasterize drawings with a real renderer: rsvg-convert (Debian's librsvg2-bin).
+# The SVG tests rasterize drawings with a real renderer: rsvg-convert (Debian's librsvg2-bin);
+# the explorer's test opens its page in headless Chromium (Debian's chromium).
 tools:
 	@command -v rsvg-convert >/dev/null 2>&1 || { \
 	  if [ "$$(id -u)" = 0 ]; then \
@@ -17,6 +18,13 @@ tools:
 	    apt-get update -qq >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq librsvg2-bin >/dev/null; \
 	  else \
 	    echo "note: the SVG tests need rsvg-convert and will be skipped: sudo apt-get install librsvg2-bin" >&2; \
+	  fi; }
+	@command -v chromium >/dev/null 2>&1 || { \
+	  if [ "$$(id -u)" = 0 ]; then \
+	    echo "installing headless Chromium (chromium) for the explorer's test"; \
+	    apt-get update -qq >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends chromium >/dev/null; \
+	  else \
+	    echo "note: the explorer's test needs Chromium and will be skipped: sudo apt-get install chromium" >&2; \
 	  fi; }
 
 $(STAMP): pyproject.toml

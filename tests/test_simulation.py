@@ -93,7 +93,7 @@ def test_view_plane_grid_and_probed_pixel_are_drawn(drawing):
 
 
 def test_tree_panel_has_a_node_per_ray(drawing):
-    nodes = drawing["svg"].findall(".//svg:g[@id='tree']/svg:g", NS)
+    nodes = drawing["svg"].findall(".//svg:g[@id='tree']/svg:g[@data-ray]", NS)
     first_sample = [drawing["doc"]["probes"][0]["samples"][0]]
     count = 0
     while first_sample:

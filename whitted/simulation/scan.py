@@ -14,7 +14,8 @@ import math
 
 import numpy as np
 
-from .svg import Svg, draw_tree, _f
+from .drawing import Svg, _f
+from .tree import draw_tree
 
 FRAMES = 24
 UNREVEALED = 0.03  # linear grey of rows not yet traced (#303030 once sRGB-encoded)

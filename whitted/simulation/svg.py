@@ -5,8 +5,8 @@ probed pixel, the frustum, the objects (the snapshot's ``scene.objects``:
 spheres as circles, other quadrics as their elliptic outlines, CSG operands
 dashed, polygons), the lights (yellow discs) and every
 ray of the probe, coloured by kind. Panel 2 (top right): the ray tree of the
-first sample as a node-link diagram, each node with the prim it hit and
-swatches of its local and returned colour, each edge with its attenuation.
+first sample (``tree.py``). Every ray, hit and shadow ray has a tooltip with
+its numbers (``tooltips.py``) and the ``data-ray`` index of its tree node.
 Panel 3 (bottom right): the rendered image with the probed pixel marked.
 With ``animate``, SMIL draws the rays one generation at a time.
 """
@@ -15,56 +15,22 @@ from __future__ import annotations
 
 import base64
 import math
-import xml.etree.ElementTree as ET
 
 import numpy as np
 
 from whitted.core.colours import srgb_hex
 from whitted.core.trace_format import iter_rays
 
+from .drawing import (  # noqa: F401  (WIDTH ... RAY_COLORS are this module's public names too)
+    BLOCKED_COLOR, HEIGHT, IMAGE_PANEL, LIGHT_COLOR, RAY_COLORS, TREE_PANEL, VIEW_PANEL, WIDTH, Svg, _f, title as _title,
+)
 from .observer import DEFAULT_AZIMUTH, DEFAULT_ELEVATION, choose_observer
+from .text import printable
+from .tooltips import hit_title, ray_title, shadow_title
+from .tree import draw_tree  # noqa: F401  (importable from here, as before)
 
-WIDTH, HEIGHT = 1500, 860
-VIEW_PANEL = (0.0, 40.0, 960.0, 820.0)
-TREE_PANEL = (960.0, 40.0, 540.0, 470.0)
-IMAGE_PANEL = (960.0, 510.0, 540.0, 350.0)
-RAY_COLORS = {"primary": "#1f77b4", "reflected": "#2ca02c", "refracted": "#9467bd", "shadow": "#ff7f0e"}
-LIGHT_COLOR = "#ffd400"
-BLOCKED_COLOR = "#d62728"
 GENERATION_SECONDS = 0.8
 GRID_MAX_LINES = 16
-
-
-def _f(x: float) -> str:
-    return f"{x:.2f}"
-
-
-class Svg:
-    def __init__(self, width: float, height: float):
-        self.root = ET.Element(
-            "svg",
-            xmlns="http://www.w3.org/2000/svg",
-            width=str(width),
-            height=str(height),
-            viewBox=f"0 0 {width} {height}",
-            **{"font-family": "DejaVu Sans, Arial, sans-serif"},
-        )
-
-    def add(self, parent, tag: str, **attrs):
-        attrs = {k.rstrip("_").replace("__", ":").replace("_", "-"): str(v) for k, v in attrs.items() if v is not None}
-        return ET.SubElement(parent, tag, attrs)
-
-    def text(self, parent, x, y, content: str, size=12, anchor="start", **attrs):
-        element = self.add(parent, "text", x=_f(x), y=_f(y), font_size=size, text_anchor=anchor, **attrs)
-        element.text = content
-        return element
-
-    def line(self, parent, a, b, **attrs):
-        return self.add(parent, "line", x1=_f(a[0]), y1=_f(a[1]), x2=_f(b[0]), y2=_f(b[1]), **attrs)
-
-    def tostring(self) -> str:
-        ET.indent(self.root)
-        return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(self.root, encoding="unicode") + "\n"
 
 
 # --------------------------------------------------------------------------- geometry to draw
@@ -172,7 +138,7 @@ def _draw_view(svg: Svg, snapshot: dict, probe: dict, azimuth: float, elevation:
         else:
             pts = " ".join(f"{x:.2f},{y:.2f}" for x, y in observer.project(np.asarray(obj["points"], dtype=float)))
             svg.add(group, "polygon", points=pts, fill=fill, stroke=stroke, **outline_style)
-        group[-1].append(_title(obj["prim"]))
+        group[-1].append(_title(printable(obj["prim"])))
 
     # The frustum, the view-plane window, its pixel grid and the probed pixel.
     eye = np.asarray(camera["eye"], dtype=float)
@@ -217,35 +183,33 @@ def _draw_view(svg: Svg, snapshot: dict, probe: dict, azimuth: float, elevation:
             light_points[prim] = centre + 0.95 * radius_world * np.asarray(light["direction"], dtype=float)
 
     # Rays, one group per generation (the unit of the animation).
+    # Each element of a ray (segment, hit, shadow rays) carries the ray's data-ray index, as its tree node does.
     rays_group = svg.add(panel, "g", id="rays", stroke_width="2.2", stroke_linecap="round")
-    for ray in iter_rays(probe):
+    for index, ray in enumerate(iter_rays(probe)):  # the order of tree.ray_indices
         generation = ray["depth"]  # one generation of the wavefront per depth
         origin = np.asarray(ray["origin"], dtype=float)
         direction = np.asarray(ray["direction"], dtype=float)
         end = np.asarray(ray["hit"]["point"], dtype=float) if ray["hit"] else origin + reach * direction
         a, b = observer.project([origin, end])
-        segment = svg.line(rays_group, a, b, stroke=RAY_COLORS[ray["kind"]], **{"class": f"ray {ray['kind']} generation-{generation}"})
-        segment.append(_title(f"{ray['kind']} ray, depth {ray['depth']}: " + (f"hit {ray['hit']['prim']} at t = {ray['hit']['t']:.4g}" if ray["hit"] else "escaped")))
+        segment = svg.line(rays_group, a, b, stroke=RAY_COLORS[ray["kind"]], class_=f"ray {ray['kind']} generation-{generation}",
+                           data_ray=index)
+        segment.append(_title(ray_title(ray)))
         if animate:
             _animate_draw(svg, segment, float(np.linalg.norm(b - a)), generation)
         if ray["hit"]:
-            svg.add(rays_group, "circle", cx=_f(b[0]), cy=_f(b[1]), r="3", fill=RAY_COLORS[ray["kind"]], stroke="none")
+            dot = svg.add(rays_group, "circle", cx=_f(b[0]), cy=_f(b[1]), r="3", fill=RAY_COLORS[ray["kind"]], stroke="none",
+                          class_="hit", data_ray=index)
+            dot.append(_title(hit_title(ray)))
             for shadow in ray["hit"]["shadows"]:
-                _draw_shadow(svg, rays_group, observer, ray, shadow, light_points, reach, generation, animate)
+                _draw_shadow(svg, rays_group, observer, ray, index, shadow, light_points, reach, generation, animate)
     # Lights on top of the shadow rays that end at them.
     lights_group = svg.add(panel, "g", id="lights")
     for prim, position in light_points.items():
         (lx, ly), = observer.project(position)
         disc = svg.add(lights_group, "circle", cx=_f(lx), cy=_f(ly), r="11", fill=LIGHT_COLOR, stroke="#8a6d00", stroke_width="1.5")
-        disc.append(_title(prim))
-        svg.text(lights_group, lx + 14, ly + 4, prim.rsplit("/", 1)[-1], 12)
+        disc.append(_title(printable(prim)))
+        svg.text(lights_group, lx + 14, ly + 4, printable(prim.rsplit("/", 1)[-1]), 12)
     _draw_legend(svg, panel)
-
-
-def _title(text: str):
-    element = ET.Element("title")
-    element.text = text
-    return element
 
 
 def _draw_pixel_grid(svg: Svg, parent, observer, camera: dict, width: int, height: int) -> None:
@@ -260,7 +224,7 @@ def _draw_pixel_grid(svg: Svg, parent, observer, camera: dict, width: int, heigh
     svg.text(parent, *(observer.project(o + v)[0] + (0, 16)), f"view plane: {width} x {height} pixels", 11)
 
 
-def _draw_shadow(svg, parent, observer, ray, shadow, light_points, reach, generation, animate) -> None:
+def _draw_shadow(svg, parent, observer, ray, index, shadow, light_points, reach, generation, animate) -> None:
     origin = np.asarray(shadow.get("origin") or ray["hit"]["point"], dtype=float)
     direction = np.asarray(shadow["direction"], dtype=float)
     blocked = shadow["blocked_by"]
@@ -272,13 +236,13 @@ def _draw_shadow(svg, parent, observer, ray, shadow, light_points, reach, genera
         end = origin + reach * direction
     a, b = observer.project([origin, end])
     segment = svg.line(parent, a, b, stroke=RAY_COLORS["shadow"], stroke_width="1.5", stroke_dasharray="5 4",
-                       **{"class": f"ray shadow {'blocked' if blocked else 'lit'} generation-{generation}"})
-    verdict = f"blocked by {blocked['prim']} at t = {blocked['t']:.4g}" if blocked else f"lit (S = {shadow['transmittance']:.3g})"
-    segment.append(_title(f"shadow ray to {shadow['light']}: {verdict}"))
+                       class_=f"ray shadow {'blocked' if blocked else 'lit'} generation-{generation}", data_ray=index)
+    segment.append(_title(shadow_title(shadow, ray)))
     if animate:
         _animate_appear(svg, segment, generation)
     if blocked is not None:
-        mark = svg.add(parent, "g", stroke=BLOCKED_COLOR, stroke_width="2.5", **{"class": "blocked-mark"})
+        mark = svg.add(parent, "g", stroke=BLOCKED_COLOR, stroke_width="2.5", class_="blocked-mark", data_ray=index)
+        mark.append(_title(shadow_title(shadow, ray)))
         for dx, dy in ((6, 6), (6, -6)):
             svg.line(mark, (b[0] - dx, b[1] - dy), (b[0] + dx, b[1] + dy))
         if animate:
@@ -315,96 +279,6 @@ def _draw_legend(svg: Svg, parent) -> None:
     svg.line(mark, (x + 11, y + 90), (x + 23, y + 102))
     svg.line(mark, (x + 11, y + 102), (x + 23, y + 90))
     svg.text(legend, x + 44, y + 100, "shadow ray blocked", 12)
-
-
-# --------------------------------------------------------------------------- panel 2
-
-
-def _layout(ray: dict, depth: int, slots: list, positions: list) -> float:
-    """Tidy tree: leaves take consecutive slots, a parent sits over its children."""
-    if not ray["children"]:
-        x = float(len(slots))
-        slots.append(x)
-    else:
-        xs = [_layout(child, depth + 1, slots, positions) for child in ray["children"]]
-        x = sum(xs) / len(xs)
-    positions.append((ray, depth, x))
-    return x
-
-
-def _edge_label(child: dict, parent: dict) -> str:
-    material = (parent["hit"] or {}).get("material", {})
-    fresnel = (parent["hit"] or {}).get("fresnel", 0.0)
-    name = "kr" if child["kind"] == "reflected" else "kt"
-    base = material.get(name)
-    label = f"×{child['weight']:.3g}"
-    if base is not None and abs(base - child["weight"]) > 1e-6:
-        label += f" ({name} {base:.2g}, F {fresnel:.2g})"
-    elif base is not None:
-        label = f"{name} ×{child['weight']:.3g}"
-    return label
-
-
-def draw_tree(svg: Svg, probe: dict, parent=None, area=TREE_PANEL, heading: str = "ray tree", **group_attrs):
-    """The node-link diagram of ``probe``'s first sample inside ``area`` = ``(x, y, width, height)``."""
-    x0, y0, w, h = area
-    panel = svg.add(svg.root if parent is None else parent, "g", **(group_attrs or {"id": "tree"}))
-    svg.add(panel, "rect", x=x0, y=y0, width=w, height=h, fill="#ffffff", stroke="#cccccc")
-    title = heading + (f" (sample 1 of {len(probe['samples'])})" if len(probe["samples"]) > 1 else "")
-    svg.text(panel, x0 + 12, y0 + 20, title, 14, font_weight="bold")
-    positions: list = []
-    slots: list = []
-    _layout(probe["samples"][0], 0, slots, positions)
-    levels = max(depth for _, depth, _ in positions) + 1
-    leaves = max(len(slots), 1)
-    compact = leaves > 8
-    dx = (w - 40) / leaves
-    dy = min(90.0, (h - 70) / max(levels, 1))
-    where = {id(ray): (x0 + 20 + (x + 0.5) * dx, y0 + 50 + depth * dy) for ray, depth, x in positions}
-    for ray, depth, _ in positions:
-        px, py = where[id(ray)]
-        for child in ray["children"]:
-            cx, cy = where[id(child)]
-            svg.line(panel, (px, py), (cx, cy), stroke=RAY_COLORS[child["kind"]], stroke_width="2")
-            if not compact:
-                # Reflected children sit to the left, refracted to the right: label on the outer side.
-                left = child["kind"] == "reflected"
-                mx, my = px + 0.55 * (cx - px), py + 0.55 * (cy - py)
-                svg.text(panel, mx + (-6 if left else 6), my, _edge_label(child, ray), 10,
-                         anchor="end" if left else "start", fill="#333333")
-    for ray, depth, _ in positions:
-        cx, cy = where[id(ray)]
-        node = svg.add(panel, "g", **{"class": f"node {ray['kind']}"})
-        node.append(_title(_node_title(ray)))
-        size = 7 if compact else 10
-        svg.add(node, "circle", cx=_f(cx), cy=_f(cy), r=str(size), fill=RAY_COLORS[ray["kind"]], stroke="#222222")
-        if compact:
-            continue
-        label = ray["hit"]["prim"].rsplit("/", 1)[-1] if ray["hit"] else "escaped"
-        svg.text(node, cx, cy - 14, f"{ray['kind']}: {label}", 11, anchor="middle")
-        local = ray["hit"]["local"] if ray["hit"] else ray["color"]
-        svg.add(node, "rect", x=_f(cx - 22), y=_f(cy + 13), width="20", height="12", fill=srgb_hex(local), stroke="#444444")
-        svg.add(node, "rect", x=_f(cx + 2), y=_f(cy + 13), width="20", height="12", fill=srgb_hex(ray["color"]), stroke="#444444")
-        if ray["hit"]:
-            marks = " ".join("✓" if s["blocked_by"] is None else "✗" for s in ray["hit"]["shadows"])
-            if marks:
-                svg.text(node, cx + 26, cy + 23, f"shadows {marks}", 10, fill=RAY_COLORS["shadow"])
-    svg.text(panel, x0 + 12, y0 + h - 10, "node swatches: local colour | returned colour; edges: attenuation on the way up", 10, fill="#555555")
-    return panel
-
-
-def _node_title(ray: dict) -> str:
-    parts = [f"{ray['kind']} ray, depth {ray['depth']}"]
-    if ray["hit"]:
-        hit = ray["hit"]
-        parts.append(f"hit {hit['prim']} at t = {hit['t']:.4g} ({'entering' if hit['entering'] else 'exiting'})")
-        parts.append("local " + ", ".join(f"{c:.3f}" for c in hit["local"]))
-        for s in hit["shadows"]:
-            parts.append(f"shadow to {s['light']}: " + ("lit" if s["blocked_by"] is None else f"blocked by {s['blocked_by']['prim']}"))
-    else:
-        parts.append("escaped")
-    parts.append("returned " + ", ".join(f"{c:.3f}" for c in ray["color"]))
-    return "\n".join(parts)
 
 
 # --------------------------------------------------------------------------- panel 3
@@ -455,7 +329,7 @@ def simulation_svg(
     scene = snapshot["scene"]
     where = f"pixel ({probe['pixel'][0]}, {probe['pixel'][1]})" if "pixel" in probe else "ray"
     color = ", ".join(f"{c:.3f}" for c in probe["color"])
-    svg.text(svg.root, 16, 26, f"{scene.get('name', '')}: {where}, depth {scene.get('max_depth', '?')}; returned colour (linear) {color}", 16, font_weight="bold")
+    svg.text(svg.root, 16, 26, f"{printable(scene.get('name', ''))}: {where}, depth {scene.get('max_depth', '?')}; returned colour (linear) {color}", 16, font_weight="bold")
     swatch = svg.add(svg.root, "rect", x=str(WIDTH - 60), y="8", width="40", height="24", fill=srgb_hex(probe["color"]), stroke="#333333")
     swatch.append(_title("the probe's colour"))
     _draw_view(svg, snapshot, probe, azimuth, elevation, animate)

@@ -1,0 +1,61 @@
+"""The SVG builder the drawings share, and their palette.
+
+Every text and attribute goes through :func:`~whitted.simulation.text.xml_safe`,
+so nothing read from a snapshot can make a drawing ill-formed XML.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+from .text import xml_safe
+
+# The simulation's canvas and its three panels, (x, y, width, height) in SVG pixels.
+WIDTH, HEIGHT = 1500, 860
+VIEW_PANEL = (0.0, 40.0, 960.0, 820.0)
+TREE_PANEL = (960.0, 40.0, 540.0, 560.0)  # tall enough for a depth-8 chain at the "compact" detail
+IMAGE_PANEL = (960.0, 600.0, 540.0, 260.0)
+RAY_COLORS = {"primary": "#1f77b4", "reflected": "#2ca02c", "refracted": "#9467bd", "shadow": "#ff7f0e"}
+LIGHT_COLOR = "#ffd400"
+BLOCKED_COLOR = "#d62728"
+FONT_FAMILY = "DejaVu Sans, Arial, sans-serif"  # text.py measures DejaVu Sans, the widest of these
+
+
+def _f(x: float) -> str:
+    return f"{x:.2f}"
+
+
+class Svg:
+    def __init__(self, width: float, height: float):
+        self.root = ET.Element(
+            "svg",
+            xmlns="http://www.w3.org/2000/svg",
+            width=str(width),
+            height=str(height),
+            viewBox=f"0 0 {width} {height}",
+            **{"font-family": FONT_FAMILY},
+        )
+
+    def add(self, parent, tag: str, **attrs):
+        """A child ``tag`` of ``parent``: ``font_size=`` sets ``font-size``, ``data_ray=`` ``data-ray``, ``xlink__href=`` ``xlink:href``."""
+        attrs = {k.rstrip("_").replace("__", ":").replace("_", "-"): xml_safe(v) for k, v in attrs.items() if v is not None}
+        return ET.SubElement(parent, tag, attrs)
+
+    def text(self, parent, x, y, content: str, size=12, anchor="start", **attrs):
+        element = self.add(parent, "text", x=_f(x), y=_f(y), font_size=size, text_anchor=anchor, **attrs)
+        element.text = xml_safe(content)
+        return element
+
+    def line(self, parent, a, b, **attrs):
+        return self.add(parent, "line", x1=_f(a[0]), y1=_f(a[1]), x2=_f(b[0]), y2=_f(b[1]), **attrs)
+
+    def tostring(self) -> str:
+        ET.indent(self.root)
+        return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(self.root, encoding="unicode") + "\n"
+
+
+def title(text: str):
+    """A ``<title>`` (the tooltip of its parent element)."""
+    element = ET.Element("title")
+    element.text = xml_safe(text)
+    return element
