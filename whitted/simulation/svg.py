@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import base64
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -24,7 +25,7 @@ from whitted.core.trace_format import iter_rays
 from .drawing import (  # noqa: F401  (WIDTH ... RAY_COLORS are this module's public names too)
     BLOCKED_COLOR, HEIGHT, IMAGE_PANEL, LIGHT_COLOR, RAY_COLORS, TREE_PANEL, VIEW_PANEL, WIDTH, Svg, _f, title as _title,
 )
-from .observer import DEFAULT_AZIMUTH, DEFAULT_ELEVATION, choose_observer
+from .observer import DEFAULT_AZIMUTH, DEFAULT_ELEVATION, Observer, choose_observer
 from .text import printable
 from .tooltips import hit_title, ray_title, shadow_title
 from .tree import draw_tree  # noqa: F401  (importable from here, as before)
@@ -79,14 +80,15 @@ def _object_points(objects) -> list[np.ndarray]:
     return points
 
 
-def _frame_points(snapshot: dict, probe: dict, objects) -> np.ndarray:
+def _frame_points(snapshot: dict, probes: list[dict], objects) -> np.ndarray:
     scene = snapshot["scene"]
     camera = scene["camera"]
     points = [np.asarray(camera["eye"], dtype=float), *_window_corners(camera)]
-    for ray in iter_rays(probe):
-        points.append(np.asarray(ray["origin"], dtype=float))
-        if ray["hit"] is not None:
-            points.append(np.asarray(ray["hit"]["point"], dtype=float))
+    for probe in probes:
+        for ray in iter_rays(probe):
+            points.append(np.asarray(ray["origin"], dtype=float))
+            if ray["hit"] is not None:
+                points.append(np.asarray(ray["hit"]["point"], dtype=float))
     for light in scene.get("lights", []):
         if "position" in light:
             points.append(np.asarray(light["position"], dtype=float))
@@ -97,19 +99,44 @@ def _frame_points(snapshot: dict, probe: dict, objects) -> np.ndarray:
 # --------------------------------------------------------------------------- panel 1
 
 
-def _draw_view(svg: Svg, snapshot: dict, probe: dict, azimuth: float, elevation: float, animate: bool):
+@dataclass(frozen=True)
+class ViewFrame:
+    """What places things in the view: the observer, how far escaped rays run, and where each light is drawn."""
+
+    observer: Observer
+    reach: float  # scene units: an escaped ray is drawn this long, which leaves the panel
+    light_points: dict  # light prim -> (3,) world point (a distant light at the edge of the frame)
+    frame: np.ndarray  # (N, 3) the world points the view holds
+
+
+def view_frame(snapshot: dict, probes: list[dict], azimuth: float = DEFAULT_AZIMUTH, elevation: float = DEFAULT_ELEVATION) -> ViewFrame:
+    """The frame of a view that holds the eye, the window, the objects, the lights and every ray of ``probes``."""
+    scene = snapshot["scene"]
+    frame = _frame_points(snapshot, probes, _objects(snapshot))
+    observer = choose_observer(scene["camera"], frame, VIEW_PANEL, azimuth, elevation)
+    centre = frame.mean(axis=0)
+    radius_world = float(np.max(np.linalg.norm(frame - centre, axis=1)))
+    light_points = {}
+    for light in scene.get("lights", []):
+        if "position" in light:
+            light_points[light["prim"]] = np.asarray(light["position"], dtype=float)
+        elif "direction" in light:
+            light_points[light["prim"]] = centre + 0.95 * radius_world * np.asarray(light["direction"], dtype=float)
+    return ViewFrame(observer, 4 * float(np.max(np.ptp(frame, axis=0))) + 1.0, light_points, frame)
+
+
+def draw_view(svg: Svg, snapshot: dict, probe: dict | None, view: ViewFrame, animate: bool = False):
+    """Panel 1 of ``probe`` (or, with ``None``, the scene with empty ``#rays`` and ``#probed`` groups)."""
     scene = snapshot["scene"]
     camera = scene["camera"]
     objects = _objects(snapshot)
-    frame = _frame_points(snapshot, probe, objects)
-    observer = choose_observer(camera, frame, VIEW_PANEL, azimuth, elevation)
+    observer, frame = view.observer, view.frame
     x0, y0, w, h = VIEW_PANEL
     defs = svg.add(svg.root, "defs")
     clip = svg.add(defs, "clipPath", id="view-clip")
     svg.add(clip, "rect", x=x0, y=y0, width=w, height=h)
     panel = svg.add(svg.root, "g", id="view", clip_path="url(#view-clip)")
     svg.add(panel, "rect", x=x0, y=y0, width=w, height=h, fill="#f7f7f4")
-    reach = 4 * float(np.max(np.ptp(frame, axis=0))) + 1.0  # far enough to leave the panel
 
     # Objects, farthest first (painter's order), translucent so rays show through.
     group = svg.add(panel, "g", id="objects", fill_opacity="0.35", stroke_opacity="0.9")
@@ -158,58 +185,65 @@ def _draw_view(svg: Svg, snapshot: dict, probe: dict, azimuth: float, elevation:
     svg.add(window, "polygon", points=" ".join(f"{x:.2f},{y:.2f}" for x, y in observer.project(corners)),
             fill="#ffffff", fill_opacity="0.6", stroke="#222222", stroke_width="1.5")
     _draw_pixel_grid(svg, window, observer, camera, scene["width"], scene["height"])
-    if "pixel" in probe:
-        px, py = probe["pixel"]
-        o, u, v = (np.asarray(camera[k], dtype=float) for k in ("window_origin", "window_u", "window_v"))
-        W, H = scene["width"], scene["height"]
-        quad = [o + (px + a) / W * u + (py + b) / H * v for a, b in ((0, 0), (1, 0), (1, 1), (0, 1))]
-        pts = observer.project(quad)
-        svg.add(window, "polygon", id="probed-pixel", points=" ".join(f"{x:.2f},{y:.2f}" for x, y in pts), fill=BLOCKED_COLOR)
-        (cx, cy) = pts.mean(axis=0)
-        svg.add(window, "circle", cx=_f(cx), cy=_f(cy), r="7", fill="none", stroke=BLOCKED_COLOR, stroke_width="2")
+    probed = svg.add(window, "g", id="probed")
+    if probe is not None:
+        draw_probed_pixel(svg, probed, snapshot, probe, observer)
     (ex, ey), = observer.project(eye)
     svg.add(panel, "circle", id="eye", cx=_f(ex), cy=_f(ey), r="6", fill="#222222")
     svg.text(panel, ex + 9, ey - 8, "eye", 13)
 
-    # Light positions (distant lights at the edge of the frame, towards the light).
-    lights = {light["prim"]: light for light in scene.get("lights", [])}
-    centre = frame.mean(axis=0)
-    radius_world = float(np.max(np.linalg.norm(frame - centre, axis=1)))
-    light_points = {}
-    for prim, light in lights.items():
-        if "position" in light:
-            light_points[prim] = np.asarray(light["position"], dtype=float)
-        elif "direction" in light:
-            light_points[prim] = centre + 0.95 * radius_world * np.asarray(light["direction"], dtype=float)
-
-    # Rays, one group per generation (the unit of the animation).
-    # Each element of a ray (segment, hit, shadow rays) carries the ray's data-ray index, as its tree node does.
     rays_group = svg.add(panel, "g", id="rays", stroke_width="2.2", stroke_linecap="round")
+    if probe is not None:
+        draw_rays(svg, rays_group, probe, view, animate)
+    # Lights on top of the shadow rays that end at them.
+    lights_group = svg.add(panel, "g", id="lights")
+    for prim, position in view.light_points.items():
+        (lx, ly), = observer.project(position)
+        disc = svg.add(lights_group, "circle", cx=_f(lx), cy=_f(ly), r="11", fill=LIGHT_COLOR, stroke="#8a6d00", stroke_width="1.5")
+        disc.append(_title(printable(prim)))
+        svg.text(lights_group, lx + 14, ly + 4, printable(prim.rsplit("/", 1)[-1]), 12)
+    _draw_legend(svg, panel)
+
+
+def draw_probed_pixel(svg: Svg, parent, snapshot: dict, probe: dict, observer: Observer) -> None:
+    """The probed pixel on the view-plane window (red), ringed; nothing for a probe of a ray."""
+    if "pixel" not in probe:
+        return
+    camera, scene = snapshot["scene"]["camera"], snapshot["scene"]
+    px, py = probe["pixel"]
+    o, u, v = (np.asarray(camera[k], dtype=float) for k in ("window_origin", "window_u", "window_v"))
+    W, H = scene["width"], scene["height"]
+    quad = [o + (px + a) / W * u + (py + b) / H * v for a, b in ((0, 0), (1, 0), (1, 1), (0, 1))]
+    pts = observer.project(quad)
+    svg.add(parent, "polygon", id="probed-pixel", points=" ".join(f"{x:.2f},{y:.2f}" for x, y in pts), fill=BLOCKED_COLOR)
+    (cx, cy) = pts.mean(axis=0)
+    svg.add(parent, "circle", cx=_f(cx), cy=_f(cy), r="7", fill="none", stroke=BLOCKED_COLOR, stroke_width="2")
+
+
+def draw_rays(svg: Svg, parent, probe: dict, view: ViewFrame, animate: bool = False) -> None:
+    """Every ray of ``probe`` into ``parent``: segments, hit points and shadow rays, each with its tooltip.
+
+    Each element of a ray carries the ray's ``data-ray`` index, as its tree
+    node does; with ``animate``, one generation of rays appears at a time.
+    """
+    observer, reach = view.observer, view.reach
     for index, ray in enumerate(iter_rays(probe)):  # the order of tree.ray_indices
         generation = ray["depth"]  # one generation of the wavefront per depth
         origin = np.asarray(ray["origin"], dtype=float)
         direction = np.asarray(ray["direction"], dtype=float)
         end = np.asarray(ray["hit"]["point"], dtype=float) if ray["hit"] else origin + reach * direction
         a, b = observer.project([origin, end])
-        segment = svg.line(rays_group, a, b, stroke=RAY_COLORS[ray["kind"]], class_=f"ray {ray['kind']} generation-{generation}",
+        segment = svg.line(parent, a, b, stroke=RAY_COLORS[ray["kind"]], class_=f"ray {ray['kind']} generation-{generation}",
                            data_ray=index)
         segment.append(_title(ray_title(ray)))
         if animate:
             _animate_draw(svg, segment, float(np.linalg.norm(b - a)), generation)
         if ray["hit"]:
-            dot = svg.add(rays_group, "circle", cx=_f(b[0]), cy=_f(b[1]), r="3", fill=RAY_COLORS[ray["kind"]], stroke="none",
+            dot = svg.add(parent, "circle", cx=_f(b[0]), cy=_f(b[1]), r="3", fill=RAY_COLORS[ray["kind"]], stroke="none",
                           class_="hit", data_ray=index)
             dot.append(_title(hit_title(ray)))
             for shadow in ray["hit"]["shadows"]:
-                _draw_shadow(svg, rays_group, observer, ray, index, shadow, light_points, reach, generation, animate)
-    # Lights on top of the shadow rays that end at them.
-    lights_group = svg.add(panel, "g", id="lights")
-    for prim, position in light_points.items():
-        (lx, ly), = observer.project(position)
-        disc = svg.add(lights_group, "circle", cx=_f(lx), cy=_f(ly), r="11", fill=LIGHT_COLOR, stroke="#8a6d00", stroke_width="1.5")
-        disc.append(_title(printable(prim)))
-        svg.text(lights_group, lx + 14, ly + 4, printable(prim.rsplit("/", 1)[-1]), 12)
-    _draw_legend(svg, panel)
+                _draw_shadow(svg, parent, observer, ray, index, shadow, view.light_points, reach, generation, animate)
 
 
 def _draw_pixel_grid(svg: Svg, parent, observer, camera: dict, width: int, height: int) -> None:
@@ -308,6 +342,17 @@ def _draw_image(svg: Svg, snapshot: dict, probe: dict, image_png: bytes | None) 
 # --------------------------------------------------------------------------- entry point
 
 
+def draw_heading(svg: Svg, parent, snapshot: dict, probe: dict) -> None:
+    """The top line: scene, pixel (or ray), depth and the returned colour, with a swatch of it."""
+    scene = snapshot["scene"]
+    where = f"pixel ({probe['pixel'][0]}, {probe['pixel'][1]})" if "pixel" in probe else "ray"
+    color = ", ".join(f"{c:.3f}" for c in probe["color"])
+    svg.text(parent, 16, 26, f"{printable(scene.get('name', ''))}: {where}, depth {scene.get('max_depth', '?')}; returned colour (linear) {color}",
+             16, font_weight="bold")
+    swatch = svg.add(parent, "rect", x=str(WIDTH - 60), y="8", width="40", height="24", fill=srgb_hex(probe["color"]), stroke="#333333")
+    swatch.append(_title("the probe's colour"))
+
+
 def simulation_svg(
     snapshot: dict,
     probe_index: int = 0,
@@ -326,13 +371,8 @@ def simulation_svg(
     probe = snapshot["probes"][probe_index]
     svg = Svg(WIDTH, HEIGHT)
     svg.add(svg.root, "rect", x="0", y="0", width=str(WIDTH), height=str(HEIGHT), fill="#ffffff")
-    scene = snapshot["scene"]
-    where = f"pixel ({probe['pixel'][0]}, {probe['pixel'][1]})" if "pixel" in probe else "ray"
-    color = ", ".join(f"{c:.3f}" for c in probe["color"])
-    svg.text(svg.root, 16, 26, f"{printable(scene.get('name', ''))}: {where}, depth {scene.get('max_depth', '?')}; returned colour (linear) {color}", 16, font_weight="bold")
-    swatch = svg.add(svg.root, "rect", x=str(WIDTH - 60), y="8", width="40", height="24", fill=srgb_hex(probe["color"]), stroke="#333333")
-    swatch.append(_title("the probe's colour"))
-    _draw_view(svg, snapshot, probe, azimuth, elevation, animate)
+    draw_heading(svg, svg.root, snapshot, probe)
+    draw_view(svg, snapshot, probe, view_frame(snapshot, [probe], azimuth, elevation), animate)
     draw_tree(svg, probe)
     _draw_image(svg, snapshot, probe, image_png)
     return svg.tostring()
