@@ -58,12 +58,12 @@ def test_the_page_holds_the_tree_the_tracer_traces_for_every_grid_pixel(page):
 
 
 def test_a_default_grid_coarsens_until_the_page_fits(tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(explorer, "DEFAULT_PROBES", 1200)  # every 2nd pixel of 80 x 60
-    monkeypatch.setattr(explorer, "MAX_PAGE_BYTES", 250_000)  # what a tree every 4th or 8th pixel fits in
-    assert main(["explore", str(SHOWCASE), "--width", str(WIDTH), "-o", str(tmp_path), "--quiet"]) == 0
-    grid = int(re.search(r"every (\d+)-th pixel", capsys.readouterr().out).group(1))
-    assert grid in (4, 8, 16) and explorer.default_grid(WIDTH, 60) == 2
-    assert (tmp_path / "index.html").stat().st_size <= 250_000
+    monkeypatch.setattr(explorer, "DEFAULT_PROBES", 300)  # every 2nd pixel of 40 x 30: a page of about 150 kB
+    monkeypatch.setattr(explorer, "MAX_PAGE_BYTES", 120_000)  # what a tree every 4th pixel (about 65 kB) fits in
+    assert main(["explore", str(SHOWCASE), "--width", "40", "-o", str(tmp_path), "--quiet"]) == 0
+    grid = int(re.search(r"--grid (\d+):", capsys.readouterr().out).group(1))
+    assert explorer.default_grid(40, 30) == 2 and grid in (4, 8)
+    assert (tmp_path / "index.html").stat().st_size <= 120_000
 
 
 def test_a_grid_whose_page_would_be_too_big_is_refused(tmp_path, monkeypatch, capsys):

@@ -229,7 +229,7 @@ PAGE = """<!DOCTYPE html>
 <section>
 <div id="frame"><img id="image" src="{image}" width="{width}" height="{height}" alt="the rendered image, {width} x {height} pixels"><div id="marker"></div></div>
 <p id="status"></p>
-<p class="help">Ray trees are traced for every {grid}-th pixel ({count} pixels); a click shows the nearest of them.
+<p class="help">Ray trees are traced for the {count} pixels whose x and y are multiples of {grid}; a click shows the nearest of them.
 Point at a node of the tree to highlight its ray, hit and shadow rays in the view; click it to keep it highlighted.
 Every ray, hit and node has a tooltip with its numbers. The address (<code>#px=X,Y&amp;ray=I</code>) links to what is shown.</p>
 </section>
