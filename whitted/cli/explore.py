@@ -67,6 +67,7 @@ def run(args: argparse.Namespace) -> int:
     path = directory / "index.html"
     with atomic_path(path) as tmp:
         tmp.write_bytes(page.encode("utf-8"))
-    print(f"wrote {path} ({len(document['probes'])} ray trees, --grid {grid}: pixels whose x and y are multiples of {grid}; "
+    count = len(document["probes"])
+    print(f"wrote {path} ({count} ray tree{'' if count == 1 else 's'}, --grid {grid}: pixels whose x and y are multiples of {grid}; "
           f"{size / 1e6:.1f} MB)")
     return EXIT_OK
