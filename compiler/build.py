@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections import defaultdict
 from pathlib import Path
 
-from pxr import Usd, UsdGeom, UsdLux
+from pxr import Tf, Usd, UsdGeom, UsdLux
 
 from whitted.core.ir import SceneIR, make_scene
 
@@ -22,7 +22,7 @@ from .geometry import TRACED_GPRIMS, PrimitiveTables
 from .lights import add_light, build_lights
 from .materials import MaterialTable
 from .settings import read_settings
-from .stage import open_stage
+from .stage import first_line, open_stage
 from .unread import report_unread
 from .visibility import renderable
 
@@ -35,6 +35,7 @@ def compile_file(path: str | Path, variants: dict[str, str] | None = None) -> Sc
 def compile_stage(stage: Usd.Stage, source: str = "") -> SceneIR:
     """Compile an open stage. ``source`` names it in the IR and in messages."""
     collector = Collector()
+    check_nesting(stage, collector)
     render = read_settings(stage, collector)
     settings = render.settings
     tables = PrimitiveTables()
@@ -50,6 +51,9 @@ def compile_stage(stage: Usd.Stage, source: str = "") -> SceneIR:
         except (TypeError, ValueError, OverflowError, ArithmeticError) as exc:
             # A value of a shape no check above expected: still the scene's problem, not whitted's.
             collector.error_at(prim, f"cannot read this prim: {exc}")
+        except Tf.ErrorException as exc:
+            # USD refused a value (its message says which); reported at the prim, without USD's source location.
+            collector.error_at(prim, f"cannot read this prim: {first_line(exc)}")
 
     for type_name, paths in sorted(skipped.items()):
         shown = ", ".join(paths[:10]) + (f" and {len(paths) - 10} more" if len(paths) > 10 else "")
@@ -59,7 +63,7 @@ def compile_stage(stage: Usd.Stage, source: str = "") -> SceneIR:
     camera_prim = _choose_camera(stage, render.camera_path, cameras, collector)
     if camera_prim is not None:
         camera = camera_from_prim(camera_prim, aspect, render.conform_policy, collector)
-    else:
+    elif not collector.errors:  # USD's bounds would stumble on the values already reported
         camera = default_camera(stage, aspect)
     report_unread(stage, collector)
     collector.raise_if_errors()
@@ -78,6 +82,25 @@ def compile_stage(stage: Usd.Stage, source: str = "") -> SceneIR:
         warnings=tuple(str(w) for w in collector.warnings),
         **tables.build(),
     )
+
+
+MAX_PRIM_NESTING = 256
+"""The deepest prim a scene may have, in namespace levels (``/A/B`` is 2).
+
+USD's own bounding-box and transform code recurses once per level (and crashes
+the process a few thousand levels down), and CSG operands nest with their
+prims, so whitted refuses deeper scenes with an error rather than risk that.
+"""
+
+
+def check_nesting(stage: Usd.Stage, collector: Collector) -> None:
+    """Raise :class:`CompileError` at the first prim nested deeper than :data:`MAX_PRIM_NESTING` levels."""
+    prims = iter(Usd.PrimRange(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies()))
+    for prim in prims:
+        if prim.GetPath().pathElementCount > MAX_PRIM_NESTING:
+            collector.error_at(prim.GetParent(), f"prims nest deeper than {MAX_PRIM_NESTING} levels here; "
+                               f"whitted reads at most {MAX_PRIM_NESTING}")
+            collector.raise_if_errors()
 
 
 def _compile_prim(prim, prims, tables, materials, light_rows, skipped, cameras, collector) -> None:

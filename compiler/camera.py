@@ -19,7 +19,7 @@ from whitted.core.ir import Camera
 
 from .diagnostics import Collector
 from .stage import TIME
-from .transforms import note_transform_read
+from .transforms import world_matrix
 from .values import read
 
 # What UsdGeomCamera.GetCamera reads besides the lens and apertures, which ``read`` checks first.
@@ -71,7 +71,8 @@ def camera_from_prim(prim: Usd.Prim, aspect: float, policy: str, collector: Coll
         if read(prim, name, "float", collector, 0.0) is None:
             return None
     collector.reads.consumed(prim, *GF_CAMERA_ATTRIBUTES)
-    note_transform_read(prim, collector)
+    if world_matrix(prim, collector) is None:  # reported; GetCamera would raise or compute with it
+        return None
     gf_camera = usd_camera.GetCamera(TIME)
     frustum = gf_camera.frustum
     forward = np.array(frustum.ComputeViewDirection(), dtype=np.float64)

@@ -27,6 +27,8 @@ from .values import get
 from .visibility import renderable
 
 CSG_TYPE = "CsgBoolean"
+# An instanceable CsgBoolean's operands are instance proxies, which plain GetChildren skips.
+_WITH_INSTANCE_PROXIES = Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)
 _OPS = {"union": CSG_UNION, "intersection": CSG_INTERSECTION, "difference": CSG_DIFFERENCE}
 
 
@@ -66,7 +68,7 @@ class _SolidBuilder:
             self.collector.error_at(prim, f"unknown token (allowed: {allowed})", "whitted:operation", token)
             self.ok = False
             return None
-        operands = [c for c in prim.GetChildren() if c.IsA(UsdGeom.Imageable) and renderable(c, self.collector)]
+        operands = [c for c in prim.GetFilteredChildren(_WITH_INSTANCE_PROXIES) if c.IsA(UsdGeom.Imageable) and renderable(c, self.collector)]
         if not operands:
             self.collector.error_at(prim, "a CsgBoolean needs at least one operand (a Sphere or CsgBoolean child)")
             self.ok = False

@@ -45,13 +45,13 @@ def open_stage(path: str | Path, variants: dict[str, str] | None = None) -> Usd.
         with _usd_stderr_filtered():
             stage = Usd.Stage.Open(str(path), Usd.Stage.LoadAll)
     except Tf.ErrorException as exc:
-        raise CompileError([Diagnostic(f"cannot read the layer: {_first_line(exc)}", str(path))]) from None
+        raise CompileError([Diagnostic(f"cannot read the layer: {first_line(exc)}", str(path))]) from None
     if stage is None:
         raise CompileError([Diagnostic("cannot read the layer", str(path))])
     if variants:
         _select_variants(stage, path, variants)
     errors = [
-        Diagnostic(f"composition error: {_first_line(err)}", str(path))
+        Diagnostic(f"composition error: {first_line(err)}", str(path))
         for err in stage.GetCompositionErrors()
     ]
     if errors:
@@ -121,7 +121,7 @@ def _select_variants(stage: Usd.Stage, path: Path, variants: dict[str, str]) -> 
         )
 
 
-def _first_line(exc: object) -> str:
+def first_line(exc: object) -> str:
     """The useful part of a USD error: its message, without USD's own source location."""
     text = str(exc).strip()
     match = re.search(r"Error in '[^']*' at line \d+ in file [^:]*: '(.*)'", text, re.S)
@@ -130,4 +130,4 @@ def _first_line(exc: object) -> str:
     return next((line.strip() for line in text.splitlines() if line.strip()), text)
 
 
-__all__ = ["TIME", "open_stage", "parse_variant"]
+__all__ = ["TIME", "first_line", "open_stage", "parse_variant"]

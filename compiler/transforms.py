@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from pxr import UsdGeom
+from pxr import Tf, UsdGeom
 
 from whitted.core.affine import affine_problem
 
@@ -30,13 +30,46 @@ def world_matrix(prim, collector: Collector) -> np.ndarray | None:
     reported to ``collector`` and gives ``None``.
     """
     note_transform_read(prim, collector)
-    usd_matrix = UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(TIME)
+    try:
+        usd_matrix = UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(TIME)
+    except Tf.ErrorException:
+        _report_bad_op(prim, collector)
+        return None
     matrix = np.array(usd_matrix, dtype=np.float64).T
     problem = affine_problem(matrix)
     if problem is not None:
         collector.error_at(prim, f"the world transform {problem}", "xformOpOrder")
         return None
     return matrix
+
+
+def _report_bad_op(prim, collector: Collector) -> None:
+    """Name the xform op (on ``prim`` or an ancestor) whose value USD cannot turn into a matrix.
+
+    USD raises for an op whose value has the wrong type, e.g. a string
+    ``xformOp:translate``; the op is found by asking each op in turn, from the
+    root down, so the message names the prim that authored it.
+    """
+    chain = []
+    while prim and prim.GetPath().pathElementCount > 0:
+        chain.append(prim)
+        prim = prim.GetParent()
+    for owner in reversed(chain):
+        for op in UsdGeom.Xformable(owner).GetOrderedXformOps() if owner.IsA(UsdGeom.Xformable) else ():
+            try:
+                op.GetOpTransform(TIME)
+            except Tf.ErrorException:
+                attribute = op.GetAttr()
+                expected = "a vector of 3 numbers" if op.GetOpType() in _VECTOR_OPS else "a value of this op's kind"
+                collector.error_at(owner, f"an xform op needs {expected}, not a {attribute.GetTypeName()}",
+                                   attribute.GetName(), attribute.Get(TIME))
+                return
+    collector.error_at(chain[0], "USD cannot compute the world transform", "xformOpOrder")
+
+
+_VECTOR_OPS = (UsdGeom.XformOp.TypeTranslate, UsdGeom.XformOp.TypeScale, UsdGeom.XformOp.TypeRotateXYZ,
+               UsdGeom.XformOp.TypeRotateXZY, UsdGeom.XformOp.TypeRotateYXZ, UsdGeom.XformOp.TypeRotateYZX,
+               UsdGeom.XformOp.TypeRotateZXY, UsdGeom.XformOp.TypeRotateZYX)
 
 
 def transform_normal(matrix: np.ndarray, normal: np.ndarray) -> np.ndarray:

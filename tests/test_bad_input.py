@@ -228,3 +228,264 @@ def test_out_of_range_preview_surface_inputs_are_clamped(usda):
     )
     m = compile_file(path).materials
     assert (m.kd >= 0).all() and (m.kr >= 0).all() and (m.diffuse_color >= 0).all()
+
+
+# --------------------------------------------------------------------------- hostile input (issue 12)
+# Every case below must end with exit 2 and a message naming the user's file; none may reach exit 1.
+
+
+def nested(kind: str, depth: int, leaf: str = 'def Sphere "S"\n{\n    double radius = 1\n}\n', body: str = "") -> str:
+    """``depth`` prims of type ``kind`` nested in one another, with ``leaf`` at the bottom."""
+    return "".join(f'def {kind} "N{i}"\n{{\n{body}' for i in range(depth)) + leaf + "}\n" * depth
+
+
+def cli(*argv, cwd=None, timeout=120):
+    """Run ``whitted`` in a subprocess (a crash shows as a negative return code)."""
+    return subprocess.run([sys.executable, "-m", "whitted.cli", *map(str, argv)], capture_output=True, text=True,
+                          cwd=cwd, timeout=timeout)
+
+
+def test_deeply_nested_xforms_are_refused_not_a_crash(usda):
+    from whitted.compiler.build import MAX_PRIM_NESTING
+
+    path = usda(nested("Xform", 3000))  # USD's bounding-box cache crashes the process at this depth
+    proc = cli("compile", path, "-o", path.with_suffix(".npz"))
+    assert proc.returncode == 2, proc.stderr
+    assert f"prims nest deeper than {MAX_PRIM_NESTING} levels" in proc.stderr and str(path) in proc.stderr
+
+
+def test_nesting_at_the_limit_compiles(usda):
+    from whitted.compiler import compile_file
+    from whitted.compiler.build import MAX_PRIM_NESTING
+
+    scene = compile_file(usda(nested("Xform", MAX_PRIM_NESTING - 1)))
+    assert scene.spheres is not None and len(scene.spheres.radius) == 1
+
+
+CSG_BODY = '    token whitted:operation = "union"\n'
+
+
+def test_csg_nested_to_the_limit_compiles_and_deeper_is_refused(usda, capsys):
+    from whitted.compiler import compile_file
+    from whitted.compiler.build import MAX_PRIM_NESTING
+
+    scene = compile_file(usda(nested("CsgBoolean", MAX_PRIM_NESTING - 1, body=CSG_BODY)))
+    assert scene.csg is not None and len(scene.csg.leaf_material) == 1
+    err = compile_errors(capsys, usda(nested("CsgBoolean", 330, body=CSG_BODY), name="deep_csg.usda"))
+    assert "nest deeper than" in err
+
+
+def test_string_translate_names_the_attribute(usda, capsys):
+    path = usda('def Sphere "B"\n{\n    string xformOp:translate = "x"\n    uniform token[] xformOpOrder = ["xformOp:translate"]\n}\n')
+    err = compile_errors(capsys, path)
+    assert f"{path}: /B.xformOp:translate = 'x': an xform op needs a vector of 3 numbers, not a string" in err
+
+
+def test_string_translate_on_an_ancestor_of_the_camera(usda, capsys):
+    path = usda('def Xform "Rig"\n{\n    string xformOp:translate = "x"\n    uniform token[] xformOpOrder = ["xformOp:translate"]\n'
+                '    def Camera "C"\n    {\n    }\n}\n' + GOOD_SPHERE)
+    err = compile_errors(capsys, path)
+    assert "/Rig.xformOp:translate = 'x'" in err
+
+
+def test_camera_under_a_zero_scale_is_an_error(usda, capsys):
+    path = usda('def Xform "Rig"\n{\n    double3 xformOp:scale = (0, 0, 0)\n    uniform token[] xformOpOrder = ["xformOp:scale"]\n'
+                '    def Camera "C"\n    {\n    }\n}\n' + GOOD_SPHERE)
+    err = compile_errors(capsys, path)
+    assert "/Rig/C.xformOpOrder" in err and "singular" in err
+
+
+def test_instanceable_csg_reads_its_instance_proxies(usda):
+    from whitted.compiler import compile_file
+
+    path = usda(
+        'class CsgBoolean "Lens"\n{\n    token whitted:operation = "intersection"\n'
+        '    def Sphere "A"\n    {\n        double radius = 2\n        double3 xformOp:translate = (0, 0, 1.5)\n'
+        '        uniform token[] xformOpOrder = ["xformOp:translate"]\n    }\n'
+        '    def Sphere "B"\n    {\n        double radius = 2\n        double3 xformOp:translate = (0, 0, -1.5)\n'
+        '        uniform token[] xformOpOrder = ["xformOp:translate"]\n    }\n}\n'
+        'def CsgBoolean "L1" (\n    inherits = </Lens>\n    instanceable = true\n)\n{\n}\n'
+    )
+    scene = compile_file(path)
+    assert len(scene.csg.root) == 1 and len(scene.csg.leaf_material) == 2
+
+
+# ---- IR files
+
+
+@pytest.fixture
+def good_ir(tmp_path):
+    from whitted.compiler import compile_file
+    from whitted.core import ir
+
+    return ir.save(compile_file(ROOT / "scenes" / "shadows.usda"), tmp_path / "good.npz")
+
+
+def _npy(array=None, header=None) -> bytes:
+    import io
+
+    import numpy as np
+
+    buffer = io.BytesIO()
+    if header is None:
+        np.lib.format.write_array(buffer, array)
+    else:
+        np.lib.format.write_array_header_1_0(buffer, header)
+    return buffer.getvalue()
+
+
+def _rewrite_ir(source, target, replace=None, extra=()):
+    """Copy IR ``source`` to ``target`` member by member, with ``replace`` (name -> .npy bytes) and ``extra`` members."""
+    import zipfile
+
+    import numpy as np
+
+    replace = replace or {}
+    with np.load(source) as data, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as out:
+        for key in data.files:
+            out.writestr(key + ".npy", replace.get(key) or _npy(data[key]))
+        for name, payload in extra:
+            out.writestr(name, payload)
+    return target
+
+
+def hostile_ir_files(good, tmp):
+    """name -> (path, expected words): damaged and hostile IR files."""
+    import json
+
+    import numpy as np
+
+    data = good.read_bytes()
+    files = {}
+    (tmp / "empty.npz").write_bytes(b"")
+    files["empty"] = (tmp / "empty.npz", "not a whitted IR file")
+    (tmp / "truncated.npz").write_bytes(data[: len(data) // 2])
+    files["truncated"] = (tmp / "truncated.npz", "not a whitted IR file")
+    for offset in (len(data) // 3, len(data) // 2, 2 * len(data) // 3):
+        flipped = bytearray(data)
+        flipped[offset] ^= 0xFF
+        (tmp / f"flipped{offset}.npz").write_bytes(bytes(flipped))
+        files[f"flipped byte {offset}"] = (tmp / f"flipped{offset}.npz", "")
+    with np.load(good) as loaded:
+        meta = json.loads(str(loaded["meta"]))
+    # spliced in as text: json.dumps would recurse as well
+    deep_text = json.dumps({**meta, "deep": 0}).replace('"deep": 0', '"deep": ' + "[" * 100_000 + "]" * 100_000)
+    files["100,000-deep meta"] = (_rewrite_ir(good, tmp / "deep.npz", {"meta": _npy(np.array(deep_text))}), "nests deeper")
+    huge = _npy(header={"descr": "<f8", "fortran_order": False, "shape": (10**12,)})
+    files["shape (10**12,)"] = (_rewrite_ir(good, tmp / "huge.npz", {"spheres.radius": huge}), "declare more than")
+    wrong_rows = _npy(np.ones(7))
+    files["row counts disagree"] = (_rewrite_ir(good, tmp / "rows.npz", {"spheres.radius": wrong_rows}), "different lengths")
+    bomb_header = _npy(header={"descr": "<f8", "fortran_order": False, "shape": (2**28,)})
+    files["zip bomb"] = (_rewrite_ir(good, tmp / "bomb.npz", extra=[("x.npy", bomb_header + bytes(2**24))]), "declare more than")
+    files["object array"] = (
+        _rewrite_ir(good, tmp / "obj.npz", {"spheres.radius": _npy(header={"descr": "|O", "fortran_order": False, "shape": (2,)})}),
+        "Python objects",
+    )
+    return files
+
+
+def test_hostile_ir_files_are_bad_input(good_ir, tmp_path, capsys):
+    import resource
+
+    for name, (path, words) in hostile_ir_files(good_ir, tmp_path).items():
+        code, err = run(capsys, "render", path, "-o", tmp_path / "x.png", "--quiet")
+        assert code == 2, (name, err)
+        assert str(path) in err and words in err, (name, err)
+        assert not (tmp_path / "x.png").exists()
+    # Nothing was inflated before it was checked: a small address-space limit holds for the worst of them.
+    script = (
+        "import resource, sys\n"
+        "resource.setrlimit(resource.RLIMIT_AS, (1 << 30, 1 << 30))\n"
+        "from whitted.core import ir\n"
+        "for path in sys.argv[1:]:\n"
+        "    try:\n"
+        "        ir.load(path)\n"
+        "    except ir.IRError as exc:\n"
+        "        print('refused', exc)\n"
+    )
+    paths = [tmp_path / n for n in ("huge.npz", "bomb.npz", "deep.npz")]
+    proc = subprocess.run([sys.executable, "-c", script, *map(str, paths)], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.count("refused") == 3, proc.stdout
+    assert resource  # the limit is set in the child, where a MemoryError would show
+
+
+def test_a_fifo_or_directory_as_the_ir_is_named_for_what_it_is(tmp_path, capsys):
+    import os
+
+    fifo = tmp_path / "pipe.npz"
+    os.mkfifo(fifo)
+    code, err = run(capsys, "render", fifo, "-o", tmp_path / "x.png")  # would block for ever if opened
+    assert code == 2 and f"{fifo}: a FIFO (named pipe), not a file" in err
+    folder = tmp_path / "folder.npz"
+    folder.mkdir()
+    code, err = run(capsys, "render", folder, "-o", tmp_path / "x.png")
+    assert code == 2 and f"{folder}: a directory, not a file" in err
+
+
+# ---- writes
+
+
+@pytest.fixture
+def tiny_disk(tmp_path):
+    """A 64 KiB tmpfs under tmp_path (needs root), unmounted afterwards."""
+    import os
+
+    mount = tmp_path / "tiny"
+    mount.mkdir()
+    if os.geteuid() != 0 or subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(mount)],
+                                           capture_output=True).returncode != 0:
+        pytest.skip("mounting a small tmpfs needs root (mount -t tmpfs); the full-disk case is not exercised")
+    yield mount
+    subprocess.run(["umount", str(mount)], check=False)
+
+
+def _fill(folder, leave=0):
+    """Fill ``folder``'s filesystem up to ``leave`` bytes."""
+    import os
+
+    filler = folder / "filler"
+    with open(filler, "wb", buffering=0) as handle:
+        try:
+            while True:
+                handle.write(b"\0" * 4096)
+        except OSError:
+            pass
+    os.truncate(filler, max(os.path.getsize(filler) - leave, 0))
+
+
+def test_full_disk_keeps_the_old_image_and_names_it(tiny_disk, capsys):
+    scene = ROOT / "scenes" / "shadows.usda"
+    keep = tiny_disk / "keep.png"
+    code, err = run(capsys, "render", scene, "-o", keep, "--width", "32", "--quiet")
+    assert code == 0, err
+    before = keep.read_bytes()
+    _fill(tiny_disk, leave=2048)
+    code, err = run(capsys, "render", scene, "-o", keep, "--width", "64", "--quiet")
+    assert code == 2, err
+    assert f"error: {keep}:" in err and ".keep." not in err  # the user's path, not the temporary file
+    assert keep.read_bytes() == before
+    assert sorted(p.name for p in tiny_disk.iterdir()) == ["filler", "keep.png"]  # no temporary left
+
+
+def test_full_disk_for_text_and_ir_writes(tiny_disk, capsys):
+    from whitted.core.files import atomic_path
+
+    _fill(tiny_disk, leave=1024)
+    target = tiny_disk / "notes.txt"
+    with pytest.raises(OSError) as caught:
+        with atomic_path(target) as tmp:
+            tmp.write_bytes(b"x" * 100_000)
+    assert caught.value.filename == str(target) and str(tmp) not in str(caught.value)
+    assert not target.exists()
+    code, err = run(capsys, "compile", ROOT / "scenes" / "textured_room.usda", "-o", tiny_disk / "room.npz")
+    assert code == 2 and f"{tiny_disk / 'room.npz'}" in err, err
+    assert not (tiny_disk / "room.npz").exists()
+
+
+def test_a_directory_as_the_output_is_refused_before_the_render(tmp_path, capsys):
+    folder = tmp_path / "image.png"
+    folder.mkdir()
+    code, err = run(capsys, "render", ROOT / "scenes" / "shadows.usda", "-o", folder, "--quiet")
+    assert code == 2 and f"{folder}: is a directory" in err
+    assert "rendered" not in err

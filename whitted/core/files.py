@@ -1,11 +1,20 @@
-"""Atomic file writes: a file appears complete or not at all."""
+"""Atomic file writes (a file appears complete or not at all) and what a path that is not a file is."""
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
+import stat
 import tempfile
 from pathlib import Path
+
+PNG_TRAILER = b"\x00\x00\x00\x00IEND\xaeB`\x82"
+"""The last 12 bytes of every complete PNG file: the empty IEND chunk with its CRC."""
+
+
+class IncompleteWrite(OSError):
+    """A write that did not reach the disk whole (full disk, quota); the old file, if any, is kept."""
 
 
 def _umask() -> int:
@@ -14,22 +23,80 @@ def _umask() -> int:
     return mask
 
 
+def not_a_file(path: str | os.PathLike) -> str | None:
+    """What ``path`` is when it is not a regular file ("a directory", "a FIFO (named pipe)", ...); ``None`` for a file.
+
+    A missing path is "no such file". Readers call this before opening, so that
+    a FIFO never blocks them and ``/dev/zero`` is never read without end.
+    """
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        return "no such file"
+    except OSError as exc:
+        return f"cannot be read ({exc.strerror or exc})"
+    if stat.S_ISREG(mode):
+        return None
+    kinds = (
+        (stat.S_ISDIR, "a directory, not a file"),
+        (stat.S_ISFIFO, "a FIFO (named pipe), not a file"),
+        (stat.S_ISCHR, "a character device, not a file"),
+        (stat.S_ISBLK, "a block device, not a file"),
+        (stat.S_ISSOCK, "a socket, not a file"),
+    )
+    return next((text for test, text in kinds if test(mode)), "not a regular file")
+
+
+def _check_complete(tmp: Path) -> None:
+    """Raise :class:`IncompleteWrite` unless the finished temporary file is whole on disk.
+
+    Some writers (libpng under OpenImageIO) ignore failed writes and report
+    success, so the file is flushed and synced here (which raises on a full
+    disk), a PNG must end in its IEND chunk, and a filesystem left with no
+    free block means the writer may have been cut short.
+    """
+    with open(tmp, "rb+") as handle:
+        os.fsync(handle.fileno())
+        size = os.fstat(handle.fileno()).st_size
+        if tmp.suffix.lower() == ".png":
+            handle.seek(max(size - len(PNG_TRAILER), 0))
+            if handle.read() != PNG_TRAILER:
+                raise IncompleteWrite(errno.ENOSPC, "the image was cut short (is the disk full?)")
+        space = os.fstatvfs(handle.fileno())
+    free_blocks = space.f_bfree if os.geteuid() == 0 else space.f_bavail
+    if space.f_blocks and free_blocks == 0:
+        raise IncompleteWrite(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike):
     """Yield a temporary path beside ``path``; on success rename it onto ``path``.
 
     The temporary name keeps the suffix (writers such as OpenImageIO pick the
-    format from it). The final file gets the usual permissions (0666 less the
-    umask), not the private mode of a temporary file. On error nothing is left.
+    format from it). Before the rename the file is synced and checked to be
+    whole (see :func:`_check_complete`); on any failure the temporary file is
+    removed and an existing ``path`` is left as it was. Errors name ``path``,
+    never the temporary file. The final file gets the usual permissions (0666
+    less the umask), not the private mode of a temporary file.
     """
     path = Path(path)
+    if path.is_dir():
+        raise IsADirectoryError(errno.EISDIR, "is a directory; give a file name", str(path))
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
     os.close(fd)
     try:
-        yield Path(tmp)
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, path)
+        try:
+            yield Path(tmp)
+            _check_complete(Path(tmp))
+            os.chmod(tmp, 0o666 & ~_umask())
+            os.replace(tmp, path)
+        except OSError as exc:
+            nameless = exc.filename is None and exc.errno is not None  # e.g. ENOSPC from a write
+            if nameless or exc.filename == tmp or tmp in str(exc):
+                text = (exc.strerror or str(exc)).replace(tmp, str(path))
+                raise type(exc)(exc.errno or errno.EIO, text, str(path)) from None
+            raise
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise

@@ -806,20 +806,54 @@ def save(scene: SceneIR, path: str | os.PathLike) -> Path:
     return path
 
 
+MAX_IR_FILE_BYTES = 2 * 1024**3
+"""The largest IR file ``load`` opens (bytes on disk)."""
+MAX_IR_ARRAY_BYTES = 1024**3
+"""The most bytes all of an IR file's arrays may declare together (four 4096-square textures fit)."""
+MAX_IR_META_CHARS = 16 * 1024**2
+"""The longest ``meta`` JSON text ``load`` parses (characters)."""
+MAX_IR_META_DEPTH = 64
+"""The deepest nesting of ``meta``'s JSON arrays and objects (whitted writes 3 levels)."""
+MAX_IR_MEMBERS = 256
+"""The most arrays an IR file may hold."""
+
+
 def load(path: str | os.PathLike) -> SceneIR:
-    """Read and validate an IR file written by :func:`save`. Never unpickles."""
+    """Read and validate an IR file written by :func:`save`. Never unpickles.
+
+    Nothing is inflated before it is checked: the file must be a regular file
+    (a FIFO or a device is refused, never opened) of at most
+    :data:`MAX_IR_FILE_BYTES`; every member's ``.npy`` header is read first,
+    and its dtype and shape must be the declared column's, the columns of a
+    row group must agree on their row count, and all arrays together must
+    declare at most :data:`MAX_IR_ARRAY_BYTES`. The ``meta`` JSON is bounded
+    in length and nesting. A damaged file (empty, truncated, a flipped byte)
+    is an :class:`IRError`, never another exception.
+    """
+    import zipfile
+    import zlib
+
+    from .files import not_a_file
+
     path = Path(path)
+    problem = not_a_file(path)
+    if problem == "no such file":
+        raise IRError(f"{path}: no such file")
+    if problem is not None:
+        raise IRError(f"{path}: {problem}")
+    size = path.stat().st_size
+    if size > MAX_IR_FILE_BYTES:
+        raise IRError(f"{path}: {size} bytes is more than an IR file may have ({MAX_IR_FILE_BYTES})")
     try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {key: data[key] for key in data.files}
-    except FileNotFoundError:
-        raise IRError(f"{path}: no such file") from None
-    except (OSError, ValueError) as exc:
-        raise IRError(f"{path}: not a whitted IR file ({exc})") from None
-    try:
-        meta = json.loads(str(arrays.pop("meta")))
-    except (KeyError, json.JSONDecodeError):
-        raise IRError(f"{path}: not a whitted IR file (no metadata)") from None
+        with zipfile.ZipFile(path) as archive:
+            headers = _member_headers(path, archive)
+            _check_declared_sizes(path, headers)
+            arrays = {key: _read_member(archive, member) for key, (member, _, _) in headers.items()}
+    except IRError:
+        raise
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error, NotImplementedError) as exc:
+        raise IRError(f"{path}: not a whitted IR file, or a damaged one ({type(exc).__name__}: {exc})") from None
+    meta = _parse_meta(path, arrays.pop("meta", None))
     if not isinstance(meta, dict) or meta.get("format") != "whitted-scene-ir":
         raise IRError(f"{path}: not a whitted IR file")
     if meta.get("version") != IR_VERSION:
@@ -831,8 +865,91 @@ def load(path: str | os.PathLike) -> SceneIR:
         return _build_loaded(path, arrays, meta)
     except IRError:
         raise
-    except (TypeError, AttributeError, KeyError, ValueError, ZeroDivisionError) as exc:
+    except (TypeError, AttributeError, KeyError, ValueError, ZeroDivisionError, RecursionError) as exc:
         raise IRError(f"{path}: not a valid whitted IR file ({type(exc).__name__}: {exc})") from None
+
+
+def _member_headers(path: Path, archive) -> dict[str, tuple[str, tuple, np.dtype]]:
+    """Each array's name -> (zip member, declared shape, dtype), from the ``.npy`` headers alone."""
+    names = archive.namelist()
+    if len(names) > MAX_IR_MEMBERS:
+        raise IRError(f"{path}: {len(names)} arrays is more than an IR file may hold ({MAX_IR_MEMBERS})")
+    headers = {}
+    for member in names:
+        if not member.endswith(".npy"):
+            raise IRError(f"{path}: not a whitted IR file (member {member!r} is not an array)")
+        with archive.open(member) as stream:
+            version = np.lib.format.read_magic(stream)
+            if version == (1, 0):
+                shape, fortran, dtype = np.lib.format.read_array_header_1_0(stream)
+            elif version in ((2, 0), (3, 0)):
+                shape, fortran, dtype = np.lib.format.read_array_header_2_0(stream)
+            else:
+                raise IRError(f"{path}: array {member!r} has .npy format version {version}, which is not read")
+        if dtype.hasobject:
+            raise IRError(f"{path}: array {member!r} holds Python objects; IR arrays never do")
+        headers[member[: -len(".npy")]] = (member, tuple(shape), dtype)
+    return headers
+
+
+def _check_declared_sizes(path: Path, headers: dict[str, tuple[str, tuple, np.dtype]]) -> None:
+    """Refuse declared shapes that are not the columns', disagree within a row group, or exceed the limit."""
+    total = 0
+    rows: dict[tuple[str, str], dict[str, int]] = {}
+    for key, (_, shape, dtype) in headers.items():
+        count = int(np.prod(shape, dtype=object)) if shape else 1
+        total += count * dtype.itemsize
+        if total > MAX_IR_ARRAY_BYTES:
+            raise IRError(f"{path}: the arrays declare more than {MAX_IR_ARRAY_BYTES} bytes (the limit of an IR file)")
+        if key == "meta":
+            if shape != () or dtype.kind != "U" or dtype.itemsize // 4 > MAX_IR_META_CHARS:
+                raise IRError(f"{path}: the metadata must be one text of at most {MAX_IR_META_CHARS} characters")
+            continue
+        table, _, field_name = key.partition(".")
+        spec = declarations(TABLES[table]).get(field_name) if table in TABLES else None
+        if not isinstance(spec, Column):
+            continue  # reported with the table's other columns, by _build_loaded
+        if dtype != spec.dtype:
+            raise IRError(f"{path}: {key}: expected dtype {spec.dtype}, got {dtype}")
+        fixed = tuple(None if isinstance(n, str) else n for n in spec.shape)
+        if len(shape) != len(fixed) or any(want not in (None, got) for want, got in zip(fixed, shape)):
+            raise IRError(f"{path}: {key}: expected shape {_shape_text(spec.shape)}, got {shape}")
+        if spec.rows is not None:
+            rows.setdefault((table, spec.rows), {})[field_name] = shape[0]
+    for (table, symbol), by_field in rows.items():
+        if len(set(by_field.values())) > 1:
+            listed = ", ".join(f"{field} {n}" for field, n in by_field.items())
+            raise IRError(f"{path}: {table}: the fields with {symbol} rows have different lengths ({listed})")
+
+
+def _read_member(archive, member: str) -> np.ndarray:
+    """One array whose header has been checked; reads no more than it declares."""
+    with archive.open(member) as stream:
+        return np.lib.format.read_array(stream, allow_pickle=False)
+
+
+def _parse_meta(path: Path, text_array) -> object:
+    """The ``meta`` JSON, refused before parsing if it nests deeper than :data:`MAX_IR_META_DEPTH`."""
+    if text_array is None:
+        raise IRError(f"{path}: not a whitted IR file (no metadata)")
+    text = str(text_array)
+    if _json_depth(text) > MAX_IR_META_DEPTH:
+        raise IRError(f"{path}: the metadata nests deeper than {MAX_IR_META_DEPTH} levels")
+    try:
+        return json.loads(text)
+    except (json.JSONDecodeError, RecursionError):
+        raise IRError(f"{path}: not a whitted IR file (the metadata is not JSON)") from None
+
+
+def _json_depth(text: str) -> int:
+    """The deepest bracket nesting of JSON ``text``, brackets inside strings not counted (linear time)."""
+    import re
+
+    # Strings (with their escapes) drop out first; what is left are the structural brackets.
+    structure = re.sub(r'"(?:[^"\\]|\\.)*"', '""', text)
+    steps = np.frombuffer(structure.encode("ascii", "replace"), dtype=np.uint8)
+    change = (np.isin(steps, (ord("["), ord("{")))).astype(np.int64) - np.isin(steps, (ord("]"), ord("}")))
+    return int(np.cumsum(change).max(initial=0))
 
 
 def _build_loaded(path: Path, arrays: dict, meta: dict) -> SceneIR:
