@@ -3,6 +3,7 @@
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from whitted.cli import main
@@ -483,9 +484,90 @@ def test_full_disk_for_text_and_ir_writes(tiny_disk, capsys):
     assert not (tiny_disk / "room.npz").exists()
 
 
-def test_a_directory_as_the_output_is_refused_before_the_render(tmp_path, capsys):
+def test_a_directory_as_the_output_is_refused_before_the_render(tmp_path, capsys, monkeypatch):
+    import whitted.tracer
+
     folder = tmp_path / "image.png"
     folder.mkdir()
+    monkeypatch.setattr(whitted.tracer, "render", lambda *a, **k: pytest.fail("rendered before the output was checked"))
     code, err = run(capsys, "render", ROOT / "scenes" / "shadows.usda", "-o", folder, "--quiet")
     assert code == 2 and f"{folder}: is a directory" in err
     assert "rendered" not in err
+
+
+# ---- memory bounded by the work (each under an address-space limit, in a child process)
+
+LIMITED = """
+import dataclasses, resource, sys
+import numpy as np
+from whitted.core import ir
+from whitted import SceneBuilder
+builder = SceneBuilder()
+builder.sphere((0, 0, 0), 1, name="/s")
+builder.point_light((5, 5, 5), name="/l")
+builder.camera((0, 0, 60), (0, 0, 0), name="")
+builder.settings(width={width}, height={height}, spp={spp})
+scene = builder.build()
+n = {spheres}
+rng = np.random.default_rng(1)
+spheres = ir.make_table("spheres", center=rng.uniform(-20, 20, (n, 3)), radius=np.full(n, 0.05),
+                        material=np.zeros(n, np.int32), prim=np.zeros(n, np.int32))
+scene = ir.validate(dataclasses.replace(scene, spheres=spheres))
+from whitted.tracer import render
+resource.setrlimit(resource.RLIMIT_AS, ({limit} << 20, {limit} << 20))
+image = render(scene, progress=False).image
+print("rendered", image.shape, float(image.mean()))
+"""
+
+
+def run_limited(limit_mib: int, **values) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", LIMITED.format(limit=limit_mib, **values)], capture_output=True, text=True, timeout=120)
+
+
+def test_many_spheres_render_in_bounded_memory():
+    # Unchunked, 768 rays x 20,000 spheres make (768, 20000, 3) float64 temporaries of 352 MiB each.
+    proc = run_limited(1024, width=32, height=24, spp=1, spheres=20_000)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "rendered (24, 32, 3)" in proc.stdout
+
+
+def test_a_row_of_many_samples_renders_in_bounded_memory():
+    # One whole row of 64 pixels at 4096 spp is 262,144 samples in one wavefront: tiles are runs of pixels instead.
+    proc = run_limited(1024, width=64, height=1, spp=4096, spheres=1)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "rendered (1, 64, 3)" in proc.stdout
+
+
+def test_sub_row_tiles_and_chunks_change_no_pixel(monkeypatch):
+    from whitted.tracer import intersect, render, renderer
+
+    from conftest import make_ir
+
+    scene = make_ir(
+        spheres=[((0, 0, 0), 1, 0), ((1.2, 0.3, -1), 0.8, 1)],
+        planes=[((0, -1, 0), (4, 0, 0), (0, 0, 4), (0, 1, 0), 0)],
+        lights=[("point", (3, 4, 5), (1, 1, 1))],
+        materials=({"kr": 0.3}, {"kt": 0.6, "kr": 0.1}),
+        samples_per_pixel=16, width=24, height=6, shadow_rule="transmissive",
+    )
+    reference = render(scene, progress=False).image
+    monkeypatch.setattr(renderer, "TILE_SAMPLES", 40)  # runs of 2 pixels
+    assert all(len(rows) == 1 and len(columns) <= 2 for rows, columns in renderer.tiles(24, 6, 16))
+    monkeypatch.setattr(intersect, "RAY_PRIMITIVE_BUDGET", 3)  # one ray at a time through each kind
+    chunked = render(scene, progress=False).image
+    np.testing.assert_allclose(chunked, reference, rtol=1e-12, atol=0)
+
+
+def test_sample_offsets_of_part_of_a_row_are_the_whole_rows():
+    from whitted.tracer.camera import sample_offsets
+
+    whole = sample_offsets(seed=7, row=3, width=20, spp=9)
+    np.testing.assert_array_equal(sample_offsets(seed=7, row=3, width=20, spp=9, columns=range(5, 12)), whole[5:12])
+
+
+def test_a_grid_probe_of_too_many_sample_trees_is_refused_at_once(capsys):
+    from whitted.cli.trace import MAX_SAMPLE_TREES
+
+    code, err = run(capsys, "trace", ROOT / "scenes" / "shadows.usda", "--grid", "1", "--spp", "256", "--width", "48",
+                    "--height", "36", "-o", "unused")
+    assert code == 2 and f"at most {MAX_SAMPLE_TREES}" in err and "--spp" in err

@@ -36,7 +36,7 @@ def test_scan_cli_writes_frames_and_an_animated_svg(tmp_path, capsys):
     assert main(["scan", str(SCENES / "shadows.usda"), "--width", "48", "--stride", "9", "-o", str(tmp_path), "--quiet"]) == 0
     frames = sorted((tmp_path / "shadows.scan").glob("frame_*.png"))
     assert len(frames) == 4  # 36 rows, 9 a frame
-    final, _ = read_image(tmp_path / "shadows.png")
+    final, _ = read_image(tmp_path / "shadows.scan.png")
     first, _ = read_image(frames[0])
     np.testing.assert_array_equal(first[:9], final[:9])
     assert np.allclose(first[20:], encode_srgb(np.full(3, UNREVEALED)) / 255)

@@ -198,7 +198,7 @@ def test_trace_cli_writes_a_set_of_files_per_probe(tmp_path, capsys):
     for label in ("px50_28", "px0_0", "ray"):
         for suffix in (".tree.json", ".svg", ".tree.ply"):
             assert f"whitted_1980.{label}{suffix}" in names
-    assert "whitted_1980.scene.ply" in names and "whitted_1980.png" in names
+    assert "whitted_1980.scene.ply" in names and "whitted_1980.trace.png" in names
     capsys.readouterr()
     assert main(["validate-trace", *map(str, sorted(out.glob("*.json")))]) == 0
     assert capsys.readouterr().out.count("valid ray-tree snapshot") == 3

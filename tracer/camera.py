@@ -32,15 +32,23 @@ def strata(spp: int) -> tuple[int, int]:
     return columns, spp // columns
 
 
-def sample_offsets(seed: int, row: int, width: int, spp: int) -> np.ndarray:
-    """Sub-pixel offsets ``(width, spp, 2)`` in ``[0, 1)`` for every pixel of ``row``."""
+def sample_offsets(seed: int, row: int, width: int, spp: int, columns: range | None = None) -> np.ndarray:
+    """Sub-pixel offsets ``(len(columns), spp, 2)`` in ``[0, 1)`` for pixels ``columns`` of ``row`` (default: all ``width``).
+
+    The offsets of a pixel do not depend on ``columns``: the row's generator
+    is advanced past the pixels before ``columns.start`` (each takes ``2 spp``
+    draws), so a part of a row gets exactly the values of the whole row.
+    """
+    columns = range(width) if columns is None else columns
     if spp == 1:
-        return np.full((width, 1, 2), 0.5)
-    columns, rows = strata(spp)
-    jitter = np.random.default_rng([seed, row]).random((width, spp, 2))
+        return np.full((len(columns), 1, 2), 0.5)
+    strata_columns, strata_rows = strata(spp)
+    generator = np.random.default_rng([seed, row])
+    generator.bit_generator.advance(columns.start * spp * 2)  # PCG64: one draw per float64
+    jitter = generator.random((len(columns), spp, 2))
     index = np.arange(spp)
-    cell = np.stack([index % columns, index // columns], axis=1)  # (spp, 2)
-    return (cell[None] + jitter) / np.array([columns, rows])
+    cell = np.stack([index % strata_columns, index // strata_columns], axis=1)  # (spp, 2)
+    return (cell[None] + jitter) / np.array([strata_columns, strata_rows])
 
 
 def rays_through(scene: RenderScene, x: np.ndarray, y: np.ndarray):
@@ -58,15 +66,16 @@ def rays_through(scene: RenderScene, x: np.ndarray, y: np.ndarray):
     return origins, normalize(on_window - origins)
 
 
-def row_samples(scene: RenderScene, rows: range):
-    """Primary rays for every sample of every pixel of ``rows``, pixel-major.
+def row_samples(scene: RenderScene, rows: range, columns: range | None = None):
+    """Primary rays for every sample of pixels ``columns`` (default: all) of every row of ``rows``, pixel-major.
 
-    Returns ``(origins, directions)`` of shape ``(len(rows) * width * spp, 3)``.
+    Returns ``(origins, directions)`` of shape ``(len(rows) * len(columns) * spp, 3)``.
     """
     s = scene.settings
+    columns = range(s.width) if columns is None else columns
     xs, ys = [], []
     for row in rows:
-        offsets = sample_offsets(s.seed, row, s.width, s.samples_per_pixel)
-        xs.append((np.arange(s.width)[:, None] + offsets[..., 0]).ravel())
+        offsets = sample_offsets(s.seed, row, s.width, s.samples_per_pixel, columns)
+        xs.append((np.arange(columns.start, columns.stop)[:, None] + offsets[..., 0]).ravel())
         ys.append((row + offsets[..., 1]).ravel())
     return rays_through(scene, np.concatenate(xs), np.concatenate(ys))

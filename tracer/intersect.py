@@ -3,7 +3,9 @@
 Rays are ``origins (N, 3)`` and unit ``directions (N, 3)``; a ray is
 ``p(t) = o + t d`` with ``t`` in scene units. Each function here loops over
 the primitive kinds present (the registry :data:`whitted.tracer.shapes.SHAPES`,
-in global-id order) and leaves the geometry of a kind to its module.
+in global-id order) and leaves the geometry of a kind to its module. Rays go
+to a kind in chunks (:data:`RAY_PRIMITIVE_BUDGET`), so memory does not grow
+with rays x primitives.
 """
 
 from __future__ import annotations
@@ -12,9 +14,72 @@ import numpy as np
 
 from .scene import RenderScene, hits_by_kind
 from .shapes import SHAPES
-from .shapes.base import Hits
+from .shapes.base import Crossings, Hits, Nearest
 
 __all__ = ["Hits", "nearest_hits", "hit_materials", "first_blockers", "segment_crossings", "surface_geometry", "csg_span_records"]
+
+
+RAY_PRIMITIVE_BUDGET = 1 << 20
+"""The most (ray, primitive) pairs one kind's intersection works on at once.
+
+A kind's tests make temporaries of a few columns per pair (``(rays,
+primitives, 3)`` float64 and the like), so rays go through in chunks of
+``RAY_PRIMITIVE_BUDGET // primitives`` (at least one ray): some 25 MiB per
+float64 column of temporaries, whatever the number of rays or primitives.
+Normal scenes (tens of primitives, 16,384-sample tiles) fit in one chunk.
+"""
+
+
+def ray_chunks(ray_count: int, primitive_count: int) -> list[slice]:
+    """Slices of ``ray_count`` rays, each at most :data:`RAY_PRIMITIVE_BUDGET` pairs with ``primitive_count`` primitives."""
+    per_chunk = max(1, RAY_PRIMITIVE_BUDGET // max(1, primitive_count))
+    return [slice(start, min(start + per_chunk, ray_count)) for start in range(0, ray_count, per_chunk)] or [slice(0, 0)]
+
+
+def _kind_nearest(shape, arrays, origins: np.ndarray, directions: np.ndarray) -> Nearest:
+    """``shape.nearest`` over the rays in budgeted chunks (the same values as in one call)."""
+    chunks = ray_chunks(origins.shape[0], shape.count(arrays))
+    if len(chunks) == 1:
+        return shape.nearest(arrays, origins, directions)
+    parts = [shape.nearest(arrays, origins[c], directions[c]) for c in chunks]
+    joined = lambda name: None if getattr(parts[0], name) is None else np.concatenate([getattr(p, name) for p in parts])  # noqa: E731
+    return Nearest(joined("t"), joined("index"), joined("leaf"), joined("flip"))
+
+
+def _kind_crossings(shape, arrays, origins: np.ndarray, directions: np.ndarray, t_max: np.ndarray):
+    """``shape.crossings`` over the rays in budgeted chunks.
+
+    In one chunk, the kind's own :class:`Crossings` pass through unchanged.
+    Over several, each chunk's non-zero counts are gathered, so the result
+    is ``(N, K)`` with a per-ray ``material``, K the most surfaces any one
+    segment crosses (zero counts pad the rest): memory bounded by the work,
+    not by rays x primitives.
+    """
+    chunks = ray_chunks(origins.shape[0], shape.count(arrays))
+    if len(chunks) == 1:
+        yield from shape.crossings(arrays, origins, directions, t_max)
+        return
+    rows, counts, materials = [], [], []
+    for c in chunks:
+        for part in shape.crossings(arrays, origins[c], directions[c], t_max[c]):
+            ray, column = np.nonzero(part.count)
+            rows.append(ray + c.start)
+            counts.append(part.count[ray, column])
+            material = part.material
+            materials.append(material[column] if material.ndim == 1 else material[ray, column])
+    n = origins.shape[0]
+    row = np.concatenate(rows) if rows else np.zeros(0, dtype=np.int64)
+    order = np.argsort(row, kind="stable")
+    row = row[order]
+    first = np.searchsorted(row, np.arange(n))
+    slot = np.arange(row.shape[0]) - first[row]  # the k-th crossing of its ray
+    width = int(slot.max(initial=-1)) + 1
+    count = np.zeros((n, max(width, 1)), dtype=np.int8)
+    material = np.zeros((n, max(width, 1)), dtype=np.int64)
+    if width:
+        count[row, slot] = np.concatenate(counts)[order]
+        material[row, slot] = np.concatenate(materials)[order]
+    yield Crossings(count, material)
 
 
 def _hits_by_shape(scene: RenderScene, hits: Hits):
@@ -33,7 +98,7 @@ def nearest_hits(scene: RenderScene, origins: np.ndarray, directions: np.ndarray
     best = np.full(n, -1, dtype=np.int64)
     leaf = flip = None
     for kind, arrays in scene.primitives.items():
-        found = SHAPES[kind].nearest(arrays, origins, directions)
+        found = _kind_nearest(SHAPES[kind], arrays, origins, directions)
         closer = found.t < best_t
         best_t = np.where(closer, found.t, best_t)
         best = np.where(closer, found.index + scene.kind_offsets[kind], best)
@@ -86,7 +151,7 @@ def segment_crossings(scene: RenderScene, origins: np.ndarray, directions: np.nd
     CSG solid counts each boundary of its spans.
     """
     for kind, arrays in scene.primitives.items():
-        yield from SHAPES[kind].crossings(arrays, origins, directions, t_max)
+        yield from _kind_crossings(SHAPES[kind], arrays, origins, directions, t_max)
 
 
 def surface_geometry(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, hits: Hits):

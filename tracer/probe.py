@@ -47,7 +47,7 @@ def probe_pixels(ir: SceneIR, pixels, precision: str = "float64", scene: RenderS
     for x, y in pixels:
         if not (0 <= x < s.width and 0 <= y < s.height):
             raise ValueError(f"pixel ({x}, {y}) is outside the {s.width}x{s.height} image")
-        offsets = sample_offsets(s.seed, y, s.width, s.samples_per_pixel)[x]
+        offsets = sample_offsets(s.seed, y, s.width, s.samples_per_pixel, range(x, x + 1))[0]
         origins, directions = rays_through(scene, x + offsets[:, 0], y + offsets[:, 1])
         probes.append(_probe(scene, f"px{x}_{y}", (int(x), int(y)), origins, directions))
     return probes

@@ -1,4 +1,4 @@
-"""Render a whole image: tiles of rows through the wavefront, optionally in worker processes."""
+"""Render a whole image: tiles of rows (or of pixels of a row) through the wavefront, optionally in worker processes."""
 
 from __future__ import annotations
 
@@ -39,18 +39,32 @@ class RenderResult:
 
 
 def tile_rows(width: int, height: int, spp: int) -> list[range]:
-    """Bands of whole rows holding about :data:`TILE_SAMPLES` samples each."""
+    """Bands of whole rows holding about :data:`TILE_SAMPLES` samples each (one row when a row holds more)."""
     rows_per_tile = max(1, TILE_SAMPLES // max(1, width * spp))
     return [range(start, min(start + rows_per_tile, height)) for start in range(0, height, rows_per_tile)]
 
 
-def render_rows(scene: RenderScene, rows: range) -> tuple[np.ndarray, dict]:
-    """Linear RGB of ``rows`` (``(len(rows), width, 3)``), averaged over the pixel samples."""
+def tiles(width: int, height: int, spp: int) -> list[tuple[range, range]]:
+    """``(rows, columns)`` of each tile: about :data:`TILE_SAMPLES` samples, whatever the width and spp.
+
+    Bands of whole rows when a row holds at most :data:`TILE_SAMPLES`
+    samples; otherwise each row is cut into runs of pixels (at least one
+    pixel, so a tile holds at most ``max(TILE_SAMPLES, spp)`` samples).
+    """
+    if width * spp <= TILE_SAMPLES:
+        return [(rows, range(width)) for rows in tile_rows(width, height, spp)]
+    run = max(1, TILE_SAMPLES // spp)
+    return [(range(row, row + 1), range(start, min(start + run, width))) for row in range(height) for start in range(0, width, run)]
+
+
+def render_rows(scene: RenderScene, rows: range, columns: range | None = None) -> tuple[np.ndarray, dict]:
+    """Linear RGB of pixels ``columns`` (default: all) of ``rows``: ``(len(rows), len(columns), 3)``, averaged over the samples."""
     s = scene.settings
+    columns = range(s.width) if columns is None else columns
     stats = RenderStats()
-    origins, directions = row_samples(scene, rows)
+    origins, directions = row_samples(scene, rows, columns)
     radiance = trace(scene, origins, directions, stats)
-    pixels = radiance.reshape(len(rows), s.width, s.samples_per_pixel, 3).mean(axis=2)
+    pixels = radiance.reshape(len(rows), len(columns), s.samples_per_pixel, 3).mean(axis=2)
     return pixels.astype(scene.dtype, copy=False), stats.values
 
 
@@ -64,8 +78,8 @@ def _init_worker(scene: RenderScene) -> None:
     tune_this_process()
 
 
-def _render_rows_in_worker(rows: range):
-    return render_rows(_WORKER_SCENE, rows)
+def _render_tile_in_worker(tile: tuple[range, range]):
+    return render_rows(_WORKER_SCENE, *tile)
 
 
 def render(
@@ -73,8 +87,9 @@ def render(
 ) -> RenderResult:
     """Render ``ir`` with its settings; the image is linear RGB in ``precision``.
 
-    The result is the same, bit for bit, for any ``workers``: tiles are whole
-    rows and each row's sample jitter is seeded from ``(seed, row)``.
+    The result is the same, bit for bit, for any ``workers``: a tile is whole
+    rows or a run of one row's pixels (:func:`tiles`), and each row's sample
+    jitter is seeded from ``(seed, row)`` whatever part of it a tile takes.
     The render runs with one BLAS thread (:func:`whitted.tracer.tuning.one_blas_thread`;
     the caller's setting is restored when it returns): the bounded-plane
     products are 3 to 4 times slower with OpenBLAS's thread pool.
@@ -90,23 +105,23 @@ def render(
     started = time.perf_counter()
     scene = build_render_scene(ir, precision)
     s = scene.settings
-    tiles = tile_rows(s.width, s.height, s.samples_per_pixel)
+    work = tiles(s.width, s.height, s.samples_per_pixel)
     image = np.zeros((s.height, s.width, 3), dtype=scene.dtype)
     stats: dict = {}
-    bar = tqdm(total=len(tiles), desc="render", unit="tile", delay=1.0, disable=None if progress else True, file=sys.stderr)
+    bar = tqdm(total=len(work), desc="render", unit="tile", delay=1.0, disable=None if progress else True, file=sys.stderr)
     try:
         with tuned_process() if tune_process else one_blas_thread():
-            if workers == 1 or len(tiles) == 1:
-                results = (render_rows(scene, rows) for rows in tiles)
-                for rows, (pixels, tile_stats) in zip(tiles, results):
-                    image[rows.start : rows.stop] = pixels
+            if workers == 1 or len(work) == 1:
+                results = (render_rows(scene, rows, columns) for rows, columns in work)
+                for (rows, columns), (pixels, tile_stats) in zip(work, results):
+                    image[rows.start : rows.stop, columns.start : columns.stop] = pixels
                     merge_stats(stats, tile_stats)
                     bar.update()
             else:
                 context = multiprocessing.get_context("spawn")
                 with ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker, initargs=(scene,)) as pool:
-                    for rows, (pixels, tile_stats) in zip(tiles, pool.map(_render_rows_in_worker, tiles)):
-                        image[rows.start : rows.stop] = pixels
+                    for (rows, columns), (pixels, tile_stats) in zip(work, pool.map(_render_tile_in_worker, work)):
+                        image[rows.start : rows.stop, columns.start : columns.stop] = pixels
                         merge_stats(stats, tile_stats)
                         bar.update()
     finally:

@@ -32,6 +32,8 @@ def run(args: argparse.Namespace) -> int:
     warn(scene.warnings)
     scene = apply_overrides(scene, args)
     writable_folder(output.parent)
+    if output.is_dir():  # found now, not after the whole render
+        raise BadInput(f"{output}: is a directory; give the image a file name")
     from whitted.core.image_io import write_image
     from whitted.tracer import render
 

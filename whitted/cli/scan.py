@@ -41,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
     name = Path(args.scene).stem
     result = render(scene, precision=args.precision, progress=not args.quiet)
     warn(result.warnings)
-    image_path = write_image(directory / f"{name}.png", result.image)
+    image_path = write_image(directory / f"{name}.scan.png", result.image)  # never the SCENE.png of a render
     print(f"wrote {image_path} (rendered {result.summary()})")
     if "png" in formats:
         frames = directory / f"{name}.scan"

@@ -38,6 +38,7 @@ def add_parser(sub) -> None:
 TRACE_FORMATS = ("json", "svg", "ply")
 DEFAULT_OBSERVER = (60.0, 25.0)  # degrees of azimuth and elevation around the camera
 MAX_GRID_PROBES = 10000  # a snapshot stays readable (and under the format's limits)
+MAX_SAMPLE_TREES = 20000  # probes x spp: each sample's tree takes about 2 KiB of JSON, and the format's limit is 64 MiB
 
 
 def _trace_formats(text: str) -> list[str]:
@@ -49,20 +50,42 @@ def _trace_formats(text: str) -> list[str]:
 
 
 def _rendered_png(scene: SceneIR, args: argparse.Namespace, directory: Path, name: str) -> bytes:
-    """The image for the simulation's third panel: --image, or rendered now (and kept)."""
+    """The image for the simulation's third panel: --image, or rendered now and kept as ``SCENE.trace.png``.
+
+    The rendered image has a name of its own, so that it never replaces the
+    ``SCENE.png`` of an earlier ``whitted render`` (often at another size).
+    """
     if args.image:
-        path = Path(args.image)
-        if not path.is_file():
-            raise BadInput(f"--image {path}: no such file")
-        return path.read_bytes()
+        return _given_image(Path(args.image), scene.settings.width, scene.settings.height)
     from whitted.core.image_io import write_image
     from whitted.tracer import render
 
     result = render(scene, precision=args.precision, progress=not args.quiet)
     warn(result.warnings)
-    path = write_image(directory / f"{name}.png", result.image, metadata={"ImageDescription": scene.source})
+    path = write_image(directory / f"{name}.trace.png", result.image, metadata={"ImageDescription": scene.source})
     print(f"wrote {path} (rendered {result.summary()})")
     return path.read_bytes()
+
+
+def _given_image(path: Path, width: int, height: int) -> bytes:
+    """The bytes of ``--image``: a PNG that decodes, of the probed image's size (it is embedded in the SVG as is)."""
+    from whitted.core.files import not_a_file
+
+    problem = not_a_file(path)
+    if problem is not None:
+        raise BadInput(f"--image {path}: {problem}")
+    data = path.read_bytes()
+    if not data.startswith(b"\x89PNG\r\n\x1a\n"):
+        raise BadInput(f"--image {path}: not a PNG image (the drawing embeds a PNG)")
+    from whitted.core.image_io import read_image
+
+    try:
+        pixels, _ = read_image(path)
+    except OSError as exc:
+        raise BadInput(f"--image {path}: cannot be decoded ({str(exc).splitlines()[0]})") from None
+    if pixels.shape[:2] != (height, width):
+        raise BadInput(f"--image {path}: {pixels.shape[1]}x{pixels.shape[0]} pixels, but the probes are of a {width}x{height} image")
+    return data
 
 
 def _trace_outputs(args: argparse.Namespace) -> list[str]:
@@ -109,6 +132,10 @@ def run(args: argparse.Namespace) -> int:
         if count > MAX_GRID_PROBES:
             raise BadInput(f"--grid {args.grid} probes {count} pixels; at most {MAX_GRID_PROBES}: use a larger N")
         pixels += [(x, y) for y in range(0, s.height, args.grid) for x in range(0, s.width, args.grid)]
+    trees = len(pixels) * s.samples_per_pixel
+    if trees > MAX_SAMPLE_TREES:
+        raise BadInput(f"{len(pixels)} pixel probes at {s.samples_per_pixel} spp trace {trees} sample trees; at most "
+                       f"{MAX_SAMPLE_TREES} fit in a snapshot: probe fewer pixels (a larger --grid N) or use a lower --spp")
     if not pixels and not args.ray:
         raise BadInput("say what to probe: --pixel X Y, --grid N or --ray OX OY OZ DX DY DZ")
     directory = writable_folder(Path(args.output))
