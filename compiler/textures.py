@@ -35,7 +35,8 @@ from .diagnostics import Collector
 from .shader_definitions import InputDefinition, ShaderDefinition, register_shader_definitions
 from .values import attribute, get, read
 
-MAX_TEXTURE_SIDE = 4096  # a summed-area table of float64 RGBA is then at most 0.5 GiB
+MAX_TEXTURE_SIDE = 4096  # float32 RGBA texels are then at most 256 MiB, a float64 summed-area table 512 MiB
+DECODE_ROWS = 256  # rows decoded from sRGB at a time (a 4096-wide band's float64 temporaries are 32 MiB each)
 PROCEDURAL_IDS = {f"whitted:{kind}": kind for kind in TEXTURE_KINDS if kind != "image"}
 # The procedurals' shader definitions, registered with Sdr by whitted's plugin, by info:id.
 PROCEDURALS: dict[str, ShaderDefinition] = register_shader_definitions()
@@ -213,11 +214,15 @@ class TextureTable:
             self._collector.error_at(prim, f"cannot read the texture: {oiio.geterror()}", "inputs:file", asset.path)
             return None
         rgba = _to_rgba(np.asarray(pixels, dtype=np.float32).reshape(spec.height, spec.width, -1))
+        del pixels  # the RGBA copy replaces it
         space = self._token(prim, "inputs:sourceColorSpace", ("auto", "raw", "sRGB"), "auto")
         if space == "sRGB" or (space == "auto" and integer_format):
             from whitted.core.colours import srgb_decode
 
-            rgba[..., :3] = srgb_decode(rgba[..., :3])
+            # A band of rows at a time: srgb_decode works in float64, several copies of what it is given.
+            for start in range(0, spec.height, DECODE_ROWS):
+                band = rgba[start : start + DECODE_ROWS, :, :3]
+                band[...] = srgb_decode(band)
         row["texels"] = rgba.reshape(-1, 4)
         row["shape"] = (spec.height, spec.width)
         wraps = []
@@ -247,7 +252,7 @@ class TextureTable:
             bias=np.array([r["bias"] for r in self._rows], dtype=np.float64),
             image_offset=offsets,
             image_shape=np.array([r["shape"] for r in self._rows], dtype=np.int32),
-            texels=np.concatenate([r["texels"] for r in self._rows]).astype(np.float32),
+            texels=np.concatenate([r["texels"] for r in self._rows], dtype=np.float32),
             names=tuple(r["name"] for r in self._rows),
         )
         material, slot, texture, channel = zip(*self._bindings)

@@ -571,3 +571,74 @@ def test_a_grid_probe_of_too_many_sample_trees_is_refused_at_once(capsys):
     code, err = run(capsys, "trace", ROOT / "scenes" / "shadows.usda", "--grid", "1", "--spp", "256", "--width", "48",
                     "--height", "36", "-o", "unused")
     assert code == 2 and f"at most {MAX_SAMPLE_TREES}" in err and "--spp" in err
+
+
+def test_trace_image_must_be_a_png_of_the_probed_size(tmp_path, capsys):
+    scene = ROOT / "scenes" / "shadows.usda"
+    text_file = tmp_path / "passwd"
+    text_file.write_text("root:x:0:0:root:/root:/bin/bash\n")
+    code, err = run(capsys, "trace", scene, "--pixel", "1", "1", "--width", "16", "--format", "svg", "--image", text_file,
+                    "-o", tmp_path / "t")
+    assert code == 2 and f"--image {text_file}: not a PNG image" in err
+    code, err = run(capsys, "render", scene, "--width", "20", "-o", tmp_path / "other.png", "--quiet")
+    assert code == 0, err
+    code, err = run(capsys, "trace", scene, "--pixel", "1", "1", "--width", "16", "--format", "svg", "--image",
+                    tmp_path / "other.png", "-o", tmp_path / "t")
+    assert code == 2 and "20x15 pixels, but the probes are of a 16x12 image" in err
+    code, err = run(capsys, "trace", scene, "--pixel", "1", "1", "--width", "16", "--format", "svg", "--image", tmp_path,
+                    "-o", tmp_path / "t")
+    assert code == 2 and "a directory, not a file" in err
+
+
+def test_trace_and_scan_keep_an_earlier_render(tmp_path, capsys):
+    scene = ROOT / "scenes" / "shadows.usda"
+    out = tmp_path / "out"
+    code, err = run(capsys, "render", scene, "--width", "40", "-o", out / "shadows.png", "--quiet")
+    assert code == 0, err
+    before = (out / "shadows.png").read_bytes()
+    code, err = run(capsys, "trace", scene, "--pixel", "1", "1", "--width", "16", "--format", "svg", "-o", out, "--quiet")
+    assert code == 0, err
+    code, err = run(capsys, "scan", scene, "--width", "16", "--format", "png", "-o", out, "--quiet")
+    assert code == 0, err
+    assert (out / "shadows.png").read_bytes() == before
+    assert (out / "shadows.trace.png").exists() and (out / "shadows.scan.png").exists()
+
+
+def test_a_large_texture_costs_its_texels_and_its_table_not_copies(tmp_path, usda):
+    """Peaks measured with tracemalloc (NumPy reports its buffers to it), relative to the arrays that must exist."""
+    import tracemalloc
+
+    import OpenImageIO as oiio
+
+    from whitted.compiler import compile_file
+    from whitted.tracer.texture import Image
+
+    side = 1024  # four bands of sRGB decoding
+    pixels = (np.random.default_rng(0).random((side, side, 3)) * 255).astype(np.uint8)
+    out = oiio.ImageOutput.create(str(tmp_path / "big.png"))
+    out.open(str(tmp_path / "big.png"), oiio.ImageSpec(side, side, 3, oiio.UINT8))
+    out.write_image(pixels)
+    out.close()
+    path = usda(
+        'def Material "M" (prepend apiSchemas = ["WhittedMaterialAPI"])\n{\n    color3f whitted:diffuseColor.connect = </M/T.outputs:rgb>\n'
+        '    def Shader "T"\n    {\n        uniform token info:id = "UsdUVTexture"\n        asset inputs:file = @./big.png@\n'
+        '        float3 outputs:rgb\n    }\n}\n'
+        'def Sphere "Ball" (prepend apiSchemas = ["MaterialBindingAPI"])\n{\n    rel material:binding = </M>\n}\n'
+    )
+    tracemalloc.start()
+    try:
+        scene = compile_file(path)
+        compile_peak = tracemalloc.get_traced_memory()[1]
+        texels = scene.textures.texels
+        assert compile_peak < 3.5 * texels.nbytes  # was 8x: float64 sRGB temporaries of the whole image, and copies
+        image = Image.build(texels.reshape(side, side, 4), (0, 0))
+        assert np.shares_memory(image.texels, texels)  # no float64 copy of the texels
+        tracemalloc.reset_peak()
+        before = tracemalloc.get_traced_memory()[0]
+        table = image.sat
+        assert tracemalloc.get_traced_memory()[1] - before < 1.2 * table.nbytes  # was 4x: cumsum temporaries
+    finally:
+        tracemalloc.stop()
+    reference = np.zeros_like(table)
+    reference[1:, 1:] = texels.reshape(side, side, 4).astype(np.float64).cumsum(axis=0).cumsum(axis=1)
+    np.testing.assert_array_equal(table, reference)

@@ -169,15 +169,24 @@ class Image:
 
     @classmethod
     def build(cls, texels: np.ndarray, wrap) -> "Image":
-        return cls(np.asarray(texels, dtype=np.float64), (int(wrap[0]), int(wrap[1])))
+        # The IR's float32 texels, not a float64 copy: a 4096-square image stays 256 MiB, and each
+        # lookup widens only the texels it reads (float32 -> float64 is exact, so the values are the same).
+        return cls(np.asarray(texels), (int(wrap[0]), int(wrap[1])))
 
     @property
     def sat(self) -> np.ndarray:
-        """``(H + 1, W + 1, 4)``: ``sat[y, x]`` is the sum of the texels above and left of (x, y)."""
+        """``(H + 1, W + 1, 4)`` float64: ``sat[y, x]`` is the sum of the texels above and left of (x, y).
+
+        Built in place (the two running sums write into the table itself), so
+        the table, 512 MiB for a 4096-square image, is the only new array.
+        """
         if self._sat is None:
             h, w, _ = self.texels.shape
             sat = np.zeros((h + 1, w + 1, 4))
-            sat[1:, 1:] = self.texels.cumsum(axis=0).cumsum(axis=1)
+            inner = sat[1:, 1:]
+            inner[...] = self.texels  # widened in place (a cumsum that casts would buffer a full copy)
+            np.cumsum(inner, axis=0, out=inner)
+            np.cumsum(inner, axis=1, out=inner)
             self._sat = sat
         return self._sat
 
@@ -185,7 +194,7 @@ class Image:
         h, w, _ = self.texels.shape
         x, vx = _wrap_index(ix, w, self.wrap[0])
         y, vy = _wrap_index(iy, h, self.wrap[1])
-        return np.where((vx & vy)[:, None], self.texels[y, x], 0.0)
+        return np.where((vx & vy)[:, None], self.texels[y, x].astype(np.float64), 0.0)
 
     def nearest(self, st: np.ndarray) -> np.ndarray:
         h, w, _ = self.texels.shape
