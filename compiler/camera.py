@@ -15,7 +15,7 @@ import math
 import numpy as np
 from pxr import Gf, Usd, UsdGeom
 
-from whitted.core.ir import Camera
+from whitted.core.ir import PROJECTIONS, Camera
 
 from .diagnostics import Collector
 from .stage import TIME
@@ -71,6 +71,10 @@ def camera_from_prim(prim: Usd.Prim, aspect: float, policy: str, collector: Coll
         if read(prim, name, "float", collector, 0.0) is None:
             return None
     collector.reads.consumed(prim, *GF_CAMERA_ATTRIBUTES)
+    projection = usd_camera.GetProjectionAttr().Get(TIME)
+    if projection not in PROJECTIONS:
+        collector.error_at(prim, f"unknown token (allowed: {', '.join(PROJECTIONS)})", "projection", projection)
+        return None
     if world_matrix(prim, collector) is None:  # reported; GetCamera would raise or compute with it
         return None
     gf_camera = usd_camera.GetCamera(TIME)

@@ -24,6 +24,10 @@ from .transforms import transform_normal, world_matrix
 from .values import get, read
 
 
+MAX_LENGTH = 1e100
+"""The largest radius, width or length: its square, and products of two, stay far from float64 overflow."""
+
+
 @dataclass
 class PrimitiveTables:
     """Rows of the IR's primitive tables, appended prim by prim.
@@ -100,6 +104,9 @@ def _positive_length(prim: Usd.Prim, name: str, collector: Collector) -> float |
         return None
     if value <= 0:
         collector.error_at(prim, f"{name} must be a finite number > 0", name, value)
+        return None
+    if value > MAX_LENGTH:
+        collector.error_at(prim, f"{name} must be at most {MAX_LENGTH:g} (the tracer squares lengths)", name, value)
         return None
     return value
 

@@ -31,8 +31,11 @@ def light_intensity(prim: Usd.Prim, collector: Collector) -> np.ndarray | None:
     color = read(prim, "inputs:color", "color3", collector, (1.0, 1.0, 1.0))
     if intensity is None or exposure is None or color is None:
         return None
-    if intensity < 0 or any(c < 0 for c in color):
-        collector.error_at(prim, "intensity and colour must be >= 0", "inputs:intensity", intensity)
+    if intensity < 0:
+        collector.error_at(prim, "intensity must be >= 0", "inputs:intensity", intensity)
+        return None
+    if any(c < 0 for c in color):
+        collector.error_at(prim, "colour must be three values >= 0", "inputs:color", tuple(color))
         return None
     if not -64 <= exposure <= 64:
         collector.error_at(prim, "exposure must be from -64 to 64 (stops)", "inputs:exposure", exposure)

@@ -86,6 +86,7 @@ class MaterialTable:
             if key not in self._index:
                 self._add(key, self._read_material(material))
             return self._index[key]
+        self._report_dangling_binding(gprim)
         self._collector.reads.read(gprim, "primvars:displayColor")  # read only when no material is bound
         color = _display_color(gprim)
         if color is None:
@@ -97,6 +98,17 @@ class MaterialTable:
         if key not in self._index:
             self._add(key, row)
         return self._index[key]
+
+    def _report_dangling_binding(self, gprim: Usd.Prim) -> None:
+        """A ``material:binding`` (on the gprim or an ancestor) that targets no Material is an error, not the default material."""
+        prim = gprim
+        while prim and prim.GetPath().pathElementCount > 0:
+            relationship = UsdShade.MaterialBindingAPI(prim).GetDirectBindingRel()
+            targets = relationship.GetTargets() if relationship else []
+            if targets and not UsdShade.Material(prim.GetStage().GetPrimAtPath(targets[0])):
+                self._collector.error_at(prim, "the binding targets no Material prim", "material:binding", str(targets[0]))
+                return
+            prim = prim.GetParent()
 
     def is_textured(self, row: int) -> bool:
         """Whether a texture feeds a coefficient of material ``row``."""

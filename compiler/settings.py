@@ -15,12 +15,13 @@ from pxr import Usd, UsdRender
 
 from whitted.core.ir import SHADOW_RULES, Settings
 
-from .diagnostics import Collector
+from .diagnostics import Collector, Diagnostic
 from .stage import TIME
 from .values import attribute, read
 
 SETTINGS_API = "WhittedRenderSettingsAPI"
 DEFAULT_RESOLUTION = (640, 480)
+MAX_PIXELS = 16384 * 16384  # as whitted.core.ir.validate_settings: checked here to name the prim
 CONFORM_POLICIES = ("expandAperture", "cropAperture", "adjustApertureWidth", "adjustApertureHeight")
 _WHITTED_ATTRIBUTES = {
     "max_depth": "whitted:maxDepth",
@@ -47,6 +48,13 @@ def find_settings_prim(stage: Usd.Stage, collector: Collector) -> Usd.Prim | Non
     chosen = UsdRender.Settings.GetStageRenderSettings(stage)
     if chosen:
         return chosen.GetPrim()
+    named = stage.GetMetadata("renderSettingsPrimPath")
+    if named:
+        collector.errors.append(Diagnostic(
+            f"the stage metadata renderSettingsPrimPath = {named!r} names no RenderSettings prim",
+            stage.GetRootLayer().realPath or stage.GetRootLayer().identifier,
+        ))
+        return None
     found = [prim for prim in stage.Traverse() if prim.IsA(UsdRender.Settings)]
     if len(found) > 1:
         collector.warn_at(
@@ -82,6 +90,9 @@ def read_settings(stage: Usd.Stage, collector: Collector) -> RenderSettingsPrim:
             resolution = tuple(int(v) for v in resolution_attr.Get(TIME))
             if resolution[0] <= 0 or resolution[1] <= 0:
                 collector.error_at(prim, "resolution must be two integers > 0", "resolution", resolution)
+                resolution = DEFAULT_RESOLUTION
+            elif resolution[0] * resolution[1] > MAX_PIXELS:
+                collector.error_at(prim, "resolution must be at most 16384x16384 pixels in all", "resolution", resolution)
                 resolution = DEFAULT_RESOLUTION
         policy = str(attribute(prim, "aspectRatioConformPolicy", collector).Get(TIME))
         if policy not in CONFORM_POLICIES:

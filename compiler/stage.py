@@ -11,6 +11,8 @@ from pathlib import Path
 
 from pxr import Tf, Usd
 
+from whitted.core.files import not_a_file
+
 from .diagnostics import CompileError, Diagnostic
 
 TIME = Usd.TimeCode.EarliestTime()
@@ -39,46 +41,61 @@ def open_stage(path: str | Path, variants: dict[str, str] | None = None) -> Usd.
         variant set or variant does not exist.
     """
     path = Path(path)
-    if not path.is_file():
-        raise CompileError([Diagnostic("no such scene file", str(path))])
+    problem = not_a_file(path)
+    if problem is not None:
+        raise CompileError([Diagnostic("no such scene file" if problem == "no such file" else problem, str(path))])
+    usd_text: list[str] = []
     try:
-        with _usd_stderr_filtered():
+        with captured_stderr(usd_text):
             stage = Usd.Stage.Open(str(path), Usd.Stage.LoadAll)
     except Tf.ErrorException as exc:
         raise CompileError([Diagnostic(f"cannot read the layer: {first_line(exc)}", str(path))]) from None
     if stage is None:
+        _pass_on(usd_text)
         raise CompileError([Diagnostic("cannot read the layer", str(path))])
     if variants:
         _select_variants(stage, path, variants)
-    errors = [
-        Diagnostic(f"composition error: {first_line(err)}", str(path))
-        for err in stage.GetCompositionErrors()
-    ]
+    errors = [_composition_error(path, err) for err in stage.GetCompositionErrors()]
     if errors:
-        raise CompileError(errors)
+        raise CompileError(errors)  # USD's own printout of them is dropped: these name the file and prim
+    _pass_on(usd_text)
     return stage
 
 
-@contextlib.contextmanager
-def _usd_stderr_filtered():
-    """Drop USD's own printout of composition errors (we report them, with the file).
+def _composition_error(path: Path, error) -> Diagnostic:
+    """One line naming the prim: USD's several lines of layer identifiers (and the session layer) condensed."""
+    text = " ".join(str(error).split())
+    text = re.sub(r",@anon:[^@]*@", "", text)  # whitted's session layer is not the author's
+    site = re.search(r"<(/[^>]*)>", str(getattr(error, "rootSite", "")) or text)
+    return Diagnostic(f"composition error: {text}", str(path), site.group(1) if site else "")
 
-    USD writes these from C++ straight to file descriptor 2, so Python's
-    ``sys.stderr`` cannot catch them; anything else it prints is passed on.
+
+@contextlib.contextmanager
+def captured_stderr(lines: list[str]):
+    """Collect what C++ libraries print to file descriptor 2 meanwhile into ``lines`` (see :func:`_pass_on`).
+
+    USD writes composition errors, and libpng its complaints about a damaged
+    file, straight to file descriptor 2, so Python's ``sys.stderr`` cannot
+    catch them; whitted reports those problems itself, naming the file.
     """
     sys.stderr.flush()
     saved = os.dup(2)
     with tempfile.TemporaryFile(mode="w+b") as capture:
         os.dup2(capture.fileno(), 2)
         try:
-            yield
+            yield lines
         finally:
             os.dup2(saved, 2)
             os.close(saved)
             capture.seek(0)
-            for line in capture.read().decode(errors="replace").splitlines():
-                if line.strip() and "_ReportErrors" not in line:
-                    print(line, file=sys.stderr)
+            lines.extend(line for line in capture.read().decode(errors="replace").splitlines() if line.strip())
+
+
+def _pass_on(lines: list[str]) -> None:
+    """Print what USD said that whitted does not report itself (not its composition-error printout)."""
+    for line in lines:
+        if "_ReportErrors" not in line:
+            print(line, file=sys.stderr)
 
 
 def _select_variants(stage: Usd.Stage, path: Path, variants: dict[str, str]) -> None:
@@ -130,4 +147,4 @@ def first_line(exc: object) -> str:
     return next((line.strip() for line in text.splitlines() if line.strip()), text)
 
 
-__all__ = ["TIME", "first_line", "open_stage", "parse_variant"]
+__all__ = ["TIME", "captured_stderr", "first_line", "open_stage", "parse_variant"]

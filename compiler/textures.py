@@ -31,7 +31,10 @@ from pxr import Sdf, Usd, UsdShade
 
 from whitted.core.ir import TEXTURE_CHANNELS, TEXTURE_FILTERS, TEXTURE_KINDS, TEXTURE_PARAMS, TEXTURE_SPACES, WRAP_MODES, MaterialTextures, Textures
 
+from whitted.core.files import not_a_file
+
 from .diagnostics import Collector
+from .stage import captured_stderr
 from .shader_definitions import InputDefinition, ShaderDefinition, register_shader_definitions
 from .values import attribute, get, read
 
@@ -191,27 +194,36 @@ class TextureTable:
         prim = shader.GetPrim()
         asset = get(prim, "inputs:file", self._collector)
         resolved = asset.resolvedPath if isinstance(asset, Sdf.AssetPath) else ""
-        if not resolved or not Path(resolved).is_file():
-            self._collector.error_at(prim, "texture file not found", "inputs:file", getattr(asset, "path", asset))
+        problem = not_a_file(resolved) if resolved else "no such file"
+        if problem is not None:
+            message = "texture file not found" if problem == "no such file" else f"the texture file is {problem}"
+            self._collector.error_at(prim, message, "inputs:file", getattr(asset, "path", asset))
             return None
-        image = oiio.ImageInput.open(resolved)
-        if image is None:
-            self._collector.error_at(prim, f"cannot read the texture: {oiio.geterror()}", "inputs:file", asset.path)
+        library_text: list[str] = []  # libpng and friends print to stderr: kept out, their reason goes in the message
+        with captured_stderr(library_text):
+            image = oiio.ImageInput.open(resolved)
+            pixels = spec = None
+            if image is not None:
+                try:
+                    spec = image.spec()
+                    if max(spec.width, spec.height) <= MAX_TEXTURE_SIDE:
+                        pixels = image.read_image(oiio.FLOAT)
+                    integer_format = spec.format.basetype in (oiio.UINT8, oiio.UINT16)
+                    metadata_wraps = str(spec.getattribute("wrapmodes") or "")
+                finally:
+                    error = image.geterror() if pixels is None else ""
+                    image.close()
+        if spec is not None and max(spec.width, spec.height) > MAX_TEXTURE_SIDE:
+            self._collector.error_at(
+                prim, f"texture is {spec.width}x{spec.height}; the limit is {MAX_TEXTURE_SIDE} a side", "inputs:file", asset.path
+            )
             return None
-        try:
-            spec = image.spec()
-            if max(spec.width, spec.height) > MAX_TEXTURE_SIDE:
-                self._collector.error_at(
-                    prim, f"texture is {spec.width}x{spec.height}; the limit is {MAX_TEXTURE_SIDE} a side", "inputs:file", asset.path
-                )
-                return None
-            pixels = image.read_image(oiio.FLOAT)
-            integer_format = spec.format.basetype in (oiio.UINT8, oiio.UINT16)
-            metadata_wraps = str(spec.getattribute("wrapmodes") or "")
-        finally:
-            image.close()
         if pixels is None:
-            self._collector.error_at(prim, f"cannot read the texture: {oiio.geterror()}", "inputs:file", asset.path)
+            reason = _reason(error if image is not None else oiio.geterror(), library_text)
+            self._collector.error_at(prim, f"cannot read the texture: {reason}", "inputs:file", asset.path)
+            return None
+        if not np.all(np.isfinite(pixels)):
+            self._collector.error_at(prim, "the texture has NaN or infinite texels", "inputs:file", asset.path)
             return None
         rgba = _to_rgba(np.asarray(pixels, dtype=np.float32).reshape(spec.height, spec.width, -1))
         del pixels  # the RGBA copy replaces it
@@ -261,6 +273,12 @@ class TextureTable:
             np.array(texture, dtype=np.int32), np.array(channel, dtype=np.int8),
         )
         return textures, bindings
+
+
+def _reason(error: str, library_text: list[str]) -> str:
+    """One line saying why an image did not decode: OpenImageIO's error, else what the decoder printed."""
+    lines = [line.strip() for line in (error or "").splitlines() + library_text if line.strip()]
+    return "; ".join(dict.fromkeys(lines)) or "the decoder gave no reason (is the file damaged or truncated?)"
 
 
 def _to_rgba(pixels: np.ndarray) -> np.ndarray:

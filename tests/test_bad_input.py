@@ -642,3 +642,87 @@ def test_a_large_texture_costs_its_texels_and_its_table_not_copies(tmp_path, usd
     reference = np.zeros_like(table)
     reference[1:, 1:] = texels.reshape(side, side, 4).astype(np.float64).cumsum(axis=0).cumsum(axis=1)
     np.testing.assert_array_equal(table, reference)
+
+
+# ---- messages that name the right thing, and no silent acceptance
+
+NAMED = {
+    "negative light colour": (GOOD_SPHERE + 'def SphereLight "L"\n{\n    color3f inputs:color = (-1, 1, 1)\n}\n',
+                              "/L.inputs:color = (-1.0, 1.0, 1.0): colour must be three values >= 0"),
+    "huge resolution": (GOOD_SPHERE + 'def RenderSettings "R"\n{\n    uniform int2 resolution = (100000, 100000)\n}\n',
+                        "/R.resolution = (100000, 100000): resolution must be at most 16384x16384"),
+    "fisheye": (GOOD_SPHERE + 'def Camera "C"\n{\n    token projection = "fisheye"\n}\n',
+                "/C.projection = 'fisheye': unknown token (allowed: perspective, orthographic)"),
+    "missing material": ('def Sphere "S" (prepend apiSchemas = ["MaterialBindingAPI"])\n{\n    rel material:binding = </Nope>\n}\n',
+                         "/S.material:binding = '/Nope': the binding targets no Material prim"),
+    "settings path": ('(\n    renderSettingsPrimPath = "/Nope"\n)\n' + GOOD_SPHERE,
+                      "renderSettingsPrimPath = '/Nope' names no RenderSettings prim"),
+    "radius 1e300": ('def Sphere "S"\n{\n    double radius = 1e300\n}\n', "/S.radius = 1e+300: radius must be at most 1e+100"),
+}
+
+
+@pytest.mark.parametrize("kind", list(NAMED))
+def test_bad_values_are_named_where_they_are(kind, usda, capsys):
+    text, message = NAMED[kind]
+    path = usda(text)
+    err = compile_errors(capsys, path)
+    assert f"{path}: " in err and message in err, err
+
+
+def test_a_composition_cycle_is_one_line_naming_the_prim(usda):
+    path = usda('def Xform "A" (\n    references = @./scene.usda@</A>\n)\n{\n}\n')
+    proc = cli("compile", path, "-o", path.with_suffix(".npz"))
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and f"error: {path}: /A: composition error: Cycle detected:" in lines[0], proc.stderr
+    assert "anon:" not in proc.stderr
+
+
+TEXTURED = (
+    'def Material "M" (prepend apiSchemas = ["WhittedMaterialAPI"])\n{\n    color3f whitted:diffuseColor.connect = </M/T.outputs:rgb>\n'
+    '    def Shader "T"\n    {\n        uniform token info:id = "UsdUVTexture"\n        asset inputs:file = @FILE@\n'
+    '        float3 outputs:rgb\n    }\n}\n'
+    'def Sphere "Ball" (prepend apiSchemas = ["MaterialBindingAPI"])\n{\n    rel material:binding = </M>\n}\n'
+)
+
+
+def test_a_truncated_texture_says_why_and_libpng_stays_quiet(usda, tmp_path):
+    data = (ROOT / "scenes" / "textures" / "bricks.png").read_bytes()
+    (tmp_path / "cut.png").write_bytes(data[:2000])
+    path = usda(TEXTURED.replace("FILE", "./cut.png"))
+    proc = cli("compile", path, "-o", path.with_suffix(".npz"))
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr  # nothing of libpng's own printout
+    assert "/M/T.inputs:file = './cut.png': cannot read the texture: " in lines[0] and "end of file" in lines[0]
+
+
+def test_nan_texels_name_the_file(usda, tmp_path, capsys):
+    import OpenImageIO as oiio
+
+    pixels = np.full((4, 4, 3), np.nan, dtype=np.float32)
+    out = oiio.ImageOutput.create(str(tmp_path / "nan.exr"))
+    out.open(str(tmp_path / "nan.exr"), oiio.ImageSpec(4, 4, 3, oiio.FLOAT))
+    out.write_image(pixels)
+    out.close()
+    err = compile_errors(capsys, usda(TEXTURED.replace("FILE", "./nan.exr")))
+    assert "/M/T.inputs:file = './nan.exr': the texture has NaN or infinite texels" in err
+
+
+@pytest.mark.parametrize("what", ["directory", "fifo", "device"])
+def test_a_scene_or_texture_that_is_not_a_file_is_named_for_what_it_is(what, usda, tmp_path, capsys):
+    import os
+
+    target = {"directory": tmp_path / "thing", "fifo": tmp_path / "thing", "device": "/dev/zero"}[what]
+    if what == "directory":
+        target.mkdir()
+    elif what == "fifo":
+        os.mkfifo(target)
+    words = {"directory": "a directory, not a file", "fifo": "a FIFO (named pipe), not a file", "device": "a character device"}[what]
+    err = compile_errors(capsys, usda(TEXTURED.replace("FILE", str(target))))
+    assert f"the texture file is {words}" in err
+    if what != "device":
+        scene = tmp_path / "scene2.usda"
+        os.rename(target, scene) if what == "fifo" else scene.mkdir()
+        code, err = run(capsys, "compile", scene, "-o", tmp_path / "x.npz")
+        assert code == 2 and f"{scene}: {words}" in err, err
