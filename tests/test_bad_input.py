@@ -726,3 +726,112 @@ def test_a_scene_or_texture_that_is_not_a_file_is_named_for_what_it_is(what, usd
         os.rename(target, scene) if what == "fifo" else scene.mkdir()
         code, err = run(capsys, "compile", scene, "-o", tmp_path / "x.npz")
         assert code == 2 and f"{scene}: {words}" in err, err
+
+
+# ---- the command line: numbers, escapes, signals
+
+
+def _ir_with(tmp_path, name, **changes):
+    import dataclasses
+
+    from whitted.core import ir
+
+    from conftest import make_ir
+
+    scene = make_ir(spheres=[((0, 0, 0), 1, 0)], lights=[("point", (3, 4, 5), (1, 1, 1))], width=16, height=12)
+    for table, columns in changes.items():
+        if table == "warnings":
+            scene = dataclasses.replace(scene, warnings=columns)
+        else:
+            scene = dataclasses.replace(scene, **{table: dataclasses.replace(getattr(scene, table), **columns)})
+    return ir.save(scene, tmp_path / name)
+
+
+def test_numpy_runtime_warnings_become_one_whitted_warning(tmp_path, capsys):
+    path = _ir_with(tmp_path, "huge.npz", spheres={"radius": np.array([1e300])})  # an IR file is not range-checked
+    code, err = run(capsys, "render", path, "-o", tmp_path / "x.png", "--quiet")
+    assert code == 0, err
+    assert "RuntimeWarning" not in err and "sphere.py" not in err
+    assert err.count("warning: the arithmetic left the range of floating point (overflow encountered") == 1, err
+
+
+def test_control_characters_in_ir_warnings_are_escaped(tmp_path, capsys):
+    path = _ir_with(tmp_path, "ansi.npz", warnings=("\x1b[2J\x1b[31mred\x07 alert\r",))
+    code, err = run(capsys, "render", path, "-o", tmp_path / "x.png", "--quiet")
+    assert code == 0
+    assert "\x1b" not in err and "\x07" not in err and "\r" not in err
+    assert "warning: \\x1b[2J\\x1b[31mred\\x07 alert\\x0d" in err
+
+
+def _slow_render(tmp_path, workers: int):
+    """A render of a few seconds in a new session (so a signal can go to its whole process group)."""
+    from whitted.compiler import compile_file
+    from whitted.core import ir
+
+    path = ir.save(compile_file(ROOT / "scenes" / "whitted_1980.usda").with_settings(samples_per_pixel=64), tmp_path / "slow.npz")
+    return subprocess.Popen([sys.executable, "-m", "whitted.cli", "render", str(path), "--workers", str(workers), "-o",
+                             str(tmp_path / "slow.png"), "--quiet"], stderr=subprocess.PIPE, text=True, start_new_session=True)
+
+
+def _children(pid: int) -> list[int]:
+    from pathlib import Path
+
+    try:
+        return [int(p) for p in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
+    except OSError:
+        return []
+
+
+def _alive(pid: int) -> bool:
+    from pathlib import Path
+
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split(")")[-1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def _wait_for(condition, seconds: float) -> bool:
+    import time
+
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        time.sleep(0.05)
+    return condition()
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_ctrl_c_is_one_line_and_exit_130(tmp_path, workers):
+    import os
+    import signal
+    import time
+
+    proc = _slow_render(tmp_path, workers)
+    if workers > 1:
+        assert _wait_for(lambda: len(_children(proc.pid)) >= 3, 30)  # two workers and the resource tracker
+    time.sleep(1.0)
+    os.killpg(proc.pid, signal.SIGINT)  # as a terminal does: the whole foreground group
+    err = proc.communicate(timeout=30)[1]
+    assert proc.returncode == 130, err
+    assert err == "interrupted (Ctrl-C): nothing more was written\n"
+    assert not (tmp_path / "slow.png").exists()
+
+
+def test_workers_die_with_a_killed_parent(tmp_path):
+    import os
+    import signal
+
+    proc = _slow_render(tmp_path, 2)
+    assert _wait_for(lambda: len(_children(proc.pid)) >= 3, 30)
+    assert _wait_for(lambda: False, 1.0) is False  # let the workers start their initializer
+    workers = _children(proc.pid)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.communicate(timeout=30)
+    try:
+        assert _wait_for(lambda: not any(_alive(w) for w in workers), 10), [w for w in workers if _alive(w)]
+    finally:
+        for worker in workers:  # only the processes this test started
+            if _alive(worker):
+                os.kill(worker, signal.SIGKILL)

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
+import os
+import signal
 import sys
+import threading
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
@@ -71,15 +75,60 @@ def render_rows(scene: RenderScene, rows: range, columns: range | None = None) -
 _WORKER_SCENE: RenderScene | None = None
 
 
-def _init_worker(scene: RenderScene) -> None:
-    """Set up a worker process of :func:`render`: the scene, and process tuning (the process is render's own)."""
+def _init_worker(scene: RenderScene, parent: int) -> None:
+    """Set up a worker process of :func:`render`: the scene, process tuning (the process is render's own), and its end.
+
+    A worker dies with its parent (Linux ``PR_SET_PDEATHSIG``, checked once
+    against a parent that is already gone), so killing the command, even
+    with SIGKILL, leaves no worker running; Ctrl-C is the parent's to
+    handle (it stops the workers), so a worker ignores SIGINT.
+    """
     global _WORKER_SCENE
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _die_with_parent(parent)
     _WORKER_SCENE = scene
     tune_this_process()
 
 
+def _die_with_parent(parent: int) -> None:
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        PR_SET_PDEATHSIG = 1
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    if os.getppid() != parent:  # the parent died before the request above
+        os._exit(1)
+
+
 def _render_tile_in_worker(tile: tuple[range, range]):
     return render_rows(_WORKER_SCENE, *tile)
+
+
+@contextlib.contextmanager
+def _workers_ignore_ctrl_c():
+    """Ignore SIGINT while worker processes start, so they inherit that (a started Python keeps an ignored SIGINT).
+
+    A Ctrl-C reaches the whole foreground process group; a worker caught in
+    its start-up would print a traceback. The parent handles Ctrl-C itself.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _stop_workers(pool: ProcessPoolExecutor) -> None:
+    """End ``pool`` now: queued tiles are dropped and running workers terminated, not awaited."""
+    processes = list(getattr(pool, "_processes", {}).values())  # the executor offers no public way to stop them
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.terminate()
+    for process in processes:
+        process.join(timeout=5)
 
 
 def render(
@@ -119,11 +168,18 @@ def render(
                     bar.update()
             else:
                 context = multiprocessing.get_context("spawn")
-                with ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker, initargs=(scene,)) as pool:
-                    for (rows, columns), (pixels, tile_stats) in zip(work, pool.map(_render_tile_in_worker, work)):
+                pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker, initargs=(scene, os.getpid()))
+                try:
+                    with _workers_ignore_ctrl_c():
+                        results = pool.map(_render_tile_in_worker, work)  # starts the workers
+                    for (rows, columns), (pixels, tile_stats) in zip(work, results):
                         image[rows.start : rows.stop, columns.start : columns.stop] = pixels
                         merge_stats(stats, tile_stats)
                         bar.update()
+                except BaseException:
+                    _stop_workers(pool)  # Ctrl-C or an error: the remaining tiles are not rendered
+                    raise
+                pool.shutdown()
     finally:
         bar.close()
     warnings = []

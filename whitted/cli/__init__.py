@@ -1,6 +1,7 @@
 """The ``whitted`` command line: one module per command, this one to parse and to report.
 
-Exit codes: 0 success, 2 bad input (scene or arguments), 1 internal error.
+Exit codes: 0 success, 2 bad input (scene or arguments), 1 internal error,
+130 interrupted (Ctrl-C, one line, no traceback).
 Each command imports what it needs when it runs: USD only when a USD file
 has to be compiled (rendering an IR file, ``.npz``, never loads ``pxr``), the
 tracer only for commands that trace. Options that do not combine are refused
@@ -30,7 +31,8 @@ from whitted.core.diagnostics import CompileError  # noqa: E402
 from whitted.core.ir import IRError  # noqa: E402
 
 from . import compile as compile_command, render, scan, trace, validate  # noqa: E402  (the command modules)
-from .common import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_OK, BadInput  # noqa: E402
+from .common import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_OK, BadInput, printable  # noqa: E402
+from .numerics import numerical_warnings, report_numerical  # noqa: E402
 
 COMMANDS = (compile_command, render, trace, scan, validate)
 """The command modules, in the order ``whitted --help`` lists them."""
@@ -49,28 +51,42 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
-    from whitted.scene_files import SceneFileError
+EXIT_INTERRUPTED = 130
+"""The exit code of a command stopped by Ctrl-C (128 + SIGINT), as shells report it."""
 
+
+def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    with numerical_warnings() as numerical:
+        code = _run(args)
+    report_numerical(numerical)
+    return code
+
+
+def _run(args: argparse.Namespace) -> int:
+    from whitted.scene_files import SceneFileError
+
     try:
         return args.run(args)
+    except KeyboardInterrupt:
+        print("interrupted (Ctrl-C): nothing more was written", file=sys.stderr)
+        return EXIT_INTERRUPTED
     except BrokenPipeError:
         # The reader of our output went away (``whitted ... | head``): not an error.
         # Point stdout at /dev/null so that Python's exit flush does not fail again.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
     except (BadInput, IRError, SceneFileError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"error: {printable(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except CompileError as exc:
         for diagnostic in exc.diagnostics:
-            print(f"error: {diagnostic}", file=sys.stderr)
+            print(f"error: {printable(diagnostic)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except OSError as exc:
         # A file we were asked to read or write: the user's path, not whitted's bug.
-        print(f"error: {exc.filename or ''}: {exc.strerror or exc}".replace("error: : ", "error: "), file=sys.stderr)
+        print(printable(f"error: {exc.filename or ''}: {exc.strerror or exc}".replace("error: : ", "error: ")), file=sys.stderr)
         return EXIT_BAD_INPUT
     except Exception as exc:  # noqa: BLE001 - the boundary between whitted and its user
         if args.debug or os.environ.get("WHITTED_DEBUG"):
@@ -81,4 +97,4 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_INTERNAL
 
 
-__all__ = ["main", "build_parser", "COMMANDS", "BadInput", "EXIT_OK", "EXIT_BAD_INPUT", "EXIT_INTERNAL"]
+__all__ = ["main", "build_parser", "COMMANDS", "BadInput", "EXIT_OK", "EXIT_BAD_INPUT", "EXIT_INTERNAL", "EXIT_INTERRUPTED"]

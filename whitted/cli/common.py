@@ -29,9 +29,20 @@ def parse_variants(items: list[str] | None) -> dict[str, str]:
     return variants
 
 
+def printable(text: object) -> str:
+    """``text`` with control characters (ANSI escapes, carriage returns, ...) shown as ``\\xNN``, never sent raw.
+
+    Messages carry what files said (prim paths, an IR file's warnings), and a
+    terminal must not act on what a file said. Tabs are kept, newlines too
+    (a message of several lines stays readable).
+    """
+    return "".join(c if c in "\t\n" or (c.isprintable() and not 0x80 <= ord(c) < 0xA0) else f"\\x{ord(c):02x}"
+                   if ord(c) < 0x100 else f"\\u{ord(c):04x}" for c in str(text))
+
+
 def warn(messages) -> None:
     for message in messages:
-        print(f"warning: {message}", file=sys.stderr)
+        print(f"warning: {printable(message)}", file=sys.stderr)
 
 
 def refuse(option: str, other: str, reason: str) -> NoReturn:
