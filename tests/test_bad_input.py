@@ -835,3 +835,54 @@ def test_workers_die_with_a_killed_parent(tmp_path):
         for worker in workers:  # only the processes this test started
             if _alive(worker):
                 os.kill(worker, signal.SIGKILL)
+
+
+# ---- snapshots: refused in seconds
+
+
+def _one_probe_snapshot(tmp_path, capsys):
+    import json
+
+    code, err = run(capsys, "trace", ROOT / "scenes" / "shadows.usda", "--pixel", "20", "20", "--width", "40",
+                    "--format", "json", "-o", tmp_path / "probe", "--quiet")
+    assert code == 0, err
+    return json.loads(next((tmp_path / "probe").glob("*.tree.json")).read_text())
+
+
+def test_a_snapshot_over_the_limit_is_refused_before_it_is_read(tmp_path):
+    from whitted.core import trace_format
+
+    big = tmp_path / "big.tree.json"
+    with open(big, "wb") as handle:
+        handle.truncate(trace_format.MAX_BYTES + 1)
+    with pytest.raises(trace_format.TraceFormatError, match=f"the limit is {trace_format.MAX_BYTES}"):
+        trace_format.load(big)
+
+
+def test_a_snapshot_with_a_million_problems_stops_at_the_cap(tmp_path, capsys):
+    import json
+    import time
+
+    from whitted.core import trace_format
+
+    document = _one_probe_snapshot(tmp_path, capsys)
+    probe = document["probes"][0]
+    for ray in probe["samples"]:
+        ray["direction"] = "up"  # a wrong type in every root
+    document["probes"] = [dict(probe, label=f"px{i}_0") for i in range(1500)]
+    text = json.dumps(document)
+    started = time.perf_counter()
+    with pytest.raises(trace_format.TraceFormatError) as caught:
+        trace_format.loads(text)
+    assert len(caught.value.problems) == trace_format.MAX_PROBLEMS + 1
+    assert caught.value.problems[-1] == f"... (stopped after {trace_format.MAX_PROBLEMS} problems)"
+    assert time.perf_counter() - started < 30  # the whole file is not explored
+
+
+def test_trace_refuses_a_grid_snapshot_over_the_limit(tmp_path, capsys, monkeypatch):
+    from whitted.core import trace_format
+
+    monkeypatch.setattr(trace_format, "MAX_BYTES", 10_000)
+    code, err = run(capsys, "trace", ROOT / "scenes" / "shadows.usda", "--grid", "4", "--width", "40", "-o", tmp_path, "--quiet")
+    assert code == 2 and "a snapshot may have at most 10000" in err
+    assert not list(tmp_path.glob("*.tree.json"))

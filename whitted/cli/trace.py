@@ -38,7 +38,7 @@ def add_parser(sub) -> None:
 TRACE_FORMATS = ("json", "svg", "ply")
 DEFAULT_OBSERVER = (60.0, 25.0)  # degrees of azimuth and elevation around the camera
 MAX_GRID_PROBES = 10000  # a snapshot stays readable (and under the format's limits)
-MAX_SAMPLE_TREES = 20000  # probes x spp: each sample's tree takes about 2 KiB of JSON, and the format's limit is 64 MiB
+MAX_SAMPLE_TREES = 5000  # probes x spp, refused before tracing: a tree takes 1 to 15 KiB of JSON, the format's limit is 8 MiB
 
 
 def _trace_formats(text: str) -> list[str]:
@@ -149,7 +149,12 @@ def run(args: argparse.Namespace) -> int:
         except ValueError as exc:
             raise BadInput(f"--ray: {exc}") from None
     if args.grid:
-        path = write_snapshot(directory / f"{name}.grid{args.grid}.tree.json", scene, probes)
+        text = trace_format.dumps(snapshot(scene, probes))
+        size = len(text.encode())
+        if size > trace_format.MAX_BYTES:
+            raise BadInput(f"the snapshot of {len(probes)} probes would be {size} bytes; a snapshot may have at most "
+                           f"{trace_format.MAX_BYTES}: use a larger --grid N or a lower --spp")
+        path = write_text(directory / f"{name}.grid{args.grid}.tree.json", text)
         print(f"wrote {path} ({len(probes)} probes)")
     one_file_each = [] if args.grid else probes  # a grid's probes are all in its one snapshot
     image_png = _rendered_png(scene, args, directory, name) if one_file_each and "svg" in formats else None

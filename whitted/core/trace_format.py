@@ -30,7 +30,11 @@ number (positions, ``t``, directions, normals, lengths, spans, the camera, the i
 refraction, the specular exponent) scales with the scene or is exact input, and is written
 exactly: the shortest decimal that reads back as the same binary64 float (Python's ``repr``,
 at most 17 significant digits), so a hit at ``t = 1e-16`` stays ``1e-16``."""
-MAX_BYTES = 64 * 1024 * 1024
+MAX_BYTES = 8 * 1024 * 1024
+"""The largest snapshot read. JSON Schema validation (pure Python) takes about a second a MiB, so a file
+at the limit validates in seconds; at the former 64 MiB a file took minutes to be accepted or refused."""
+MAX_PROBLEMS = 1000
+"""Validation stops after this many problems: a broken file is reported without being explored to its end."""
 MAX_NESTING = 400  # 64 levels of rays, each a few JSON levels deep
 
 
@@ -171,13 +175,17 @@ def validate(data) -> list[str]:
 
     validator = jsonschema.Draft202012Validator(schema())
     problems = []
-    for error in sorted(validator.iter_errors(data), key=lambda e: list(map(str, e.absolute_path))):
+    errors = []
+    for error in validator.iter_errors(data):  # lazily: a file with a million errors is not walked to its end
+        errors.append(error)
+        if len(errors) > MAX_PROBLEMS:
+            break
+    for error in sorted(errors[:MAX_PROBLEMS], key=lambda e: list(map(str, e.absolute_path))):
         error = _most_relevant(error)
         message = error.message if len(error.message) <= 300 else error.message[:300] + " ..."
         problems.append(f"{_json_path(error.absolute_path)}: {message}")
-        if len(problems) >= 1000:
-            problems.append("... (stopped after 1000 problems)")
-            break
+    if len(errors) > MAX_PROBLEMS:
+        problems.append(f"... (stopped after {MAX_PROBLEMS} problems)")
     if problems:
         return problems
     for i, obj in enumerate(data.get("scene", {}).get("objects", [])):
