@@ -144,7 +144,9 @@ def first_line(exc: object) -> str:
     match = re.search(r"Error in '[^']*' at line \d+ in file [^:]*: '(.*)'", text, re.S)
     if match:
         text = match.group(1)
-    return next((line.strip() for line in text.splitlines() if line.strip()), text)
+    line = next((line.strip() for line in text.splitlines() if line.strip()), text)
+    # The text parser names the grammar rule that failed in C++ template syntax: the place says enough.
+    return re.sub(r"parse error matching \S*pegtl\S*.*? at '", "parse error (unterminated or malformed text) at '", line)
 
 
 __all__ = ["TIME", "captured_stderr", "first_line", "open_stage", "parse_variant"]

@@ -886,3 +886,15 @@ def test_trace_refuses_a_grid_snapshot_over_the_limit(tmp_path, capsys, monkeypa
     code, err = run(capsys, "trace", ROOT / "scenes" / "shadows.usda", "--grid", "4", "--width", "40", "-o", tmp_path, "--quiet")
     assert code == 2 and "a snapshot may have at most 10000" in err
     assert not list(tmp_path.glob("*.tree.json"))
+
+
+def test_a_cut_off_layer_names_the_place_not_the_parser_grammar(usda, capsys):
+    text = (ROOT / "scenes" / "whitted_1980.usda").read_text()[:300]
+    path = usda(text.removeprefix("#usda 1.0\n"))
+    err = compile_errors(capsys, path)
+    assert "cannot read the layer" in err and "pegtl" not in err and "parse error" in err
+
+
+def test_an_output_where_no_file_can_be_made_names_the_users_path(tmp_path, capsys, good_ir):
+    code, err = run(capsys, "render", good_ir, "-o", "/proc/whitted-test.png", "--quiet")
+    assert code == 2 and err.startswith("error: /proc/whitted-test.png: cannot create a file here"), err

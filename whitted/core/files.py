@@ -83,7 +83,10 @@ def atomic_path(path: str | os.PathLike):
     if path.is_dir():
         raise IsADirectoryError(errno.EISDIR, "is a directory; give a file name", str(path))
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
+    except OSError as exc:
+        raise type(exc)(exc.errno or errno.EIO, f"cannot create a file here ({exc.strerror or exc})", str(path)) from None
     os.close(fd)
     try:
         try:
