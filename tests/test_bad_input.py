@@ -747,12 +747,14 @@ def _ir_with(tmp_path, name, **changes):
     return ir.save(scene, tmp_path / name)
 
 
-def test_numpy_runtime_warnings_become_one_whitted_warning(tmp_path, capsys):
+@pytest.mark.parametrize("workers", [1, 2])
+def test_numpy_runtime_warnings_become_one_whitted_warning(tmp_path, workers):
     path = _ir_with(tmp_path, "huge.npz", spheres={"radius": np.array([1e300])})  # an IR file is not range-checked
-    code, err = run(capsys, "render", path, "-o", tmp_path / "x.png", "--quiet")
-    assert code == 0, err
-    assert "RuntimeWarning" not in err and "sphere.py" not in err
-    assert err.count("warning: the arithmetic left the range of floating point (overflow encountered") == 1, err
+    proc = cli("render", path, "-o", tmp_path / "x.png", "--quiet", "--workers", workers, "--spp", 4, "--width", 128, "--height", 96)  # 3 tiles
+    assert proc.returncode == 0, proc.stderr
+    assert "RuntimeWarning" not in proc.stderr and "sphere.py" not in proc.stderr
+    assert proc.stderr.count("warning: the arithmetic left the range of floating point (overflow encountered") == 1, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
 
 
 def test_control_characters_in_ir_warnings_are_escaped(tmp_path, capsys):

@@ -8,6 +8,7 @@ import signal
 import sys
 import threading
 import time
+import warnings
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 import multiprocessing
@@ -101,7 +102,26 @@ def _die_with_parent(parent: int) -> None:
 
 
 def _render_tile_in_worker(tile: tuple[range, range]):
-    return render_rows(_WORKER_SCENE, *tile)
+    """One tile in a worker; NumPy's RuntimeWarnings come back counted in the stats, for the parent to raise.
+
+    (A worker's own stderr would show them raw, once per source line.)
+    """
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RuntimeWarning)
+        pixels, stats = render_rows(_WORKER_SCENE, *tile)
+    numerical: dict[str, int] = {}
+    for warning in caught:
+        if issubclass(warning.category, RuntimeWarning):
+            numerical[str(warning.message)] = numerical.get(str(warning.message), 0) + 1
+        else:
+            warnings.warn_explicit(warning.message, warning.category, warning.filename, warning.lineno)
+    if numerical:
+        stats = {**stats, WORKER_RUNTIME_WARNINGS: numerical}
+    return pixels, stats
+
+
+WORKER_RUNTIME_WARNINGS = "worker_runtime_warnings"
+"""The stats key under which workers return their RuntimeWarnings (message -> count); render raises them again."""
 
 
 @contextlib.contextmanager
@@ -182,10 +202,12 @@ def render(
                 pool.shutdown()
     finally:
         bar.close()
-    warnings = []
+    for message, count in stats.pop(WORKER_RUNTIME_WARNINGS, {}).items():
+        warnings.warn(f"{message} (in worker processes, {count} times)", RuntimeWarning, stacklevel=2)
+    problems = []
     bad = ~np.isfinite(image)
     if np.any(bad):
-        warnings.append(f"{int(bad.any(axis=2).sum())} pixels were not finite and were set to 0")
+        problems.append(f"{int(bad.any(axis=2).sum())} pixels were not finite and were set to 0")
         image[bad] = 0
     stats.update(depth=s.max_depth, spp=s.samples_per_pixel, precision=precision, workers=workers)
-    return RenderResult(image, stats, time.perf_counter() - started, warnings)
+    return RenderResult(image, stats, time.perf_counter() - started, problems)
