@@ -31,8 +31,9 @@ from whitted.core.diagnostics import CompileError  # noqa: E402
 from whitted.core.ir import IRError  # noqa: E402
 
 from . import compile as compile_command, render, scan, trace, validate  # noqa: E402  (the command modules)
-from .common import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_OK, BadInput, printable  # noqa: E402
-from .numerics import numerical_warnings, report_numerical  # noqa: E402
+from .common import (  # noqa: E402
+    EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_OK, BadInput, numerical_warnings, printable, report_numerical,
+)
 
 COMMANDS = (compile_command, render, trace, scan, validate)
 """The command modules, in the order ``whitted --help`` lists them."""
