@@ -17,7 +17,7 @@ from whitted.core.ir import SceneIR, make_scene
 
 from .camera import camera_from_prim, default_camera
 from .csg import add_csg, is_csg
-from .diagnostics import Collector, Diagnostic
+from .diagnostics import Collector, Diagnostic, layer_of_prim
 from .geometry import TRACED_GPRIMS, PrimitiveTables
 from .lights import add_light, build_lights
 from .materials import MaterialTable
@@ -93,13 +93,28 @@ prims, so whitted refuses deeper scenes with an error rather than risk that.
 """
 
 
+MAX_PRIM_PATH_CHARS = 1000
+"""The longest prim path, in characters: the ray-tree snapshot format's limit on a name."""
+
+
 def check_nesting(stage: Usd.Stage, collector: Collector) -> None:
-    """Raise :class:`CompileError` at the first prim nested deeper than :data:`MAX_PRIM_NESTING` levels."""
+    """Raise :class:`CompileError` at the first prim nested deeper than :data:`MAX_PRIM_NESTING` levels.
+
+    A prim path longer than :data:`MAX_PRIM_PATH_CHARS` is an error too
+    (named by its start): snapshots, which name prims, could not hold it.
+    """
     prims = iter(Usd.PrimRange(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies()))
     for prim in prims:
         if prim.GetPath().pathElementCount > MAX_PRIM_NESTING:
             collector.error_at(prim.GetParent(), f"prims nest deeper than {MAX_PRIM_NESTING} levels here; "
                                f"whitted reads at most {MAX_PRIM_NESTING}")
+            collector.raise_if_errors()
+        path = str(prim.GetPath())
+        if len(path) > MAX_PRIM_PATH_CHARS:
+            collector.errors.append(Diagnostic(
+                f"a prim path of {len(path)} characters; at most {MAX_PRIM_PATH_CHARS} (the limit on names in ray-tree snapshots)",
+                layer_of_prim(prim), path[:80] + "...",
+            ))
             collector.raise_if_errors()
 
 

@@ -237,7 +237,7 @@ def test_out_of_range_preview_surface_inputs_are_clamped(usda):
 
 def nested(kind: str, depth: int, leaf: str = 'def Sphere "S"\n{\n    double radius = 1\n}\n', body: str = "") -> str:
     """``depth`` prims of type ``kind`` nested in one another, with ``leaf`` at the bottom."""
-    return "".join(f'def {kind} "N{i}"\n{{\n{body}' for i in range(depth)) + leaf + "}\n" * depth
+    return f'def {kind} "N"\n{{\n{body}' * depth + leaf + "}\n" * depth
 
 
 def cli(*argv, cwd=None, timeout=120):
@@ -900,3 +900,25 @@ def test_a_cut_off_layer_names_the_place_not_the_parser_grammar(usda, capsys):
 def test_an_output_where_no_file_can_be_made_names_the_users_path(tmp_path, capsys, good_ir):
     code, err = run(capsys, "render", good_ir, "-o", "/proc/whitted-test.png", "--quiet")
     assert code == 2 and err.startswith("error: /proc/whitted-test.png: cannot create a file here"), err
+
+
+def test_a_prim_path_too_long_for_a_snapshot_is_refused(usda, capsys):
+    from whitted.compiler.build import MAX_PRIM_PATH_CHARS
+
+    name = "P" * (MAX_PRIM_PATH_CHARS + 5)
+    err = compile_errors(capsys, usda(f'def Sphere "{name}"\n{{\n}}\n'))
+    assert f"a prim path of {MAX_PRIM_PATH_CHARS + 6} characters; at most {MAX_PRIM_PATH_CHARS}" in err
+
+
+def test_trace_of_an_ir_with_over_long_names_is_bad_input(tmp_path, capsys):
+    import dataclasses
+
+    from whitted.core import ir
+
+    scene = ir.load(_ir_with(tmp_path, "plain.npz"))
+    scene = dataclasses.replace(scene, prim_paths=tuple("/" + "Q" * 2000 for _ in scene.prim_paths))
+    path = ir.save(scene, tmp_path / "long.npz")
+    for extra in (["--pixel", "8", "6", "--format", "json"], ["--grid", "4"]):
+        code, err = run(capsys, "trace", path, *extra, "-o", tmp_path / "t", "--quiet")
+        assert code == 2 and "cannot be written as a ray-tree snapshot: $.probes[" in err, err
+        assert not list((tmp_path / "t").glob("*.json"))

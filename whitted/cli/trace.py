@@ -88,6 +88,15 @@ def _given_image(path: Path, width: int, height: int) -> bytes:
     return data
 
 
+def _as_read(trace_format, document: dict | str) -> dict:
+    """The snapshot as a reader will see it; one that the format refuses (an IR built with over-long names,
+    say) is the input's problem, reported before anything is written."""
+    try:
+        return trace_format.loads(document if isinstance(document, str) else trace_format.dumps(document))
+    except trace_format.TraceFormatError as exc:
+        raise BadInput(f"the probes cannot be written as a ray-tree snapshot: {exc.problems[0]}") from None
+
+
 def _trace_outputs(args: argparse.Namespace) -> list[str]:
     """The formats ``trace`` writes; refuse options that would have nothing to act on.
 
@@ -150,6 +159,7 @@ def run(args: argparse.Namespace) -> int:
             raise BadInput(f"--ray: {exc}") from None
     if args.grid:
         text = trace_format.dumps(snapshot(scene, probes))
+        _as_read(trace_format, text)
         size = len(text.encode())
         if size > trace_format.MAX_BYTES:
             raise BadInput(f"the snapshot of {len(probes)} probes would be {size} bytes; a snapshot may have at most "
@@ -162,9 +172,9 @@ def run(args: argparse.Namespace) -> int:
     for probe in one_file_each:
         stem = directory / f"{name}.{probe.label}"
         document = snapshot(scene, [probe])
+        canonical = _as_read(trace_format, document)  # draw exactly what the file says (and check it first)
         if "json" in formats:
             written.append(write_snapshot(stem.with_name(stem.name + ".tree.json"), scene, [probe]))
-        canonical = trace_format.loads(trace_format.dumps(document))  # draw exactly what the file says
         if "svg" in formats:
             text = simulation_svg(canonical, 0, image_png, azimuth=observer[0], elevation=observer[1], animate=args.animate)
             written.append(write_text(stem.with_name(stem.name + ".svg"), text))
