@@ -922,3 +922,36 @@ def test_trace_of_an_ir_with_over_long_names_is_bad_input(tmp_path, capsys):
         code, err = run(capsys, "trace", path, *extra, "-o", tmp_path / "t", "--quiet")
         assert code == 2 and "cannot be written as a ray-tree snapshot: $.probes[" in err, err
         assert not list((tmp_path / "t").glob("*.json"))
+
+
+def test_random_damage_to_an_ir_file_is_refused_or_harmless(good_ir, tmp_path):
+    """Flipped bytes and cuts anywhere: an IRError, or (a flip in zip metadata nothing reads) the same scene."""
+    import dataclasses
+
+    from whitted.core import ir
+
+    data = good_ir.read_bytes()
+    reference = ir.load(good_ir)
+    rng = np.random.default_rng(12)
+    damaged = tmp_path / "damaged.npz"
+
+    def same(a, b) -> bool:
+        if dataclasses.is_dataclass(a):
+            return all(same(getattr(a, f.name), getattr(b, f.name)) for f in dataclasses.fields(a))
+        return np.array_equal(a, b) if isinstance(a, np.ndarray) else a == b
+
+    refused = 0
+    for case in range(120):
+        copy = bytearray(data)
+        for _ in range(int(rng.integers(1, 4))):
+            copy[int(rng.integers(len(copy)))] ^= int(rng.integers(1, 256))
+        if case % 4 == 0:
+            copy = copy[: int(rng.integers(len(copy)))]
+        damaged.write_bytes(bytes(copy))
+        try:
+            scene = ir.load(damaged)
+        except ir.IRError:
+            refused += 1
+            continue
+        assert same(scene, reference), case
+    assert refused > 90

@@ -923,9 +923,17 @@ def _check_declared_sizes(path: Path, headers: dict[str, tuple[str, tuple, np.dt
 
 
 def _read_member(archive, member: str) -> np.ndarray:
-    """One array whose header has been checked; reads no more than it declares."""
+    """One array whose header has been checked; reads no more than it declares, plus one byte.
+
+    That byte must be the member's end: then the zip's CRC is checked (a
+    flipped byte anywhere in the data is caught), and a member holding more
+    than its header declares is refused rather than inflated.
+    """
     with archive.open(member) as stream:
-        return np.lib.format.read_array(stream, allow_pickle=False)
+        array = np.lib.format.read_array(stream, allow_pickle=False)
+        if stream.read(1):
+            raise IRError(f"array {member!r} holds more data than its header declares")
+    return array
 
 
 def _parse_meta(path: Path, text_array) -> object:
