@@ -31,11 +31,15 @@ from pxr import Sdf, Usd, UsdShade
 
 from whitted.core.ir import TEXTURE_CHANNELS, TEXTURE_FILTERS, TEXTURE_KINDS, TEXTURE_PARAMS, TEXTURE_SPACES, WRAP_MODES, MaterialTextures, Textures
 
+from whitted.core.files import not_a_file
+
 from .diagnostics import Collector
+from .stage import captured_stderr
 from .shader_definitions import InputDefinition, ShaderDefinition, register_shader_definitions
 from .values import attribute, get, read
 
-MAX_TEXTURE_SIDE = 4096  # a summed-area table of float64 RGBA is then at most 0.5 GiB
+MAX_TEXTURE_SIDE = 4096  # float32 RGBA texels are then at most 256 MiB, a float64 summed-area table 512 MiB
+DECODE_ROWS = 256  # rows decoded from sRGB at a time (a 4096-wide band's float64 temporaries are 32 MiB each)
 PROCEDURAL_IDS = {f"whitted:{kind}": kind for kind in TEXTURE_KINDS if kind != "image"}
 # The procedurals' shader definitions, registered with Sdr by whitted's plugin, by info:id.
 PROCEDURALS: dict[str, ShaderDefinition] = register_shader_definitions()
@@ -190,34 +194,47 @@ class TextureTable:
         prim = shader.GetPrim()
         asset = get(prim, "inputs:file", self._collector)
         resolved = asset.resolvedPath if isinstance(asset, Sdf.AssetPath) else ""
-        if not resolved or not Path(resolved).is_file():
-            self._collector.error_at(prim, "texture file not found", "inputs:file", getattr(asset, "path", asset))
+        problem = not_a_file(resolved) if resolved else "no such file"
+        if problem is not None:
+            message = "texture file not found" if problem == "no such file" else f"the texture file is {problem}"
+            self._collector.error_at(prim, message, "inputs:file", getattr(asset, "path", asset))
             return None
-        image = oiio.ImageInput.open(resolved)
-        if image is None:
-            self._collector.error_at(prim, f"cannot read the texture: {oiio.geterror()}", "inputs:file", asset.path)
+        library_text: list[str] = []  # libpng and friends print to stderr: kept out, their reason goes in the message
+        with captured_stderr(library_text):
+            image = oiio.ImageInput.open(resolved)
+            pixels = spec = None
+            if image is not None:
+                try:
+                    spec = image.spec()
+                    if max(spec.width, spec.height) <= MAX_TEXTURE_SIDE:
+                        pixels = image.read_image(oiio.FLOAT)
+                    integer_format = spec.format.basetype in (oiio.UINT8, oiio.UINT16)
+                    metadata_wraps = str(spec.getattribute("wrapmodes") or "")
+                finally:
+                    error = image.geterror() if pixels is None else ""
+                    image.close()
+        if spec is not None and max(spec.width, spec.height) > MAX_TEXTURE_SIDE:
+            self._collector.error_at(
+                prim, f"texture is {spec.width}x{spec.height}; the limit is {MAX_TEXTURE_SIDE} a side", "inputs:file", asset.path
+            )
             return None
-        try:
-            spec = image.spec()
-            if max(spec.width, spec.height) > MAX_TEXTURE_SIDE:
-                self._collector.error_at(
-                    prim, f"texture is {spec.width}x{spec.height}; the limit is {MAX_TEXTURE_SIDE} a side", "inputs:file", asset.path
-                )
-                return None
-            pixels = image.read_image(oiio.FLOAT)
-            integer_format = spec.format.basetype in (oiio.UINT8, oiio.UINT16)
-            metadata_wraps = str(spec.getattribute("wrapmodes") or "")
-        finally:
-            image.close()
         if pixels is None:
-            self._collector.error_at(prim, f"cannot read the texture: {oiio.geterror()}", "inputs:file", asset.path)
+            reason = _reason(error if image is not None else oiio.geterror(), library_text)
+            self._collector.error_at(prim, f"cannot read the texture: {reason}", "inputs:file", asset.path)
+            return None
+        if not np.all(np.isfinite(pixels)):
+            self._collector.error_at(prim, "the texture has NaN or infinite texels", "inputs:file", asset.path)
             return None
         rgba = _to_rgba(np.asarray(pixels, dtype=np.float32).reshape(spec.height, spec.width, -1))
+        del pixels  # the RGBA copy replaces it
         space = self._token(prim, "inputs:sourceColorSpace", ("auto", "raw", "sRGB"), "auto")
         if space == "sRGB" or (space == "auto" and integer_format):
             from whitted.core.colours import srgb_decode
 
-            rgba[..., :3] = srgb_decode(rgba[..., :3])
+            # A band of rows at a time: srgb_decode works in float64, several copies of what it is given.
+            for start in range(0, spec.height, DECODE_ROWS):
+                band = rgba[start : start + DECODE_ROWS, :, :3]
+                band[...] = srgb_decode(band)
         row["texels"] = rgba.reshape(-1, 4)
         row["shape"] = (spec.height, spec.width)
         wraps = []
@@ -247,7 +264,7 @@ class TextureTable:
             bias=np.array([r["bias"] for r in self._rows], dtype=np.float64),
             image_offset=offsets,
             image_shape=np.array([r["shape"] for r in self._rows], dtype=np.int32),
-            texels=np.concatenate([r["texels"] for r in self._rows]).astype(np.float32),
+            texels=np.concatenate([r["texels"] for r in self._rows], dtype=np.float32),
             names=tuple(r["name"] for r in self._rows),
         )
         material, slot, texture, channel = zip(*self._bindings)
@@ -256,6 +273,12 @@ class TextureTable:
             np.array(texture, dtype=np.int32), np.array(channel, dtype=np.int8),
         )
         return textures, bindings
+
+
+def _reason(error: str, library_text: list[str]) -> str:
+    """One line saying why an image did not decode: OpenImageIO's error, else what the decoder printed."""
+    lines = [line.strip() for line in (error or "").splitlines() + library_text if line.strip()]
+    return "; ".join(dict.fromkeys(lines)) or "the decoder gave no reason (is the file damaged or truncated?)"
 
 
 def _to_rgba(pixels: np.ndarray) -> np.ndarray:

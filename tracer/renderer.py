@@ -1,9 +1,14 @@
-"""Render a whole image: tiles of rows through the wavefront, optionally in worker processes."""
+"""Render a whole image: tiles of rows (or of pixels of a row) through the wavefront, optionally in worker processes."""
 
 from __future__ import annotations
 
+import contextlib
+import os
+import signal
 import sys
+import threading
 import time
+import warnings
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 import multiprocessing
@@ -40,16 +45,30 @@ class RenderResult:
 
 
 def tile_rows(width: int, height: int, spp: int) -> list[range]:
-    """Bands of whole rows holding about :data:`TILE_SAMPLES` samples each."""
+    """Bands of whole rows holding about :data:`TILE_SAMPLES` samples each (one row when a row holds more)."""
     rows_per_tile = max(1, TILE_SAMPLES // max(1, width * spp))
     return [range(start, min(start + rows_per_tile, height)) for start in range(0, height, rows_per_tile)]
 
 
-def render_rows(scene: RenderScene, rows: range) -> tuple[np.ndarray, dict]:
-    """Linear RGB of ``rows`` (``(len(rows), width, 3)``), averaged over the pixel samples."""
+def tiles(width: int, height: int, spp: int) -> list[tuple[range, range]]:
+    """``(rows, columns)`` of each tile: about :data:`TILE_SAMPLES` samples, whatever the width and spp.
+
+    Bands of whole rows when a row holds at most :data:`TILE_SAMPLES`
+    samples; otherwise each row is cut into runs of pixels (at least one
+    pixel, so a tile holds at most ``max(TILE_SAMPLES, spp)`` samples).
+    """
+    if width * spp <= TILE_SAMPLES:
+        return [(rows, range(width)) for rows in tile_rows(width, height, spp)]
+    run = max(1, TILE_SAMPLES // spp)
+    return [(range(row, row + 1), range(start, min(start + run, width))) for row in range(height) for start in range(0, width, run)]
+
+
+def render_rows(scene: RenderScene, rows: range, columns: range | None = None) -> tuple[np.ndarray, dict]:
+    """Linear RGB of pixels ``columns`` (default: all) of ``rows``: ``(len(rows), len(columns), 3)``, averaged over the samples."""
     s = scene.settings
+    columns = range(s.width) if columns is None else columns
     stats = RenderStats()
-    origins, directions = row_samples(scene, rows)
+    origins, directions = row_samples(scene, rows, columns)
     try:
         radiance = trace(scene, origins, directions, stats)
     except MemoryError:
@@ -58,23 +77,86 @@ def render_rows(scene: RenderScene, rows: range) -> tuple[np.ndarray, dict]:
             f"(depth {s.max_depth}, min weight {s.min_weight:g}, ray budget {s.ray_budget:,} per sample); "
             "raise the cut-off (--min-weight), lower the depth (--depth) or set a smaller ray budget (--ray-budget)"
         ) from None
-    pixels = radiance.reshape(len(rows), s.width, s.samples_per_pixel, 3).mean(axis=2)
+    pixels = radiance.reshape(len(rows), len(columns), s.samples_per_pixel, 3).mean(axis=2)
     return pixels.astype(scene.dtype, copy=False), stats.values
 
 
 _WORKER_SCENE: RenderScene | None = None
 
 
-def _init_worker(scene: RenderScene) -> None:
-    """Set up a worker process of :func:`render`: the scene, and process tuning (the process is render's own)."""
+def _init_worker(scene: RenderScene, parent: int) -> None:
+    """Set up a worker process of :func:`render`: the scene, process tuning (the process is render's own), and its end.
+
+    A worker dies with its parent (Linux ``PR_SET_PDEATHSIG``, checked once
+    against a parent that is already gone), so killing the command, even
+    with SIGKILL, leaves no worker running; Ctrl-C is the parent's to
+    handle (it stops the workers), so a worker ignores SIGINT.
+    """
     global _WORKER_SCENE
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _die_with_parent(parent)
     _WORKER_SCENE = scene
     tune_this_process()
 
 
-def _render_rows_in_worker(rows: range):
-    with np.errstate(all="ignore"):
-        return render_rows(_WORKER_SCENE, rows)
+def _die_with_parent(parent: int) -> None:
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        PR_SET_PDEATHSIG = 1
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    if os.getppid() != parent:  # the parent died before the request above
+        os._exit(1)
+
+
+def _render_tile_in_worker(tile: tuple[range, range]):
+    """One tile in a worker; NumPy's RuntimeWarnings come back counted in the stats, for the parent to raise.
+
+    (A worker's own stderr would show them raw, once per source line.)
+    """
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RuntimeWarning)
+        pixels, stats = render_rows(_WORKER_SCENE, *tile)
+    numerical: dict[str, int] = {}
+    for warning in caught:
+        if issubclass(warning.category, RuntimeWarning):
+            numerical[str(warning.message)] = numerical.get(str(warning.message), 0) + 1
+        else:
+            warnings.warn_explicit(warning.message, warning.category, warning.filename, warning.lineno)
+    if numerical:
+        stats = {**stats, WORKER_RUNTIME_WARNINGS: numerical}
+    return pixels, stats
+
+
+WORKER_RUNTIME_WARNINGS = "worker_runtime_warnings"
+"""The stats key under which workers return their RuntimeWarnings (message -> count); render raises them again."""
+
+
+@contextlib.contextmanager
+def _workers_ignore_ctrl_c():
+    """Ignore SIGINT while worker processes start, so they inherit that (a started Python keeps an ignored SIGINT).
+
+    A Ctrl-C reaches the whole foreground process group; a worker caught in
+    its start-up would print a traceback. The parent handles Ctrl-C itself.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _stop_workers(pool: ProcessPoolExecutor) -> None:
+    """End ``pool`` now: queued tiles are dropped and running workers terminated, not awaited."""
+    processes = list(getattr(pool, "_processes", {}).values())  # the executor offers no public way to stop them
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.terminate()
+    for process in processes:
+        process.join(timeout=5)
 
 
 def render(
@@ -82,8 +164,9 @@ def render(
 ) -> RenderResult:
     """Render ``ir`` with its settings; the image is linear RGB in ``precision``.
 
-    The result is the same, bit for bit, for any ``workers``: tiles are whole
-    rows and each row's sample jitter is seeded from ``(seed, row)``.
+    The result is the same, bit for bit, for any ``workers``: a tile is whole
+    rows or a run of one row's pixels (:func:`tiles`), and each row's sample
+    jitter is seeded from ``(seed, row)`` whatever part of it a tile takes.
     The render runs with one BLAS thread (:func:`whitted.tracer.tuning.one_blas_thread`;
     the caller's setting is restored when it returns): the bounded-plane
     products are 3 to 4 times slower with OpenBLAS's thread pool.
@@ -102,31 +185,40 @@ def render(
     started = time.perf_counter()
     scene = build_render_scene(ir, precision)
     s = scene.settings
-    tiles = tile_rows(s.width, s.height, s.samples_per_pixel)
+    work = tiles(s.width, s.height, s.samples_per_pixel)
     image = np.zeros((s.height, s.width, 3), dtype=scene.dtype)
     stats: dict = {}
-    bar = tqdm(total=len(tiles), desc="render", unit="tile", delay=1.0, disable=None if progress else True, file=sys.stderr)
+    bar = tqdm(total=len(work), desc="render", unit="tile", delay=1.0, disable=None if progress else True, file=sys.stderr)
     try:
-        with tuned_process() if tune_process else one_blas_thread(), np.errstate(all="ignore"):
-            if workers == 1 or len(tiles) == 1:
-                results = (render_rows(scene, rows) for rows in tiles)
-                for rows, (pixels, tile_stats) in zip(tiles, results):
-                    image[rows.start : rows.stop] = pixels
+        with tuned_process() if tune_process else one_blas_thread():
+            if workers == 1 or len(work) == 1:
+                results = (render_rows(scene, rows, columns) for rows, columns in work)
+                for (rows, columns), (pixels, tile_stats) in zip(work, results):
+                    image[rows.start : rows.stop, columns.start : columns.stop] = pixels
                     merge_stats(stats, tile_stats)
                     bar.update()
             else:
                 context = multiprocessing.get_context("spawn")
-                with ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker, initargs=(scene,)) as pool:
-                    for rows, (pixels, tile_stats) in zip(tiles, pool.map(_render_rows_in_worker, tiles)):
-                        image[rows.start : rows.stop] = pixels
+                pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker, initargs=(scene, os.getpid()))
+                try:
+                    with _workers_ignore_ctrl_c():
+                        results = pool.map(_render_tile_in_worker, work)  # starts the workers
+                    for (rows, columns), (pixels, tile_stats) in zip(work, results):
+                        image[rows.start : rows.stop, columns.start : columns.stop] = pixels
                         merge_stats(stats, tile_stats)
                         bar.update()
+                except BaseException:
+                    _stop_workers(pool)  # Ctrl-C or an error: the remaining tiles are not rendered
+                    raise
+                pool.shutdown()
     finally:
         bar.close()
-    warnings = precision_warnings(ir, precision)
+    for message, count in stats.pop(WORKER_RUNTIME_WARNINGS, {}).items():
+        warnings.warn(f"{message} (in worker processes, {count} times)", RuntimeWarning, stacklevel=2)
+    problems = precision_warnings(ir, precision)
     bad = ~np.isfinite(image)
     if np.any(bad):
-        warnings.append(f"{int(bad.any(axis=2).sum())} pixels were not finite and were set to 0")
+        problems.append(f"{int(bad.any(axis=2).sum())} pixels were not finite and were set to 0")
         image[bad] = 0
     stats.update(depth=s.max_depth, spp=s.samples_per_pixel, precision=precision, workers=workers)
-    return RenderResult(image, stats, time.perf_counter() - started, warnings)
+    return RenderResult(image, stats, time.perf_counter() - started, problems)

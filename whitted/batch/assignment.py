@@ -18,12 +18,12 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from whitted.scene_files import USD_SUFFIXES
 from whitted.core.ir import SHADOW_RULES, TEXTURE_FILTERS
 
 ASSIGNMENT_FILE = "assignment.toml"
 CASE_NAME = re.compile(r"[a-z0-9_-]+")
 PRECISIONS = ("float64", "float32")
-USD_SUFFIXES = (".usd", ".usda", ".usdc", ".usdz")
 
 # Render settings by their names in assignment.toml (the command's option names):
 # a check of the value, and what the check says it wants.

@@ -1,10 +1,13 @@
-"""What every command shares: bad-input errors, scene loading with --strict, option types, output folders."""
+"""What every command shares: bad-input errors, scene loading with --strict, option types, output folders, NumPy warnings."""
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
+import warnings
+from collections import Counter
 from pathlib import Path
 from typing import NoReturn
 
@@ -29,9 +32,54 @@ def parse_variants(items: list[str] | None) -> dict[str, str]:
     return variants
 
 
+def printable(text: object) -> str:
+    """``text`` with control characters (ANSI escapes, carriage returns, ...) shown as ``\\xNN``, never sent raw.
+
+    Messages carry what files said (prim paths, an IR file's warnings), and a
+    terminal must not act on what a file said. Tabs are kept, newlines too
+    (a message of several lines stays readable).
+    """
+    return "".join(c if c in "\t\n" or (c.isprintable() and not 0x80 <= ord(c) < 0xA0) else f"\\x{ord(c):02x}"
+                   if ord(c) < 0x100 else f"\\u{ord(c):04x}" for c in str(text))
+
+
 def warn(messages) -> None:
     for message in messages:
-        print(f"warning: {message}", file=sys.stderr)
+        print(f"warning: {printable(message)}", file=sys.stderr)
+
+
+# NumPy's RuntimeWarnings (overflow, division by zero, invalid values) become one whitted warning, not raw
+# lines: the tracer's math should never overflow, and when a scene drives it there (extreme but valid values)
+# the user gets one line saying so and how often, instead of NumPy's warnings with whitted's source lines.
+
+@contextlib.contextmanager
+def numerical_warnings():
+    """Collect the RuntimeWarnings raised meanwhile (text -> count); every other warning is shown as usual."""
+    counts: Counter = Counter()
+    shown = warnings.showwarning
+
+    def collect(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, RuntimeWarning):
+            counts[str(message)] += 1
+        else:
+            shown(message, category, filename, lineno, file, line)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", RuntimeWarning)  # counted each time, not once per source line
+        warnings.showwarning = collect
+        try:
+            yield counts
+        finally:
+            warnings.showwarning = shown
+
+
+def report_numerical(counts: Counter) -> None:
+    """One ``warning:`` line for the collected RuntimeWarnings, if any."""
+    if not counts:
+        return
+    kinds = ", ".join(f"{text} ({n} times)" if n > 1 else text for text, n in counts.most_common())
+    print(f"warning: the arithmetic left the range of floating point ({kinds}); the pixels concerned may be wrong "
+          "(look for extreme sizes or distances in the scene)", file=sys.stderr)
 
 
 def refuse(option: str, other: str, reason: str) -> NoReturn:

@@ -28,7 +28,9 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if len(args.scene) > 1 or Path(args.scene[0]).is_dir():
+    from whitted.batch.assignment import ASSIGNMENT_FILE
+
+    if len(args.scene) > 1 or (Path(args.scene[0]) / ASSIGNMENT_FILE).is_file():
         return run_batch(args)
     if args.scheduler:
         refuse("--scheduler", "one scene", "a single image renders in this process; give several scenes or a folder")
@@ -43,6 +45,8 @@ def run(args: argparse.Namespace) -> int:
     warn(scene.warnings)
     scene = apply_overrides(scene, args)
     writable_folder(output.parent)
+    if output.is_dir():  # found now, not after the whole render
+        raise BadInput(f"{output}: is a directory; give the image a file name")
     from whitted.core.image_io import write_image
     from whitted.tracer import render
 
@@ -57,8 +61,6 @@ def run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-# The command's setting options by their assignment.toml names (what a batch job carries).
-_OVERRIDES = ("width", "height", "spp", "depth", "seed", "shadow_rule", "texture_filter", "background", "ambient")
 
 
 def run_batch(args: argparse.Namespace) -> int:
@@ -75,7 +77,9 @@ def run_batch(args: argparse.Namespace) -> int:
     folder = Path(args.output or "out")
     if folder.suffix.lower() in (".png", ".exr"):
         raise BadInput(f"-o {folder}: several scenes render into a folder, not one image")
-    overrides = {name: getattr(args, name) for name in _OVERRIDES if getattr(args, name) is not None}
+    from whitted.options import SETTING_FIELDS  # the option names, which assignment.toml shares
+
+    overrides = {name: getattr(args, name) for name in SETTING_FIELDS if getattr(args, name, None) is not None}
     overrides = {k: tuple(v) if isinstance(v, list) else v for k, v in overrides.items()}
     overrides["precision"] = args.precision
     variants = parse_variants(args.variant)

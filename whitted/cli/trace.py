@@ -38,6 +38,7 @@ def add_parser(sub) -> None:
 TRACE_FORMATS = ("json", "svg", "ply")
 DEFAULT_OBSERVER = (60.0, 25.0)  # degrees of azimuth and elevation around the camera
 MAX_GRID_PROBES = 10000  # a snapshot stays readable (and under the format's limits)
+MAX_SAMPLE_TREES = 5000  # probes x spp, refused before tracing: a tree takes 1 to 15 KiB of JSON, the format's limit is 8 MiB
 
 
 def _trace_formats(text: str) -> list[str]:
@@ -49,20 +50,51 @@ def _trace_formats(text: str) -> list[str]:
 
 
 def _rendered_png(scene: SceneIR, args: argparse.Namespace, directory: Path, name: str) -> bytes:
-    """The image for the simulation's third panel: --image, or rendered now (and kept)."""
+    """The image for the simulation's third panel: --image, or rendered now and kept as ``SCENE.trace.png``.
+
+    The rendered image has a name of its own, so that it never replaces the
+    ``SCENE.png`` of an earlier ``whitted render`` (often at another size).
+    """
     if args.image:
-        path = Path(args.image)
-        if not path.is_file():
-            raise BadInput(f"--image {path}: no such file")
-        return path.read_bytes()
+        return _given_image(Path(args.image), scene.settings.width, scene.settings.height)
     from whitted.core.image_io import write_image
     from whitted.tracer import render
 
     result = render(scene, precision=args.precision, progress=not args.quiet)
     warn(result.warnings)
-    path = write_image(directory / f"{name}.png", result.image, metadata={"ImageDescription": scene.source})
+    path = write_image(directory / f"{name}.trace.png", result.image, metadata={"ImageDescription": scene.source})
     print(f"wrote {path} (rendered {result.summary()})")
     return path.read_bytes()
+
+
+def _given_image(path: Path, width: int, height: int) -> bytes:
+    """The bytes of ``--image``: a PNG that decodes, of the probed image's size (it is embedded in the SVG as is)."""
+    from whitted.core.files import not_a_file
+
+    problem = not_a_file(path)
+    if problem is not None:
+        raise BadInput(f"--image {path}: {problem}")
+    data = path.read_bytes()
+    if not data.startswith(b"\x89PNG\r\n\x1a\n"):
+        raise BadInput(f"--image {path}: not a PNG image (the drawing embeds a PNG)")
+    from whitted.core.image_io import read_image
+
+    try:
+        pixels, _ = read_image(path)
+    except OSError as exc:
+        raise BadInput(f"--image {path}: cannot be decoded ({str(exc).splitlines()[0]})") from None
+    if pixels.shape[:2] != (height, width):
+        raise BadInput(f"--image {path}: {pixels.shape[1]}x{pixels.shape[0]} pixels, but the probes are of a {width}x{height} image")
+    return data
+
+
+def _as_read(trace_format, document: dict | str) -> dict:
+    """The snapshot as a reader will see it; one that the format refuses (an IR built with over-long names,
+    say) is the input's problem, reported before anything is written."""
+    try:
+        return trace_format.loads(document if isinstance(document, str) else trace_format.dumps(document))
+    except trace_format.TraceFormatError as exc:
+        raise BadInput(f"the probes cannot be written as a ray-tree snapshot: {exc.problems[0]}") from None
 
 
 def _trace_outputs(args: argparse.Namespace) -> list[str]:
@@ -109,6 +141,10 @@ def run(args: argparse.Namespace) -> int:
         if count > MAX_GRID_PROBES:
             raise BadInput(f"--grid {args.grid} probes {count} pixels; at most {MAX_GRID_PROBES}: use a larger N")
         pixels += [(x, y) for y in range(0, s.height, args.grid) for x in range(0, s.width, args.grid)]
+    trees = len(pixels) * s.samples_per_pixel
+    if trees > MAX_SAMPLE_TREES:
+        raise BadInput(f"{len(pixels)} pixel probes at {s.samples_per_pixel} spp trace {trees} sample trees; at most "
+                       f"{MAX_SAMPLE_TREES} fit in a snapshot: probe fewer pixels (a larger --grid N) or use a lower --spp")
     if not pixels and not args.ray:
         raise BadInput("say what to probe: --pixel X Y, --grid N or --ray OX OY OZ DX DY DZ")
     directory = writable_folder(Path(args.output))
@@ -122,7 +158,13 @@ def run(args: argparse.Namespace) -> int:
         except ValueError as exc:
             raise BadInput(f"--ray: {exc}") from None
     if args.grid:
-        path = write_snapshot(directory / f"{name}.grid{args.grid}.tree.json", scene, probes)
+        text = trace_format.dumps(snapshot(scene, probes))
+        _as_read(trace_format, text)
+        size = len(text.encode())
+        if size > trace_format.MAX_BYTES:
+            raise BadInput(f"the snapshot of {len(probes)} probes would be {size} bytes; a snapshot may have at most "
+                           f"{trace_format.MAX_BYTES}: use a larger --grid N or a lower --spp")
+        path = write_text(directory / f"{name}.grid{args.grid}.tree.json", text)
         print(f"wrote {path} ({len(probes)} probes)")
     one_file_each = [] if args.grid else probes  # a grid's probes are all in its one snapshot
     image_png = _rendered_png(scene, args, directory, name) if one_file_each and "svg" in formats else None
@@ -130,9 +172,9 @@ def run(args: argparse.Namespace) -> int:
     for probe in one_file_each:
         stem = directory / f"{name}.{probe.label}"
         document = snapshot(scene, [probe])
+        canonical = _as_read(trace_format, document)  # draw exactly what the file says (and check it first)
         if "json" in formats:
             written.append(write_snapshot(stem.with_name(stem.name + ".tree.json"), scene, [probe]))
-        canonical = trace_format.loads(trace_format.dumps(document))  # draw exactly what the file says
         if "svg" in formats:
             text = simulation_svg(canonical, 0, image_png, azimuth=observer[0], elevation=observer[1], animate=args.animate)
             written.append(write_text(stem.with_name(stem.name + ".svg"), text))
