@@ -1,0 +1,266 @@
+"""Image metrics of a submitted image against the golden one, NumPy first, with explicit types and ranges.
+
+Every metric takes two ``(H, W, 3)`` float64 arrays of **sRGB-encoded values
+in [0, 1]** (what a PNG holds, divided by its largest code) of the same shape;
+:func:`normalise` turns a decoded file into that form:
+
+* ``uint8`` codes are divided by 255, ``uint16`` codes by 65535 (never
+  OpenImageIO's implicit conversion); a PNG is sRGB-encoded, whether or not
+  it carries colour-space information (an untagged PNG is taken as sRGB);
+* ``float32`` (an EXR) is linear light: it is encoded with the sRGB curve of
+  :mod:`whitted.core.colours` after clipping to [0, 1];
+* a grey image (one channel, or grey + alpha) is compared as R = G = B;
+* alpha is split off and reported on its own (:attr:`Normalised.alpha`),
+  never fed into a metric;
+* NaN and infinite values are counted per pixel (:attr:`Normalised.nonfinite`)
+  and set to 0 for the metrics, so each shows as a failing pixel; the rubric
+  treats any of them as a finding.
+
+A size mismatch is a finding (:func:`compare` returns no metrics), never a crop
+or a resize.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from whitted.core.colours import srgb_decode, srgb_encode
+
+
+@dataclass(frozen=True)
+class Normalised:
+    """An image ready for the metrics.
+
+    ``srgb``: ``(H, W, 3)`` float64 sRGB-encoded in [0, 1]; ``alpha``: ``(H, W)``
+    float64 in [0, 1] or ``None``; ``nonfinite``: how many pixels had a NaN or
+    infinite channel; ``notes``: what was done to read it (grey, alpha, ...).
+    """
+
+    srgb: np.ndarray
+    alpha: np.ndarray | None
+    nonfinite: int
+    notes: tuple[str, ...]
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.srgb.shape[:2]
+
+
+def normalise(pixels: np.ndarray, channel_names: tuple[str, ...] = (), *, linear: bool) -> Normalised:
+    """``pixels`` ``(H, W, C)`` (C = 1 to 4; uint8, uint16 or float) as :class:`Normalised`.
+
+    ``linear`` says the values are linear light (an EXR); otherwise they are
+    sRGB-encoded (a PNG). ``channel_names`` (``R, G, B, A``, ``Y, A``...) only
+    decide which channel is alpha: the last of 2 or 4 channels unless named.
+    """
+    pixels = np.asarray(pixels)
+    if pixels.ndim != 3 or not 1 <= pixels.shape[2] <= 4:
+        raise ValueError(f"pixels must be (height, width, 1 to 4), got {pixels.shape}")
+    if pixels.dtype == np.uint8:
+        values = pixels.astype(np.float64) / 255.0
+    elif pixels.dtype == np.uint16:
+        values = pixels.astype(np.float64) / 65535.0
+    elif np.issubdtype(pixels.dtype, np.floating):
+        values = pixels.astype(np.float64)
+    else:
+        raise ValueError(f"pixel type {pixels.dtype} is not uint8, uint16 or float")
+    channels = values.shape[2]
+    notes = []
+    alpha = None
+    has_alpha = channels in (2, 4) or (channel_names and channel_names[-1].upper() == "A")
+    if has_alpha:
+        alpha = values[:, :, -1]
+        values = values[:, :, :-1]
+        notes.append("alpha compared separately (it is not part of the colour metrics)")
+    if values.shape[2] == 1:
+        values = np.repeat(values, 3, axis=2)
+        notes.append("a grey image: compared as R = G = B")
+    elif values.shape[2] != 3:
+        raise ValueError(f"{channels} channels: expected grey, grey + alpha, RGB or RGBA")
+    bad = ~np.isfinite(values).all(axis=2)
+    if alpha is not None:
+        bad |= ~np.isfinite(alpha)
+        alpha = np.clip(np.nan_to_num(alpha, nan=0.0, posinf=1.0, neginf=0.0), 0.0, 1.0)
+    nonfinite = int(bad.sum())
+    values = np.where(bad[:, :, None], 0.0, values)
+    srgb = srgb_encode(values) if linear else np.clip(values, 0.0, 1.0)
+    return Normalised(srgb, alpha, nonfinite, tuple(notes))
+
+
+# --------------------------------------------------------------------------- metrics
+
+
+def ciede2000(reference: np.ndarray, test: np.ndarray) -> np.ndarray:
+    """Per-pixel CIEDE2000 ``(H, W)`` of two sRGB-encoded images in [0, 1], Lab on the 0-100 scale.
+
+    colour-science decodes the sRGB curve (``apply_cctf_decoding=True``: its
+    default treats encoded values as linear) and converts under the sRGB
+    white point (D65). A difference of about 1 is just noticeable.
+    """
+    _same_shape(reference, test)
+    with warnings.catch_warnings():
+        # colour-science warns on import that SciPy is absent; nothing used here needs it.
+        warnings.simplefilter("ignore")
+        import colour
+
+        space = colour.RGB_COLOURSPACES["sRGB"]
+        lab = [
+            colour.XYZ_to_Lab(colour.RGB_to_XYZ(image, space, apply_cctf_decoding=True), space.whitepoint)
+            for image in (reference, test)
+        ]
+        return np.asarray(colour.delta_E(lab[0], lab[1], method="CIE 2000"), dtype=np.float64)
+
+
+def flip(reference: np.ndarray, test: np.ndarray) -> tuple[float, np.ndarray]:
+    """LDR FLIP of two sRGB-encoded images in [0, 1]: ``(mean, per-pixel map (H, W))``, both in [0, 1].
+
+    NVIDIA's ``flip-evaluator`` on float32 RGB (never RGBA, never uint8:
+    both give wrong numbers silently) with its default viewing conditions
+    (67 pixels per degree).
+    """
+    import flip_evaluator
+
+    _same_shape(reference, test)
+    ref, tst = (np.ascontiguousarray(np.clip(x, 0.0, 1.0), dtype=np.float32) for x in (reference, test))
+    error_map, mean, _ = flip_evaluator.evaluate(ref, tst, "LDR", inputsRGB=True, applyMagma=False)
+    return float(mean), np.asarray(error_map, dtype=np.float64).reshape(reference.shape[:2])
+
+
+SMOOTHING_RADIUS = 3
+"""Half-width in pixels of the box filter of :func:`smoothed_ciede2000` (7 x 7 pixels)."""
+
+
+def box_filter(image: np.ndarray, radius: int) -> np.ndarray:
+    """Mean over the ``(2 radius + 1)^2`` square around each pixel, edges repeated: ``(H, W, C)`` float64."""
+    size = 2 * radius + 1
+    padded = np.pad(np.asarray(image, np.float64), ((radius, radius), (radius, radius), (0, 0)), mode="edge")
+    sums = np.pad(padded.cumsum(axis=0).cumsum(axis=1), ((1, 0), (1, 0), (0, 0)))
+    window = sums[size:, size:] - sums[:-size, size:] - sums[size:, :-size] + sums[:-size, :-size]
+    return window / (size * size)
+
+
+def smoothed_ciede2000(reference: np.ndarray, test: np.ndarray, radius: int = SMOOTHING_RADIUS) -> np.ndarray:
+    """Per-pixel CIEDE2000 ``(H, W)`` after a box filter of both images in linear light.
+
+    Anti-aliasing (another spp, another jitter seed) changes pixels along
+    edges, a pixel or two wide, and averaging in linear light (as a camera's
+    pixels do) all but removes it; a missing shadow or highlight is a region
+    and stays. The grader's calibration (docs/grading.md) rests on this.
+    """
+    _same_shape(reference, test)
+    smooth = [srgb_encode(box_filter(srgb_decode(np.asarray(x, np.float64)), radius)) for x in (reference, test)]
+    return ciede2000(smooth[0], smooth[1])
+
+
+def psnr(reference: np.ndarray, test: np.ndarray) -> float:
+    """Peak signal-to-noise ratio in dB of sRGB-encoded values in [0, 1] (peak 1); ``inf`` for identical images."""
+    _same_shape(reference, test)
+    mse = float(np.mean((np.asarray(reference, np.float64) - np.asarray(test, np.float64)) ** 2))
+    return float("inf") if mse == 0 else float(10.0 * np.log10(1.0 / mse))
+
+
+def share_over(reference: np.ndarray, test: np.ndarray, threshold: float) -> float:
+    """The share of pixels (0 to 1) with any channel differing by more than ``threshold``, as idiff counts failures.
+
+    Differences are of sRGB-encoded values in [0, 1] (``threshold`` 1/255 is one 8-bit level).
+    """
+    _same_shape(reference, test)
+    over = (np.abs(np.asarray(reference, np.float64) - np.asarray(test, np.float64)) > threshold).any(axis=2)
+    return float(over.mean())
+
+
+def mean_levels(reference: np.ndarray, test: np.ndarray) -> float:
+    """Mean absolute difference in 8-bit levels (0 to 255) over all pixels and channels."""
+    _same_shape(reference, test)
+    return float(np.mean(np.abs(np.asarray(reference, np.float64) - np.asarray(test, np.float64))) * 255.0)
+
+
+def _same_shape(reference: np.ndarray, test: np.ndarray) -> None:
+    if reference.shape != test.shape or reference.ndim != 3 or reference.shape[2] != 3:
+        raise ValueError(f"images must both be (H, W, 3) of one size, got {reference.shape} and {test.shape}")
+
+
+# --------------------------------------------------------------------------- one comparison
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """The metrics of one submitted image against its golden one.
+
+    ``size_mismatch`` holds ``(golden (W, H), submitted (W, H))`` when the
+    sizes differ (then every metric is ``None``). ``encoding`` is the best
+    explanation of the image among "as written", "sRGB applied twice" and
+    "sRGB not applied" (see :func:`encoding_hypotheses`), with the mean dE2000
+    of each in ``encoding_scores``.
+    """
+
+    size_mismatch: tuple[tuple[int, int], tuple[int, int]] | None = None
+    ciede2000_mean: float | None = None
+    ciede2000_p99: float | None = None
+    smoothed_p99: float | None = None
+    flip_mean: float | None = None
+    psnr: float | None = None
+    share_over: float | None = None
+    mean_levels: float | None = None
+    alpha_max_error: float = 0.0
+    nonfinite: int = 0
+    encoding: str = "as-written"
+    encoding_scores: dict | None = None
+    notes: tuple[str, ...] = ()
+
+    def metrics(self) -> dict:
+        """The numbers, JSON-ready (an infinite PSNR, identical images, as ``None``)."""
+        out = {
+            "ciede2000_mean": self.ciede2000_mean,
+            "ciede2000_p99": self.ciede2000_p99,
+            "smoothed_p99": self.smoothed_p99,
+            "flip_mean": self.flip_mean,
+            "psnr": self.psnr if self.psnr is None or np.isfinite(self.psnr) else None,
+            "share_over": self.share_over,
+            "mean_levels": self.mean_levels,
+            "alpha_max_error": self.alpha_max_error,
+            "nonfinite_pixels": self.nonfinite,
+        }
+        return {k: (round(v, 6) if isinstance(v, float) else v) for k, v in out.items()}
+
+
+ENCODING_HYPOTHESES = {
+    "as-written": lambda srgb: srgb,
+    "srgb-twice": srgb_decode,  # decoding once undoes the extra encoding
+    "srgb-missing": srgb_encode,  # linear values written as codes: encoding them once repairs them
+}
+"""How a submitted image (sRGB-encoded in [0, 1]) is repaired under each explanation of its encoding."""
+
+
+def encoding_hypotheses(golden: np.ndarray, submitted: np.ndarray) -> dict[str, float]:
+    """Mean CIEDE2000 to ``golden`` of ``submitted`` repaired under each :data:`ENCODING_HYPOTHESES`."""
+    return {name: float(ciede2000(golden, repair(submitted)).mean()) for name, repair in ENCODING_HYPOTHESES.items()}
+
+
+def compare(golden: Normalised, submitted: Normalised, *, pixel_threshold: float) -> Comparison:
+    """Every metric of ``submitted`` against ``golden`` (``pixel_threshold`` for :func:`share_over`)."""
+    if golden.shape != submitted.shape:
+        (gh, gw), (sh, sw) = golden.shape, submitted.shape
+        return Comparison(size_mismatch=((gw, gh), (sw, sh)), nonfinite=submitted.nonfinite, notes=submitted.notes)
+    ref, test = golden.srgb, submitted.srgb
+    delta = ciede2000(ref, test)
+    flip_mean, _ = flip(ref, test)
+    alpha_error = 0.0 if submitted.alpha is None else float(np.max(np.abs(1.0 - submitted.alpha)))
+    scores = encoding_hypotheses(ref, test)
+    return Comparison(
+        ciede2000_mean=float(delta.mean()),
+        ciede2000_p99=float(np.percentile(delta, 99)),
+        smoothed_p99=float(np.percentile(smoothed_ciede2000(ref, test), 99)),
+        flip_mean=flip_mean,
+        psnr=psnr(ref, test),
+        share_over=share_over(ref, test, pixel_threshold),
+        mean_levels=mean_levels(ref, test),
+        alpha_max_error=alpha_error,
+        nonfinite=submitted.nonfinite,
+        encoding=min(scores, key=lambda name: (scores[name], name != "as-written")),
+        encoding_scores={k: round(v, 6) for k, v in scores.items()},
+        notes=submitted.notes,
+    )
