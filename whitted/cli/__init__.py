@@ -29,10 +29,10 @@ from whitted import __version__  # noqa: E402
 from whitted.core.diagnostics import CompileError  # noqa: E402
 from whitted.core.ir import IRError  # noqa: E402
 
-from . import compile as compile_command, render, scan, trace, validate  # noqa: E402  (the command modules)
+from . import compile as compile_command, grade, render, scan, trace, validate  # noqa: E402  (the command modules)
 from .common import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_OK, BadInput  # noqa: E402
 
-COMMANDS = (compile_command, render, trace, scan, validate)
+COMMANDS = (compile_command, render, trace, scan, validate, grade)
 """The command modules, in the order ``whitted --help`` lists them."""
 
 

@@ -1,0 +1,126 @@
+"""Reading a golden folder (``whitted golden``'s output): the manifest, each case's image and probe trees.
+
+The layout is the contract of docs/grading.md ("The golden folder"):
+``manifest.json`` (format ``whitted-golden``, version 1) lists the cases, each
+with its points, features, probes and output file names (plain names inside
+the folder). A case whose status is not ``ok`` is skipped with a line.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import re
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+FORMAT = "whitted-golden"
+VERSION = 1
+CASE_NAME = re.compile(r"^[a-z0-9_-]+$")
+PLAIN_NAME = re.compile(r"^[A-Za-z0-9_.,-]+$")
+
+
+class GoldenError(ValueError):
+    """A golden folder that cannot be graded against; the message names the file and the problem."""
+
+
+@dataclass(frozen=True)
+class GoldenCase:
+    """One case of the goldens: ``image`` linear RGB ``(H, W, 3)`` float32, ``trees`` per probe ``(x, y)``."""
+
+    name: str
+    points: float
+    features: tuple[str, ...]
+    probes: tuple[tuple[int, int], ...]
+    image: np.ndarray
+    trees: dict
+
+
+@dataclass(frozen=True)
+class Golden:
+    """A golden folder: its cases that can be graded, the skipped ones with the reason, the manifest's rubric table."""
+
+    folder: Path
+    cases: tuple[GoldenCase, ...]
+    skipped: tuple[tuple[str, str], ...]
+    rubric: dict
+    fingerprint: str = field(default="")
+
+    @property
+    def max_points(self) -> float:
+        return float(sum(case.points for case in self.cases))
+
+
+def read_manifest(folder: str | Path) -> dict:
+    """The manifest of ``folder``, checked for format, version and plain file names."""
+    path = Path(folder) / "manifest.json"
+    try:
+        manifest = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise GoldenError(f"{path}: cannot read the golden manifest: {exc.strerror or exc}") from None
+    except ValueError as exc:
+        raise GoldenError(f"{path}: not JSON: {exc}") from None
+    if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
+        raise GoldenError(f"{path}: not a golden manifest (format must be {FORMAT!r})")
+    if manifest.get("version") != VERSION:
+        raise GoldenError(f"{path}: golden manifest version {manifest.get('version')!r}; the grader reads version {VERSION}")
+    if not isinstance(manifest.get("cases"), list):
+        raise GoldenError(f"{path}: 'cases' must be a list")
+    return manifest
+
+
+@lru_cache(maxsize=4)
+def _load_golden_cached(folder: str, stamp: tuple) -> Golden:
+    return _load_golden(Path(folder))
+
+
+def load_golden(folder: str | Path) -> Golden:
+    """The golden folder, read once per process (again when its manifest changes)."""
+    folder = Path(folder).resolve()
+    manifest = folder / "manifest.json"
+    try:
+        stat = manifest.stat()
+    except OSError as exc:
+        raise GoldenError(f"{manifest}: cannot read the golden manifest: {exc.strerror or exc}") from None
+    return _load_golden_cached(str(folder), (stat.st_mtime_ns, stat.st_size))
+
+
+def _load_golden(folder: Path) -> Golden:
+    from whitted.core import trace_format
+    from whitted.core.image_io import read_image
+
+    manifest = read_manifest(folder)
+    cases, skipped = [], []
+    for index, entry in enumerate(manifest["cases"]):
+        where = f"{folder / 'manifest.json'}: cases[{index}]"
+        name = entry.get("name") if isinstance(entry, dict) else None
+        if not isinstance(name, str) or not CASE_NAME.match(name):
+            raise GoldenError(f"{where}: a case name must match [a-z0-9_-]+, got {name!r}")
+        if entry.get("status", "ok") != "ok":
+            skipped.append((name, f"the golden of case {name} failed: {entry.get('error', 'no reason given')}"))
+            continue
+        outputs = entry.get("outputs") or {}
+        exr = _plain(outputs.get("exr"), where)
+        pixels, _ = read_image(folder / exr)
+        probes = tuple((int(x), int(y)) for x, y in entry.get("probes", []))
+        tree_files = outputs.get("trees") or {}
+        trees = {}
+        for x, y in probes:
+            tree_file = _plain(tree_files.get(f"{x},{y}"), where)
+            trees[(x, y)] = trace_format.load(folder / tree_file)
+        points = entry.get("points", 1)
+        if isinstance(points, bool) or not isinstance(points, (int, float)) or not points >= 0:
+            raise GoldenError(f"{where}: points must be a number >= 0, got {points!r}")
+        cases.append(GoldenCase(name, float(points), tuple(entry.get("features", ())), probes, pixels[:, :, :3], trees))
+    rubric = manifest.get("rubric") or {}
+    fingerprint = hashlib.sha256((folder / "manifest.json").read_bytes()).hexdigest()
+    return Golden(folder, tuple(cases), tuple(skipped), rubric, fingerprint)
+
+
+def _plain(name, where: str) -> str:
+    if not isinstance(name, str) or not PLAIN_NAME.match(name) or name.startswith(".") or ".." in name:
+        raise GoldenError(f"{where}: output file names must be plain names inside the golden folder, got {name!r}")
+    return name

@@ -1,0 +1,121 @@
+"""Grading one student against the goldens: image credit, tree credit per concept, diagnoses, lines.
+
+The result is a JSON-ready dict (what ``feedback.json`` holds)::
+
+    {"student", "fingerprint", "total", "max", "lines": [...],
+     "cases": [{"case", "points", "score", "image": {"level", "credit", "metrics", "reasons"},
+                "concepts": {concept: credit in [0, 1]}, "diagnoses": [...], "lines": [...]}]}
+
+A case's points are split: ``image_weight`` (rubric) for the image, the rest
+in equal shares over the concepts that the tree diff credits
+(:func:`whitted.grader.trees.grade_trees`, averaged over the case's probes).
+The ``encoding`` concept is judged from the image and reported with the
+others; its error already costs the image credit, so it costs no more points.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+from . import GRADER_VERSION
+from .golden import Golden, GoldenCase
+from .images import compare, normalise
+from .rubric import ImageGrade, Rubric, judge_image, no_image
+from .submission import Problem, Submission, case_image, case_tree, extra_files, read_submission, tree_name
+
+
+def fingerprint(submission: Submission, golden: Golden, rubric: Rubric) -> str:
+    """A digest of everything a grade depends on: the files handed in, the goldens, the rubric, the grader."""
+    digest = hashlib.sha256()
+    for part in (GRADER_VERSION, golden.fingerprint, repr(sorted(rubric.as_dict().items())), submission.error or ""):
+        digest.update(part.encode() + b"\0")
+    for name in sorted(submission.files):
+        digest.update(name.encode() + b"\0" + hashlib.sha256(submission.files[name]).digest())
+    for problem in submission.problems:
+        digest.update(str(problem).encode() + b"\0")
+    return digest.hexdigest()
+
+
+def grade_submission(path: str | Path, golden: Golden, rubric: Rubric, student: str | None = None) -> dict:
+    """Grade the submission at ``path``; never raises for anything in the submission."""
+    submission = read_submission(path, student)
+    return grade_read_submission(submission, golden, rubric)
+
+
+def grade_read_submission(submission: Submission, golden: Golden, rubric: Rubric) -> dict:
+    lines = [str(p) for p in submission.problems]
+    if submission.error:
+        lines.insert(0, f"the submission: {submission.error}")
+    lines.extend(reason for _, reason in golden.skipped)
+    expected = set()
+    cases = []
+    for case in golden.cases:
+        expected |= {f"{case.name}.png", f"{case.name}.exr"} | {tree_name(case.name, p) for p in case.probes}
+        cases.append(grade_case(submission, case, rubric))
+    lines.extend(str(p) for p in extra_files(submission, expected))
+    total = round(sum(c["score"] for c in cases), 6)
+    return {
+        "student": submission.student,
+        "fingerprint": fingerprint(submission, golden, rubric),
+        "total": total,
+        "max": golden.max_points,
+        "lines": lines,
+        "cases": cases,
+    }
+
+
+def grade_case(submission: Submission, case: GoldenCase, rubric: Rubric) -> dict:
+    """One case: the image against the golden, each probe's tree against the golden tree."""
+    problems: list[Problem] = []
+    image_grade, metrics = _grade_image(submission, case, rubric, problems)
+    concept_sums: dict[str, float] = {}
+    diagnoses = [dict(d, case=case.name) for d in image_grade.diagnoses]
+    seen = {(d["concept"], d["code"]) for d in diagnoses}
+    if case.probes:
+        from whitted.grader.trees import grade_trees
+
+        for probe in case.probes:
+            student_tree, tree_problems = case_tree(submission, case.name, probe)
+            problems.extend(tree_problems)
+            result = grade_trees(case.trees[probe], student_tree, features=case.features, tolerances=None)
+            for concept, credit in result.credit.items():
+                concept_sums[concept] = concept_sums.get(concept, 0.0) + float(credit)
+            for diagnosis in result.diagnoses:
+                key = (diagnosis.concept, diagnosis.code)
+                if key in seen:
+                    continue
+                seen.add(key)
+                diagnoses.append({
+                    "case": case.name, "concept": diagnosis.concept, "code": diagnosis.code,
+                    "message": diagnosis.message, "evidence": dict(diagnosis.evidence, probe=list(probe)),
+                })
+    tree_concepts = {c: s / len(case.probes) for c, s in sorted(concept_sums.items())}
+    image_share = rubric.image_weight if tree_concepts else 1.0
+    tree_credit = sum(tree_concepts.values()) / len(tree_concepts) if tree_concepts else 0.0
+    score = case.points * (image_share * image_grade.credit + (1 - image_share) * tree_credit)
+    concepts = dict(tree_concepts, encoding=image_grade.encoding_credit)
+    return {
+        "case": case.name,
+        "points": case.points,
+        "score": round(score, 6),
+        "image": {"level": image_grade.level, "credit": image_grade.credit, "metrics": metrics, "reasons": image_grade.reasons},
+        "concepts": {c: round(v, 6) for c, v in sorted(concepts.items())},
+        "diagnoses": sorted(diagnoses, key=lambda d: (d["concept"], d["code"])),
+        "lines": [str(p) for p in problems],
+    }
+
+
+def _grade_image(submission: Submission, case: GoldenCase, rubric: Rubric, problems: list) -> tuple[ImageGrade, dict]:
+    decoded, image_problems = case_image(submission, case.name)
+    problems.extend(image_problems)
+    if decoded is None:
+        reason = image_problems[-1].reason if image_problems else "no image"
+        return no_image(reason), {}
+    try:
+        submitted = normalise(decoded.pixels, decoded.channel_names, linear=decoded.kind == "exr")
+    except ValueError as exc:
+        return no_image(f"{case.name}.{decoded.kind}: {exc}"), {}
+    golden = normalise(case.image, linear=True)
+    comparison = compare(golden, submitted, pixel_threshold=rubric.pixel_threshold)
+    return judge_image(comparison, rubric), ({} if comparison.size_mismatch else comparison.metrics())

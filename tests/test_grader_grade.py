@@ -1,0 +1,304 @@
+"""Grading a class: scores, feedback, Gradescope's results, grades.csv, resuming, Dask and the command.
+
+The tree side (``whitted.grader.trees.grade_trees``) is another module's job; these tests use a small
+stand-in with its interface, put in place for each test only.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import sys
+import types
+import zipfile
+from dataclasses import dataclass, field
+
+import numpy as np
+import pytest
+
+from whitted.core import trace_format
+from whitted.core.colours import srgb_encode
+from whitted.core.image_io import write_image
+from whitted.grader import batch as batch_module, grade as grade_module
+from whitted.grader.batch import grade_batch
+
+PROBES = [(12, 9), (4, 15)]
+
+
+@dataclass
+class StandInDiagnosis:
+    concept: str
+    code: str
+    message: str
+    evidence: dict
+    case: str = ""
+
+
+@dataclass
+class StandInResult:
+    credit: dict
+    diagnoses: list = field(default_factory=list)
+    matched_rays: int = 0
+    golden_rays: int = 0
+    ray_status: dict = field(default_factory=dict)
+
+
+def _kinds(snapshot: dict) -> list[str]:
+    return [ray["kind"] for probe in snapshot["probes"] for ray in trace_format.iter_rays(probe)]
+
+
+def stand_in_grade_trees(golden, student, *, features, tolerances=None):
+    """Full credit per concept when the rays' kinds agree, none otherwise or when the tree is missing."""
+    concepts = ("primary", "local", "shadows")
+    if student is None:
+        return StandInResult({c: 0.0 for c in concepts}, golden_rays=len(_kinds(golden)))
+    same = _kinds(student) == _kinds(golden)
+    diagnoses = [] if same else [StandInDiagnosis("depth", "depth-off-by-one", "rays differ", {"rays": len(_kinds(student))})]
+    return StandInResult({c: 1.0 if same else 0.0 for c in concepts}, diagnoses)
+
+
+@pytest.fixture(autouse=True)
+def trees_stand_in(monkeypatch):
+    module = types.ModuleType("whitted.grader.trees")
+    module.grade_trees = stand_in_grade_trees
+    monkeypatch.setitem(sys.modules, "whitted.grader.trees", module)
+
+
+@pytest.fixture(scope="module")
+def scene():
+    from conftest import make_ir
+
+    return make_ir(
+        spheres=[((0, 0, 0), 1.0, 1)],
+        planes=[((0, -1, 0), (4, 0, 0), (0, 0, 4), (0, 1, 0), 0)],
+        lights=[("point", (2, 4, 3), (1, 1, 1))],
+        materials=({"kd": 0.8}, {"kd": 0.5, "kr": 0.3, "ks": 0.5}),
+        width=24, height=18, max_depth=2,
+    )
+
+
+@pytest.fixture(scope="module")
+def rendered(scene):
+    import whitted
+
+    image = whitted.render(scene).array
+    trees = {p: whitted.trace(scene, pixel=p).to_json() for p in PROBES}
+    shallow = {p: whitted.trace(scene, pixel=p, depth=1).to_json() for p in PROBES}
+    return {"linear": image, "float32": whitted.render(scene, precision="float32").array, "trees": trees, "shallow": shallow}
+
+
+@pytest.fixture
+def golden(tmp_path, rendered):
+    folder = tmp_path / "golden"
+    folder.mkdir()
+    write_image(folder / "c1.exr", rendered["linear"])
+    write_image(folder / "c1.png", rendered["linear"])
+    trees = {}
+    for (x, y), text in rendered["trees"].items():
+        name = f"c1.px{x}_{y}.tree.json"
+        (folder / name).write_text(text)
+        trees[f"{x},{y}"] = name
+    cases = [
+        {"name": "c1", "points": 10, "features": ["spheres", "planes", "shadows"], "probes": [list(p) for p in PROBES],
+         "outputs": {"exr": "c1.exr", "png": "c1.png", "trees": trees}, "status": "ok"},
+        {"name": "c2", "points": 5, "status": "failed", "error": "the scene did not compile"},
+    ]
+    manifest = {"format": "whitted-golden", "version": 1, "rubric": {}, "cases": cases}
+    (folder / "manifest.json").write_text(json.dumps(manifest))
+    return folder
+
+
+def _student(root, name, rendered, *, image="png", trees="right", pixels=None):
+    folder = root / name
+    folder.mkdir(parents=True)
+    linear = rendered["linear"] if pixels is None else pixels
+    if image == "png":
+        write_image(folder / "c1.png", linear)
+    elif image == "exr":
+        write_image(folder / "c1.exr", linear)
+    for (x, y), text in rendered["trees" if trees == "right" else "shallow"].items():
+        if trees != "none":
+            (folder / f"c1.px{x}_{y}.tree.json").write_text(text)
+    return folder
+
+
+@pytest.fixture
+def submissions(tmp_path, rendered):
+    root = tmp_path / "submissions"
+    _student(root, "alice", rendered)
+    _student(root, "bob", rendered, image="exr", pixels=rendered["float32"])
+    twice = _student(root, "carol", rendered, image="none")
+    from whitted.core.image_io import encode_srgb
+
+    import OpenImageIO as oiio
+
+    codes = np.round(srgb_encode(srgb_encode(rendered["linear"])) * 255).astype(np.uint8)
+    out = oiio.ImageOutput.create(str(twice / "c1.png"))
+    out.open(str(twice / "c1.png"), oiio.ImageSpec(24, 18, 3, oiio.UINT8))
+    out.write_image(codes)
+    out.close()
+    _student(root, "dave", rendered, trees="none")
+    _student(root, "erin", rendered, trees="shallow")
+    with zipfile.ZipFile(root / "frank.zip", "w") as archive:
+        archive.writestr("../c1.png", b"x")
+        archive.writestr("c1.png", encode_srgb(rendered["linear"]).tobytes())  # raw bytes, not a PNG
+        archive.writestr("c1.px12_9.tree.json", '{"format": "whitted-ray-tree", "version": 2}')
+    (root / "gina").mkdir()
+    os.symlink(golden_outside := root.parent / "outside", root / "hank")
+    golden_outside.mkdir()
+    return root
+
+
+def _by_student(batch):
+    return {r["student"]: r for r in batch.results}
+
+
+def test_a_class_is_graded_with_credit_where_it_is_due(golden, submissions, tmp_path):
+    batch = grade_batch(golden, submissions, tmp_path / "report", workers=0, progress=False)
+    results = _by_student(batch)
+    assert sorted(results) == ["alice", "bob", "carol", "dave", "erin", "frank", "gina", "hank"]
+    for name in ("alice", "bob"):
+        (case,) = results[name]["cases"]
+        assert results[name]["total"] == 10 and results[name]["max"] == 10 and case["diagnoses"] == [], name
+        assert case["concepts"] == {"encoding": 1.0, "local": 1.0, "primary": 1.0, "shadows": 1.0}
+    assert "the golden of case c2 failed" in " ".join(results["alice"]["lines"])
+    (carol,) = results["carol"]["cases"]
+    assert carol["image"]["level"] == "none" and carol["concepts"]["encoding"] == 0.0
+    assert [(d["case"], d["concept"], d["code"]) for d in carol["diagnoses"]] == [("c1", "encoding", "encoding")]
+    assert results["carol"]["total"] == 5  # the trees are right
+    (dave,) = results["dave"]["cases"]
+    assert results["dave"]["total"] == 5 and dave["image"]["level"] == "full"
+    assert sum("no ray tree for this probe" in line for line in dave["lines"]) == 2
+    (erin,) = results["erin"]["cases"]
+    assert [d["code"] for d in erin["diagnoses"]] == ["depth-off-by-one"] and erin["diagnoses"][0]["evidence"]["probe"] == [12, 9]
+    frank = results["frank"]
+    text = "\n".join(frank["lines"] + frank["cases"][0]["lines"])
+    assert frank["total"] == 0
+    assert "../c1.png: refused" in text and "not a PNG file" in text and "format version 2" in text
+    assert results["gina"]["total"] == 0 and "missing" in " ".join(results["gina"]["cases"][0]["lines"])
+    assert "symbolic link" in " ".join(results["hank"]["lines"])
+
+
+def test_the_outputs_feedback_results_and_grades_csv(golden, submissions, tmp_path):
+    report = tmp_path / "report"
+    grade_batch(golden, submissions, report, workers=0, progress=False)
+    feedback = json.loads((report / "carol" / "feedback.json").read_text())
+    diagnosis = feedback["cases"][0]["diagnoses"][0]
+    assert set(diagnosis) == {"case", "concept", "code", "message", "evidence"}
+    results = json.loads((report / "carol" / "results.json").read_text())
+    assert results["score"] == 5 and results["tests"][0]["max_score"] == 10
+    assert set(results["tests"][0]) == {"name", "score", "max_score", "status", "output", "visibility"}
+    assert results["tests"][0]["status"] == "failed" and "[encoding]" in results["tests"][0]["output"]
+    with open(report / "grades.csv", newline="") as stream:
+        rows = list(csv.DictReader(stream))
+    assert [r["student"] for r in rows] == ["alice", "bob", "carol", "dave", "erin", "frank", "gina", "hank"]
+    alice = rows[0]
+    assert (alice["total"], alice["max"], alice["case:c1"], alice["concept:image"], alice["concept:shadows"]) == ("10", "10", "10", "1", "1")
+    assert rows[2]["concept:encoding"] == "0"
+    assert not [p for p in report.rglob(".*")]  # no temporary file left
+
+
+def test_a_batch_killed_mid_way_and_run_again_loses_nothing_and_counts_nothing_twice(golden, submissions, tmp_path, monkeypatch):
+    clean = tmp_path / "clean"
+    grade_batch(golden, submissions, clean, workers=0, progress=False)
+
+    report = tmp_path / "report"
+    calls = []
+    real = grade_module.grade_read_submission
+
+    def killed_on_the_fourth(submission, *args):
+        calls.append(submission.student)
+        if len(calls) == 4:
+            raise KeyboardInterrupt  # what a kill looks like from inside
+        return real(submission, *args)
+
+    monkeypatch.setattr(grade_module, "grade_read_submission", killed_on_the_fourth)
+    with pytest.raises(KeyboardInterrupt):
+        grade_batch(golden, submissions, report, workers=0, progress=False)
+    assert not (report / "grades.csv").exists()
+    done = sorted(p.parent.name for p in report.glob("*/feedback.json"))
+    assert done == ["alice", "bob", "carol"]
+    (report / "dave").mkdir(exist_ok=True)
+    (report / "dave" / ".feedback.abc.json").write_text("{half")  # a write cut short by a kill
+
+    monkeypatch.setattr(grade_module, "grade_read_submission", real)
+    rerun = grade_batch(golden, submissions, report, workers=0, progress=False)
+    assert sorted(rerun.reused) == done and len(rerun.graded) == 5
+    assert (report / "grades.csv").read_text() == (clean / "grades.csv").read_text()
+    for student in ("alice", "dave", "hank"):
+        assert (report / student / "feedback.json").read_text() == (clean / student / "feedback.json").read_text()
+    assert not (report / "dave" / ".feedback.abc.json").exists()
+
+    # A changed submission is graded again; the unchanged ones are not.
+    write_image(submissions / "alice" / "c1.png", np.zeros((18, 24, 3)))
+    again = grade_batch(golden, submissions, report, workers=0, progress=False)
+    assert again.graded == ["alice"] and _by_student(again)["alice"]["total"] == 5
+
+
+def test_the_command_grades_on_a_dask_scheduler(golden, submissions, tmp_path, capsys):
+    from dask.distributed import LocalCluster
+
+    from whitted.cli import main
+
+    report = tmp_path / "report"
+    # Threads in this process, so that the tree stand-in is seen by the workers too.
+    with LocalCluster(n_workers=2, processes=False, protocol="tcp", host="127.0.0.1", dashboard_address=None) as cluster:
+        code = main(["grade", "--golden", str(golden), "--submissions", str(submissions), "-o", str(report),
+                     "--scheduler", cluster.scheduler_address, "--quiet"])
+    assert code == 0
+    assert (report / "grades.csv").read_text() == grade_batch(golden, submissions, tmp_path / "inline", workers=0, progress=False).grades_csv.read_text()
+    assert "8 graded" in capsys.readouterr().out
+
+
+def test_the_default_local_cluster_grades_in_worker_processes(golden, submissions, tmp_path):
+    """Worker processes on 127.0.0.1 (a case without probes here: the tree stand-in lives in this process only)."""
+    manifest = json.loads((golden / "manifest.json").read_text())
+    manifest["cases"][0]["probes"] = []
+    (golden / "manifest.json").write_text(json.dumps(manifest))
+    batch = grade_batch(golden, submissions, tmp_path / "report", workers=2, progress=False)
+    inline = grade_batch(golden, submissions, tmp_path / "inline", workers=0, progress=False)
+    assert batch.errors == [] and len(batch.graded) == 8
+    assert batch.grades_csv.read_text() == inline.grades_csv.read_text()
+    assert _by_student(batch)["alice"]["total"] == 10 and _by_student(batch)["carol"]["total"] == 0
+
+
+def test_the_command_prints_the_class_table_and_refuses_bad_options(golden, submissions, tmp_path, capsys):
+    from whitted.cli import main
+
+    assert main(["grade", "--golden", str(golden), "--submissions", str(submissions), "-o", str(tmp_path / "r"), "--workers", "0"]) == 0
+    out = capsys.readouterr().out
+    lines = out.splitlines()
+    assert lines[1].startswith("alice") and "10.00 / 10" in lines[1]
+    assert any(line.startswith("carol") and "encoding" in line for line in lines)
+    assert "the golden of case c2 failed" in out
+    assert main(["grade", "--golden", str(golden), "-o", str(tmp_path / "r")]) == 2
+    assert "needs --submissions" in capsys.readouterr().err
+    rubric = tmp_path / "bad.toml"
+    rubric.write_text("[rubric]\nimage_wieght = 0.5\n")
+    assert main(["grade", "--golden", str(golden), "--submissions", str(submissions), "-o", str(tmp_path / "r"),
+                 "--workers", "0", "--rubric", str(rubric)]) == 2
+    assert "did you mean 'image_weight'" in capsys.readouterr().err
+
+
+def test_a_rubric_file_changes_the_split_of_points(golden, submissions, tmp_path):
+    rubric = tmp_path / "rubric.toml"
+    rubric.write_text("image_weight = 0.8\n")
+    batch = grade_batch(golden, submissions, tmp_path / "r", rubric_file=rubric, workers=0, progress=False)
+    assert _by_student(batch)["dave"]["total"] == 8  # the image only: 0.8 of 10
+
+
+def test_gradescope_mode_reads_and_writes_under_the_autograder_root(golden, rendered, tmp_path, capsys):
+    import shutil
+
+    from whitted.cli import main
+
+    root = tmp_path / "autograder"
+    shutil.copytree(golden, root / "source" / "golden")
+    _student(root, "submission", rendered, trees="none")
+    assert main(["grade", "--gradescope", "--autograder-root", str(root)]) == 0
+    results = json.loads((root / "results" / "results.json").read_text())
+    assert results["score"] == 5 and [t["name"] for t in results["tests"]] == ["case c1"]
+    assert results["tests"][0]["visibility"] == "visible" and "no ray tree" in results["tests"][0]["output"]
+    assert "score 5 / 10" in capsys.readouterr().out
+    assert main(["grade", "--gradescope", "--autograder-root", str(root), "-o", str(tmp_path)]) == 2
