@@ -104,13 +104,24 @@ def _load_golden(folder: Path) -> Golden:
             continue
         outputs = entry.get("outputs") or {}
         exr = _plain(outputs.get("exr"), where)
-        pixels, _ = read_image(folder / exr)
-        probes = tuple((int(x), int(y)) for x, y in entry.get("probes", []))
+        try:
+            pixels, _ = read_image(folder / exr)
+        except OSError as exc:
+            raise GoldenError(f"{where}: the golden image {exr}: {exc}") from None
+        if pixels.ndim != 3 or pixels.shape[2] < 3:
+            raise GoldenError(f"{where}: the golden image {exr} is not RGB (shape {pixels.shape})")
+        try:
+            probes = tuple((int(x), int(y)) for x, y in entry.get("probes", []))
+        except (TypeError, ValueError):
+            raise GoldenError(f"{where}: probes must be [x, y] pairs, got {entry.get('probes')!r}") from None
         tree_files = outputs.get("trees") or {}
         trees = {}
         for x, y in probes:
             tree_file = _plain(tree_files.get(f"{x},{y}"), where)
-            trees[(x, y)] = trace_format.load(folder / tree_file)
+            try:
+                trees[(x, y)] = trace_format.load(folder / tree_file)
+            except trace_format.TraceFormatError as exc:
+                raise GoldenError(f"{where}: the golden tree of probe ({x}, {y}): {exc}") from None
         points = entry.get("points", 1)
         if isinstance(points, bool) or not isinstance(points, (int, float)) or not points >= 0:
             raise GoldenError(f"{where}: points must be a number >= 0, got {points!r}")

@@ -194,7 +194,8 @@ class Comparison:
     sizes differ (then every metric is ``None``). ``encoding`` is the best
     explanation of the image among "as written", "sRGB applied twice" and
     "sRGB not applied" (see :func:`encoding_hypotheses`), with the mean dE2000
-    of each in ``encoding_scores``.
+    of each in ``encoding_scores`` (only "as written" for an image within
+    :data:`ENCODING_CHECK_ABOVE` of the golden).
     """
 
     size_mismatch: tuple[tuple[int, int], tuple[int, int]] | None = None
@@ -235,9 +236,25 @@ ENCODING_HYPOTHESES = {
 """How a submitted image (sRGB-encoded in [0, 1]) is repaired under each explanation of its encoding."""
 
 
-def encoding_hypotheses(golden: np.ndarray, submitted: np.ndarray) -> dict[str, float]:
-    """Mean CIEDE2000 to ``golden`` of ``submitted`` repaired under each :data:`ENCODING_HYPOTHESES`."""
-    return {name: float(ciede2000(golden, repair(submitted)).mean()) for name, repair in ENCODING_HYPOTHESES.items()}
+ENCODING_CHECK_ABOVE = 1.0
+"""Mean CIEDE2000 under which an image is taken as encoded right without trying the other explanations.
+
+Both encoding errors measured on whitted's renders are over 8 (docs/grading.md); skipping the check
+for close images saves two colour conversions per case."""
+
+
+def encoding_hypotheses(golden: np.ndarray, submitted: np.ndarray, as_written: float | None = None) -> dict[str, float]:
+    """Mean CIEDE2000 to ``golden`` of ``submitted`` repaired under each :data:`ENCODING_HYPOTHESES`.
+
+    ``as_written``, when known, is the first one (not computed again).
+    """
+    scores = {}
+    for name, repair in ENCODING_HYPOTHESES.items():
+        if name == "as-written" and as_written is not None:
+            scores[name] = float(as_written)
+        else:
+            scores[name] = float(ciede2000(golden, repair(submitted)).mean())
+    return scores
 
 
 def compare(golden: Normalised, submitted: Normalised, *, pixel_threshold: float) -> Comparison:
@@ -249,9 +266,10 @@ def compare(golden: Normalised, submitted: Normalised, *, pixel_threshold: float
     delta = ciede2000(ref, test)
     flip_mean, _ = flip(ref, test)
     alpha_error = 0.0 if submitted.alpha is None else float(np.max(np.abs(1.0 - submitted.alpha)))
-    scores = encoding_hypotheses(ref, test)
+    mean_delta = float(delta.mean())
+    scores = encoding_hypotheses(ref, test, mean_delta) if mean_delta > ENCODING_CHECK_ABOVE else {"as-written": mean_delta}
     return Comparison(
-        ciede2000_mean=float(delta.mean()),
+        ciede2000_mean=mean_delta,
         ciede2000_p99=float(np.percentile(delta, 99)),
         smoothed_p99=float(np.percentile(smoothed_ciede2000(ref, test), 99)),
         flip_mean=flip_mean,

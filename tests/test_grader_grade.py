@@ -145,6 +145,7 @@ def submissions(tmp_path, rendered):
         archive.writestr("c1.png", encode_srgb(rendered["linear"]).tobytes())  # raw bytes, not a PNG
         archive.writestr("c1.px12_9.tree.json", '{"format": "whitted-ray-tree", "version": 2}')
     (root / "gina").mkdir()
+    _student(root, "ivy", rendered, pixels=rendered["linear"][:-2])
     os.symlink(golden_outside := root.parent / "outside", root / "hank")
     golden_outside.mkdir()
     return root
@@ -157,7 +158,7 @@ def _by_student(batch):
 def test_a_class_is_graded_with_credit_where_it_is_due(golden, submissions, tmp_path):
     batch = grade_batch(golden, submissions, tmp_path / "report", workers=0, progress=False)
     results = _by_student(batch)
-    assert sorted(results) == ["alice", "bob", "carol", "dave", "erin", "frank", "gina", "hank"]
+    assert sorted(results) == ["alice", "bob", "carol", "dave", "erin", "frank", "gina", "hank", "ivy"]
     for name in ("alice", "bob"):
         (case,) = results[name]["cases"]
         assert results[name]["total"] == 10 and results[name]["max"] == 10 and case["diagnoses"] == [], name
@@ -178,6 +179,23 @@ def test_a_class_is_graded_with_credit_where_it_is_due(golden, submissions, tmp_
     assert "../c1.png: refused" in text and "not a PNG file" in text and "format version 2" in text
     assert results["gina"]["total"] == 0 and "missing" in " ".join(results["gina"]["cases"][0]["lines"])
     assert "symbolic link" in " ".join(results["hank"]["lines"])
+    (ivy,) = results["ivy"]["cases"]
+    assert ivy["image"]["level"] == "none" and ivy["image"]["reasons"] == [
+        "the image is 24 x 16 pixels; the golden is 24 x 18 (never cropped or resized)"
+    ]
+    assert results["ivy"]["total"] == 5
+
+
+def test_a_broken_golden_folder_is_bad_input_naming_the_file(golden, submissions, tmp_path, capsys):
+    from whitted.cli import main
+
+    (golden / "c1.px4_15.tree.json").write_text("{")
+    args = ["grade", "--golden", str(golden), "--submissions", str(submissions), "-o", str(tmp_path / "r"), "--workers", "0"]
+    assert main(args) == 2
+    assert "the golden tree of probe (4, 15)" in capsys.readouterr().err
+    (golden / "manifest.json").write_text(json.dumps({"format": "whitted-golden", "version": 2, "cases": []}))
+    assert main(args) == 2
+    assert "golden manifest version 2; the grader reads version 1" in capsys.readouterr().err
 
 
 def test_the_outputs_feedback_results_and_grades_csv(golden, submissions, tmp_path):
@@ -192,7 +210,7 @@ def test_the_outputs_feedback_results_and_grades_csv(golden, submissions, tmp_pa
     assert results["tests"][0]["status"] == "failed" and "[encoding]" in results["tests"][0]["output"]
     with open(report / "grades.csv", newline="") as stream:
         rows = list(csv.DictReader(stream))
-    assert [r["student"] for r in rows] == ["alice", "bob", "carol", "dave", "erin", "frank", "gina", "hank"]
+    assert [r["student"] for r in rows] == ["alice", "bob", "carol", "dave", "erin", "frank", "gina", "hank", "ivy"]
     alice = rows[0]
     assert (alice["total"], alice["max"], alice["case:c1"], alice["concept:image"], alice["concept:shadows"]) == ("10", "10", "10", "1", "1")
     assert rows[2]["concept:encoding"] == "0"
@@ -224,7 +242,7 @@ def test_a_batch_killed_mid_way_and_run_again_loses_nothing_and_counts_nothing_t
 
     monkeypatch.setattr(grade_module, "grade_read_submission", real)
     rerun = grade_batch(golden, submissions, report, workers=0, progress=False)
-    assert sorted(rerun.reused) == done and len(rerun.graded) == 5
+    assert sorted(rerun.reused) == done and len(rerun.graded) == 6
     assert (report / "grades.csv").read_text() == (clean / "grades.csv").read_text()
     for student in ("alice", "dave", "hank"):
         assert (report / student / "feedback.json").read_text() == (clean / student / "feedback.json").read_text()
@@ -248,7 +266,7 @@ def test_the_command_grades_on_a_dask_scheduler(golden, submissions, tmp_path, c
                      "--scheduler", cluster.scheduler_address, "--quiet"])
     assert code == 0
     assert (report / "grades.csv").read_text() == grade_batch(golden, submissions, tmp_path / "inline", workers=0, progress=False).grades_csv.read_text()
-    assert "8 graded" in capsys.readouterr().out
+    assert "9 graded" in capsys.readouterr().out
 
 
 def test_the_default_local_cluster_grades_in_worker_processes(golden, submissions, tmp_path):
@@ -258,7 +276,7 @@ def test_the_default_local_cluster_grades_in_worker_processes(golden, submission
     (golden / "manifest.json").write_text(json.dumps(manifest))
     batch = grade_batch(golden, submissions, tmp_path / "report", workers=2, progress=False)
     inline = grade_batch(golden, submissions, tmp_path / "inline", workers=0, progress=False)
-    assert batch.errors == [] and len(batch.graded) == 8
+    assert batch.errors == [] and len(batch.graded) == 9
     assert batch.grades_csv.read_text() == inline.grades_csv.read_text()
     assert _by_student(batch)["alice"]["total"] == 10 and _by_student(batch)["carol"]["total"] == 0
 
@@ -281,11 +299,16 @@ def test_the_command_prints_the_class_table_and_refuses_bad_options(golden, subm
     assert "did you mean 'image_weight'" in capsys.readouterr().err
 
 
-def test_a_rubric_file_changes_the_split_of_points(golden, submissions, tmp_path):
+def test_the_manifest_rubric_and_a_rubric_file_change_the_split_of_points(golden, submissions, tmp_path):
+    manifest = json.loads((golden / "manifest.json").read_text())
+    manifest["rubric"] = {"image_weight": 0.6, "partial_credit": 0.2}
+    (golden / "manifest.json").write_text(json.dumps(manifest))
+    batch = grade_batch(golden, submissions, tmp_path / "m", workers=0, progress=False)
+    assert _by_student(batch)["dave"]["total"] == 6  # the image only: 0.6 of 10
     rubric = tmp_path / "rubric.toml"
     rubric.write_text("image_weight = 0.8\n")
     batch = grade_batch(golden, submissions, tmp_path / "r", rubric_file=rubric, workers=0, progress=False)
-    assert _by_student(batch)["dave"]["total"] == 8  # the image only: 0.8 of 10
+    assert _by_student(batch)["dave"]["total"] == 8  # the file wins over the manifest
 
 
 def test_gradescope_mode_reads_and_writes_under_the_autograder_root(golden, rendered, tmp_path, capsys):
