@@ -18,6 +18,14 @@ tools:
 	  else \
 	    echo "note: the SVG tests need rsvg-convert and will be skipped: sudo apt-get install librsvg2-bin" >&2; \
 	  fi; }
+# The grader's HTML report is opened in a real browser by its test: headless Chromium (Debian's chromium).
+	@command -v chromium >/dev/null 2>&1 || { \
+	  if [ "$$(id -u)" = 0 ]; then \
+	    echo "installing chromium for the HTML report test"; \
+	    apt-get update -qq >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; \
+	  else \
+	    echo "note: the HTML report test needs chromium and will be skipped: sudo apt-get install chromium" >&2; \
+	  fi; }
 
 $(STAMP): pyproject.toml
 	@echo "setting up $(VENV) with $(PYTHON) ($$($(PYTHON) --version 2>&1))"

@@ -4,9 +4,9 @@ Each student is one task. The task reads the submission, computes its
 fingerprint (:func:`whitted.grader.grade.fingerprint`: the files handed in,
 the goldens, the rubric, the grader's version) and, when the report already
 holds a ``feedback.json`` with that fingerprint, hands it back without grading
-again; otherwise it grades and writes the student's outputs (atomically,
-``feedback.json`` last). ``grades.csv`` is written at the end from every
-student's result. So a batch killed mid-way and run again grades only the
+again; otherwise it grades and writes the student's outputs (atomically:
+the HTML page, ``results.json``, then ``feedback.json``). ``grades.csv`` and the class page (``index.html``) are
+written at the end from every student's result. So a batch killed mid-way and run again grades only the
 students it had not finished, and each student appears once.
 
 Workers write into the report folder themselves: with ``--scheduler`` the
@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .golden import Golden, load_golden
+from .html_report import write_class_page, write_goldens, write_student_page
 from .outputs import read_feedback, report_folder_name, write_grades, write_student
 from .rubric import Rubric, load_rubric_file, make_rubric
 from .submission import read_submission, student_entries
@@ -35,6 +36,7 @@ class BatchResult:
     reused: list[str] = field(default_factory=list)
     errors: list[str] = field(default_factory=list)
     grades_csv: Path | None = None
+    html: Path | None = None
 
 
 def rubric_for(golden: Golden, rubric_file: str | Path | None) -> Rubric:
@@ -54,8 +56,10 @@ def grade_one(entry: str, golden_dir: str, rubric: Rubric, report: str) -> tuple
     earlier = read_feedback(Path(report), submission.student)
     if earlier is not None and earlier.get("fingerprint") == fingerprint(submission, golden, rubric):
         return earlier, False
-    result = grade_read_submission(submission, golden, rubric)
-    write_student(Path(report), result)
+    assets: dict = {}
+    result = grade_read_submission(submission, golden, rubric, assets)
+    write_student_page(Path(report) / report_folder_name(result["student"]), result, assets)
+    write_student(Path(report), result)  # feedback.json last: the student is done
     return result, True
 
 
@@ -82,6 +86,7 @@ def grade_batch(
     report = Path(report).resolve()
     report.mkdir(parents=True, exist_ok=True)
     entries = student_entries(submissions)
+    write_goldens(report, golden)
     batch = BatchResult(golden)
     names: dict[str, str] = {}
     todo = []
@@ -108,6 +113,7 @@ def grade_batch(
         bar.close()
     batch.results.sort(key=lambda r: r["student"])
     batch.grades_csv = write_grades(report, batch.results, [case.name for case in golden.cases])
+    batch.html = write_class_page(report, batch.results)
     return batch
 
 

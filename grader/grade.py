@@ -43,7 +43,9 @@ def grade_submission(path: str | Path, golden: Golden, rubric: Rubric, student: 
     return grade_read_submission(submission, golden, rubric)
 
 
-def grade_read_submission(submission: Submission, golden: Golden, rubric: Rubric) -> dict:
+def grade_read_submission(submission: Submission, golden: Golden, rubric: Rubric, assets: dict | None = None) -> dict:
+    """Grade a read submission. ``assets``, when given, receives per case what the HTML page draws:
+    ``{"golden": srgb, "submitted": srgb or None, "trees": {probe: (golden tree, student tree or None)}}``."""
     lines = [str(p) for p in submission.problems]
     if submission.error:
         lines.insert(0, f"the submission: {submission.error}")
@@ -52,7 +54,7 @@ def grade_read_submission(submission: Submission, golden: Golden, rubric: Rubric
     cases = []
     for case in golden.cases:
         expected |= {f"{case.name}.png", f"{case.name}.exr"} | {tree_name(case.name, p) for p in case.probes}
-        cases.append(grade_case(submission, case, rubric))
+        cases.append(grade_case(submission, case, rubric, assets))
     lines.extend(str(p) for p in extra_files(submission, expected))
     total = round(sum(c["score"] for c in cases), 6)
     return {
@@ -65,10 +67,13 @@ def grade_read_submission(submission: Submission, golden: Golden, rubric: Rubric
     }
 
 
-def grade_case(submission: Submission, case: GoldenCase, rubric: Rubric) -> dict:
-    """One case: the image against the golden, each probe's tree against the golden tree."""
+def grade_case(submission: Submission, case: GoldenCase, rubric: Rubric, assets: dict | None = None) -> dict:
+    """One case: the image against the golden, each probe's tree against the golden tree (``assets``: see above)."""
     problems: list[Problem] = []
-    image_grade, metrics = _grade_image(submission, case, rubric, problems)
+    drawn = {"golden": None, "submitted": None, "trees": {}}
+    if assets is not None:
+        assets[case.name] = drawn
+    image_grade, metrics = _grade_image(submission, case, rubric, problems, drawn)
     concept_sums: dict[str, float] = {}
     diagnoses = [dict(d, case=case.name) for d in image_grade.diagnoses]
     seen = {(d["concept"], d["code"]) for d in diagnoses}
@@ -79,6 +84,7 @@ def grade_case(submission: Submission, case: GoldenCase, rubric: Rubric) -> dict
             student_tree, tree_problems = case_tree(submission, case.name, probe)
             problems.extend(tree_problems)
             result = grade_trees(case.trees[probe], student_tree, features=case.features, tolerances=None)
+            drawn["trees"][probe] = (case.trees[probe], student_tree, dict(getattr(result, "ray_status", {}) or {}))
             for concept, credit in result.credit.items():
                 concept_sums[concept] = concept_sums.get(concept, 0.0) + float(credit)
             for diagnosis in result.diagnoses:
@@ -106,7 +112,9 @@ def grade_case(submission: Submission, case: GoldenCase, rubric: Rubric) -> dict
     }
 
 
-def _grade_image(submission: Submission, case: GoldenCase, rubric: Rubric, problems: list) -> tuple[ImageGrade, dict]:
+def _grade_image(submission, case: GoldenCase, rubric: Rubric, problems: list, drawn: dict) -> tuple[ImageGrade, dict]:
+    golden = normalise(case.image, linear=True)
+    drawn["golden"] = golden.srgb
     decoded, image_problems = case_image(submission, case.name)
     problems.extend(image_problems)
     if decoded is None:
@@ -116,6 +124,6 @@ def _grade_image(submission: Submission, case: GoldenCase, rubric: Rubric, probl
         submitted = normalise(decoded.pixels, decoded.channel_names, linear=decoded.kind == "exr")
     except ValueError as exc:
         return no_image(f"{case.name}.{decoded.kind}: {exc}"), {}
-    golden = normalise(case.image, linear=True)
+    drawn["submitted"] = submitted.srgb
     comparison = compare(golden, submitted, pixel_threshold=rubric.pixel_threshold)
     return judge_image(comparison, rubric), ({} if comparison.size_mismatch else comparison.metrics())

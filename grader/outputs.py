@@ -62,8 +62,9 @@ def write_student(report: Path, result: dict) -> Path:
     """Write ``REPORT/<student>/results.json`` then ``feedback.json`` (the done marker), each atomically."""
     folder = Path(report) / report_folder_name(result["student"])
     folder.mkdir(parents=True, exist_ok=True)
-    for stale in folder.glob(".*.json"):  # temporary files of a run killed while writing
-        stale.unlink(missing_ok=True)
+    for stale in folder.glob(".*"):  # temporary files of a run killed while writing
+        if stale.is_file():
+            stale.unlink(missing_ok=True)
     write_json(folder / RESULTS, gradescope_results(result))
     write_json(folder / FEEDBACK, result)
     return folder

@@ -325,3 +325,56 @@ def test_gradescope_mode_reads_and_writes_under_the_autograder_root(golden, rend
     assert results["tests"][0]["visibility"] == "visible" and "no ray tree" in results["tests"][0]["output"]
     assert "score 5 / 10" in capsys.readouterr().out
     assert main(["grade", "--gradescope", "--autograder-root", str(root), "-o", str(tmp_path)]) == 2
+
+
+def _chromium():
+    import shutil
+
+    return shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+def _screenshot(page, out, size="1300,1400"):
+    import subprocess
+
+    subprocess.run(
+        [_chromium(), "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars", f"--window-size={size}",
+         f"--screenshot={out}", page.as_uri()],
+        check=True, capture_output=True, timeout=120,
+    )
+    from matplotlib.image import imread
+
+    return np.round(imread(out)[..., :3] * 255).astype(int)
+
+
+def _dom(page):
+    import subprocess
+
+    done = subprocess.run([_chromium(), "--headless", "--no-sandbox", "--disable-gpu", "--dump-dom", page.as_uri()],
+                          check=True, capture_output=True, text=True, timeout=120)
+    return done.stdout
+
+
+@pytest.mark.skipif(_chromium() is None, reason="needs Chromium (Debian's chromium; make tools installs it)")
+def test_the_html_report_shows_the_class_table_and_each_students_images_in_a_browser(golden, submissions, tmp_path):
+    report = tmp_path / "report"
+    batch = grade_batch(golden, submissions, report, workers=0, progress=False)
+    dom = _dom(batch.html)
+    students = [line for line in dom.splitlines() if 'class="student"' in line]
+    assert len(students) == 9 and students[0].count("alice") and "encoding" in dom
+    assert dom.index(">alice<") < dom.index(">carol<") and dom.index(">bob<") < dom.index(">frank<")  # sorted by score
+    shot = _screenshot(batch.html, tmp_path / "class.png")
+    blue = np.all(np.abs(shot - [31, 119, 180]) <= 3, axis=2)
+    assert blue.sum() > 500  # the histogram's bars are drawn
+
+    page = report / "carol" / "index.html"
+    dom = _dom(page)
+    assert dom.count("<img") == 3 and "[encoding]" in dom and dom.count("<svg") == 4
+    shot = _screenshot(page, tmp_path / "carol.png")
+    from matplotlib.image import imread
+
+    for name in ("../golden/c1.png", "c1.submitted.png"):
+        pixels = np.round(imread(page.parent / name)[..., :3] * 255).astype(int)
+        colours, counts = np.unique(pixels.reshape(-1, 3), axis=0, return_counts=True)
+        common = colours[np.argmax(counts)]
+        shown = np.all(np.abs(shot - common) <= 3, axis=2).sum()
+        assert shown > 0.5 * counts.max() * (320 / 24) ** 2, name  # drawn 320 pixels wide

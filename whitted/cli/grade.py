@@ -65,7 +65,7 @@ def _class(args: argparse.Namespace) -> int:
             print(f"note: {reason[1]}")
     for error in batch.errors:
         print(f"error: {error}")
-    print(f"report: {batch.grades_csv.parent} ({len(batch.graded)} graded, {len(batch.reused)} unchanged since the last run)")
+    print(f"report: {batch.html} ({len(batch.graded)} graded, {len(batch.reused)} unchanged since the last run)")
     return EXIT_INTERNAL if any("internal error" in e for e in batch.errors) else EXIT_OK
 
 
