@@ -12,7 +12,8 @@ here reads bytes and never executes, extracts or follows anything:
   or a total over :data:`MAX_TOTAL_BYTES` are refused (the sizes are checked
   on the bytes actually inflated, not on what the zip declares);
 * files may sit at the top or inside one wrapping folder (a zipped folder);
-  deeper files and names that differ only in case are refused with a line.
+  deeper files and names that differ only in case are refused with a line;
+  what archivers add on their own (``__MACOSX/``, ``._*``, ``.DS_Store``) is skipped.
 
 Each refusal becomes a :class:`Problem` naming the file and the reason in
 words; reading never raises for anything a student can put in a submission.
@@ -172,7 +173,8 @@ def _scan_folder(folder: Path, submission: Submission, prefix: str) -> list[tupl
             if not name.startswith("."):
                 out.append((shown, entry, True))
         elif stat.S_ISREG(mode):
-            out.append((shown, entry, False))
+            if not _metadata(name):
+                out.append((shown, entry, False))
         else:
             submission.problems.append(Problem(shown, "refused: not a regular file"))
     return out
@@ -210,7 +212,7 @@ def _read_zip(path: Path, submission: Submission) -> None:
             if len(members) > MAX_MEMBERS:
                 submission.error = f"the zip holds {len(members)} members; the limit is {MAX_MEMBERS}"
                 return
-            accepted = [m for m in members if _zip_member_ok(m, submission)]
+            accepted = [m for m in members if not _metadata(m.filename) and _zip_member_ok(m, submission)]
             files = [m for m in accepted if not m.is_dir()]
             tops = {PurePosixPath(m.filename).parts[0] for m in files}
             wrapped = files and all(len(PurePosixPath(m.filename).parts) == 2 for m in files) and len(tops) == 1
@@ -220,6 +222,9 @@ def _read_zip(path: Path, submission: Submission) -> None:
                 if len(parts) != 1 and not wrapped:
                     submission.problems.append(Problem(member.filename, "ignored: files must be at the top of the submission (or in one folder)"))
                     continue
+                if parts[-1] in submission.files:
+                    submission.problems.append(Problem(member.filename, "ignored: a second member of the same name (the first is graded)"))
+                    continue
                 data, reason = _inflate(archive, member, total)
                 if reason:
                     submission.problems.append(Problem(member.filename, reason))
@@ -228,6 +233,12 @@ def _read_zip(path: Path, submission: Submission) -> None:
                 submission.files[parts[-1]] = data
     except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, EOFError, ValueError, NotImplementedError) as exc:
         submission.error = f"not a readable zip file: {exc}"
+
+
+def _metadata(name: str) -> bool:
+    """What archivers add on their own (macOS's ``__MACOSX/`` and ``._`` files, ``.DS_Store``): skipped silently."""
+    parts = PurePosixPath(name).parts
+    return bool(parts) and (parts[0] == "__MACOSX" or parts[-1] == ".DS_Store" or parts[-1].startswith("._"))
 
 
 def _zip_member_ok(member: zipfile.ZipInfo, submission: Submission) -> bool:

@@ -244,3 +244,20 @@ def test_too_many_files_are_refused(tmp_path, monkeypatch):
     monkeypatch.setattr(sub, "MAX_MEMBERS", 3)
     got = read_submission(_zip(tmp_path / "mia.zip", {f"f{i}.png": b"x" for i in range(5)}))
     assert "the limit is 3" in got.error
+
+
+def test_archiver_metadata_is_skipped_and_a_repeated_member_is_a_line(tmp_path):
+    data = png_bytes(tmp_path)
+    path = tmp_path / "nina.zip"
+    with zipfile.ZipFile(path, "w") as archive:
+        archive.writestr("nina/c1.png", data)
+        archive.writestr("__MACOSX/nina/._c1.png", b"\0\5\26\7")
+        archive.writestr("nina/.DS_Store", b"\0")
+    got = read_submission(path)
+    assert list(got.files) == ["c1.png"] and got.problems == []
+    with pytest.warns(UserWarning, match="Duplicate name"):
+        with zipfile.ZipFile(path, "w") as archive:
+            archive.writestr("c1.png", data)
+            archive.writestr("c1.png", b"second")
+    got = read_submission(path)
+    assert got.files["c1.png"] == data and "a second member of the same name" in reasons(got.problems)
