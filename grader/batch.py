@@ -130,8 +130,9 @@ def _run(entries: list[str], golden_dir: str, rubric: Rubric, report: str, worke
 
     cluster = None
     if scheduler is None:
+        # Everything on 127.0.0.1, the dashboard too (on a free port): nothing listens on other interfaces.
         cluster = LocalCluster(
-            n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None,
+            n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address="127.0.0.1:0",
         )
     client = Client(scheduler or cluster)
     try:

@@ -261,7 +261,7 @@ def test_the_command_grades_on_a_dask_scheduler(golden, submissions, tmp_path, c
 
     report = tmp_path / "report"
     # Threads in this process, so that the tree stand-in is seen by the workers too.
-    with LocalCluster(n_workers=2, processes=False, protocol="tcp", host="127.0.0.1", dashboard_address=None) as cluster:
+    with LocalCluster(n_workers=2, processes=False, protocol="tcp", host="127.0.0.1", dashboard_address="127.0.0.1:0") as cluster:
         code = main(["grade", "--golden", str(golden), "--submissions", str(submissions), "-o", str(report),
                      "--scheduler", cluster.scheduler_address, "--quiet"])
     assert code == 0
