@@ -45,7 +45,8 @@ def grade_submission(path: str | Path, golden: Golden, rubric: Rubric, student: 
 
 def grade_read_submission(submission: Submission, golden: Golden, rubric: Rubric, assets: dict | None = None) -> dict:
     """Grade a read submission. ``assets``, when given, receives per case what the HTML page draws:
-    ``{"golden": srgb, "submitted": srgb or None, "trees": {probe: (golden tree, student tree or None)}}``."""
+    ``{"golden": srgb, "submitted": srgb or None, "delta": per-pixel dE2000 or None,
+    "trees": {probe: (golden tree, student tree or None, ray status)}}``."""
     lines = [str(p) for p in submission.problems]
     if submission.error:
         lines.insert(0, f"the submission: {submission.error}")
@@ -70,7 +71,7 @@ def grade_read_submission(submission: Submission, golden: Golden, rubric: Rubric
 def grade_case(submission: Submission, case: GoldenCase, rubric: Rubric, assets: dict | None = None) -> dict:
     """One case: the image against the golden, each probe's tree against the golden tree (``assets``: see above)."""
     problems: list[Problem] = []
-    drawn = {"golden": None, "submitted": None, "trees": {}}
+    drawn = {"golden": None, "submitted": None, "delta": None, "trees": {}}
     if assets is not None:
         assets[case.name] = drawn
     image_grade, metrics = _grade_image(submission, case, rubric, problems, drawn)
@@ -126,4 +127,5 @@ def _grade_image(submission, case: GoldenCase, rubric: Rubric, problems: list, d
         return no_image(f"{case.name}.{decoded.kind}: {exc}"), {}
     drawn["submitted"] = submitted.srgb
     comparison = compare(golden, submitted, pixel_threshold=rubric.pixel_threshold)
+    drawn["delta"] = comparison.delta
     return judge_image(comparison, rubric), ({} if comparison.size_mismatch else comparison.metrics())

@@ -84,8 +84,6 @@ def write_student_page(folder: Path, result: dict, assets: dict) -> Path:
     """``<folder>/index.html`` and its images for one student's ``result`` (``assets`` from the grading)."""
     from whitted.simulation.svg import Svg, draw_tree
 
-    from .images import ciede2000
-
     esc = html.escape
     parts = [f"<h1>{esc(result['student'])}: {result['total']:g} / {result['max']:g}</h1>", '<p><a href="../index.html">the class</a></p>']
     if result["lines"]:
@@ -99,8 +97,8 @@ def write_student_page(folder: Path, result: dict, assets: dict) -> Path:
         if submitted is not None:
             _write(folder / f"{name}.submitted.png", srgb_png(submitted))
             figures.append(f"<figure><img alt=\"submitted {esc(name)}\" src=\"{quote(name)}.submitted.png\"><figcaption>submitted</figcaption></figure>")
-            if drawn.get("golden") is not None and drawn["golden"].shape == submitted.shape:
-                _write(folder / f"{name}.difference.png", heatmap_png(ciede2000(drawn["golden"], submitted)))
+            if drawn.get("delta") is not None:
+                _write(folder / f"{name}.difference.png", heatmap_png(drawn["delta"]))
                 figures.append(
                     f"<figure><img alt=\"difference {esc(name)}\" src=\"{quote(name)}.difference.png\">"
                     f"<figcaption>difference (dE2000, black 0 to yellow {HEATMAP_MAX:g})</figcaption></figure>"

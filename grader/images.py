@@ -23,7 +23,7 @@ or a resize.
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -211,6 +211,8 @@ class Comparison:
     encoding: str = "as-written"
     encoding_scores: dict | None = None
     notes: tuple[str, ...] = ()
+    delta: np.ndarray | None = field(default=None, repr=False, compare=False)
+    """The per-pixel CIEDE2000 ``(H, W)`` behind the metrics (for the report's heat-map)."""
 
     def metrics(self) -> dict:
         """The numbers, JSON-ready (an infinite PSNR, identical images, as ``None``)."""
@@ -281,4 +283,5 @@ def compare(golden: Normalised, submitted: Normalised, *, pixel_threshold: float
         encoding=min(scores, key=lambda name: (scores[name], name != "as-written")),
         encoding_scores={k: round(v, 6) for k, v in scores.items()},
         notes=submitted.notes,
+        delta=delta,
     )
