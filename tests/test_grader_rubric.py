@@ -115,3 +115,17 @@ def test_a_stricter_rubric_changes_the_verdict(renders):
     rubric = make_rubric({"full": {"psnr": 60}})
     submitted = normalise(right["spp4"], linear=False)
     assert judge_image(compare(golden, submitted, pixel_threshold=rubric.pixel_threshold), rubric).level == "partial"
+
+
+def test_the_defaults_in_docs_grading_md_are_the_code_s():
+    import re
+    import tomllib
+
+    from conftest import ROOT
+
+    text = (ROOT / "docs" / "grading.md").read_text()
+    (block,) = re.findall(r"```toml\n(.*?)```", text, re.S)
+    documented = tomllib.loads(block)["rubric"]
+    assert documented.keys() == DEFAULTS.keys()
+    for key, value in DEFAULTS.items():
+        assert documented[key] == pytest.approx(value, abs=1e-5), key
