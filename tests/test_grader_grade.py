@@ -20,7 +20,7 @@ import pytest
 from whitted.core import trace_format
 from whitted.core.colours import srgb_encode
 from whitted.core.image_io import write_image
-from whitted.grader import batch as batch_module, grade as grade_module
+from whitted.grader import grade as grade_module
 from whitted.grader.batch import grade_batch
 
 PROBES = [(12, 9), (4, 15)]
@@ -378,3 +378,33 @@ def test_the_html_report_shows_the_class_table_and_each_students_images_in_a_bro
         common = colours[np.argmax(counts)]
         shown = np.all(np.abs(shot - common) <= 3, axis=2).sum()
         assert shown > 0.5 * counts.max() * (320 / 24) ** 2, name  # drawn 320 pixels wide
+
+
+def test_a_batch_killed_with_sigkill_and_run_again_gives_the_same_report(golden, rendered, tmp_path):
+    """A real kill of the command (a case without probes: the tree stand-in lives in this process only)."""
+    import signal
+    import subprocess
+    import time
+
+    manifest = json.loads((golden / "manifest.json").read_text())
+    manifest["cases"][0]["probes"] = []
+    (golden / "manifest.json").write_text(json.dumps(manifest))
+    root = tmp_path / "class"
+    for i in range(16):
+        _student(root, f"s{i:02d}", rendered, trees="none", pixels=rendered["linear"] * (0.9 + 0.005 * i))
+    report = tmp_path / "report"
+    command = [sys.executable, "-m", "whitted.cli", "grade", "--golden", str(golden), "--submissions", str(root),
+               "-o", str(report), "--workers", "0", "--quiet"]
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while len(list(report.glob("*/feedback.json"))) < 2 and time.time() < deadline and process.poll() is None:
+        time.sleep(0.02)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    finished = len(list(report.glob("*/feedback.json")))
+    assert 2 <= finished < 16 and not (report / "grades.csv").exists()
+    rerun = grade_batch(golden, root, report, workers=0, progress=False)
+    clean = grade_batch(golden, root, tmp_path / "clean", workers=0, progress=False)
+    assert len(rerun.reused) == finished and len(rerun.graded) == 16 - finished
+    assert rerun.grades_csv.read_text() == clean.grades_csv.read_text()
+    assert not [p for p in report.rglob(".*")]
