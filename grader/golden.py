@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .images import Reference, normalise, reference
+
 FORMAT = "whitted-golden"
 VERSION = 1
 CASE_NAME = re.compile(r"^[a-z0-9_-]+$")
@@ -29,7 +31,8 @@ class GoldenError(ValueError):
 
 @dataclass(frozen=True)
 class GoldenCase:
-    """One case of the goldens: ``image`` linear RGB ``(H, W, 3)`` float32, ``trees`` per probe ``(x, y)``."""
+    """One case of the goldens: ``image`` linear RGB ``(H, W, 3)`` float32, ``trees`` per probe ``(x, y)``,
+    ``reference`` the image as every comparison needs it (computed once, when the folder is read)."""
 
     name: str
     points: float
@@ -37,6 +40,7 @@ class GoldenCase:
     probes: tuple[tuple[int, int], ...]
     image: np.ndarray
     trees: dict
+    reference: Reference
 
 
 @dataclass(frozen=True)
@@ -125,7 +129,9 @@ def _load_golden(folder: Path) -> Golden:
         points = entry.get("points", 1)
         if isinstance(points, bool) or not isinstance(points, (int, float)) or not points >= 0:
             raise GoldenError(f"{where}: points must be a number >= 0, got {points!r}")
-        cases.append(GoldenCase(name, float(points), tuple(entry.get("features", ())), probes, pixels[:, :, :3], trees))
+        image = pixels[:, :, :3]
+        golden_reference = reference(normalise(image, linear=True))
+        cases.append(GoldenCase(name, float(points), tuple(entry.get("features", ())), probes, image, trees, golden_reference))
     rubric = manifest.get("rubric") or {}
     fingerprint = hashlib.sha256((folder / "manifest.json").read_bytes()).hexdigest()
     return Golden(folder, tuple(cases), tuple(skipped), rubric, fingerprint)

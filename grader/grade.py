@@ -114,7 +114,7 @@ def grade_case(submission: Submission, case: GoldenCase, rubric: Rubric, assets:
 
 
 def _grade_image(submission, case: GoldenCase, rubric: Rubric, problems: list, drawn: dict) -> tuple[ImageGrade, dict]:
-    golden = normalise(case.image, linear=True)
+    golden = case.reference
     drawn["golden"] = golden.srgb
     decoded, image_problems = case_image(submission, case.name)
     problems.extend(image_problems)

@@ -53,10 +53,8 @@ def heatmap_png(delta: np.ndarray) -> bytes:
 
 def write_goldens(report: Path, golden) -> None:
     """``REPORT/golden/<case>.png`` for every case (the student pages link to them)."""
-    from .images import normalise
-
     for case in golden.cases:
-        _write(Path(report) / "golden" / f"{case.name}.png", srgb_png(normalise(case.image, linear=True).srgb))
+        _write(Path(report) / "golden" / f"{case.name}.png", srgb_png(case.reference.srgb))
 
 
 STYLE = """

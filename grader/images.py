@@ -93,25 +93,39 @@ def normalise(pixels: np.ndarray, channel_names: tuple[str, ...] = (), *, linear
 # --------------------------------------------------------------------------- metrics
 
 
-def ciede2000(reference: np.ndarray, test: np.ndarray) -> np.ndarray:
-    """Per-pixel CIEDE2000 ``(H, W)`` of two sRGB-encoded images in [0, 1], Lab on the 0-100 scale.
+def srgb_to_lab(srgb: np.ndarray) -> np.ndarray:
+    """sRGB-encoded ``(..., 3)`` in [0, 1] -> CIE Lab ``(..., 3)``, L on the 0-100 scale, D65, float64.
 
     colour-science decodes the sRGB curve (``apply_cctf_decoding=True``: its
     default treats encoded values as linear) and converts under the sRGB
-    white point (D65). A difference of about 1 is just noticeable.
+    white point.
     """
-    _same_shape(reference, test)
     with warnings.catch_warnings():
         # colour-science warns on import that SciPy is absent; nothing used here needs it.
         warnings.simplefilter("ignore")
         import colour
 
         space = colour.RGB_COLOURSPACES["sRGB"]
-        lab = [
-            colour.XYZ_to_Lab(colour.RGB_to_XYZ(image, space, apply_cctf_decoding=True), space.whitepoint)
-            for image in (reference, test)
-        ]
-        return np.asarray(colour.delta_E(lab[0], lab[1], method="CIE 2000"), dtype=np.float64)
+        xyz = colour.RGB_to_XYZ(np.asarray(srgb, np.float64), space, apply_cctf_decoding=True)
+        return np.asarray(colour.XYZ_to_Lab(xyz, space.whitepoint), dtype=np.float64)
+
+
+def delta_e2000(lab_a: np.ndarray, lab_b: np.ndarray) -> np.ndarray:
+    """Per-pixel CIEDE2000 of two Lab images (0-100 scale): ``(H, W)``."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        import colour
+
+        return np.asarray(colour.delta_E(lab_a, lab_b, method="CIE 2000"), dtype=np.float64)
+
+
+def ciede2000(reference: np.ndarray, test: np.ndarray) -> np.ndarray:
+    """Per-pixel CIEDE2000 ``(H, W)`` of two sRGB-encoded images in [0, 1] (:func:`srgb_to_lab` of each).
+
+    A difference of about 1 is just noticeable.
+    """
+    _same_shape(reference, test)
+    return delta_e2000(srgb_to_lab(reference), srgb_to_lab(test))
 
 
 def flip(reference: np.ndarray, test: np.ndarray) -> tuple[float, np.ndarray]:
@@ -151,8 +165,12 @@ def smoothed_ciede2000(reference: np.ndarray, test: np.ndarray, radius: int = SM
     and stays. The grader's calibration (docs/grading.md) rests on this.
     """
     _same_shape(reference, test)
-    smooth = [srgb_encode(box_filter(srgb_decode(np.asarray(x, np.float64)), radius)) for x in (reference, test)]
-    return ciede2000(smooth[0], smooth[1])
+    return ciede2000(smoothed(reference, radius), smoothed(test, radius))
+
+
+def smoothed(srgb: np.ndarray, radius: int = SMOOTHING_RADIUS) -> np.ndarray:
+    """An sRGB-encoded image box-filtered in linear light and encoded again (see :func:`smoothed_ciede2000`)."""
+    return srgb_encode(box_filter(srgb_decode(np.asarray(srgb, np.float64)), radius))
 
 
 def psnr(reference: np.ndarray, test: np.ndarray) -> float:
@@ -245,35 +263,55 @@ Both encoding errors measured on whitted's renders are over 8 (docs/grading.md);
 for close images saves two colour conversions per case."""
 
 
-def encoding_hypotheses(golden: np.ndarray, submitted: np.ndarray, as_written: float | None = None) -> dict[str, float]:
-    """Mean CIEDE2000 to ``golden`` of ``submitted`` repaired under each :data:`ENCODING_HYPOTHESES`.
-
-    ``as_written``, when known, is the first one (not computed again).
+def encoding_hypotheses(golden, submitted: np.ndarray, as_written: float | None = None) -> dict[str, float]:
+    """Mean CIEDE2000 to ``golden`` (an sRGB array or a :class:`Reference`) of ``submitted`` repaired under
+    each :data:`ENCODING_HYPOTHESES`. ``as_written``, when known, is the first one (not computed again).
     """
+    golden_lab = golden.lab if isinstance(golden, Reference) else srgb_to_lab(golden)
     scores = {}
     for name, repair in ENCODING_HYPOTHESES.items():
         if name == "as-written" and as_written is not None:
             scores[name] = float(as_written)
         else:
-            scores[name] = float(ciede2000(golden, repair(submitted)).mean())
+            scores[name] = float(delta_e2000(golden_lab, srgb_to_lab(repair(submitted))).mean())
     return scores
 
 
-def compare(golden: Normalised, submitted: Normalised, *, pixel_threshold: float) -> Comparison:
+@dataclass(frozen=True)
+class Reference:
+    """A golden image with what every comparison against it needs, computed once: its sRGB values
+    ``(H, W, 3)``, their Lab and the Lab of the :func:`smoothed` image."""
+
+    srgb: np.ndarray
+    lab: np.ndarray
+    smoothed_lab: np.ndarray
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.srgb.shape[:2]
+
+
+def reference(golden: Normalised) -> Reference:
+    """The :class:`Reference` of a normalised golden image."""
+    return Reference(golden.srgb, srgb_to_lab(golden.srgb), srgb_to_lab(smoothed(golden.srgb)))
+
+
+def compare(golden: Normalised | Reference, submitted: Normalised, *, pixel_threshold: float) -> Comparison:
     """Every metric of ``submitted`` against ``golden`` (``pixel_threshold`` for :func:`share_over`)."""
     if golden.shape != submitted.shape:
         (gh, gw), (sh, sw) = golden.shape, submitted.shape
         return Comparison(size_mismatch=((gw, gh), (sw, sh)), nonfinite=submitted.nonfinite, notes=submitted.notes)
+    golden = golden if isinstance(golden, Reference) else reference(golden)
     ref, test = golden.srgb, submitted.srgb
-    delta = ciede2000(ref, test)
+    delta = delta_e2000(golden.lab, srgb_to_lab(test))
     flip_mean, _ = flip(ref, test)
     alpha_error = 0.0 if submitted.alpha is None else float(np.max(np.abs(1.0 - submitted.alpha)))
     mean_delta = float(delta.mean())
-    scores = encoding_hypotheses(ref, test, mean_delta) if mean_delta > ENCODING_CHECK_ABOVE else {"as-written": mean_delta}
+    scores = encoding_hypotheses(golden, test, mean_delta) if mean_delta > ENCODING_CHECK_ABOVE else {"as-written": mean_delta}
     return Comparison(
         ciede2000_mean=mean_delta,
         ciede2000_p99=float(np.percentile(delta, 99)),
-        smoothed_p99=float(np.percentile(smoothed_ciede2000(ref, test), 99)),
+        smoothed_p99=float(np.percentile(delta_e2000(golden.smoothed_lab, srgb_to_lab(smoothed(test))), 99)),
         flip_mean=flip_mean,
         psnr=psnr(ref, test),
         share_over=share_over(ref, test, pixel_threshold),
