@@ -19,12 +19,13 @@ tools:
 	  else \
 	    echo "note: the SVG tests need rsvg-convert and will be skipped: sudo apt-get install librsvg2-bin" >&2; \
 	  fi; }
+# The explorer page and the grader's HTML report are opened in a real browser by their tests: headless Chromium.
 	@command -v chromium >/dev/null 2>&1 || { \
 	  if [ "$$(id -u)" = 0 ]; then \
-	    echo "installing headless Chromium (chromium) for the explorer's test"; \
+	    echo "installing headless Chromium (chromium) for the explorer's and the HTML report's tests"; \
 	    apt-get update -qq >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends chromium >/dev/null; \
 	  else \
-	    echo "note: the explorer's test needs Chromium and will be skipped: sudo apt-get install chromium" >&2; \
+	    echo "note: the explorer's and the HTML report's tests need Chromium and will be skipped: sudo apt-get install chromium" >&2; \
 	  fi; }
 
 $(STAMP): pyproject.toml
