@@ -8,7 +8,7 @@ The result is a JSON-ready dict (what ``feedback.json`` holds)::
 
 A case's points are split: ``image_weight`` (rubric) for the image, the rest
 in equal shares over the concepts that the tree diff credits
-(:func:`whitted.grader.trees.grade_trees`, averaged over the case's probes).
+(:func:`whitted.grader.trees.grade_trees`, averaged over the probes that judge each).
 The ``encoding`` concept is judged from the image and reported with the
 others; its error already costs the image credit, so it costs no more points.
 """
@@ -76,6 +76,7 @@ def grade_case(submission: Submission, case: GoldenCase, rubric: Rubric, assets:
         assets[case.name] = drawn
     image_grade, metrics = _grade_image(submission, case, rubric, problems, drawn)
     concept_sums: dict[str, float] = {}
+    concept_probes: dict[str, int] = {}  # how many probes judged each concept (a probe may reach no glass)
     diagnoses = [dict(d, case=case.name) for d in image_grade.diagnoses]
     seen = {(d["concept"], d["code"]) for d in diagnoses}
     if case.probes:
@@ -88,6 +89,7 @@ def grade_case(submission: Submission, case: GoldenCase, rubric: Rubric, assets:
             drawn["trees"][probe] = (case.trees[probe], student_tree, dict(getattr(result, "ray_status", {}) or {}))
             for concept, credit in result.credit.items():
                 concept_sums[concept] = concept_sums.get(concept, 0.0) + float(credit)
+                concept_probes[concept] = concept_probes.get(concept, 0) + 1
             for diagnosis in result.diagnoses:
                 key = (diagnosis.concept, diagnosis.code)
                 if key in seen:
@@ -97,7 +99,7 @@ def grade_case(submission: Submission, case: GoldenCase, rubric: Rubric, assets:
                     "case": case.name, "concept": diagnosis.concept, "code": diagnosis.code,
                     "message": diagnosis.message, "evidence": dict(diagnosis.evidence, probe=list(probe)),
                 })
-    tree_concepts = {c: s / len(case.probes) for c, s in sorted(concept_sums.items())}
+    tree_concepts = {c: s / concept_probes[c] for c, s in sorted(concept_sums.items())}
     image_share = rubric.image_weight if tree_concepts else 1.0
     tree_credit = sum(tree_concepts.values()) / len(tree_concepts) if tree_concepts else 0.0
     score = case.points * (image_share * image_grade.credit + (1 - image_share) * tree_credit)
