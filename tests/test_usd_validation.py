@@ -9,7 +9,7 @@ from whitted.compiler.validation import usd_validation_errors
 
 from conftest import ROOT, SCENES
 
-SHIPPED = sorted(SCENES.glob("*.usda"))
+SHIPPED = sorted(SCENES.glob("*.usda")) + sorted((SCENES / "assignments").rglob("*.usda"))  # the assignments' too
 
 
 # --------------------------------------------------------------------------- every scene passes
@@ -21,7 +21,7 @@ def test_usd_loads_its_validators_including_the_shader_check():
     assert len(SHIPPED) >= 10
 
 
-@pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.name)
+@pytest.mark.parametrize("path", SHIPPED, ids=lambda p: str(p.relative_to(SCENES)))
 def test_every_shipped_scene_passes_all_of_usds_validators(path):
     """What usdchecker runs: every registered validator, over the composed stage."""
     context = UsdValidation.ValidationContext(UsdValidation.ValidationRegistry().GetOrLoadAllValidators())
