@@ -106,6 +106,13 @@ def apply_overrides(scene: SceneIR, args: argparse.Namespace) -> SceneIR:
     return scene.with_settings(**settings_changes(**{name: getattr(args, name, None) for name in SETTING_FIELDS}))
 
 
+def scene_with_options(args: argparse.Namespace) -> SceneIR:
+    """The scene of ``args`` (checked as --strict asks), its compile warnings shown, its settings overridden."""
+    scene = apply_overrides(load_checked_scene(args), args)
+    warn(scene.warnings)
+    return scene
+
+
 def tune_this_process() -> None:
     """Process tuning for fast renders (whitted.tracer.tuning): this process is the command's own."""
     from whitted.tracer.tuning import tune_this_process as tune
@@ -135,24 +142,23 @@ def write_text(path: Path, text: str) -> Path:
 # --------------------------------------------------------------------------- option types and groups
 
 
-def positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
-    return value
+def whole_number_at_least(minimum: int):
+    """An argparse type: a whole number >= ``minimum``, with a message saying what was wrong."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be at least {minimum}, got {value}")
+        return value
+
+    return parse
 
 
-def non_negative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be at least 0, got {value}")
-    return value
+positive_int = whole_number_at_least(1)
+non_negative_int = whole_number_at_least(0)
 
 
 def finite_float(text: str) -> float:

@@ -7,8 +7,7 @@ import tempfile
 from pathlib import Path
 
 from .common import (
-    EXIT_OK, BadInput, apply_overrides, finite_float, load_checked_scene, positive_int, scene_options, tune_this_process,
-    warn, writable_folder,
+    EXIT_OK, BadInput, finite_float, positive_int, scene_options, scene_with_options, tune_this_process, warn, writable_folder,
 )
 
 DEFAULT_OBSERVER = (60.0, 25.0)  # degrees of azimuth and elevation around the camera, as whitted trace's
@@ -34,8 +33,7 @@ def add_parser(sub) -> None:
 
 def run(args: argparse.Namespace) -> int:
     tune_this_process()
-    scene = apply_overrides(load_checked_scene(args), args)
-    warn(scene.warnings)
+    scene = scene_with_options(args)
     from whitted.core import trace_format
     from whitted.core.files import atomic_path
     from whitted.core.image_io import write_image

@@ -6,7 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
-from .common import EXIT_INTERNAL, EXIT_OK, BadInput, refuse
+from .common import EXIT_INTERNAL, EXIT_OK, BadInput, non_negative_int, refuse
 
 AUTOGRADER = Path("/autograder")
 
@@ -17,22 +17,12 @@ def add_parser(sub) -> None:
     p.add_argument("--submissions", type=Path, metavar="DIR", help="one folder or .zip per student")
     p.add_argument("-o", "--output", type=Path, metavar="REPORT", help="report folder: grades.csv, <student>/feedback.json, results.json")
     p.add_argument("--rubric", type=Path, metavar="FILE", help="a TOML rubric overriding the golden manifest's")
-    p.add_argument("--workers", type=_workers, default=1, help="Dask worker processes on 127.0.0.1 (default 1; 0 grades in this process)")
+    p.add_argument("--workers", type=non_negative_int, default=1, help="Dask worker processes on 127.0.0.1 (default 1; 0 grades in this process)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler to use instead (tcp://host:port)")
     p.add_argument("--gradescope", action="store_true", help="grade ROOT/submission against ROOT/source into ROOT/results/results.json")
     p.add_argument("--autograder-root", type=Path, default=AUTOGRADER, metavar="ROOT", help=f"Gradescope's folder (default {AUTOGRADER})")
     p.add_argument("--quiet", action="store_true", help="no progress bar and no class table")
     p.set_defaults(run=run)
-
-
-def _workers(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be 0 or more, got {value}")
-    return value
 
 
 def run(args: argparse.Namespace) -> int:

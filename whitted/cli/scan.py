@@ -6,8 +6,7 @@ import argparse
 from pathlib import Path
 
 from .common import (
-    EXIT_OK, BadInput, apply_overrides, load_checked_scene, positive_int, scene_options, tune_this_process, warn,
-    writable_folder, write_text,
+    EXIT_OK, BadInput, positive_int, scene_options, scene_with_options, tune_this_process, warn, writable_folder, write_text,
 )
 
 
@@ -23,8 +22,7 @@ def add_parser(sub) -> None:
 
 def run(args: argparse.Namespace) -> int:
     tune_this_process()
-    scene = apply_overrides(load_checked_scene(args), args)
-    warn(scene.warnings)
+    scene = scene_with_options(args)
     formats = [f.strip() for f in args.format.split(",") if f.strip()]
     if not formats or any(f not in ("png", "svg") for f in formats):
         raise BadInput(f"--format takes png, svg or png,svg; got {args.format!r}")

@@ -8,8 +8,7 @@ from pathlib import Path
 from whitted.core.ir import SceneIR
 
 from .common import (
-    EXIT_OK, BadInput, apply_overrides, finite_float, load_checked_scene, positive_int, refuse, scene_options,
-    tune_this_process, warn, writable_folder, write_text,
+    EXIT_OK, BadInput, finite_float, positive_int, refuse, scene_options, scene_with_options, tune_this_process, warn, writable_folder, write_text,
 )
 
 
@@ -122,8 +121,7 @@ def _trace_outputs(args: argparse.Namespace) -> list[str]:
 def run(args: argparse.Namespace) -> int:
     tune_this_process()
     formats = _trace_outputs(args)
-    scene = apply_overrides(load_checked_scene(args), args)
-    warn(scene.warnings)
+    scene = scene_with_options(args)
     from whitted.tracer.probe import probe_pixels, probe_ray
     from whitted.tracer.scene import build_render_scene
     from whitted.tracer.snapshot import snapshot, write_snapshot
