@@ -24,7 +24,6 @@ coordinates always come from the primitive's own parameterization.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 from pxr import Sdf, Usd, UsdShade

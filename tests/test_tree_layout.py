@@ -8,7 +8,6 @@ against the ink rsvg-convert actually draws.
 
 from __future__ import annotations
 
-import copy
 import itertools
 import subprocess
 import xml.etree.ElementTree as ET
@@ -20,7 +19,7 @@ from whitted.compiler import compile_file
 from whitted.core import trace_format
 from whitted.core.image_io import read_image
 from whitted.simulation.scan import scan_svg
-from whitted.simulation.svg import TREE_PANEL, simulation_svg
+from whitted.simulation.svg import simulation_svg
 from whitted.simulation.text import Box, text_box
 from whitted.simulation.tree_layout import layout_tree
 from whitted.tracer.probe import probe_pixels

@@ -14,7 +14,6 @@ ellipsoid table, so they turn with their transform.
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
 
 import numpy as np
 
