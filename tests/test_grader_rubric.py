@@ -7,7 +7,6 @@ import warnings
 import numpy as np
 import pytest
 
-from whitted.core.colours import srgb_encode
 from whitted.core.image_io import encode_srgb
 from whitted.grader.images import compare, normalise
 from whitted.grader.rubric import DEFAULTS, RubricError, judge_image, load_rubric_file, make_rubric
@@ -19,7 +18,7 @@ WIDTH = 96  # small for speed; docs/grading.md gives the figures at the goldens'
 def renders(request):
     """The golden (linear float, as the golden EXR holds it) and submissions of one shipped scene."""
     import whitted
-    import whitted.tracer.shading as shading
+    import wrong_tracers
     from conftest import SCENES
 
     with warnings.catch_warnings():
@@ -33,15 +32,11 @@ def renders(request):
         "spp4-seed7": encode_srgb(whitted.render(scene, width=WIDTH, spp=4, seed=7).array),
         "exr": golden.astype(np.float32),
     }
-    original = shading.transmittance
-    shading.transmittance = lambda scene_, origins, directions, t_max, leaving=None: np.ones(origins.shape[0], dtype=scene_.dtype)
-    try:
+    with wrong_tracers.applied("whitted.tracer.shading.transmittance", wrong_tracers.no_shadows):
         no_shadows = whitted.render(scene, width=WIDTH).array
-    finally:
-        shading.transmittance = original
     broken = {
-        "srgb-twice": np.round(srgb_encode(srgb_encode(golden)) * 255).astype(np.uint8),
-        "srgb-missing": np.round(np.clip(golden, 0, 1) * 255).astype(np.uint8),
+        "srgb-twice": np.round(wrong_tracers.srgb_twice(golden) * 255).astype(np.uint8),
+        "srgb-missing": np.round(wrong_tracers.srgb_missing(golden) * 255).astype(np.uint8),
         "no-shadows": encode_srgb(no_shadows),
     }
     return normalise(golden.astype(np.float32), linear=True), right, broken

@@ -1,6 +1,6 @@
 """Ray-tree credit and diagnoses: whitted's own tracer, made wrong one bug at a time, against its goldens.
 
-Each wrong tracer patches one of whitted's functions (the bug a student
+Each wrong tracer (tests/wrong_tracers.py) patches one of whitted's functions (the bug a student
 makes); its trees of small shipped scenes must lose credit under the right
 concept with the right code, while correct trees (float64, float32, another
 spp) get full credit and no diagnosis at all.
@@ -9,10 +9,8 @@ spp) get full credit and no diagnosis at all.
 from __future__ import annotations
 
 import copy
-import dataclasses
 import json
 
-import numpy as np
 import pytest
 
 import whitted
@@ -21,10 +19,10 @@ from whitted.grader.diagnosis import Diagnosis
 from whitted.grader.tree_colours import delta_e_2000, linear_rgb_to_lab
 from whitted.grader.tree_diff import Tolerances, ray_at
 from whitted.grader.trees import grade_trees, mismatched_paths
-from whitted.tracer import optics, probe, raytree, shading, snapshot, wavefront
-from whitted.tracer.lights import point
+from whitted.tracer import probe, snapshot
 
 from conftest import SCENES
+from wrong_tracers import BUGS, exit_with_entry_ratio, patch
 
 WIDTH = 32  # 32x24: tiny images, a grid of 48 probes
 
@@ -49,129 +47,6 @@ def document(ir, pixels, precision="float64"):
     """The snapshot of ``pixels`` as a student's file would be read: written canonically, then validated."""
     probes = probe.probe_pixels(ir, pixels, precision)
     return trace_format.loads(trace_format.dumps(snapshot.snapshot(ir, probes)))
-
-
-# ---------------------------------------------------------------- the wrong tracers
-
-
-_transmittance = shading.transmittance
-_nearest_hits = wavefront.nearest_hits
-
-
-def shadows_meet_their_own_surface(scene, origins, directions, t_max, leaving=None):
-    """Shadow rays start on the surface and may meet it again at t ~ 0: no self-intersection handling."""
-    return _transmittance(scene, origins, directions, t_max, None)
-
-
-_first_blockers = raytree.first_blockers
-
-
-def blockers_of_a_tracer_without_self_intersection_handling(scene, origins, directions, t_max, leaving=None):
-    """What that tracer's tree records as the blocker: its own surface, at t ~ 0."""
-    return _first_blockers(scene, origins, directions, t_max, None)
-
-
-ALSO_PATCHED = {
-    # A tracer's bug shows in its image and in the tree it writes: patch both places it acts.
-    shadows_meet_their_own_surface: [("whitted.tracer.raytree.first_blockers", blockers_of_a_tracer_without_self_intersection_handling)],
-}
-
-
-def patch(monkeypatch, target, wrong):
-    monkeypatch.setattr(target, wrong)
-    for other_target, other in ALSO_PATCHED.get(wrong, []):
-        monkeypatch.setattr(other_target, other)
-
-
-def rays_meet_their_own_surface(scene, origins, directions, leaving=None):
-    """Secondary rays start on the surface and may meet it again at t ~ 0."""
-    return _nearest_hits(scene, origins, directions, None)
-
-
-_refract = wavefront.refract
-
-
-def exit_with_entry_ratio(d, n, eta):
-    """Leaving a material, the entering ratio 1/ior is used: the ray bends towards the normal."""
-    return _refract(d, n, np.where(eta > 1, 1 / eta, eta))
-
-
-def _clipped_refraction(d, n, eta):
-    cos_i = np.clip(-optics.dot(d, n), 0, 1)
-    cos_t = np.sqrt(np.maximum(1 - eta * eta * (1 - cos_i * cos_i), 0))
-    return optics.normalize(eta[:, None] * d + (eta * cos_i - cos_t)[:, None] * n)
-
-
-_secondary_weights = wavefront.secondary_weights
-
-
-def refracts_beyond_critical(scene, material, d, normal, entering, kr=None, n1=None, n2=None):
-    """No total internal reflection: beyond the critical angle the ray is refracted anyway, with kt."""
-    s = _secondary_weights(scene, material, d, normal, entering, kr, n1, n2)
-    if s.refracted is None:
-        return s
-    m = scene.materials
-    total = s.total_internal
-    ior = m.ior[material]
-    eta = (np.where(entering, 1, ior) if n1 is None else n1) / (np.where(entering, ior, 1) if n2 is None else n2)
-    return s._replace(
-        w_r=np.where(total, m.kr[material] if kr is None else kr, s.w_r),
-        w_t=np.where(total, m.kt[material], s.w_t),
-        refracted=np.where(total[:, None], _clipped_refraction(d, normal, eta), s.refracted),
-        fresnel=np.where(total, 0, s.fresnel),
-        total_internal=np.zeros_like(total),
-    )
-
-
-def reflection_weight_one(*args, **kwargs):
-    """The reflected colour is added without kr."""
-    s = _secondary_weights(*args, **kwargs)
-    return s._replace(w_r=np.where(s.w_r > 0, 1.0, 0.0))
-
-
-_trace = probe.trace
-
-
-def depth_shifted(by):
-    """The depth test off by ``by`` generations."""
-
-    def trace(scene, *args, **kwargs):
-        settings = scene.settings.replace(max_depth=scene.settings.max_depth + by)
-        return _trace(dataclasses.replace(scene, settings=settings), *args, **kwargs)
-
-    return trace
-
-
-_local_illumination = wavefront.local_illumination
-
-
-def first_light_only(scene, *args, **kwargs):
-    """Every light but the first is forgotten."""
-    lights = scene.lights
-    first = dataclasses.replace(lights, **{f.name: getattr(lights, f.name)[:1] for f in dataclasses.fields(lights)})
-    return _local_illumination(dataclasses.replace(scene, lights=first), *args, **kwargs)
-
-
-_towards = point.PointLight.towards
-
-
-def away_from_light(self, lights, light, points):
-    """L = P - light instead of light - P."""
-    direction, distance = _towards(self, lights, light, points)
-    return -direction, distance
-
-
-BUGS = [
-    ("whitted_1980", "whitted.tracer.shading.transmittance", shadows_meet_their_own_surface, "shadows", "self-intersection"),
-    ("whitted_1980", "whitted.tracer.wavefront.nearest_hits", rays_meet_their_own_surface, "reflection", "self-intersection"),
-    ("whitted_1980", "whitted.tracer.wavefront.refract", exit_with_entry_ratio, "refraction", "refraction-exit"),
-    ("refraction", "whitted.tracer.wavefront.secondary_weights", refracts_beyond_critical, "refraction", "no-total-internal-reflection"),
-    ("whitted_1980", "whitted.tracer.wavefront.secondary_weights", reflection_weight_one, "reflection", "reflection-unweighted"),
-    ("whitted_1980", "whitted.tracer.probe.trace", depth_shifted(+1), "depth", "depth-off-by-one"),
-    ("refraction", "whitted.tracer.probe.trace", depth_shifted(-1), "depth", "depth-off-by-one"),
-    ("whitted_1980", "whitted.tracer.wavefront.local_illumination", first_light_only, "shadows", "missing-shadow-rays"),
-    ("whitted_1980", "whitted.tracer.lights.point.PointLight.towards", away_from_light, "shadows", "light-direction"),
-]
 
 
 @pytest.mark.parametrize("scene, target, wrong, concept, code", BUGS, ids=[f"{b[4]}:{b[1].rsplit('.', 1)[1]}" for b in BUGS])
