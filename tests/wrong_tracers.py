@@ -83,10 +83,14 @@ def reflection_weight_one(*args, **kwargs):
 
 
 def depth_shifted(by):
-    """The depth test off by ``by`` generations (a wrong ``probe.trace``)."""
+    """The depth test off by ``by`` generations (a wrong ``probe.trace``), never below 1.
+
+    Even a tracer that stops one level short still casts its eye rays: at
+    depth 1 the shallow one is right by accident.
+    """
 
     def trace(scene, *args, **kwargs):
-        settings = scene.settings.replace(max_depth=scene.settings.max_depth + by)
+        settings = scene.settings.replace(max_depth=max(1, scene.settings.max_depth + by))
         return _trace(dataclasses.replace(scene, settings=settings), *args, **kwargs)
 
     trace.__name__ = f"depth_shifted_by_{by:+d}"

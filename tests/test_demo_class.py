@@ -1,0 +1,108 @@
+"""The demo class of ``make demo`` (tests/data/make_submissions.py), generated and graded end to end on a few cases.
+
+Right students (whitted itself, float32, 4 spp) must get every point and no
+diagnosis; each buggy one (a wrong tracer of tests/wrong_tracers.py) must lose
+credit under its concept with its code. ``make demo`` does the same on the
+whole of Assignment 3.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import shutil
+import sys
+
+import pytest
+
+from whitted.batch.assignment import expand_variants, load_assignment
+from whitted.cli import main
+
+from conftest import ROOT
+
+A3 = ROOT / "scenes" / "assignments" / "a3"
+CASES = ["one-level", "showcase-one", "depth-2"]  # shadows, glass and mirror, a depth: every bug below shows
+STUDENTS = ["correct", "spp4", "refraction-exit", "reflection-unweighted", "srgb-twice"]
+
+
+def _load_generator():
+    spec = importlib.util.spec_from_file_location("make_submissions", ROOT / "tests" / "data" / "make_submissions.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["make_submissions"] = module  # worker processes find its functions by this name
+    spec.loader.exec_module(module)
+    return module
+
+
+demo = _load_generator()
+
+
+def a3_subset(folder, cases):
+    """A copy of Assignment 3 in ``folder`` holding only ``cases`` (names after expansion), with their settings and probes."""
+    shutil.copytree(A3, folder)
+    chosen = {case.name: case for case in expand_variants(load_assignment(A3)).cases}
+    lines = ['title = "Assignment 3, a few cases"']
+    for name in cases:
+        case = chosen[name]
+        lines += ["", "[[cases]]", f"name = {json.dumps(case.name)}", f"scene = {json.dumps(case.scene)}",
+                  f"probes = {json.dumps([list(p) for p in case.probes])}", f"points = {json.dumps(case.points)}"]
+        lines += [f"{key} = {json.dumps(value)}" for key, value in case.settings.items()]
+        if case.variants:
+            lines.append("variants = { " + ", ".join(f"{k} = {json.dumps(v)}" for k, v in case.variants.items()) + " }")
+    (folder / "assignment.toml").write_text("\n".join(lines) + "\n")
+    return folder
+
+
+def graded_class(folder, cases, students):
+    """Goldens of the ``cases`` of a3, the ``students`` generated (two processes) and graded: the report folder."""
+    assignment = a3_subset(folder / "a3", cases)
+    golden, submissions, report = folder / "golden", folder / "submissions", folder / "report"
+    assert main(["golden", str(assignment), "-o", str(golden), "--workers", "1", "--quiet"]) == 0
+    written = demo.make_submissions(assignment, submissions, students, cases, workers=2)
+    assert [p.name for p in written] == students
+    assert sorted(p.name for p in written[0].iterdir()) == sorted(
+        name for name in (f.name for f in golden.iterdir()) if name.endswith((".png", ".tree.json"))
+    )
+    quiet = ["--workers", "0", "--quiet"]
+    assert main(["grade", "--golden", str(golden), "--submissions", str(submissions), "-o", str(report), *quiet]) == 0
+    return report
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    return graded_class(tmp_path_factory.mktemp("demo"), CASES, STUDENTS)
+
+
+def test_right_students_get_full_credit_and_buggy_ones_lose_it_under_their_concept_with_their_code(report):
+    assert demo.check_report(report, STUDENTS) == []
+    feedback = {name: json.loads((report / name / "feedback.json").read_text()) for name in STUDENTS}
+    assert feedback["correct"]["total"] == feedback["correct"]["max"] == 4 + 10 + 10
+    for name in STUDENTS[2:]:
+        assert feedback[name]["total"] < feedback[name]["max"], name
+
+
+def test_the_check_names_a_student_graded_otherwise_than_expected(report, tmp_path):
+    """Feedback swapped between a right and a buggy student: the check reports both."""
+    swapped = tmp_path / "report"
+    for mine, theirs in (("correct", "srgb-twice"), ("srgb-twice", "correct")):
+        (swapped / mine).mkdir(parents=True)
+        shutil.copy(report / theirs / "feedback.json", swapped / mine / "feedback.json")
+    problems = demo.check_report(swapped, ["correct", "srgb-twice", "spp4"])
+    assert [line.split(":")[0] for line in problems] == ["correct"] * len(CASES) + ["srgb-twice", "spp4"]
+    assert "diagnoses: encoding" in problems[0] and "with the diagnosis encoding" in problems[-2] and "no " in problems[-1]
+
+
+def test_every_student_has_an_expectation_and_unknown_names_are_refused(tmp_path):
+    assert set(demo.EXPECTED) == {s.name for s in demo.STUDENTS} and len(demo.STUDENTS) == 3 + 9 + 2 + 1
+    assert [name for name, expected in demo.EXPECTED.items() if expected is None] == ["correct", "float32", "spp4"]
+    with pytest.raises(ValueError, match="no demo student 'nobody'"):
+        demo.make_submissions(A3, tmp_path, ["nobody"])
+    with pytest.raises(ValueError, match="no case 'nothing'"):
+        demo.make_submissions(A3, tmp_path, ["correct"], ["nothing"])
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
+    "known: a probe pixel crossed by an edge (refraction [16, 40], the slab's faces; walls [64, 76], the mirror "
+    "sphere's rim seen in the mirror) where no 4-spp sample hits what the pixel's centre hits; the grader does not excuse it"))
+def test_a_4_spp_student_gets_full_credit_where_a_probe_pixel_is_crossed_by_an_edge(tmp_path):
+    report = graded_class(tmp_path, ["refraction", "walls"], ["spp4"])
+    assert demo.check_report(report, ["spp4"]) == []
