@@ -39,6 +39,10 @@ demo: $(STAMP)
 	$(BIN)/whitted render scenes/whitted_1980.usda -o out/whitted_1980.png
 	$(BIN)/whitted trace scenes/whitted_1980.usda --pixel 400 230 --with-scene --image out/whitted_1980.png -o out
 	$(BIN)/whitted golden scenes/assignments/a3 -o out/a3-golden
+# The demo class (generated, not kept in the repository): a correct, a float32 and a 4-spp student, one per bug.
+	$(BIN)/python tests/data/make_submissions.py scenes/assignments/a3 -o out/a3-submissions
+	$(BIN)/whitted grade --golden out/a3-golden --submissions out/a3-submissions -o out/a3-report
+	$(BIN)/python tests/data/make_submissions.py --check out/a3-report
 
 test: $(STAMP) tools
 	$(BIN)/python -m pytest -q
@@ -56,6 +60,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_textures.py --output benchmarks/texture_filters.md
 	$(BIN)/python benchmarks/bench_startup.py --output benchmarks/startup.md
 	$(BIN)/python benchmarks/bench_golden.py --output benchmarks/golden.md
+	$(BIN)/python benchmarks/bench_grading.py --output benchmarks/grading.md
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

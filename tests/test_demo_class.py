@@ -28,7 +28,7 @@ STUDENTS = ["correct", "spp4", "refraction-exit", "reflection-unweighted", "srgb
 def _load_generator():
     spec = importlib.util.spec_from_file_location("make_submissions", ROOT / "tests" / "data" / "make_submissions.py")
     module = importlib.util.module_from_spec(spec)
-    sys.modules["make_submissions"] = module  # worker processes find its functions by this name
+    sys.modules["make_submissions"] = module  # the module puts its folder on sys.path: worker processes import it by this name
     spec.loader.exec_module(module)
     return module
 

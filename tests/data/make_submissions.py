@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import multiprocessing
 import os
 import shutil
 import sys
@@ -33,7 +34,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT / "tests"))  # wrong_tracers, when run as a script
+# wrong_tracers, and this module by its name in the processes that render students (spawned: see make_submissions)
+sys.path[:0] = [str(ROOT / "tests"), str(Path(__file__).resolve().parent)]
 
 import wrong_tracers  # noqa: E402
 
@@ -112,7 +114,8 @@ def make_submissions(
     jobs = [(read, selected, student.name, Path(output) / student.name) for student in chosen]
     if workers <= 1 or len(jobs) == 1:
         return [_write_student(*job) for job in jobs]
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    # Spawned, not forked: a fork of a process that runs threads (Dask, BLAS) may inherit a held lock and hang.
+    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
         return list(pool.map(_write_student, *zip(*jobs)))
 
 
