@@ -100,9 +100,11 @@ def test_every_student_has_an_expectation_and_unknown_names_are_refused(tmp_path
         demo.make_submissions(A3, tmp_path, ["correct"], ["nothing"])
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "known: a probe pixel crossed by an edge (refraction [16, 40], the slab's faces; walls [64, 76], the mirror "
-    "sphere's rim seen in the mirror) where no 4-spp sample hits what the pixel's centre hits; the grader does not excuse it"))
-def test_a_4_spp_student_gets_full_credit_where_a_probe_pixel_is_crossed_by_an_edge(tmp_path):
+def test_a_4_spp_student_gets_full_credit_on_the_cases_with_glass(tmp_path):
+    """The a3 probes sit inside regions: every 16-spp sample of a probe meets what its centre meets.
+
+    A probe pixel crossed by an edge (the slab's face, a sphere's rim seen in a mirror) is ill-posed: a
+    correct student's other sampling of it meets another surface. The assignment's probes were chosen so.
+    """
     report = graded_class(tmp_path, ["refraction", "walls"], ["spp4"])
     assert demo.check_report(report, ["spp4"]) == []
