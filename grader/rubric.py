@@ -191,6 +191,8 @@ def _encoding_diagnoses(comparison: Comparison, rubric: Rubric) -> list[dict]:
         return []  # close enough as written: the image is right
     if scores[best] > rubric.encoding_ratio * as_written:
         return []  # no clear winner: a wrong image, not a wrong encoding
+    if scores[best] > rubric.partial.get("ciede2000_mean", DEFAULTS["partial"]["ciede2000_mean"]):
+        return []  # repaired, the image is still far from the golden: another error (a dark image, not an encoding)
     return [{
         "concept": "encoding",
         "code": "encoding",

@@ -124,3 +124,18 @@ def test_the_defaults_in_docs_grading_md_are_the_code_s():
     assert documented.keys() == DEFAULTS.keys()
     for key, value in DEFAULTS.items():
         assert documented[key] == pytest.approx(value, abs=1e-5), key
+
+
+def test_a_dark_image_that_no_encoding_repairs_gets_no_encoding_diagnosis():
+    """A wrong image that one of the encodings merely makes less wrong is a wrong image, not a wrong encoding."""
+    from whitted.grader.images import reference
+
+    rng = np.random.default_rng(1)
+    golden = rng.uniform(0.3, 0.9, (24, 32, 3)).astype(np.float32)
+    dark = (golden * 0.4).astype(np.float32)  # most light missing: the missing-sRGB repair halves the error but leaves it far
+    rubric = make_rubric()
+    comparison = compare(reference(normalise(golden, ("R", "G", "B"), linear=False)), normalise(dark, ("R", "G", "B"), linear=False),
+                         pixel_threshold=rubric.pixel_threshold)
+    grade = judge_image(comparison, rubric)
+    assert grade.level == "none"
+    assert [d for d in grade.diagnoses if d["code"] == "encoding"] == []
