@@ -262,3 +262,33 @@ class Shape(ABC):
     def describe_record(self, table, prim_paths: tuple[str, ...], record: dict) -> dict:
         """The keys a record of :meth:`hit_records` adds to a snapshot's hit."""
         raise NotImplementedError(f"{self.table} records no hit details")
+
+
+def chord_crossings(near: np.ndarray, far: np.ndarray, t_max: np.ndarray) -> np.ndarray:
+    """``(N, P) int8``: how many of the two roots lie on ``0 < t < t_max`` (2 through, 1 from or to inside)."""
+    limit = t_max[:, None]
+    inside_near = (near > 0) & (near < limit)
+    inside_far = (far > 0) & (far < limit)
+    return inside_near.astype(np.int8) + inside_far.astype(np.int8)
+
+
+class ConvexShape(Shape):
+    """A kind whose primitives are convex: a ray meets each at most twice, at the two roots of :meth:`roots`.
+
+    So the nearest hit, the shadow crossings and the start surface (a ray leaving a
+    convex surface outward cannot meet it again; going in, it meets only the far
+    root) follow from the roots alone, and the kind needs no offset of its rays.
+    """
+
+    @abstractmethod
+    def roots(self, arrays, origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(t_near, t_far)``, each ``(N, P)``, ``+inf`` where a ray misses a primitive."""
+
+    def nearest(self, arrays, origins, directions, leaving=None) -> Nearest:
+        return nearest_of(first_positive(*without_start(*self.roots(arrays, origins, directions), leaving)))
+
+    def crossings(self, arrays, origins, directions, t_max, leaving=None):
+        yield Crossings(chord_crossings(*without_start(*self.roots(arrays, origins, directions), leaving), t_max), arrays.material)
+
+    def point_error(self, arrays, index, hits: Hits, points):
+        return np.zeros(points.shape[0], dtype=points.dtype)  # convex: rays skip the primitive they leave

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .base import Crossings, Hits, Nearest, Shape, SurfaceUV, first_positive, nearest_of, quadric_drawable, semi_axes, translated_maps, without_start
-from .sphere import UV_PER_OBJECT_UNIT, chord_crossings, longitude_latitude, quadratic_roots
+from .base import ConvexShape, Hits, SurfaceUV, quadric_drawable, semi_axes, translated_maps
+from .sphere import UV_PER_OBJECT_UNIT, longitude_latitude, quadratic_roots
 
 
 @dataclass(frozen=True)
@@ -98,7 +98,7 @@ def surface_uv(ellipsoids: EllipsoidArrays, index: np.ndarray, points: np.ndarra
     return SurfaceUV(longitude_latitude(q), UV_PER_OBJECT_UNIT * object_per_world, q, object_per_world)
 
 
-class Ellipsoid(Shape):
+class Ellipsoid(ConvexShape):
     table = "ellipsoids"
 
     def build(self, table, dtype):
@@ -114,14 +114,8 @@ class Ellipsoid(Shape):
     def count(self, arrays: EllipsoidArrays) -> int:
         return len(arrays.material)
 
-    def nearest(self, arrays: EllipsoidArrays, origins, directions, leaving=None) -> Nearest:
-        return nearest_of(first_positive(*without_start(*roots(origins, directions, arrays), leaving)))
-
-    def crossings(self, arrays: EllipsoidArrays, origins, directions, t_max, leaving=None):
-        yield Crossings(chord_crossings(*without_start(*roots(origins, directions, arrays), leaving), t_max), arrays.material)
-
-    def point_error(self, arrays: EllipsoidArrays, index, hits: Hits, points):
-        return np.zeros(points.shape[0], dtype=points.dtype)  # convex: rays skip the ellipsoid they leave
+    def roots(self, arrays: EllipsoidArrays, origins, directions):
+        return roots(origins, directions, arrays)
 
     def surface(self, arrays: EllipsoidArrays, index, hits: Hits, points):
         return geometry(arrays, index, points)

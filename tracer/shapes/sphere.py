@@ -19,7 +19,7 @@ import numpy as np
 
 from whitted.core.ir import Spheres, cast_table
 
-from .base import Crossings, Hits, Nearest, Shape, SurfaceUV, first_positive, nearest_of, quadric_drawable, without_start
+from .base import ConvexShape, Hits, SurfaceUV, quadric_drawable
 
 UV_PER_OBJECT_UNIT = (1 / (2 * np.pi) + 1 / np.pi) / 2
 """How fast (u, v) change per unit of arc on the unit sphere, averaged over u (longitude) and v (latitude)."""
@@ -50,20 +50,12 @@ def roots(origins: np.ndarray, directions: np.ndarray, spheres: Spheres):
     return quadratic_roots(np.ones_like(b), b, c, disc)
 
 
-def chord_crossings(near: np.ndarray, far: np.ndarray, t_max: np.ndarray) -> np.ndarray:
-    """``(N, P) int8``: how many of the two roots lie on ``0 < t < t_max`` (2 through, 1 from or to inside)."""
-    limit = t_max[:, None]
-    inside_near = (near > 0) & (near < limit)
-    inside_far = (far > 0) & (far < limit)
-    return inside_near.astype(np.int8) + inside_far.astype(np.int8)
-
-
 def longitude_latitude(q: np.ndarray) -> np.ndarray:
     """``(n, 2)`` (u, v) of unit vectors ``q`` (``(n, 3)``)."""
     return np.stack([0.5 + np.arctan2(q[:, 0], q[:, 2]) / (2 * np.pi), 0.5 + np.arcsin(np.clip(q[:, 1], -1, 1)) / np.pi], axis=1)
 
 
-class Sphere(Shape):
+class Sphere(ConvexShape):
     table = "spheres"
 
     def build(self, table, dtype):
@@ -78,14 +70,8 @@ class Sphere(Shape):
     def count(self, arrays: Spheres) -> int:
         return len(arrays.radius)
 
-    def nearest(self, arrays: Spheres, origins, directions, leaving=None) -> Nearest:
-        return nearest_of(first_positive(*without_start(*roots(origins, directions, arrays), leaving)))
-
-    def crossings(self, arrays: Spheres, origins, directions, t_max, leaving=None):
-        yield Crossings(chord_crossings(*without_start(*roots(origins, directions, arrays), leaving), t_max), arrays.material)
-
-    def point_error(self, arrays: Spheres, index, hits: Hits, points):
-        return np.zeros(points.shape[0], dtype=points.dtype)  # convex: rays skip the sphere they leave
+    def roots(self, arrays: Spheres, origins, directions):
+        return roots(origins, directions, arrays)
 
     def surface(self, arrays: Spheres, index, hits: Hits, points):
         radial = points - arrays.center[index]
