@@ -18,7 +18,8 @@ from tqdm import tqdm
 
 from whitted.core.ir import SceneIR
 
-from .camera import row_samples
+from .adaptive import adaptive_pixels
+from .camera import rays_through, row_samples
 from .precision import precision_warnings
 from .scene import RenderScene, build_render_scene
 from .stats import RenderStats, merge_stats
@@ -27,6 +28,9 @@ from .wavefront import RayBudgetExceeded, trace
 
 TILE_SAMPLES = 16384
 """About this many primary samples go through the wavefront together (bounds memory)."""
+
+ADAPTIVE_TILE_SPP = 16
+"""Tiles of an adaptive render are sized as for this many samples per pixel (a cut pixel traces up to 81 points)."""
 
 
 @dataclass
@@ -64,21 +68,35 @@ def tiles(width: int, height: int, spp: int) -> list[tuple[range, range]]:
 
 
 def render_rows(scene: RenderScene, rows: range, columns: range | None = None) -> tuple[np.ndarray, dict]:
-    """Linear RGB of pixels ``columns`` (default: all) of ``rows``: ``(len(rows), len(columns), 3)``, averaged over the samples."""
+    """Linear RGB of pixels ``columns`` (default: all) of ``rows``: ``(len(rows), len(columns), 3)``, averaged over the samples.
+
+    With ``settings.adaptive_threshold`` > 0 the pixels are supersampled
+    adaptively (:mod:`whitted.tracer.adaptive`) instead of at ``spp`` samples.
+    """
     s = scene.settings
     columns = range(s.width) if columns is None else columns
     stats = RenderStats()
-    origins, directions = row_samples(scene, rows, columns)
+    if s.adaptive_threshold > 0:
+        pixels = adaptive_pixels(
+            rows, columns, s.adaptive_threshold, lambda x, y: _traced(scene, *rays_through(scene, x, y), stats, rows)
+        )
+        return pixels.astype(scene.dtype, copy=False), stats.values
+    radiance = _traced(scene, *row_samples(scene, rows, columns), stats, rows)
+    pixels = radiance.reshape(len(rows), len(columns), s.samples_per_pixel, 3).mean(axis=2)
+    return pixels.astype(scene.dtype, copy=False), stats.values
+
+
+def _traced(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, stats: RenderStats, rows: range) -> np.ndarray:
+    """The wavefront's radiance ``(N, 3)`` for primary rays of ``rows``; running out of memory is a settings error."""
+    s = scene.settings
     try:
-        radiance = trace(scene, origins, directions, stats)
+        return trace(scene, origins, directions, stats)
     except MemoryError:
         raise RayBudgetExceeded(
             f"settings: the ray trees of rows {rows.start} to {rows.stop - 1} ran out of memory "
             f"(depth {s.max_depth}, min weight {s.min_weight:g}, ray budget {s.ray_budget:,} per sample); "
             "raise the cut-off (--min-weight), lower the depth (--depth) or set a smaller ray budget (--ray-budget)"
         ) from None
-    pixels = radiance.reshape(len(rows), len(columns), s.samples_per_pixel, 3).mean(axis=2)
-    return pixels.astype(scene.dtype, copy=False), stats.values
 
 
 _WORKER_SCENE: RenderScene | None = None
@@ -185,7 +203,7 @@ def render(
     started = time.perf_counter()
     scene = build_render_scene(ir, precision)
     s = scene.settings
-    work = tiles(s.width, s.height, s.samples_per_pixel)
+    work = tiles(s.width, s.height, ADAPTIVE_TILE_SPP if s.adaptive_threshold > 0 else s.samples_per_pixel)
     image = np.zeros((s.height, s.width, 3), dtype=scene.dtype)
     stats: dict = {}
     bar = tqdm(total=len(work), desc="render", unit="tile", delay=1.0, disable=None if progress else True, file=sys.stderr)

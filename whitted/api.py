@@ -63,6 +63,7 @@ def render(
     texture_filter: str | None = None,
     min_weight: float | None = None,
     ray_budget: int | None = None,
+    adaptive_threshold: float | None = None,
     precision: str = "float64",
     workers: int = 1,
     progress: bool = False,
@@ -73,7 +74,8 @@ def render(
     pixel; ``depth`` the recursion depth (1 = no reflection or refraction);
     ``background`` and ``ambient`` linear RGB; ``min_weight`` the weight below
     which no reflected or refracted ray is spawned and ``ray_budget`` the most
-    rays per sample (see ``docs/stability.md``); ``precision`` ``"float64"``
+    rays per sample (see ``docs/stability.md``); ``adaptive_threshold`` > 0
+    supersamples adaptively (``docs/performance.md``; needs ``spp=1``); ``precision`` ``"float64"``
     or ``"float32"``; ``workers`` processes (the image is the same for any
     number); ``progress`` shows a progress bar on stderr. Non-finite pixels
     (never expected) are set to 0 with a ``RuntimeWarning``.
@@ -83,7 +85,7 @@ def render(
     scene = _with_options(
         scene, width=width, height=height, spp=spp, depth=depth, seed=seed, shadow_rule=shadow_rule,
         background=background, ambient=ambient, texture_filter=texture_filter, min_weight=min_weight,
-        ray_budget=ray_budget,
+        ray_budget=ray_budget, adaptive_threshold=adaptive_threshold,
     )
     if isinstance(workers, bool) or not isinstance(workers, int):
         raise TypeError(f"workers must be an integer, got {workers!r}")
@@ -110,6 +112,7 @@ def trace(
     texture_filter: str | None = None,
     min_weight: float | None = None,
     ray_budget: int | None = None,
+    adaptive_threshold: float | None = None,
     precision: str = "float64",
 ) -> Trace:
     """The ray tree of one ``pixel`` ``(x, y)`` (``(0, 0)`` is the top-left) or one ``ray`` ``(origin, direction)``.
@@ -125,7 +128,7 @@ def trace(
     scene = _with_options(
         scene, width=width, height=height, spp=spp, depth=depth, seed=seed, shadow_rule=shadow_rule,
         background=background, ambient=ambient, texture_filter=texture_filter, min_weight=min_weight,
-        ray_budget=ray_budget,
+        ray_budget=ray_budget, adaptive_threshold=adaptive_threshold,
     )
     if pixel is not None:
         x, y = _pixel(pixel)

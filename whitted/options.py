@@ -23,11 +23,12 @@ SETTING_FIELDS = {
     "texture_filter": "texture_filter",
     "min_weight": "min_weight",
     "ray_budget": "ray_budget",
+    "adaptive_threshold": "adaptive_threshold",
 }
 """Option name (as on the command line, ``--shadow-rule`` -> ``shadow_rule``) -> Settings field."""
 
 _INTEGERS = ("width", "height", "spp", "depth", "seed", "ray_budget")
-_REALS = ("min_weight",)
+_REALS = ("min_weight", "adaptive_threshold")
 _COLOURS = ("background", "ambient")
 
 

@@ -261,6 +261,7 @@ class Settings:
     texture_filter: str = ""  # "" = each texture's own filter; or one of TEXTURE_FILTERS for all
     min_weight: float = 1e-5  # adaptive depth control: no ray whose weight (every channel) is below this is spawned
     ray_budget: int = 4096  # most rays (shadow rays aside) traced per primary sample; 0 = no limit
+    adaptive_threshold: float = 0.0  # adaptive supersampling (Whitted 1980): cut a pixel whose corners differ by more; 0 = off
 
     def replace(self, **changes) -> "Settings":
         """A copy with the given fields changed (``None`` values are ignored)."""
@@ -594,6 +595,15 @@ def validate_settings(s: Settings) -> None:
         raise IRError(f"settings: min weight must be a number from 0 (no cut-off) to below 1, got {s.min_weight!r}")
     if isinstance(s.ray_budget, bool) or not (isinstance(s.ray_budget, int) and s.ray_budget >= 0):
         raise IRError(f"settings: ray budget must be a non-negative integer (0 = no limit), got {s.ray_budget!r}")
+    if isinstance(s.adaptive_threshold, bool) or not (
+        isinstance(s.adaptive_threshold, (int, float)) and 0 <= s.adaptive_threshold < float("inf")
+    ):
+        raise IRError(f"settings: adaptive threshold must be a finite number >= 0 (0 = off), got {s.adaptive_threshold!r}")
+    if s.adaptive_threshold > 0 and s.samples_per_pixel != 1:
+        raise IRError(
+            f"settings: adaptive supersampling (threshold {s.adaptive_threshold:g}) chooses its own samples and does not "
+            f"combine with {s.samples_per_pixel} samples per pixel; use 1 spp"
+        )
 
 
 def validate(scene: SceneIR) -> SceneIR:
@@ -875,7 +885,8 @@ def load(path: str | os.PathLike) -> SceneIR:
             arrays = {key: _read_member(archive, member) for key, (member, _, _) in headers.items()}
     except IRError:
         raise
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error, NotImplementedError) as exc:
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error, NotImplementedError, RuntimeError) as exc:
+        # (zipfile raises RuntimeError for a member whose flags say "encrypted", as one flipped bit can)
         raise IRError(f"{path}: not a whitted IR file, or a damaged one ({type(exc).__name__}: {exc})") from None
     meta = _parse_meta(path, arrays.pop("meta", None))
     if not isinstance(meta, dict) or meta.get("format") != "whitted-scene-ir":
