@@ -61,6 +61,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_startup.py --output benchmarks/startup.md
 	$(BIN)/python benchmarks/bench_golden.py --output benchmarks/golden.md
 	$(BIN)/python benchmarks/bench_grading.py --output benchmarks/grading.md
+	$(BIN)/whitted bench trade scenes/whitted_1980.usda scenes/refraction.usda scenes/textured_room.usda
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

@@ -1,0 +1,251 @@
+"""``whitted bench trade SCENE...``: the speed/accuracy trade of the render settings, measured.
+
+Per scene, every setting of the sweep (:func:`sweep`, one change at a time
+from the scene's own settings at 1 spp) is rendered at a small size; its wall
+time is the median of interleaved repeats (every setting once, then every
+setting again, ...) in this one process, and its error is measured against a
+converged reference of the same size (:data:`REFERENCE`: 64 spp, float64,
+depth 12, no weight cut-off): mean FLIP (LDR, as the grader computes it) and
+the mean and 99th percentile of CIEDE2000, both on the sRGB-encoded images.
+Writes a CSV (one row per scene and setting), a markdown page with a table per
+scene, and a Pareto plot (mean FLIP against seconds, the frontier marked).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import statistics
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .common import EXIT_OK, BadInput, compile_options, load_checked_scene, positive_int, writable_folder, write_text
+
+REFERENCE = dict(samples_per_pixel=64, max_depth=12, min_weight=0.0, adaptive_threshold=0.0)
+"""The converged reference's settings (float64), over the scene's own."""
+
+CSV_FIELDS = ("scene", "setting", "seconds", "primary_rays", "flip_mean", "ciede2000_mean", "ciede2000_p99", "pareto")
+
+
+@dataclass(frozen=True)
+class Setting:
+    """One point of the sweep: a name, the Settings changes over the baseline, and the precision."""
+
+    name: str
+    changes: dict
+    precision: str = "float64"
+
+
+def sweep(has_textures: bool) -> list[Setting]:
+    """The settings measured: spp, adaptive thresholds, precision, depth, weight cut-off, texture filter.
+
+    Each changes one thing from the baseline (the scene's settings at 1 spp,
+    float64). Fresnel mode is a per-material property, not a render setting,
+    so it is not swept.
+    """
+    settings = [Setting(f"{spp} spp", dict(samples_per_pixel=spp)) for spp in (1, 4, 16)]
+    settings += [Setting(f"adaptive {t:g}", dict(samples_per_pixel=1, adaptive_threshold=t)) for t in (0.2, 0.05, 0.01)]
+    settings.append(Setting("float32", dict(samples_per_pixel=1), "float32"))
+    settings += [Setting(f"depth {d}", dict(samples_per_pixel=1, max_depth=d)) for d in (1, 3, 8)]
+    settings += [Setting(f"min weight {w:g}", dict(samples_per_pixel=1, min_weight=w)) for w in (0.0, 0.01, 0.1)]
+    if has_textures:
+        from whitted.core.ir import TEXTURE_FILTERS
+
+        settings += [Setting(f"filter {f}", dict(samples_per_pixel=1, texture_filter=f)) for f in TEXTURE_FILTERS]
+    return settings
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("bench", help="measure the tracer: bench trade sweeps the speed/accuracy trade (docs/performance.md)")
+    kinds = p.add_subparsers(dest="kind", metavar="KIND", required=True)
+    t = kinds.add_parser("trade", help="time and error (FLIP, CIEDE2000) of each render setting against a converged reference")
+    t.add_argument("scenes", nargs="+", metavar="SCENE", help="USD scenes or IR files (.npz)")
+    t.add_argument("--width", type=positive_int, default=80, help="width of every render (default 80; the aspect is the scene's)")
+    t.add_argument("--repeats", type=positive_int, default=3, help="timed renders of each setting, interleaved (default 3)")
+    t.add_argument("--csv", type=Path, default=Path("docs/images/trade.csv"), help="CSV written (default docs/images/trade.csv)")
+    t.add_argument("--markdown", type=Path, default=Path("docs/performance.md"), help="page written (default docs/performance.md)")
+    t.add_argument("--plot", type=Path, default=Path("docs/images/trade_pareto.png"), help="Pareto plot (default docs/images/trade_pareto.png)")
+    t.add_argument("--quiet", action="store_true", help="no progress lines")
+    compile_options(t)
+    t.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    for path in (args.csv, args.markdown, args.plot):
+        writable_folder(path.parent)
+    rows: list[dict] = []
+    for scene_path in args.scenes:
+        scene = load_checked_scene(argparse.Namespace(scene=scene_path, variant=args.variant, strict=args.strict))
+        scene = scene.with_settings(width=args.width)
+        rows += measure_scene(Path(scene_path).stem, scene, args.repeats, log=None if args.quiet else _log)
+    write_csv(args.csv, rows)
+    plot(args.plot, rows)
+    write_text(args.markdown, page(rows, args))
+    print(f"wrote {args.csv}, {args.plot} and {args.markdown}")
+    return EXIT_OK
+
+
+def _log(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
+
+
+def measure_scene(name: str, scene, repeats: int, log=None) -> list[dict]:
+    """One CSV row per setting of :func:`sweep` for ``scene`` (its width already set), errors against the reference."""
+    from whitted.tracer import render
+
+    started = time.perf_counter()
+    reference = _encoded(render(scene.with_settings(**REFERENCE), progress=False).image)
+    if log:
+        log(f"{name}: reference ({REFERENCE['samples_per_pixel']} spp) in {time.perf_counter() - started:.1f} s")
+    settings = sweep(scene.textures is not None)
+    variants = [scene.with_settings(**setting.changes) for setting in settings]
+    seconds: list[list[float]] = [[] for _ in settings]
+    results = [None] * len(settings)
+    for _ in range(repeats):
+        for index, (setting, variant) in enumerate(zip(settings, variants)):
+            result = render(variant, precision=setting.precision, progress=False)
+            seconds[index].append(result.seconds)
+            results[index] = results[index] or result
+    rows = []
+    for setting, times, result in zip(settings, seconds, results):
+        flip_mean, ciede_mean, ciede_p99 = errors(reference, _encoded(result.image))
+        rows.append(dict(scene=name, setting=setting.name, seconds=statistics.median(times), primary_rays=result.stats["primary"],
+                         flip_mean=flip_mean, ciede2000_mean=ciede_mean, ciede2000_p99=ciede_p99))
+        if log:
+            log(f"{name}: {setting.name}: {rows[-1]['seconds']:.3f} s, mean FLIP {flip_mean:.4f}")
+    frontier = pareto(rows)
+    for index, row in enumerate(rows):
+        row["pareto"] = index in frontier
+    return rows
+
+
+def _encoded(linear: np.ndarray) -> np.ndarray:
+    from whitted.core.colours import srgb_encode
+
+    return srgb_encode(linear)
+
+
+def errors(reference: np.ndarray, test: np.ndarray) -> tuple[float, float, float]:
+    """``(mean FLIP, mean CIEDE2000, 99th-percentile CIEDE2000)`` of two sRGB-encoded ``(H, W, 3)`` images."""
+    from whitted.grader.images import ciede2000, flip
+
+    flip_mean, _ = flip(reference, test)
+    delta = ciede2000(reference, test)
+    return flip_mean, float(delta.mean()), float(np.percentile(delta, 99))
+
+
+def pareto(rows: list[dict]) -> set[int]:
+    """Indices of the rows on the frontier: no other row is at least as fast and strictly more accurate (mean FLIP)."""
+    order = sorted(range(len(rows)), key=lambda i: (rows[i]["seconds"], rows[i]["flip_mean"]))
+    frontier, best = set(), float("inf")
+    for i in order:
+        if rows[i]["flip_mean"] < best:
+            frontier.add(i)
+            best = rows[i]["flip_mean"]
+    return frontier
+
+
+def write_csv(path: Path, rows: list[dict]) -> None:
+    from whitted.core.files import atomic_path
+
+    with atomic_path(path) as tmp, open(tmp, "w", newline="") as out:
+        writer = csv.DictWriter(out, fieldnames=CSV_FIELDS)
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({**row, "seconds": f"{row['seconds']:.4f}", "flip_mean": f"{row['flip_mean']:.5f}",
+                             "ciede2000_mean": f"{row['ciede2000_mean']:.4f}", "ciede2000_p99": f"{row['ciede2000_p99']:.4f}",
+                             "pareto": int(row["pareto"])})
+
+
+def read_csv(path: Path) -> list[dict]:
+    """The rows :func:`write_csv` wrote, numbers as numbers; a missing or malformed file is :class:`BadInput`."""
+    try:
+        with open(path, newline="") as source:
+            rows = list(csv.DictReader(source))
+        return [dict(row, seconds=float(row["seconds"]), primary_rays=int(row["primary_rays"]), flip_mean=float(row["flip_mean"]),
+                     ciede2000_mean=float(row["ciede2000_mean"]), ciede2000_p99=float(row["ciede2000_p99"]),
+                     pareto=row["pareto"] == "1") for row in rows]
+    except OSError as exc:
+        raise BadInput(f"cannot read the measurements {path}: {exc.strerror or exc} (whitted bench trade writes them)") from None
+    except (KeyError, ValueError, TypeError) as exc:
+        raise BadInput(f"{path} is not a CSV written by whitted bench trade ({type(exc).__name__}: {exc})") from None
+
+
+def plot(path: Path, rows: list[dict]) -> None:
+    """Mean FLIP against seconds, one panel per scene, the Pareto frontier joined and every point labelled."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from whitted.core.files import atomic_path
+
+    scenes = list(dict.fromkeys(row["scene"] for row in rows))
+    figure, axes = plt.subplots(1, len(scenes), figsize=(5.5 * len(scenes), 4.5), squeeze=False)
+    for axis, scene in zip(axes[0], scenes):
+        mine = [row for row in rows if row["scene"] == scene]
+        axis.scatter([r["seconds"] for r in mine], [r["flip_mean"] for r in mine], c=["C3" if r["pareto"] else "C0" for r in mine], s=18)
+        front = sorted((r for r in mine if r["pareto"]), key=lambda r: r["seconds"])
+        axis.plot([r["seconds"] for r in front], [r["flip_mean"] for r in front], "C3-", lw=1, label="Pareto frontier")
+        for r in mine:
+            axis.annotate(r["setting"], (r["seconds"], r["flip_mean"]), fontsize=6, xytext=(3, 2), textcoords="offset points")
+        axis.set_xscale("log")
+        axis.set_yscale("symlog", linthresh=1e-3)
+        axis.set_xlabel("wall time (s, median)")
+        axis.set_ylabel("mean FLIP against the reference")
+        axis.set_title(scene)
+        axis.legend(fontsize=7)
+    figure.tight_layout()
+    with atomic_path(path) as tmp:
+        figure.savefig(tmp, dpi=110, format="png")
+    plt.close(figure)
+
+
+def page(rows: list[dict], args: argparse.Namespace) -> str:
+    """``docs/performance.md``: how it was measured, the command, a table per scene, the plot."""
+    import os
+    import platform
+
+    command = "whitted bench trade " + " ".join(str(s) for s in args.scenes)
+    if args.width != 80 or args.repeats != 3:
+        command += f" --width {args.width} --repeats {args.repeats}"
+    lines = [
+        "# Performance: the speed/accuracy trade",
+        "",
+        "Generated by `make bench`, which runs:",
+        "",
+        "```sh",
+        command,
+        "```",
+        "",
+        f"Every setting renders each scene at {args.width} pixels wide in one process with one worker "
+        f"({platform.machine()}, {os.cpu_count()} CPUs); its time is the median of {args.repeats} interleaved "
+        "renders. Each setting changes one thing from the baseline (the scene's own settings at 1 spp, float64). "
+        f"The error is against a converged reference of the same size ({REFERENCE['samples_per_pixel']} spp, "
+        f"float64, depth {REFERENCE['max_depth']}, no weight cut-off): mean FLIP (LDR, NVIDIA's flip-evaluator, "
+        "as the grader computes it) and the mean and 99th percentile of CIEDE2000 (colour-science), both on the "
+        "sRGB-encoded images. A setting marked * is on the Pareto frontier: no setting is at least as fast and "
+        "more accurate. Fresnel mode is a per-material property, not a render setting, so it is not swept. "
+        f"The numbers are in `{args.csv.as_posix()}`.",
+        "",
+        "Adaptive supersampling (`--adaptive-threshold T`, Whitted 1980) traces the corners of every pixel and cuts a "
+        "pixel into quarters where its corners differ by more than T in any channel of linear RGB, up to 3 times "
+        "(at most 81 points a pixel); it needs `--spp 1`. It is a render setting of the command line and the Python "
+        "API (`whitted.render(scene, adaptive_threshold=T)`), not a USD attribute.",
+        "",
+        f"![mean FLIP against time]({os.path.relpath(args.plot, args.markdown.parent).replace(os.sep, '/')})",
+        "",
+    ]
+    for scene in dict.fromkeys(row["scene"] for row in rows):
+        lines += [f"## {scene}", "", "| setting | seconds | primary rays | mean FLIP | mean CIEDE2000 | p99 CIEDE2000 |",
+                  "|---|---:|---:|---:|---:|---:|"]
+        for r in (row for row in rows if row["scene"] == scene):
+            mark = " *" if r["pareto"] else ""
+            lines.append(f"| {r['setting']}{mark} | {r['seconds']:.3f} | {r['primary_rays']:,} | {r['flip_mean']:.4f} | "
+                         f"{r['ciede2000_mean']:.3f} | {r['ciede2000_p99']:.2f} |")
+        lines.append("")
+    return "\n".join(lines)
