@@ -181,6 +181,7 @@ def plot(path: Path, rows: list[dict]) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     from whitted.core.files import atomic_path
 
@@ -194,6 +195,7 @@ def plot(path: Path, rows: list[dict]) -> None:
         for r in mine:
             axis.annotate(r["setting"], (r["seconds"], r["flip_mean"]), fontsize=6, xytext=(3, 2), textcoords="offset points")
         axis.set_xscale("log")
+        axis.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())  # crowded labels otherwise
         axis.set_yscale("symlog", linthresh=1e-3)
         axis.set_xlabel("wall time (s, median)")
         axis.set_ylabel("mean FLIP against the reference")
@@ -247,5 +249,53 @@ def page(rows: list[dict], args: argparse.Namespace) -> str:
             mark = " *" if r["pareto"] else ""
             lines.append(f"| {r['setting']}{mark} | {r['seconds']:.3f} | {r['primary_rays']:,} | {r['flip_mean']:.4f} | "
                          f"{r['ciede2000_mean']:.3f} | {r['ciede2000_p99']:.2f} |")
-        lines.append("")
+        lines += ["", _reading([row for row in rows if row["scene"] == scene]), ""]
     return "\n".join(lines)
+
+
+READING_BOUND = 0.02
+"""The mean FLIP at which :func:`page` compares uniform and adaptive supersampling."""
+
+
+def _reading(rows: list[dict]) -> str:
+    """One sentence: the cheapest uniform and the cheapest adaptive setting reaching :data:`READING_BOUND`."""
+    parts = []
+    for kind, prefix in (("uniform", "spp"), ("adaptive", "adaptive")):
+        found = [r for r in rows if (r["setting"].endswith(" spp") if prefix == "spp" else r["setting"].startswith("adaptive"))
+                 and r["flip_mean"] <= READING_BOUND]
+        if found:
+            best = min(found, key=lambda r: r["seconds"])
+            parts.append(f"{kind} supersampling needs {best['setting']} ({best['seconds']:.3f} s)")
+        else:
+            parts.append(f"no {kind} setting measured reaches it")
+    return f"To reach a mean FLIP of {READING_BOUND:g}: {parts[0]}; {parts[1]}."
+
+
+TARGET_CONFLICTS = ("spp", "adaptive_threshold", "depth", "min_weight", "texture_filter")
+"""Options that ``--target-error`` chooses itself, so they do not combine with it."""
+
+
+def cheapest_meeting(rows: list[dict], scene: str, target: float) -> tuple[Setting, str]:
+    """The fastest measured setting whose mean FLIP is at most ``target``, and a sentence saying why it was chosen.
+
+    With rows of ``scene`` (the scene file's stem) those are used; otherwise
+    a setting must meet the bound on every measured scene, and the fastest in
+    total time wins. No setting meeting it is :class:`BadInput`.
+    """
+    if not target > 0:
+        raise BadInput(f"--target-error must be a mean FLIP above 0, got {target:g}")
+    mine = [r for r in rows if r["scene"] == scene]
+    basis = f"measured on {scene}" if mine else f"measured on every scene of the measurements ({', '.join(sorted({r['scene'] for r in rows}))})"
+    pool = mine or rows
+    by_setting: dict[str, list[dict]] = {}
+    for row in pool:
+        by_setting.setdefault(row["setting"], []).append(row)
+    known = {s.name: s for s in sweep(has_textures=True)}
+    meeting = [(sum(r["seconds"] for r in rs), max(r["flip_mean"] for r in rs), name)
+               for name, rs in by_setting.items() if name in known and all(r["flip_mean"] <= target for r in rs)]
+    if not meeting:
+        best = min(pool, key=lambda r: r["flip_mean"])
+        raise BadInput(f"no measured setting reaches a mean FLIP of {target:g} ({basis}; the best is {best['setting']} "
+                       f"at {best['flip_mean']:.4f}); raise --target-error or render with more samples")
+    seconds, error, name = min(meeting)
+    return known[name], f"{name} (mean FLIP {error:.4f} <= {target:g} in {seconds:.3f} s, {basis})"

@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 from .common import (
-    EXIT_BAD_INPUT, EXIT_OK, BadInput, apply_overrides, load_checked_scene, parse_variants, positive_int, refuse,
+    EXIT_BAD_INPUT, EXIT_OK, BadInput, apply_overrides, finite_float, load_checked_scene, parse_variants, positive_int, refuse,
     scene_options, tune_this_process, warn, writable_folder,
 )
 
@@ -24,6 +24,10 @@ def add_parser(sub) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS", help="a batch: use the existing Dask cluster of this scheduler (tcp://HOST:PORT)")
     p.add_argument("--format", choices=("png", "exr"), default="png", help="a batch: the image format (default png)")
     p.add_argument("--bits", type=int, choices=(8, 16), help="PNG bit depth (default 8; not for EXR)")
+    p.add_argument("--target-error", type=finite_float, metavar="E", help="one scene: render with the cheapest setting "
+                   "measured by `whitted bench trade` whose mean FLIP is at most E, and say which")
+    p.add_argument("--measurements", type=Path, default=Path("docs/images/trade.csv"),
+                   help="the CSV of `whitted bench trade` that --target-error chooses from (default docs/images/trade.csv)")
     p.set_defaults(run=run)
 
 
@@ -44,17 +48,20 @@ def run(args: argparse.Namespace) -> int:
     scene = load_checked_scene(args)
     warn(scene.warnings)
     scene = apply_overrides(scene, args)
+    precision = args.precision
+    if args.target_error is not None:
+        scene, precision = _target_setting(scene, args)
     writable_folder(output.parent)
     if output.is_dir():  # found now, not after the whole render
         raise BadInput(f"{output}: is a directory; give the image a file name")
     from whitted.core.image_io import write_image
     from whitted.tracer import render
 
-    result = render(scene, precision=args.precision, workers=args.workers or 1, progress=not args.quiet)
+    result = render(scene, precision=precision, workers=args.workers or 1, progress=not args.quiet)
     warn(result.warnings)
     metadata = {
         "ImageDescription": scene.source,
-        "whitted:settings": {**vars(scene.settings), "precision": args.precision},
+        "whitted:settings": {**vars(scene.settings), "precision": precision},
     }
     write_image(output, result.image, bits=args.bits or 8, metadata=metadata)
     print(f"rendered {result.summary()} -> {output}")
@@ -63,11 +70,27 @@ def run(args: argparse.Namespace) -> int:
 
 
 
+def _target_setting(scene, args: argparse.Namespace):
+    """``(scene, precision)`` with the cheapest measured setting meeting ``--target-error``, which is printed."""
+    from .bench import TARGET_CONFLICTS, cheapest_meeting, read_csv
+
+    for name in TARGET_CONFLICTS:
+        if getattr(args, name, None) is not None:
+            refuse(f"--{name.replace('_', '-')}", "--target-error", "--target-error chooses that setting from the measurements")
+    if args.precision != "float64":
+        refuse(f"--precision {args.precision}", "--target-error", "--target-error chooses the precision from the measurements")
+    setting, reason = cheapest_meeting(read_csv(args.measurements), Path(args.scene).stem, args.target_error)
+    print(f"--target-error {args.target_error:g}: chose {reason}")
+    return scene.with_settings(**setting.changes), setting.precision
+
+
 def run_batch(args: argparse.Namespace) -> int:
     """Several scenes, or the cases of an assignment folder, each a Dask task; the images go into one folder."""
     from whitted.batch.golden import GoldenReport, summary_table
     from whitted.batch.images import ImageJob, render_images
 
+    if args.target_error is not None:
+        refuse("--target-error", "several scenes", "it chooses a setting for one scene; render each scene with it")
     if args.scheduler and args.workers:
         refuse("--workers", "--scheduler", "the workers are those of the scheduler's cluster")
     if args.bits is not None and args.format == "exr":

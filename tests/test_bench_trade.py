@@ -1,0 +1,87 @@
+"""``whitted bench trade``: the sweep, the Pareto frontier, the CSV, the page and the plot."""
+
+import argparse
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from whitted.cli import bench
+from whitted.cli.common import BadInput
+
+from conftest import ROOT
+
+
+def test_the_frontier_keeps_only_rows_no_faster_row_beats():
+    rows = [dict(seconds=1.0, flip_mean=0.10), dict(seconds=2.0, flip_mean=0.05), dict(seconds=3.0, flip_mean=0.07),
+            dict(seconds=0.5, flip_mean=0.20), dict(seconds=4.0, flip_mean=0.01)]
+    assert bench.pareto(rows) == {0, 1, 3, 4}
+
+
+def test_errors_are_zero_for_the_same_image_and_grow_with_the_difference():
+    rng = np.random.default_rng(3)
+    image = rng.random((24, 32, 3))
+    assert bench.errors(image, image) == (0.0, 0.0, 0.0)
+    small = bench.errors(image, np.clip(image + 0.02, 0, 1))
+    large = bench.errors(image, np.clip(image + 0.2, 0, 1))
+    assert all(0 < a < b for a, b in zip(small, large))
+
+
+def test_the_sweep_has_every_knob_and_texture_filters_only_with_textures():
+    names = [s.name for s in bench.sweep(has_textures=False)]
+    assert {"1 spp", "4 spp", "16 spp", "float32", "depth 3", "min weight 0.1"} <= set(names)
+    assert any(n.startswith("adaptive") for n in names) and not any(n.startswith("filter") for n in names)
+    assert any(s.name.startswith("filter") for s in bench.sweep(has_textures=True))
+
+
+def test_the_command_writes_the_csv_the_page_and_the_plot(tmp_path):
+    out = tmp_path / "docs"
+    done = subprocess.run(
+        [sys.executable, "-m", "whitted.cli", "bench", "trade", str(ROOT / "scenes" / "refraction.usda"), "--width", "16",
+         "--repeats", "1", "--quiet", "--csv", str(out / "t.csv"), "--markdown", str(out / "p.md"), "--plot", str(out / "i" / "p.png")],
+        capture_output=True, text=True, cwd=ROOT,
+    )
+    assert done.returncode == 0, done.stderr
+    rows = bench.read_csv(out / "t.csv")
+    assert [r["setting"] for r in rows] == [s.name for s in bench.sweep(has_textures=False)]
+    assert any(r["pareto"] for r in rows) and all(r["seconds"] > 0 for r in rows)
+    by_name = {r["setting"]: r for r in rows}
+    assert by_name["16 spp"]["flip_mean"] < by_name["1 spp"]["flip_mean"]  # more samples, closer to the reference
+    assert by_name["16 spp"]["primary_rays"] == 16 * by_name["1 spp"]["primary_rays"]
+    page = (out / "p.md").read_text()
+    assert "| 16 spp" in page and "![mean FLIP against time](i/p.png)" in page
+    assert (out / "i" / "p.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_missing_csv_is_bad_input(tmp_path):
+    with pytest.raises(BadInput, match="bench trade"):
+        bench.read_csv(tmp_path / "none.csv")
+
+
+def _rows(*items):
+    return [dict(scene=scene, setting=setting, seconds=seconds, flip_mean=flip_mean) for scene, setting, seconds, flip_mean in items]
+
+
+def test_the_target_picks_the_cheapest_setting_that_meets_the_bound():
+    rows = _rows(("a", "1 spp", 0.1, 0.08), ("a", "16 spp", 1.0, 0.02), ("a", "adaptive 0.05", 0.4, 0.018),
+                 ("b", "1 spp", 0.1, 0.01), ("b", "16 spp", 1.0, 0.001), ("b", "adaptive 0.05", 0.4, 0.03))
+    setting, reason = bench.cheapest_meeting(rows, "a", 0.025)
+    assert setting.changes == dict(samples_per_pixel=1, adaptive_threshold=0.05) and "measured on a" in reason
+    assert bench.cheapest_meeting(rows, "b", 0.025)[0].name == "1 spp"
+    assert bench.cheapest_meeting(rows, "unmeasured", 0.025)[0].name == "16 spp"  # meets the bound on every scene
+    with pytest.raises(BadInput, match="no measured setting reaches"):
+        bench.cheapest_meeting(rows, "a", 0.001)
+
+
+def test_render_with_a_target_error_says_what_it_chose(tmp_path):
+    measurements = tmp_path / "trade.csv"
+    bench.write_csv(measurements, [dict(r, primary_rays=1, ciede2000_mean=0.0, ciede2000_p99=0.0, pareto=True) for r in
+                                   _rows(("refraction", "1 spp", 0.1, 0.08), ("refraction", "4 spp", 0.3, 0.03))])
+    command = [sys.executable, "-m", "whitted.cli", "render", str(ROOT / "scenes" / "refraction.usda"), "--width", "16", "--quiet",
+               "-o", str(tmp_path / "r.png"), "--measurements", str(measurements)]
+    done = subprocess.run(command + ["--target-error", "0.05"], capture_output=True, text=True, cwd=ROOT)
+    assert done.returncode == 0, done.stderr
+    assert "chose 4 spp" in done.stdout and "4 spp:" in done.stdout.splitlines()[-1]
+    refused = subprocess.run(command + ["--target-error", "0.05", "--spp", "2"], capture_output=True, text=True, cwd=ROOT)
+    assert refused.returncode == 2 and "--spp does not combine with --target-error" in refused.stderr
