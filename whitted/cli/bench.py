@@ -239,6 +239,10 @@ def page(rows: list[dict], args: argparse.Namespace) -> str:
         "(at most 81 points a pixel); it needs `--spp 1`. It is a render setting of the command line and the Python "
         "API (`whitted.render(scene, adaptive_threshold=T)`), not a USD attribute.",
         "",
+        f"`whitted render SCENE --target-error E` reads `{args.csv.as_posix()}` (or `--measurements CSV`) and renders with "
+        "the fastest setting whose mean FLIP is at most E, measured on that scene (by its file's stem) or, for a scene not "
+        "measured, on every measured scene; it prints which it chose.",
+        "",
         f"![mean FLIP against time]({os.path.relpath(args.plot, args.markdown.parent).replace(os.sep, '/')})",
         "",
     ]
