@@ -32,9 +32,7 @@ def ball(**settings):
         lights=[("point", (0, 3, 4), (1, 1, 1))],
         materials=[dict(diffuse_color=WHITE)],
         camera=irmod.look_at_camera((0, 0, 4), (0, 0, 0), vertical_fov_deg=40, aspect=1.0),
-        width=24,
-        height=24,
-        **settings,
+        **{"width": 24, "height": 24, **settings},
     )
 
 
@@ -62,10 +60,17 @@ def test_off_is_todays_bytes():
     assert default.tobytes() == explicit_off.tobytes()
 
 
-def test_the_image_is_the_same_for_any_number_of_workers():
-    one = render(ball(adaptive_threshold=0.05), progress=False).image
-    two = render(ball(adaptive_threshold=0.05), workers=2, progress=False).image
+def test_the_image_is_the_same_for_any_number_of_workers_and_tiles():
+    from whitted.tracer.renderer import ADAPTIVE_TILE_SPP, render_rows, tiles
+    from whitted.tracer.scene import build_render_scene
+
+    scene = ball(adaptive_threshold=0.05, width=96, height=48)
+    assert len(tiles(96, 48, ADAPTIVE_TILE_SPP)) > 2  # the corners on tile edges are traced by both tiles
+    one = render(scene, progress=False).image
+    two = render(scene, workers=2, progress=False).image
     assert one.tobytes() == two.tobytes()
+    rows = [render_rows(build_render_scene(scene, "float64"), range(y, y + 1))[0] for y in (20, 21)]
+    assert np.concatenate(rows).tobytes() == one[20:22].tobytes()  # one row at a time: the same bytes
 
 
 def test_cuts_stop_at_the_maximum_level_and_area_weights_sum_to_one():
