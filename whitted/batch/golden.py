@@ -18,7 +18,6 @@ import json
 import platform
 import re
 import shutil
-import sys
 import time
 import uuid
 from dataclasses import dataclass, field
@@ -203,8 +202,6 @@ def build_goldens(
     :class:`whitted.batch.assignment.AssignmentError` for a bad assignment; a
     case that fails is recorded as failed and the others go on.
     """
-    from tqdm import tqdm
-
     started = time.perf_counter()
     assignment = expand_variants(load_assignment(assignment_folder))
     folder = Path(golden_folder)
@@ -236,7 +233,7 @@ def build_goldens(
             size = sum((folder / n).stat().st_size for n in old.get("sha256", {}))
             report.outcomes.append(Outcome(case.name, "reused", "unchanged", size=size))
     if to_render:
-        _render_cases(assignment, to_render, jobs, entries, report, folder, workers, scheduler, progress, tqdm)
+        _render_cases(assignment, to_render, jobs, entries, report, folder, workers, scheduler, progress)
     order = {case.name: i for i, case in enumerate(assignment.cases)}
     report.outcomes.sort(key=lambda o: order[o.name])
     manifest = {
@@ -260,10 +257,9 @@ def build_goldens(
     return report
 
 
-def _render_cases(assignment, cases, jobs, entries, report, folder, workers, scheduler, progress, tqdm) -> None:
-    from dask.distributed import as_completed
+def _render_cases(assignment, cases, jobs, entries, report, folder, workers, scheduler, progress) -> None:
 
-    from .scheduler import dask_client, usable_cores
+    from .scheduler import dask_client, finished, usable_cores
 
     by_key = {}
     started = time.perf_counter()
@@ -277,28 +273,20 @@ def _render_cases(assignment, cases, jobs, entries, report, folder, workers, sch
             job = {k: v for k, v in jobs[case.name].items() if k != "inputs"}
             futures.append(_submit_case(client, job, case))
             by_key[futures[-1].key] = case
-        bar = tqdm(total=len(cases), desc="golden", unit="case", disable=None if progress else True, file=sys.stderr)
-        try:
-            for future in as_completed(futures):
-                case = by_key[future.key]
-                try:
-                    result = future.result()
-                except Exception as exc:  # noqa: BLE001 - the case failed; the batch goes on
-                    entries[case.name] = _entry(case, jobs[case.name], None, _error_text(exc))
-                    report.outcomes.append(Outcome(case.name, "failed", error=_error_text(exc)))
-                else:
-                    for name, data in result["files"].items():
-                        _write(folder / name, data)
-                    entry = _entry(case, jobs[case.name], result)
-                    _write(folder / PARTIAL / f"{case.name}.json", _dumps({**entry, "generator": GENERATOR}).encode())
-                    entries[case.name] = entry
-                    report.outcomes.append(Outcome(
-                        case.name, "rendered", seconds=result["seconds"], rays=sum(result["rays"].values()),
-                        size=sum(len(d) for d in result["files"].values()),
-                    ))
-                bar.update()
-        finally:
-            bar.close()
+        for case, result, error in finished(futures, by_key, desc="golden", unit="case", progress=progress):
+            if error is not None:
+                entries[case.name] = _entry(case, jobs[case.name], None, _error_text(error))
+                report.outcomes.append(Outcome(case.name, "failed", error=_error_text(error)))
+                continue
+            for name, data in result["files"].items():
+                _write(folder / name, data)
+            entry = _entry(case, jobs[case.name], result)
+            _write(folder / PARTIAL / f"{case.name}.json", _dumps({**entry, "generator": GENERATOR}).encode())
+            entries[case.name] = entry
+            report.outcomes.append(Outcome(
+                case.name, "rendered", seconds=result["seconds"], rays=sum(result["rays"].values()),
+                size=sum(len(d) for d in result["files"].values()),
+            ))
         report.render_seconds = time.perf_counter() - started
 
 

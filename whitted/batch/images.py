@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import sys
 import uuid
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,10 +28,7 @@ def render_images(
 
     A job that fails is an outcome with ``status = "failed"``; the others are still written.
     """
-    from dask.distributed import as_completed
-    from tqdm import tqdm
-
-    from .scheduler import dask_client, usable_cores
+    from .scheduler import dask_client, finished, usable_cores
 
     outcomes: dict[str, Outcome] = {}
     with dask_client(min(workers or usable_cores(), len(jobs)), scheduler) as client:
@@ -45,22 +41,14 @@ def render_images(
             future = client.submit(render_image, task, key=f"render-{job.name}-{uuid.uuid4().hex}", pure=False, retries=0)
             futures.append(future)
             by_key[future.key] = job
-        bar = tqdm(total=len(jobs), desc="render", unit="scene", disable=None if progress else True, file=sys.stderr)
-        try:
-            for future in as_completed(futures):
-                job = by_key[future.key]
-                try:
-                    result = future.result()
-                except Exception as exc:  # noqa: BLE001 - one bad scene is its own row; the others go on
-                    outcomes[job.name] = Outcome(job.name, "failed", error=_error_text(exc))
-                else:
-                    for name, data in result["files"].items():
-                        _write(folder / name, data)
-                    outcomes[job.name] = Outcome(
-                        job.name, "rendered", seconds=result["seconds"], rays=sum(result["rays"].values()),
-                        size=sum(len(d) for d in result["files"].values()),
-                    )
-                bar.update()
-        finally:
-            bar.close()
+        for job, result, error in finished(futures, by_key, desc="render", unit="scene", progress=progress):
+            if error is not None:
+                outcomes[job.name] = Outcome(job.name, "failed", error=_error_text(error))
+                continue
+            for name, data in result["files"].items():
+                _write(folder / name, data)
+            outcomes[job.name] = Outcome(
+                job.name, "rendered", seconds=result["seconds"], rays=sum(result["rays"].values()),
+                size=sum(len(d) for d in result["files"].values()),
+            )
     return [outcomes[job.name] for job in jobs]

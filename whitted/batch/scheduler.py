@@ -39,3 +39,28 @@ def dask_client(workers: int | None = None, address: str | None = None):
         dashboard_address=None, silence_logs=logging.ERROR,
     ) as cluster, Client(cluster) as client:
         yield client
+
+
+def finished(futures: list, items: dict, *, desc: str, unit: str, progress: bool):
+    """Yield ``(item, result, error)`` for each future as it finishes, under one progress bar.
+
+    ``items`` maps each future's key to what it computes (a case, a scene);
+    a future that raised gives ``result = None`` and its exception as
+    ``error``, so one failure is its own row and the batch goes on.
+    """
+    import sys
+
+    from dask.distributed import as_completed
+    from tqdm import tqdm
+
+    bar = tqdm(total=len(futures), desc=desc, unit=unit, disable=None if progress else True, file=sys.stderr)
+    try:
+        for future in as_completed(futures):
+            try:
+                result, error = future.result(), None
+            except Exception as exc:  # noqa: BLE001 - reported by the caller in the item's own row
+                result, error = None, exc
+            yield items[future.key], result, error
+            bar.update()
+    finally:
+        bar.close()
