@@ -103,3 +103,32 @@ def atomic_path(path: str | os.PathLike):
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def section_markers(name: str) -> tuple[str, str]:
+    """The two comment lines that enclose the generated section ``name`` of a Markdown page."""
+    return f"<!-- generated section {name}: begin -->", f"<!-- generated section {name}: end -->"
+
+
+def write_section(path: str | os.PathLike, name: str, markdown: str, *, title: str | None = None) -> None:
+    """Replace the generated section ``name`` of the Markdown page ``path`` with ``markdown``, atomically.
+
+    Several generators share one page (``docs/performance.md`` has a section
+    per benchmark): each owns the text between its two markers
+    (:func:`section_markers`) and leaves the rest of the page as it was. A
+    section not yet on the page is appended; a page that does not exist is
+    created, headed ``# title`` when ``title`` is given.
+    """
+    path = Path(path)
+    begin, end = section_markers(name)
+    block = f"{begin}\n{markdown.strip()}\n{end}"
+    old = path.read_text(encoding="utf-8") if path.exists() else (f"# {title}\n" if title else "")
+    start, stop = old.find(begin), old.find(end)
+    if start >= 0 and stop > start:
+        new = old[:start] + block + old[stop + len(end):]
+    elif start >= 0 or stop >= 0:
+        raise ValueError(f"{path}: the markers of section {name!r} are broken (one missing, or end before begin)")
+    else:
+        new = old.rstrip("\n") + ("\n\n" if old.strip() else "") + block + "\n"
+    with atomic_path(path) as tmp:
+        tmp.write_text(new, encoding="utf-8")
