@@ -1,9 +1,11 @@
-"""Gprims to primitive tables: spheres, ellipsoids (transformed spheres), bounded planes.
+"""Gprims to primitive tables: spheres, ellipsoids (transformed spheres), bounded planes, meshes.
 
 A ``UsdGeomSphere`` under a similarity transform (rotation, translation,
 uniform scale) becomes a world-space sphere; under any other affine transform
 it is an ellipsoid, traced in object space. A ``UsdGeomPlane`` is a *bounded*
 plane of ``width`` by ``length`` centred at its origin (see ``docs/ir.md``).
+A ``UsdGeomMesh`` becomes triangles (:mod:`whitted.compiler.mesh`), added as
+one block of rows per mesh.
 """
 
 from __future__ import annotations
@@ -16,10 +18,11 @@ import numpy as np
 from pxr import Usd, UsdGeom
 
 from whitted.core.affine import PLANE_AXES, similarity_scale
-from whitted.core.ir import PRIMITIVE_KINDS, SceneIR, make_table
+from whitted.core.ir import PRIMITIVE_KINDS, TABLES, SceneIR, columns_of, make_table
 
 from .diagnostics import Collector
 from .materials import MaterialTable
+from .mesh import add_mesh
 from .transforms import transform_normal, world_matrix
 from .values import get, read
 
@@ -40,6 +43,7 @@ class PrimitiveTables:
 
     prim_paths: list[str] = field(default_factory=list)
     rows: dict[str, dict[str, list]] = field(default_factory=dict)
+    blocks: dict[str, list[tuple[dict, dict]]] = field(default_factory=dict)
 
     def prim_index(self, prim: Usd.Prim) -> int:
         self.prim_paths.append(str(prim.GetPath()))
@@ -59,6 +63,32 @@ class PrimitiveTables:
             rows.setdefault(name, []).append(value)
         return lengths.pop()
 
+    def add_block(self, table: str, columns: dict[str, np.ndarray], fallbacks: dict[str, np.ndarray]) -> None:
+        """Append many rows at once: ``columns`` maps column names to arrays of rows (a mesh's triangles).
+
+        A column the block leaves out is one that may have no rows (the
+        table's optional columns); if another block of the table has it,
+        this block's rows of it are ``fallbacks[name]``. Tables take rows
+        either one by one or in blocks, not both.
+        """
+        if table in self.rows:
+            raise ValueError(f"the IR table {table} takes rows one by one, not in blocks")
+        unknown = sorted(set(columns) - set(_columns(table)))
+        if unknown:
+            raise ValueError(f"the IR table {table} has no column {', '.join(unknown)}")
+        self.blocks.setdefault(table, []).append((columns, fallbacks))
+
+    def _joined_blocks(self, table: str) -> dict[str, np.ndarray]:
+        """The table's blocks as whole columns; an optional column no block has is empty (no rows)."""
+        blocks = self.blocks[table]
+        joined = {}
+        for name, spec in columns_of(TABLES[table]).items():
+            if any(name in columns for columns, _ in blocks):
+                joined[name] = np.concatenate([columns[name] if name in columns else fallbacks[name] for columns, fallbacks in blocks])
+            else:
+                joined[name] = np.zeros((0, *spec.shape[1:]), dtype=spec.dtype)
+        return joined
+
     def row_count(self, table: str, column: str) -> int:
         """How many values column ``column`` of ``table`` holds so far."""
         return len(self.rows.get(table, {}).get(column, ()))
@@ -76,6 +106,9 @@ class PrimitiveTables:
         """IR tables; a kind without rows is ``None`` (absent from the IR)."""
         out: dict[str, object] = {}
         for table in PRIMITIVE_KINDS:
+            if table in self.blocks:
+                out[table] = make_table(table, **self._joined_blocks(table))
+                continue
             rows = self.rows.get(table, {})
             if not any(rows.values()):
                 out[table] = None
@@ -152,4 +185,4 @@ def add_plane(prim: Usd.Prim, tables: PrimitiveTables, materials: MaterialTable,
     )
 
 
-TRACED_GPRIMS = {"Sphere": add_sphere, "Plane": add_plane}
+TRACED_GPRIMS = {"Sphere": add_sphere, "Plane": add_plane, "Mesh": add_mesh}

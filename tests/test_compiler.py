@@ -248,7 +248,7 @@ def test_material_sources(usda):
 def test_unsupported_and_hidden_prims(usda):
     path = usda('''
     def Cube "Box" { }
-    def Mesh "Tri" { }
+    def Cone "Tip" { }
     def Sphere "Hidden" { token visibility = "invisible"
 }
     def Sphere "Guide" { uniform token purpose = "guide"
@@ -258,7 +258,7 @@ def test_unsupported_and_hidden_prims(usda):
     scene = compile_file(path)
     assert scene.prim_paths == ("/Shown",)
     assert any("Cube" in w and "/Box" in w for w in scene.warnings)
-    assert any("Mesh" in w and "/Tri" in w for w in scene.warnings)
+    assert any("Cone" in w and "/Tip" in w for w in scene.warnings)
 
 
 def test_ir_defaults_are_the_schema_fallbacks(usda):

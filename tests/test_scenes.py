@@ -15,6 +15,8 @@ from conftest import SCENES
 
 ALL_SCENES = sorted(p.name for p in SCENES.glob("*.usda"))
 WIDTH = 96
+NARROW = {"mesh_teapot.usda": 8}
+"""Scenes too big for brute-force intersection at WIDTH in a test (65,280 triangles): rendered this wide instead."""
 
 
 def test_the_issue_scenes_are_all_there():
@@ -27,11 +29,12 @@ def test_the_issue_scenes_are_all_there():
 @pytest.mark.parametrize("name", ALL_SCENES)
 def test_scene_renders_through_the_cli(name, tmp_path, capsys):
     out = tmp_path / "image.png"
-    assert main(["render", str(SCENES / name), "-o", str(out), "--width", str(WIDTH), "--quiet"]) == 0
+    width = NARROW.get(name, WIDTH)
+    assert main(["render", str(SCENES / name), "-o", str(out), "--width", str(width), "--quiet"]) == 0
     captured = capsys.readouterr()
     assert "warning" not in captured.err, captured.err
     image, _ = read_image(out)
-    assert image.shape[1] == WIDTH and image.std() > 0.05
+    assert image.shape[1] == width and image.std() > 0.05
     text = (SCENES / name).read_text()
     assert "doc = " in text.split("def ", 1)[0]  # each scene opens with a note on what it teaches
 

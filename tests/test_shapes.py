@@ -190,7 +190,7 @@ def test_the_registry_serves_every_ir_primitive_kind_in_id_order():
 
 
 def every_kind_scene():
-    """One primitive of each kind: a sphere, an ellipsoid, a plane and a CSG lens (built by hand)."""
+    """One primitive of each kind: a sphere, an ellipsoid, a plane, a CSG lens and a triangle (built by hand)."""
     egg = np.diag([2.0, 1.0, 0.5, 1.0])
     egg[:3, 3] = (5, 0, 0)
     base = make_ir(
@@ -205,13 +205,19 @@ def every_kind_scene():
         node_leaf=[0, 1, -1], leaf_object_to_world=to_world, leaf_world_to_object=np.linalg.inv(to_world), leaf_material=[0, 0],
         leaf_prim=[len(base.prim_paths), len(base.prim_paths) + 1], first_node=[0], root=[2], prim=[len(base.prim_paths) + 2],
     )
-    return ir.validate(dataclasses.replace(base, csg=csg, prim_paths=base.prim_paths + ("/lens/a", "/lens/b", "/lens")))
+    triangle = ir.make_table(  # out of the way of the rays below
+        "triangles", vertices=[[(10, 10, -20), (12, 10, -20), (10, 12, -20)]], normals=np.zeros((0, 3, 3)),
+        st=np.zeros((0, 3, 2)), material=[0], prim=[len(base.prim_paths) + 3],
+    )
+    return ir.validate(dataclasses.replace(
+        base, csg=csg, triangles=triangle, prim_paths=base.prim_paths + ("/lens/a", "/lens/b", "/lens", "/mesh"),
+    ))
 
 
 def test_each_kind_numbers_its_primitives_after_the_previous_kinds():
     scene = build_render_scene(every_kind_scene(), camera_relative=False)
     assert list(scene.primitives) == list(ir.PRIMITIVE_KINDS)
-    assert scene.kind_offsets == {"spheres": 0, "ellipsoids": 1, "planes": 2, "csg": 3}
+    assert scene.kind_offsets == {"spheres": 0, "ellipsoids": 1, "planes": 2, "csg": 3, "triangles": 4}
     assert scene.kind_counts == {kind: 1 for kind in ir.PRIMITIVE_KINDS}
 
 

@@ -41,7 +41,7 @@ import numpy as np
 
 from .files import atomic_path
 
-IR_VERSION = 1
+IR_VERSION = 2
 """Version of the array layout. Loading a file of another version fails."""
 
 FRESNEL_MODES = ("none", "schlick", "dielectric")
@@ -436,7 +436,33 @@ class MaterialTextures:
     channel: np.ndarray = column(("B",), _I1, "the texture channel read", enum=TEXTURE_CHANNELS)
 
 
-PRIMITIVE_KINDS = ("spheres", "ellipsoids", "planes", "csg")
+@dataclass(frozen=True)
+class Triangles:
+    """Triangles of every mesh of the scene, in one table: world-space corners, optional shading normals and st.
+
+    Corners run counter-clockwise seen from the front: the geometric normal
+    ``(p1 - p0) x (p2 - p0)`` points to the outward side (the compiler has
+    applied the mesh's ``orientation`` and any mirroring transform). ``normals``
+    and ``st`` have a row per triangle when some mesh of the scene has them
+    and none otherwise; a triangle of a mesh without them carries its
+    geometric normal at each corner (flat) and st ``(0, 0), (1, 0), (0, 1)``
+    (its barycentric coordinates).
+    """
+
+    ROWS: ClassVar[dict[str, Rows]] = {
+        "T": Rows("one per triangle, all meshes together"),
+        "S": Rows("one per triangle if any mesh has normals (T), else none", may_be_empty=True),
+        "U": Rows("one per triangle if any mesh has st (T), else none", may_be_empty=True),
+    }
+
+    vertices: np.ndarray = column(("T", 3, 3), _F8, "world-space corners p0, p1, p2, counter-clockwise seen from the outward side")
+    normals: np.ndarray = column(("S", 3, 3), _F8, "unit shading normal at each corner, on the outward side (flat triangles: the geometric normal)")
+    st: np.ndarray = column(("U", 3, 2), _F8, "texture coordinates (s, t) at each corner")
+    material: np.ndarray = column(("T",), _I4, "its material (the mesh's, or its GeomSubset's)", refers_to="materials")
+    prim: np.ndarray = column(("T",), _I4, "the mesh prim it came from", refers_to=PRIM_PATHS)
+
+
+PRIMITIVE_KINDS = ("spheres", "ellipsoids", "planes", "csg", "triangles")
 
 
 def primitive_count(table) -> int:
@@ -452,6 +478,7 @@ TABLES = {
     "ellipsoids": Ellipsoids,
     "planes": Planes,
     "csg": Csg,
+    "triangles": Triangles,
     "textures": Textures,
     "material_textures": MaterialTextures,
 }
@@ -471,6 +498,7 @@ class SceneIR:
     ellipsoids: Ellipsoids | None = None
     planes: Planes | None = None
     csg: Csg | None = None
+    triangles: Triangles | None = None
     textures: Textures | None = None
     material_textures: MaterialTextures | None = None
     prim_paths: tuple[str, ...] = ()
@@ -637,6 +665,8 @@ def validate(scene: SceneIR) -> SceneIR:
         _check_csg_post_order(scene.csg)
     if scene.planes is not None:
         _check_plane_parallelograms(scene.planes, scene.prim_paths)
+    if scene.triangles is not None:
+        _check_triangles(scene.triangles, scene.prim_paths)
     if scene.textures is not None:
         _check_texture_images(scene.textures)
     _check_camera_window(scene.camera)
@@ -768,6 +798,29 @@ def _check_plane_parallelograms(planes: Planes, prim_paths: tuple[str, ...] = ()
         raise IRError(
             f"planes: {name}: half_u {planes.half_u[row].tolist()} and half_v {planes.half_v[row].tolist()} must span "
             f"a parallelogram, and the normal {planes.normal[row].tolist()} must be a unit vector"
+        )
+
+
+def _check_triangles(triangles: Triangles, prim_paths: tuple[str, ...] = ()) -> None:
+    """Optional columns have a row per triangle or none; every triangle spans an area; shading normals are unit."""
+    count = len(triangles.material)
+    for name in ("normals", "st"):
+        rows = len(getattr(triangles, name))
+        if rows not in (0, count):
+            raise IRError(f"triangles.{name}: {rows} rows; must be one per triangle ({count}) or none")
+    edges = triangles.vertices[:, 1:] - triangles.vertices[:, :1]
+    # Directions only, as for planes, so the test does not underflow for triangles at any scale.
+    spanned = np.linalg.norm(np.cross(_scale_free_unit(edges[:, 0]), _scale_free_unit(edges[:, 1])), axis=1)
+    bad = spanned <= 1e-12
+    if len(triangles.normals):
+        bad |= ~np.all(np.isclose(np.linalg.norm(triangles.normals, axis=2), 1), axis=1)
+    if np.any(bad):
+        row = int(np.argmax(bad))
+        prim = int(triangles.prim[row])
+        name = prim_paths[prim] if 0 <= prim < len(prim_paths) else "a mesh"
+        raise IRError(
+            f"triangles: {name}: triangle {row} must span an area (corners {triangles.vertices[row].tolist()})"
+            + (" and have unit corner normals" if len(triangles.normals) else "")
         )
 
 
