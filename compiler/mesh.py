@@ -53,10 +53,8 @@ def add_mesh(prim: Usd.Prim, tables, materials: MaterialTable, collector: Collec
         mesh = _read_topology(prim, collector)
         corners, faces = fan_triangles(mesh["counts"])
         points = mesh["points"]
-        normals = _corner_values(prim, "normals", _normals_primvar(prim, collector), mesh, corners, faces, 3, NORMAL_INTERPOLATIONS)
-        st_primvar = UsdGeom.PrimvarsAPI(prim).GetPrimvar("st")
-        _note_primvar_read(prim, "st", collector)
-        st = _corner_values(prim, "primvars:st", st_primvar, mesh, corners, faces, 2, ST_INTERPOLATIONS)
+        normals = _corner_values(_normals_source(prim, collector), mesh, corners, faces, 3, NORMAL_INTERPOLATIONS)
+        st = _corner_values(_st_source(prim, collector), mesh, corners, faces, 2, ST_INTERPOLATIONS)
         face_materials = _face_materials(prim, len(mesh["counts"]), materials, collector)
     except MeshProblem as problem:
         collector.error_at(prim, problem.message, problem.attribute, problem.value)
@@ -155,17 +153,36 @@ def _array(prim: Usd.Prim, name: str, collector: Collector, dtype) -> np.ndarray
         raise MeshProblem(name, "must be an array of numbers") from None
 
 
-def _normals_primvar(prim: Usd.Prim, collector: Collector) -> UsdGeom.Primvar | None:
-    """``primvars:normals`` if authored (it wins, as USD says), else the ``normals`` attribute as a primvar; or None."""
+def _normals_source(prim: Usd.Prim, collector: Collector):
+    """``(label, values, interpolation)`` of the normals: ``primvars:normals`` if authored (it wins, as USD says),
+    else the ``normals`` attribute; ``None`` if neither is authored."""
     _note_primvar_read(prim, "normals", collector)
     collector.reads.read(prim, "normals")
     primvar = UsdGeom.PrimvarsAPI(prim).GetPrimvar("normals")
     if primvar and primvar.HasAuthoredValue():
-        return primvar
+        return _primvar_source(primvar)
     attribute = prim.GetAttribute("normals")
     if attribute and attribute.HasAuthoredValue():
-        return UsdGeom.Primvar(attribute)  # the same interpolation metadata and flattening
+        return "normals", attribute.Get(TIME), str(UsdGeom.PointBased(prim).GetNormalsInterpolation())
     return None
+
+
+def _primvar_source(primvar: UsdGeom.Primvar):
+    """``(label, values, interpolation)`` of an authored primvar, its indices applied (``ComputeFlattened``)."""
+    label = primvar.GetAttr().GetName()
+    indices = np.asarray(primvar.GetIndices(TIME) or [], dtype=np.int64)
+    count = len(primvar.Get(TIME) or [])
+    # Checked before USD flattens, which would print its own complaint about bad indices.
+    values = None if np.any((indices < 0) | (indices >= count)) else primvar.ComputeFlattened(TIME)
+    if values is None:
+        raise MeshProblem(label, "its indices are out of range of its values (USD cannot flatten it)")
+    return label, values, str(primvar.GetInterpolation())
+
+
+def _st_source(prim: Usd.Prim, collector: Collector):
+    _note_primvar_read(prim, "st", collector)
+    primvar = UsdGeom.PrimvarsAPI(prim).GetPrimvar("st")
+    return _primvar_source(primvar) if primvar and primvar.HasAuthoredValue() else None
 
 
 def _note_primvar_read(prim: Usd.Prim, name: str, collector: Collector) -> None:
@@ -173,19 +190,15 @@ def _note_primvar_read(prim: Usd.Prim, name: str, collector: Collector) -> None:
     collector.reads.read(prim, f"primvars:{name}:indices")
 
 
-def _corner_values(prim, label, primvar, mesh, corners, faces, width, allowed) -> np.ndarray | None:
-    """``(T, 3, width)`` values of ``primvar`` at each triangle corner, by its interpolation; None if unauthored."""
-    if primvar is None or not primvar or not primvar.HasAuthoredValue():
+def _corner_values(source, mesh, corners, faces, width, allowed) -> np.ndarray | None:
+    """``(T, 3, width)`` values of ``source`` (label, values, interpolation) at each triangle corner; None if absent."""
+    if source is None:
         return None
-    label = primvar.GetAttr().GetName()  # primvars:normals or normals, primvars:st
-    interpolation = str(primvar.GetInterpolation())
+    label, raw, interpolation = source
     if interpolation not in allowed:
         raise MeshProblem(label, f"interpolation {interpolation!r} is not read (allowed: {', '.join(allowed)})", interpolation)
-    flattened = primvar.ComputeFlattened(TIME)
-    if flattened is None:
-        raise MeshProblem(label, "its indices are out of range of its values (USD cannot flatten it)")
     try:
-        values = np.asarray(flattened, dtype=np.float64)
+        values = np.asarray(raw, dtype=np.float64)
     except (TypeError, ValueError):
         raise MeshProblem(label, "must be an array of numbers") from None
     if values.ndim != 2 or values.shape[1] != width:
@@ -202,7 +215,7 @@ def _corner_values(prim, label, primvar, mesh, corners, faces, width, allowed) -
     if len(values) != expected:
         what = {"constant": "value", "uniform": "face", "vertex": "point", "varying": "point", "faceVarying": "face-vertex index"}
         raise MeshProblem(label, f"{len(values)} values for {interpolation} interpolation; the mesh has {expected} "
-                          f"({'one per ' + what[interpolation]})")
+                          f"(one per {what[interpolation]})")
     if interpolation == "constant":
         return np.broadcast_to(values[0], (len(faces), 3, width)).copy()
     if interpolation == "uniform":
@@ -215,7 +228,15 @@ def _corner_values(prim, label, primvar, mesh, corners, faces, width, allowed) -
 def _face_materials(prim: Usd.Prim, face_count: int, materials: MaterialTable, collector: Collector) -> np.ndarray:
     """``(F,)`` material row of each face: the mesh's, or that of the ``materialBind`` GeomSubset holding the face."""
     face_material = np.full(face_count, materials.index_for(prim), dtype=np.int32)
-    for subset in UsdShade.MaterialBindingAPI(prim).GetMaterialBindSubsets():
+    subsets = UsdShade.MaterialBindingAPI(prim).GetMaterialBindSubsets()
+    if not subsets:
+        return face_material
+    family = UsdShade.Tokens.materialBind
+    collector.reads.read(prim, f"subsetFamily:{family}:familyType")  # USD's family rules read it
+    valid, reason = UsdGeom.Subset.ValidateFamily(UsdGeom.Imageable(prim), UsdGeom.Tokens.face, family)
+    if not valid:
+        raise MeshProblem(f"subsetFamily:{family}:familyType", f"the materialBind GeomSubsets are invalid: {reason.strip()}")
+    for subset in subsets:
         subset_prim = subset.GetPrim()
         for name in ("indices", "elementType", "familyName"):
             collector.reads.read(subset_prim, name)

@@ -955,3 +955,60 @@ def test_random_damage_to_an_ir_file_is_refused_or_harmless(good_ir, tmp_path):
             continue
         assert same(scene, reference), case
     assert refused > 90
+
+
+# ---- bad meshes: each problem named at the mesh and its attribute
+
+def _mesh(points="[(0, 0, 0), (1, 0, 0), (0, 1, 0)]", counts="[3]", indices="[0, 1, 2]", extra=""):
+    return (f'def Mesh "M"\n{{\n    point3f[] points = {points}\n    int[] faceVertexCounts = {counts}\n'
+            f'    int[] faceVertexIndices = {indices}\n    uniform token subdivisionScheme = "none"\n{extra}}}\n')
+
+
+BAD_MESHES = {
+    "index out of range": (_mesh(indices="[0, 1, 7]"), "/M.faceVertexIndices: the topology is invalid: "),
+    "counts that do not sum": (_mesh(counts="[3, 3]"), "/M.faceVertexIndices: the topology is invalid: "),
+    "a face of two vertices": (_mesh(counts="[2, 1]"), "/M.faceVertexCounts: face 0 has 2 vertices; a face needs at least 3"),
+    "NaN point": (_mesh(points="[(nan, 0, 0), (1, 0, 0), (0, 1, 0)]"), "/M.points = (nan, 0.0, 0.0): point 0 is not finite"),
+    "no points": (_mesh(points="[]"), "/M.points: a mesh needs points, three numbers each"),
+    "normals per point, too few": (
+        _mesh(extra='    normal3f[] primvars:normals = [(0, 0, 1), (0, 0, 1)] (interpolation = "vertex")\n'),
+        "/M.primvars:normals: 2 values for vertex interpolation; the mesh has 3 (one per point)",
+    ),
+    "normals attribute per face-vertex, too many": (
+        _mesh(extra='    normal3f[] normals = [(0, 0, 1), (0, 0, 1), (0, 0, 1), (0, 0, 1)] (interpolation = "faceVarying")\n'),
+        "/M.normals: 4 values for faceVarying interpolation; the mesh has 3 (one per face-vertex index)",
+    ),
+    "st per face-vertex, too few": (
+        _mesh(extra='    texCoord2f[] primvars:st = [(0, 0), (1, 0)] (interpolation = "faceVarying")\n'),
+        "/M.primvars:st: 2 values for faceVarying interpolation; the mesh has 3 (one per face-vertex index)",
+    ),
+    "st indices out of range": (
+        _mesh(extra='    texCoord2f[] primvars:st = [(0, 0), (1, 0), (0, 1)] (interpolation = "vertex")\n'
+                    '    int[] primvars:st:indices = [0, 1, 5]\n'),
+        "/M.primvars:st: its indices are out of range of its values",
+    ),
+    "zero normals": (
+        _mesh(extra='    normal3f[] primvars:normals = [(0, 0, 0)] (interpolation = "constant")\n'),
+        "/M.primvars:normals: normals must be non-zero vectors",
+    ),
+    "a partition that misses a face": (
+        _mesh(points="[(0, 0, 0), (1, 0, 0), (0, 1, 0), (1, 1, 0)]", counts="[3, 3]", indices="[0, 1, 2, 1, 3, 2]",
+              extra='    uniform token subsetFamily:materialBind:familyType = "partition"\n'
+                    '    def GeomSubset "S"\n    {\n        uniform token elementType = "face"\n'
+                    '        uniform token familyName = "materialBind"\n        int[] indices = [1]\n    }\n'),
+        "/M.subsetFamily:materialBind:familyType: the materialBind GeomSubsets are invalid: ",
+    ),
+    "a subset face out of range": (
+        _mesh(extra='    def GeomSubset "S"\n    {\n        uniform token elementType = "face"\n'
+                    '        uniform token familyName = "materialBind"\n        int[] indices = [4]\n    }\n'),
+        "/M.subsetFamily:materialBind:familyType: the materialBind GeomSubsets are invalid: ",
+    ),
+}
+
+
+@pytest.mark.parametrize("kind", list(BAD_MESHES))
+def test_bad_meshes_are_named_with_the_attribute_and_the_problem(kind, usda, capsys):
+    text, message = BAD_MESHES[kind]
+    path = usda(text)
+    err = compile_errors(capsys, path)
+    assert f"{path}: {message}" in err, err

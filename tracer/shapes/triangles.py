@@ -60,6 +60,7 @@ class TriangleArrays:
     dual1: np.ndarray  # (P, 3) (p - p0) . dual1 = b1, the barycentric coordinate of p1
     dual2: np.ndarray  # (P, 3) (p - p0) . dual2 = b2
     corner_normals: np.ndarray | None  # (P, 3, 3) unit shading normals, or None when no mesh is smooth
+    smooth: np.ndarray | None  # (P,) bool: the corner normals differ (else the triangle is flat), or None
     st: np.ndarray | None  # (P, 3, 2) corner st, or None when no mesh has st
     uv_per_world: np.ndarray  # (P,) sqrt(st area / world area)
     reference: np.ndarray  # (P, 3) the origin of the mesh's object space: its bounding box's minimum corner
@@ -182,7 +183,9 @@ def shading_normals(arrays: TriangleArrays, index: np.ndarray, weights: np.ndarr
     smooth = np.einsum("nc,nck->nk", weights, arrays.corner_normals[index])
     smooth = np.where((np.einsum("nk,nk->n", smooth, geometric) < 0)[:, None], -smooth, smooth)
     length = np.linalg.norm(smooth, axis=1, keepdims=True)
-    usable = length[:, 0] > 1e-6  # opposite corner normals can cancel: the geometric normal stands in
+    # A flat triangle (equal corners) shows its geometric normal exactly; opposite corner normals that
+    # cancel leave no direction, and the geometric normal stands in.
+    usable = (length[:, 0] > 1e-6) & arrays.smooth[index]
     return np.where(usable[:, None], smooth / np.where(usable[:, None], length, 1), geometric)
 
 
@@ -221,6 +224,7 @@ class Triangles(Shape):
             dual1=cast(dual1),
             dual2=cast(dual2),
             corner_normals=cast(table.normals) if len(table.normals) else None,
+            smooth=~np.all(table.normals == table.normals[:, :1], axis=(1, 2)) if len(table.normals) else None,
             st=cast(table.st) if len(table.st) else None,
             uv_per_world=cast(np.sqrt(st_area / world_area)),
             reference=cast(reference),
