@@ -456,7 +456,7 @@ class Triangles:
     }
 
     vertices: np.ndarray = column(("T", 3, 3), _F8, "world-space corners p0, p1, p2, counter-clockwise seen from the outward side")
-    normals: np.ndarray = column(("S", 3, 3), _F8, "unit shading normal at each corner, on the outward side (flat triangles: the geometric normal)")
+    normals: np.ndarray = column(("S", 3, 3), _F8, "unit shading normal at each corner (flat triangles: the geometric normal); the tracer turns interpolated ones outward")
     st: np.ndarray = column(("U", 3, 2), _F8, "texture coordinates (s, t) at each corner")
     material: np.ndarray = column(("T",), _I4, "its material (the mesh's, or its GeomSubset's)", refers_to="materials")
     prim: np.ndarray = column(("T",), _I4, "the mesh prim it came from", refers_to=PRIM_PATHS)
