@@ -103,7 +103,7 @@ def test_the_watertight_test_is_exact_on_an_edge_where_a_naive_test_leaks():
     s = np.linspace(0.001, 0.999, 5001)
     point = 0.3 + 0.1 * np.stack([s, s, np.zeros_like(s)], axis=1)
     origins, directions = point + (0, 0, 1), np.tile((0.0, 0.0, -1.0), (len(s), 1))
-    t = watertight_t(origins[:, None, :], directions[:, None, :], vertices[None])
+    t = watertight_t(origins[:, None, :], directions[:, None, :], vertices[None], kz=2)
     assert np.all(np.isfinite(t).any(axis=1))
 
 
@@ -357,6 +357,13 @@ def test_uniform_normals_and_indexed_primvars_are_flattened(usda):
     n = scene.triangles.normals
     np.testing.assert_allclose(n[:2], np.broadcast_to(np.array([0, 1, 1]) / np.sqrt(2), (2, 3, 3)))  # face 0 -> value 1
     np.testing.assert_allclose(n[2:], np.broadcast_to((0, 0, 1), (2, 3, 3)))
+    # The tilted normal of face 0 shades it (it is not taken for a flat triangle); face 1's is its geometric normal.
+    arrays = TRIANGLES.build(scene.triangles, np.float64)
+    index = np.arange(4)
+    points = arrays.vertices.mean(axis=1)
+    _, shading = TRIANGLES.surface(arrays, index, Hits(np.ones(4), index), points)
+    np.testing.assert_allclose(shading[:2], np.broadcast_to(np.array([0, 1, 1]) / np.sqrt(2), (2, 3)))
+    np.testing.assert_array_equal(shading[2:], arrays.normal[2:])
     assert not [w for w in scene.warnings if "unread" in w], scene.warnings
 
 

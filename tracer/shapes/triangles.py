@@ -16,7 +16,9 @@ rounding could have put behind the origin.
 The ``(N, P)`` methods (every ray against every triangle) and the pairwise
 methods (ray i against triangle ``index[i]``, for the bounding volume
 hierarchy) call one broadcasting function, :func:`watertight_t`, of
-elementwise operations only, so both give bit-identical ``t``.
+elementwise operations only, so both give bit-identical ``t``. Both group
+the rays by the axis they run along most (pbrt's permutation), so within a
+group the permutation is plain indexing.
 
 **Start surface.** A ray leaving a triangle skips it (it is flat, as a bounded
 plane is), and starts off the surface by :meth:`Triangles.point_error`, pbrt's
@@ -60,7 +62,7 @@ class TriangleArrays:
     dual1: np.ndarray  # (P, 3) (p - p0) . dual1 = b1, the barycentric coordinate of p1
     dual2: np.ndarray  # (P, 3) (p - p0) . dual2 = b2
     corner_normals: np.ndarray | None  # (P, 3, 3) unit shading normals, or None when no mesh is smooth
-    smooth: np.ndarray | None  # (P,) bool: the corner normals differ (else the triangle is flat), or None
+    smooth: np.ndarray | None  # (P,) bool: the corner normals shade the triangle (else it is flat), or None
     st: np.ndarray | None  # (P, 3, 2) corner st, or None when no mesh has st
     uv_per_world: np.ndarray  # (P,) sqrt(st area / world area)
     reference: np.ndarray  # (P, 3) the origin of the mesh's object space: its bounding box's minimum corner
@@ -73,9 +75,11 @@ def gamma(n: int, dtype) -> float:
     return n * u / (1 - n * u)
 
 
-def _pick(vector: np.ndarray, axis: np.ndarray) -> np.ndarray:
-    """``vector[..., axis]`` with a per-element ``axis`` (0, 1, 2) that broadcasts against ``vector[..., 0]``."""
-    return np.where(axis == 0, vector[..., 0], np.where(axis == 1, vector[..., 1], vector[..., 2]))
+def dominant_axis(directions: np.ndarray) -> np.ndarray:
+    """``(...)`` the axis (0, 1, 2) of each direction's largest magnitude component: pbrt's ``MaxComponentIndex``."""
+    magnitude = np.abs(directions)
+    x, y, z = magnitude[..., 0], magnitude[..., 1], magnitude[..., 2]
+    return np.where(x > y, np.where(x > z, 0, 2), np.where(y > z, 1, 2))
 
 
 def _edge(ax, ay, bx, by, wide: bool):
@@ -85,29 +89,28 @@ def _edge(ax, ay, bx, by, wide: bool):
     return ax * by - ay * bx
 
 
-def watertight_t(origins: np.ndarray, directions: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+def watertight_t(origins: np.ndarray, directions: np.ndarray, vertices: np.ndarray, kz: int) -> np.ndarray:
     """Watertight ray-triangle hit parameters, ``+inf`` for a miss (or a hit not conservatively in front).
 
     ``origins`` and ``directions`` ``(..., 3)`` and ``vertices`` ``(..., 3, 3)``
     (corner, axis) broadcast against each other: ``(N, 1, 3)`` rays with
     ``(1, P, 3, 3)`` triangles give ``(N, P)``; ``(n, 3)`` with ``(n, 3, 3)``
-    give ``(n,)`` pairs. Only elementwise operations, so a pair's ``t`` is the
-    same bits in either form. ``t`` is in the dtype of the inputs.
+    give ``(n,)`` pairs. Every ray's :func:`dominant_axis` must be ``kz`` (the
+    callers group rays by it), so the permutation is plain indexing. Only
+    elementwise operations, so a pair's ``t`` is the same bits in either
+    form. ``t`` is in the dtype of the inputs.
     """
     dtype = np.result_type(origins, directions, vertices)
-    magnitude = np.abs(directions)
-    x, y, z = magnitude[..., 0], magnitude[..., 1], magnitude[..., 2]
-    kz = np.where(x > y, np.where(x > z, 0, 2), np.where(y > z, 1, 2))  # pbrt's MaxComponentIndex
-    kx = np.where(kz == 2, 0, kz + 1)
-    ky = np.where(kx == 2, 0, kx + 1)
-    dz = _pick(directions, kz)
-    shear_x, shear_y, shear_z = -_pick(directions, kx) / dz, -_pick(directions, ky) / dz, 1 / dz
+    kx = 0 if kz == 2 else kz + 1
+    ky = 0 if kx == 2 else kx + 1
+    dz = directions[..., kz]
+    shear_x, shear_y, shear_z = -directions[..., kx] / dz, -directions[..., ky] / dz, 1 / dz
     corners = []
     for k in range(3):
         corner = vertices[..., k, :]
-        pz = _pick(corner, kz) - _pick(origins, kz)
-        px = _pick(corner, kx) - _pick(origins, kx) + shear_x * pz
-        py = _pick(corner, ky) - _pick(origins, ky) + shear_y * pz
+        pz = corner[..., kz] - origins[..., kz]
+        px = corner[..., kx] - origins[..., kx] + shear_x * pz
+        py = corner[..., ky] - origins[..., ky] + shear_y * pz
         corners.append((px, py, pz))
     (x0, y0, z0), (x1, y1, z1), (x2, y2, z2) = corners
     e0, e1, e2 = _edge(x1, y1, x2, y2, False), _edge(x2, y2, x0, y0, False), _edge(x0, y0, x1, y1, False)
@@ -117,12 +120,17 @@ def watertight_t(origins: np.ndarray, directions: np.ndarray, vertices: np.ndarr
             e0 = np.where(on_edge, _edge(x1, y1, x2, y2, True).astype(dtype), e0)
             e1 = np.where(on_edge, _edge(x2, y2, x0, y0, True).astype(dtype), e1)
             e2 = np.where(on_edge, _edge(x0, y0, x1, y1, True).astype(dtype), e2)
-    miss = ((e0 < 0) | (e1 < 0) | (e2 < 0)) & ((e0 > 0) | (e1 > 0) | (e2 > 0))
+    inside = ~(((e0 < 0) | (e1 < 0) | (e2 < 0)) & ((e0 > 0) | (e1 > 0) | (e2 > 0)))
+    # Few pairs pass the edge test (a ray meets few of many triangles): the rest of the test runs on those only.
+    shape = inside.shape
+    candidates = np.flatnonzero(inside)
+    pick = lambda a: np.broadcast_to(a, shape).reshape(-1)[candidates]  # noqa: E731
+    e0, e1, e2, shear_z = pick(e0), pick(e1), pick(e2), pick(shear_z)
+    x0, x1, x2, y0, y1, y2 = pick(x0), pick(x1), pick(x2), pick(y0), pick(y1), pick(y2)
+    z0, z1, z2 = pick(z0) * shear_z, pick(z1) * shear_z, pick(z2) * shear_z
     det = e0 + e1 + e2
-    miss |= det == 0
-    z0, z1, z2 = z0 * shear_z, z1 * shear_z, z2 * shear_z
     t_scaled = e0 * z0 + e1 * z1 + e2 * z2
-    miss |= ((det < 0) & (t_scaled >= 0)) | ((det > 0) & (t_scaled <= 0))
+    miss = (det == 0) | ((det < 0) & (t_scaled >= 0)) | ((det > 0) & (t_scaled <= 0))
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         inverse = 1 / np.where(det == 0, 1, det)
         t = t_scaled * inverse
@@ -137,22 +145,31 @@ def watertight_t(origins: np.ndarray, directions: np.ndarray, vertices: np.ndarr
         max_e = np.maximum(np.maximum(np.abs(e0), np.abs(e1)), np.abs(e2))
         delta_t = 3 * (gamma(3, dtype) * max_e * max_z + delta_e * max_z + delta_z * max_e) * np.abs(inverse)
         miss |= ~(t > delta_t)
-    return np.where(miss, np.asarray(np.inf, dtype=dtype), t).astype(dtype, copy=False)
+    out = np.full(shape, np.inf, dtype=dtype)
+    out.reshape(-1)[candidates] = np.where(miss, np.asarray(np.inf, dtype=dtype), t)
+    return out
+
+
+def _blocks(rows: np.ndarray, per_block: int):
+    """``rows`` in consecutive pieces of at most ``per_block``."""
+    for start in range(0, len(rows), per_block):
+        yield rows[start:start + per_block]
 
 
 def all_pairs_t(arrays: TriangleArrays, origins: np.ndarray, directions: np.ndarray, leaving: Leaving | None) -> np.ndarray:
     """``(N, P)`` hit parameters of every ray against every triangle (``inf`` for none), the start triangle skipped.
 
-    Rays go through :func:`watertight_t` in blocks of :data:`PAIRS_PER_BLOCK`
-    pairs, so its temporaries stay small whatever N and P.
+    Rays go through :func:`watertight_t` grouped by their dominant axis, in
+    blocks of :data:`PAIRS_PER_BLOCK` pairs, so its temporaries stay small
+    whatever N and P.
     """
     n, count = origins.shape[0], arrays.vertices.shape[0]
     t = np.empty((n, count), dtype=origins.dtype)
-    step = max(1, PAIRS_PER_BLOCK // max(1, count))
+    axis = dominant_axis(directions)
     vertices = arrays.vertices[None]
-    for start in range(0, n, step):
-        rows = slice(start, min(start + step, n))
-        t[rows] = watertight_t(origins[rows, None, :], directions[rows, None, :], vertices)
+    for kz in range(3):
+        for rows in _blocks(np.flatnonzero(axis == kz), max(1, PAIRS_PER_BLOCK // max(1, count))):
+            t[rows] = watertight_t(origins[rows, None, :], directions[rows, None, :], vertices, kz)
     if leaving is not None:
         rows = np.flatnonzero(leaving.primitive >= 0)
         t[rows, leaving.primitive[rows]] = np.inf  # a ray never meets the flat triangle it leaves
@@ -161,7 +178,11 @@ def all_pairs_t(arrays: TriangleArrays, origins: np.ndarray, directions: np.ndar
 
 def pairs_t(arrays: TriangleArrays, origins, directions, index: np.ndarray, leaving: Leaving | None) -> np.ndarray:
     """``(n,)`` hit parameter of ray i against triangle ``index[i]`` (``inf`` for none), the start triangle skipped."""
-    t = watertight_t(origins, directions, arrays.vertices[index])
+    t = np.empty(origins.shape[0], dtype=origins.dtype)
+    axis = dominant_axis(directions)
+    for kz in range(3):
+        for rows in _blocks(np.flatnonzero(axis == kz), PAIRS_PER_BLOCK):
+            t[rows] = watertight_t(origins[rows], directions[rows], arrays.vertices[index[rows]], kz)
     if leaving is not None:
         t = np.where(leaving.primitive == index, np.asarray(np.inf, dtype=t.dtype), t)
     return t
@@ -187,6 +208,16 @@ def shading_normals(arrays: TriangleArrays, index: np.ndarray, weights: np.ndarr
     # cancel leave no direction, and the geometric normal stands in.
     usable = (length[:, 0] > 1e-6) & arrays.smooth[index]
     return np.where(usable[:, None], smooth / np.where(usable[:, None], length, 1), geometric)
+
+
+def _shaded(normals: np.ndarray, geometric: np.ndarray) -> np.ndarray:
+    """``(P,)`` whether a triangle's corner normals shade it: they differ from each other or from its geometric normal.
+
+    A flat triangle (a mesh without normals carries its geometric normal at
+    every corner) then shows its geometric normal exactly.
+    """
+    equal = np.all(normals == normals[:, :1], axis=(1, 2))
+    return ~(equal & np.all(np.abs(normals[:, 0] - geometric) <= 1e-9, axis=1))
 
 
 def _unit_rows(v: np.ndarray) -> np.ndarray:
@@ -224,7 +255,7 @@ class Triangles(Shape):
             dual1=cast(dual1),
             dual2=cast(dual2),
             corner_normals=cast(table.normals) if len(table.normals) else None,
-            smooth=~np.all(table.normals == table.normals[:, :1], axis=(1, 2)) if len(table.normals) else None,
+            smooth=_shaded(table.normals, _unit_rows(scaled)) if len(table.normals) else None,
             st=cast(table.st) if len(table.st) else None,
             uv_per_world=cast(np.sqrt(st_area / world_area)),
             reference=cast(reference),
