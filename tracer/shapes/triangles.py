@@ -33,6 +33,12 @@ the solid. A smooth triangle's normal is its corner normals interpolated by
 the barycentric coordinates, turned to the geometric normal's side where
 interpolation leaves it on the other.
 
+The wavefront tells a ray entering a surface from one leaving it by the
+normal :meth:`Triangles.surface` gives, so on a smooth mesh a grazing ray
+can be counted on the side its shading normal says rather than the
+geometric one (the usual shading-normal compromise; it shows, if at all, at
+the silhouettes of smooth glass meshes).
+
 **(u, v)** are the corner st interpolated (or, for a mesh without st, the
 barycentric ``(b1, b2)``); ``uv_per_world`` is ``sqrt(st area / world
 area)`` of the triangle. A mesh's *object space* (solid textures) has world
