@@ -471,3 +471,28 @@ def test_the_teapot_compiles_to_its_triangles_and_renders_a_few_pixels():
     from whitted.compiler.inputs import composed_files
 
     assert {p.name for p in composed_files(SCENES / "mesh_teapot.usda", None)} == {"mesh_teapot.usda", "teapot.usdc"}
+
+
+def test_all_pairs_temporaries_stay_bounded_for_a_big_mesh():
+    """20 rays against 100,000 triangles: 2 million pairs, worked through in blocks, not all at once."""
+    import tracemalloc
+
+    rng = np.random.default_rng(9)
+    count, n = 100_000, 20
+    base = rng.uniform(-1, 1, size=(count, 1, 3))
+    vertices = base + rng.uniform(-0.01, 0.01, size=(count, 3, 3))
+    table = ir.make_table("triangles", vertices=vertices, normals=np.zeros((0, 3, 3)), st=np.zeros((0, 3, 2)),
+                          material=np.zeros(count), prim=np.zeros(count))
+    arrays = TRIANGLES.build(table, np.float64)
+    origins = np.tile((0.0, 0.0, 5.0), (n, 1))
+    directions = np.tile((0.0, 0.0, -1.0), (n, 1)) + rng.normal(scale=0.05, size=(n, 3))
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    tracemalloc.start()
+    try:
+        t = all_pairs_t(arrays, origins, directions, None)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert np.isfinite(t).any()
+    temporaries = peak - t.nbytes
+    assert temporaries < 64 * 2**20, f"{temporaries / 2**20:.0f} MiB of temporaries"  # all pairs at once: some 500 MiB
