@@ -467,6 +467,9 @@ def test_the_teapot_compiles_to_its_triangles_and_renders_a_few_pixels():
     np.testing.assert_allclose(hi[1], 3.15, atol=1e-3)
     result = render(scene.with_settings(width=4, height=3), progress=False)
     assert np.isfinite(result.image).all() and result.stats["primary"] == 12
+    # The float32 advice calls it safe, and it is: the same few pixels in float32.
+    single = render(scene.with_settings(width=4, height=3), precision="float32", progress=False)
+    np.testing.assert_allclose(single.image, result.image, atol=1e-4)
     # The binary mesh layer is one of the scene's inputs, so golden manifests hash it.
     from whitted.compiler.inputs import composed_files
 
