@@ -64,6 +64,22 @@ def leaving_none(n: int) -> Leaving:
     return Leaving(np.full(n, -1, dtype=np.int64), np.zeros(n, dtype=bool))
 
 
+def dot3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a . b`` over the last axis (length 3), broadcasting the rest: ``(N, 1, 3) x (1, P, 3) -> (N, P)``, ``(n, 3) x (n, 3) -> (n,)``.
+
+    Written as elementwise products and sums in a fixed order (not BLAS or
+    einsum, whose summation order depends on the shapes), so a ray gets the
+    same bits against a primitive whether it is tested against all of a
+    kind's primitives at once or as one (ray, primitive) pair of a BVH.
+    """
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
+def matvec3(m: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``m v`` for 3x3 matrices ``m (..., 3, 3)`` and vectors ``v (..., 3)``, broadcasting, in :func:`dot3`'s order."""
+    return np.stack([dot3(m[..., i, :], v) for i in range(3)], axis=-1)
+
+
 def without_start(near: np.ndarray, far: np.ndarray, leaving: Leaving | None):
     """Convex kinds: ``(near, far)`` ``(N, P)`` roots with the surface each ray leaves skipped, in place.
 
@@ -80,6 +96,15 @@ def without_start(near: np.ndarray, far: np.ndarray, leaving: Leaving | None):
         outward = rows[~leaving.inward[rows]]
         far[outward, leaving.primitive[outward]] = behind
     return near, far
+
+
+def without_start_pairs(near: np.ndarray, far: np.ndarray, index: np.ndarray, leaving: Leaving | None):
+    """:func:`without_start` for ``(n,)`` roots of (ray i, primitive ``index[i]``) pairs; new arrays."""
+    if leaving is None:
+        return near, far
+    start = leaving.primitive == index
+    behind = np.asarray(-np.inf, dtype=near.dtype)
+    return np.where(start, behind, near), np.where(start & ~leaving.inward, behind, far)
 
 
 class Nearest(NamedTuple):
@@ -167,6 +192,9 @@ class Shape(ABC):
     table: str
     """The name of the kind's table in :class:`whitted.core.ir.SceneIR` (``"spheres"``, ...)."""
 
+    has_parts: bool = False
+    """Whether the kind's primitives are made of parts: its :class:`Nearest` carries ``leaf`` and ``flip`` (see :class:`Hits`)."""
+
     @abstractmethod
     def build(self, table, dtype: type):
         """The kind's render-time arrays, in ``dtype``, from its IR table."""
@@ -209,7 +237,48 @@ class Shape(ABC):
     def crossings(
         self, arrays, origins: np.ndarray, directions: np.ndarray, t_max: np.ndarray, leaving: Leaving | None = None
     ) -> Iterator[Crossings]:
-        """The surfaces each segment ``0 < t < t_max`` crosses, for the shadow rules (``leaving`` as in :meth:`nearest`)."""
+        """The surfaces each segment ``0 < t < t_max`` crosses, for the shadow rules (``leaving`` as in :meth:`nearest`).
+
+        One :class:`Crossings` for the whole kind, its columns in primitive
+        order (and, within a primitive, in the order of its surfaces): the
+        transmissive rule multiplies the factors in that order, and the BVH
+        gathers its crossings in the same order, for the same bits.
+        """
+
+    @abstractmethod
+    def bounds(self, arrays) -> tuple[np.ndarray, np.ndarray]:
+        """``(lo (P, 3), hi (P, 3))``: a conservative axis-aligned box of each primitive (index within the kind).
+
+        In the render scene's (camera-relative) space and working dtype; the
+        BVH (:mod:`whitted.tracer.bvh`) pads the boxes for rounding.
+        """
+
+    @abstractmethod
+    def nearest_pairs(
+        self, arrays, origins: np.ndarray, directions: np.ndarray, index: np.ndarray, leaving: Leaving | None = None
+    ) -> Nearest:
+        """Pairwise: the nearest hit in front of ray i (``origins[i]``, ``directions[i]``, each ``(n, 3)``) on primitive ``index[i]``.
+
+        ``index`` ``(n,)`` counts within the kind; ``leaving`` is a
+        :class:`Leaving` of n rows with indices within the kind (or ``None``).
+        Returns ``Nearest(t (n,), index (n,) == index, leaf (n,) or None, flip (n,) or None)``,
+        ``t = inf`` for a miss, bit for bit the value :meth:`nearest` finds
+        for that ray and primitive.
+        """
+
+    @abstractmethod
+    def crossing_pairs(
+        self, arrays, origins: np.ndarray, directions: np.ndarray, t_max: np.ndarray, index: np.ndarray,
+        leaving: Leaving | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Pairwise shadow crossings: ``(count (n,) int8, material (n,))``.
+
+        ``count`` is how many surfaces of primitive ``index[i]`` the segment
+        ``0 < t < t_max[i]`` of ray i crosses and ``material`` their rows of the
+        material table. A kind made of parts whose surfaces have different
+        materials (CSG) returns ``(n, Q)`` for both, in :meth:`crossings`'
+        column order, zero counts padding.
+        """
 
     @abstractmethod
     def point_error(self, arrays, index: np.ndarray, hits: Hits, points: np.ndarray) -> np.ndarray:
@@ -264,9 +333,11 @@ class Shape(ABC):
         raise NotImplementedError(f"{self.table} records no hit details")
 
 
-def chord_crossings(near: np.ndarray, far: np.ndarray, t_max: np.ndarray) -> np.ndarray:
-    """``(N, P) int8``: how many of the two roots lie on ``0 < t < t_max`` (2 through, 1 from or to inside)."""
-    limit = t_max[:, None]
+def chord_crossings(near: np.ndarray, far: np.ndarray, limit: np.ndarray) -> np.ndarray:
+    """``int8`` like ``near``: how many of the two roots lie on ``0 < t < limit`` (2 through, 1 from or to inside).
+
+    ``limit`` broadcasts against the roots: ``t_max[:, None]`` for ``(N, P)``, ``t_max`` for pairs.
+    """
     inside_near = (near > 0) & (near < limit)
     inside_far = (far > 0) & (far < limit)
     return inside_near.astype(np.int8) + inside_far.astype(np.int8)
@@ -284,11 +355,23 @@ class ConvexShape(Shape):
     def roots(self, arrays, origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(t_near, t_far)``, each ``(N, P)``, ``+inf`` where a ray misses a primitive."""
 
+    @abstractmethod
+    def root_pairs(self, arrays, origins: np.ndarray, directions: np.ndarray, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(t_near, t_far)``, each ``(n,)``, of ray i and primitive ``index[i]``: the same arithmetic as :meth:`roots`."""
+
     def nearest(self, arrays, origins, directions, leaving=None) -> Nearest:
         return nearest_of(first_positive(*without_start(*self.roots(arrays, origins, directions), leaving)))
 
     def crossings(self, arrays, origins, directions, t_max, leaving=None):
-        yield Crossings(chord_crossings(*without_start(*self.roots(arrays, origins, directions), leaving), t_max), arrays.material)
+        yield Crossings(chord_crossings(*without_start(*self.roots(arrays, origins, directions), leaving), t_max[:, None]), arrays.material)
+
+    def nearest_pairs(self, arrays, origins, directions, index, leaving=None) -> Nearest:
+        near, far = without_start_pairs(*self.root_pairs(arrays, origins, directions, index), index, leaving)
+        return Nearest(first_positive(near, far), index)
+
+    def crossing_pairs(self, arrays, origins, directions, t_max, index, leaving=None):
+        near, far = without_start_pairs(*self.root_pairs(arrays, origins, directions, index), index, leaving)
+        return chord_crossings(near, far, t_max), arrays.material[index]
 
     def point_error(self, arrays, index, hits: Hits, points):
         return np.zeros(points.shape[0], dtype=points.dtype)  # convex: rays skip the primitive they leave

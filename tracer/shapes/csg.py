@@ -16,6 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from whitted.core.ir import CSG_INTERSECTION, CSG_LEAF, CSG_UNION
+
 from ..csg import boundaries_within, first_boundary, solid_spans
 from . import ellipsoid
 from .base import Crossings, Hits, Nearest, Shape, SurfaceUV, quadric_drawable, semi_axes, translated_maps
@@ -40,8 +42,45 @@ def solids_spans(arrays: CsgArrays, origins: np.ndarray, directions: np.ndarray)
     return [solid_spans(arrays.table, solid, roots)[0] for solid in range(len(arrays.table.root))]
 
 
+def span_crossings(arrays: CsgArrays, spans, t_max: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(count, material)``, each ``(N, 2K)``: the boundaries of one solid's spans on ``0 < t < t_max``."""
+    crossed, leaves = boundaries_within(spans, t_max)
+    return crossed.astype(np.int8), arrays.leaves.material[np.where(crossed, leaves, 0)]
+
+
+def solid_boxes(table, leaf_lo: np.ndarray, leaf_hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(lo, hi)`` ``(C, 3)``: a box of each solid from its operands' boxes ``(L, 3)``.
+
+    A union's box is the union of its operands' boxes, an intersection's
+    their intersection (collapsed to a point where it is empty), a
+    difference's its left operand's: each contains the set of its node.
+    """
+    lo = np.zeros((len(table.node_op), 3), dtype=leaf_lo.dtype)
+    hi = np.zeros_like(lo)
+    for node, op in enumerate(table.node_op):  # post-order: operands come first (a few nodes per solid)
+        left, right = int(table.node_left[node]), int(table.node_right[node])
+        if op == CSG_LEAF:
+            lo[node], hi[node] = leaf_lo[table.node_leaf[node]], leaf_hi[table.node_leaf[node]]
+        elif op == CSG_UNION:
+            lo[node], hi[node] = np.minimum(lo[left], lo[right]), np.maximum(hi[left], hi[right])
+        elif op == CSG_INTERSECTION:
+            a, b = np.maximum(lo[left], lo[right]), np.minimum(hi[left], hi[right])
+            middle = (a + b) / 2
+            lo[node], hi[node] = np.where(a > b, middle, a), np.where(a > b, middle, b)
+        else:
+            lo[node], hi[node] = lo[left], hi[left]
+    return lo[table.root], hi[table.root]
+
+
+def _rows_by_solid(index: np.ndarray):
+    """Yield ``(solid, rows)`` for each solid among the pairs' ``index``."""
+    for solid in np.unique(index):
+        yield int(solid), np.flatnonzero(index == solid)
+
+
 class Csg(Shape):
     table = "csg"
+    has_parts = True
 
     def build(self, table, dtype):
         return CsgArrays(table, ellipsoid.unit_sphere_maps(table.leaf_world_to_object, table.leaf_material, dtype))
@@ -73,9 +112,35 @@ class Csg(Shape):
         return Nearest(best_t, best, leaf, flip)
 
     def crossings(self, arrays: CsgArrays, origins, directions, t_max, leaving=None):
-        for spans in solids_spans(arrays, origins, directions):
-            crossed, leaves = boundaries_within(spans, t_max)
-            yield Crossings(crossed.astype(np.int8), arrays.leaves.material[np.where(crossed, leaves, 0)])
+        # One Crossings for the kind: the solids' span boundaries side by side, in solid order.
+        parts = [span_crossings(arrays, spans, t_max) for spans in solids_spans(arrays, origins, directions)]
+        yield Crossings(np.concatenate([c for c, _ in parts], axis=1), np.concatenate([m for _, m in parts], axis=1))
+
+    def bounds(self, arrays: CsgArrays):
+        return solid_boxes(arrays.table, *ellipsoid.unit_sphere_bounds(arrays.leaves))
+
+    def nearest_pairs(self, arrays: CsgArrays, origins, directions, index, leaving=None) -> Nearest:
+        # Few solids per scene: each solid's pairs go through the solid's own span algebra, as in nearest.
+        n = origins.shape[0]
+        t = np.full(n, np.inf, dtype=origins.dtype)
+        leaf = np.full(n, -1, dtype=np.int64)
+        flip = np.zeros(n, dtype=bool)
+        for solid, rows in _rows_by_solid(index):
+            spans, _ = solid_spans(arrays.table, solid, leaf_roots(arrays, origins[rows], directions[rows]))
+            t[rows], leaf[rows], flip[rows], _ = first_boundary(spans)
+        return Nearest(t, index, leaf, flip)
+
+    def crossing_pairs(self, arrays: CsgArrays, origins, directions, t_max, index, leaving=None):
+        parts = []
+        for solid, rows in _rows_by_solid(index):
+            spans, _ = solid_spans(arrays.table, solid, leaf_roots(arrays, origins[rows], directions[rows]))
+            parts.append((rows, *span_crossings(arrays, spans, t_max[rows])))
+        width = max((c.shape[1] for _, c, _ in parts), default=1)
+        count = np.zeros((index.shape[0], width), dtype=np.int8)
+        material = np.zeros((index.shape[0], width), dtype=arrays.leaves.material.dtype)
+        for rows, c, m in parts:
+            count[rows, : c.shape[1]], material[rows, : m.shape[1]] = c, m
+        return count, material
 
     def surface(self, arrays: CsgArrays, index, hits: Hits, points):
         # The surface of the operand that bounds the span; reversed for subtracted operands.

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .base import ConvexShape, Hits, SurfaceUV, quadric_drawable, semi_axes, translated_maps
+from .base import ConvexShape, Hits, SurfaceUV, dot3, matvec3, quadric_drawable, semi_axes, translated_maps
 from .sphere import UV_PER_OBJECT_UNIT, longitude_latitude, quadratic_roots
 
 
@@ -34,22 +34,50 @@ def unit_sphere_maps(world_to_object: np.ndarray, material: np.ndarray, dtype) -
     )
 
 
-def object_rays(origins: np.ndarray, directions: np.ndarray, ellipsoids: EllipsoidArrays):
-    """Rays in each ellipsoid's object space: ``(N, P, 3)`` origins and (unnormalized) directions."""
-    o_obj = np.einsum("pij,nj->npi", ellipsoids.linear, origins) + ellipsoids.translation[None]
-    d_obj = np.einsum("pij,nj->npi", ellipsoids.linear, directions)
-    return o_obj, d_obj
+def unit_sphere_roots(origins: np.ndarray, directions: np.ndarray, linear: np.ndarray, translation: np.ndarray):
+    """``(t_near, t_far)`` of rays and unit spheres under world-to-object maps that broadcast.
+
+    ``(N, 1, 3)`` rays with ``(1, P, 3, 3)`` linear parts and ``(1, P, 3)``
+    translations give ``(N, P)``; ``(n, 3)`` with ``(n, 3, 3)`` and ``(n, 3)``
+    give the n pairs' roots, with the same bits. The ray goes to object space,
+    where its direction is not renormalized, so ``t`` is the world's.
+    """
+    o_obj = matvec3(linear, origins) + translation
+    d_obj = matvec3(linear, directions)
+    a = dot3(d_obj, d_obj)
+    b = dot3(o_obj, d_obj)
+    c = dot3(o_obj, o_obj) - 1
+    f = o_obj - (b / a)[..., None] * d_obj
+    disc = a * (1 - dot3(f, f))
+    return quadratic_roots(a, b, c, disc)
 
 
 def roots(origins: np.ndarray, directions: np.ndarray, ellipsoids: EllipsoidArrays):
     """``(t_near, t_far)``, each ``(N, P)``, ``+inf`` where a ray misses."""
-    o_obj, d_obj = object_rays(origins, directions, ellipsoids)
-    a = np.einsum("npk,npk->np", d_obj, d_obj)
-    b = np.einsum("npk,npk->np", o_obj, d_obj)
-    c = np.einsum("npk,npk->np", o_obj, o_obj) - 1
-    f = o_obj - (b / a)[..., None] * d_obj
-    disc = a * (1 - np.einsum("npk,npk->np", f, f))
-    return quadratic_roots(a, b, c, disc)
+    return unit_sphere_roots(origins[:, None, :], directions[:, None, :], ellipsoids.linear[None], ellipsoids.translation[None])
+
+
+def root_pairs(origins: np.ndarray, directions: np.ndarray, ellipsoids: EllipsoidArrays, index: np.ndarray):
+    """``(t_near, t_far)``, each ``(n,)``, of ray i and unit sphere ``index[i]``."""
+    return unit_sphere_roots(origins, directions, ellipsoids.linear[index], ellipsoids.translation[index])
+
+
+def unit_sphere_bounds(ellipsoids: EllipsoidArrays) -> tuple[np.ndarray, np.ndarray]:
+    """``(lo, hi)`` ``(P, 3)``: the tight axis-aligned box of each unit sphere's image, in the arrays' dtype.
+
+    With ``M`` the object-to-world linear part (the inverse of the stored
+    world-to-object one), the image's centre is ``-M b`` and its half extent
+    along world axis i is the length of row i of ``M``; computed in float64.
+    """
+    linear = ellipsoids.linear.astype(np.float64)
+    if linear.shape[0] == 0:
+        empty = np.zeros((0, 3), dtype=ellipsoids.linear.dtype)
+        return empty, empty.copy()
+    to_world = np.linalg.inv(linear)
+    centre = -np.einsum("pij,pj->pi", to_world, ellipsoids.translation.astype(np.float64))
+    extent = np.linalg.norm(to_world, axis=2)
+    dtype = ellipsoids.linear.dtype
+    return (centre - extent).astype(dtype), (centre + extent).astype(dtype)
 
 
 def geometry(ellipsoids: EllipsoidArrays, index: np.ndarray, points: np.ndarray):
@@ -116,6 +144,12 @@ class Ellipsoid(ConvexShape):
 
     def roots(self, arrays: EllipsoidArrays, origins, directions):
         return roots(origins, directions, arrays)
+
+    def root_pairs(self, arrays: EllipsoidArrays, origins, directions, index):
+        return root_pairs(origins, directions, arrays, index)
+
+    def bounds(self, arrays: EllipsoidArrays):
+        return unit_sphere_bounds(arrays)
 
     def surface(self, arrays: EllipsoidArrays, index, hits: Hits, points):
         return geometry(arrays, index, points)

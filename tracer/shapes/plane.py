@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .base import Crossings, Hits, Leaving, Nearest, Shape, SurfaceUV, nearest_of, polygon_drawable
+from .base import Crossings, Hits, Leaving, Nearest, Shape, SurfaceUV, dot3, nearest_of, polygon_drawable
 
 
 @dataclass(frozen=True)
@@ -27,6 +27,8 @@ class PlaneArrays:
     center_u: np.ndarray  # (P,) center . dual_u
     center_v: np.ndarray  # (P,) center . dual_v
     material: np.ndarray  # (P,) int32
+    half_u: np.ndarray  # (P, 3) half axes, for the bounding boxes
+    half_v: np.ndarray  # (P, 3)
 
 
 def duals(half_u: np.ndarray, half_v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -44,22 +46,41 @@ def duals(half_u: np.ndarray, half_v: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return dual_u, dual_v
 
 
-def roots(origins: np.ndarray, directions: np.ndarray, planes: PlaneArrays) -> np.ndarray:
-    """``(N, P)`` parameters of bounded-plane hits (of either sign), ``+inf`` where a ray misses.
+def plane_roots(origins, directions, normal, offset, dual_u, center_u, dual_v, center_v) -> np.ndarray:
+    """Parameters of bounded-plane hits (of either sign), ``+inf`` where a ray misses, for rays and planes that broadcast.
 
-    Every dot product with a plane's vectors is one ``(N, 3) @ (3, P)`` product.
+    ``(N, 1, 3)`` rays with ``(1, P, 3)`` plane vectors (``(1, P)`` scalars)
+    give ``(N, P)``; ``(n, 3)`` with ``(n, 3)`` give the n pairs', with the
+    same bits (every dot product is :func:`whitted.tracer.shapes.base.dot3`).
     """
-    denom = directions @ planes.normal.T
-    numer = planes.offset[None, :] - origins @ planes.normal.T
+    denom = dot3(directions, normal)
+    numer = offset - dot3(origins, normal)
     parallel = denom == 0
     # A ray all but parallel to a plane (a subnormal denominator) meets it beyond the float range:
     # t overflows to inf, and inf (or inf * 0 = nan) fails the containment test, a miss, which is right.
     with np.errstate(over="ignore", invalid="ignore"):
         t = numer / np.where(parallel, 1, denom)
-        a = origins @ planes.dual_u.T - planes.center_u[None, :] + t * (directions @ planes.dual_u.T)
-        b = origins @ planes.dual_v.T - planes.center_v[None, :] + t * (directions @ planes.dual_v.T)
+        a = dot3(origins, dual_u) - center_u + t * dot3(directions, dual_u)
+        b = dot3(origins, dual_v) - center_v + t * dot3(directions, dual_v)
         inside = (np.abs(a) <= 1) & (np.abs(b) <= 1) & ~parallel
     return np.where(inside, t, np.asarray(np.inf, dtype=t.dtype))
+
+
+def roots(origins: np.ndarray, directions: np.ndarray, planes: PlaneArrays) -> np.ndarray:
+    """``(N, P)`` parameters of bounded-plane hits (of either sign), ``+inf`` where a ray misses."""
+    row = lambda a: a[None]  # noqa: E731
+    return plane_roots(
+        origins[:, None, :], directions[:, None, :], row(planes.normal), row(planes.offset),
+        row(planes.dual_u), row(planes.center_u), row(planes.dual_v), row(planes.center_v),
+    )
+
+
+def root_pairs(origins: np.ndarray, directions: np.ndarray, planes: PlaneArrays, index: np.ndarray) -> np.ndarray:
+    """``(n,)`` parameters of the hits of ray i and plane ``index[i]``, as :func:`roots`."""
+    return plane_roots(
+        origins, directions, planes.normal[index], planes.offset[index],
+        planes.dual_u[index], planes.center_u[index], planes.dual_v[index], planes.center_v[index],
+    )
 
 
 def without_start_plane(t: np.ndarray, leaving: Leaving | None) -> np.ndarray:
@@ -88,6 +109,8 @@ class Plane(Shape):
             center_u=cast(np.einsum("ij,ij->i", center, dual_u)),
             center_v=cast(np.einsum("ij,ij->i", center, dual_v)),
             material=table.material,
+            half_u=cast(table.half_u),
+            half_v=cast(table.half_v),
         )
 
     def translated(self, table, offset):
@@ -107,6 +130,24 @@ class Plane(Shape):
     def crossings(self, arrays: PlaneArrays, origins, directions, t_max, leaving=None):
         t = without_start_plane(roots(origins, directions, arrays), leaving)
         yield Crossings(((t > 0) & (t < t_max[:, None])).astype(np.int8), arrays.material)
+
+    def bounds(self, arrays: PlaneArrays):
+        extent = np.abs(arrays.half_u) + np.abs(arrays.half_v)
+        return arrays.center - extent, arrays.center + extent
+
+    def _pair_roots(self, arrays: PlaneArrays, origins, directions, index, leaving):
+        t = root_pairs(origins, directions, arrays, index)
+        if leaving is not None:
+            t = np.where(leaving.primitive == index, np.asarray(-np.inf, dtype=t.dtype), t)  # as without_start_plane
+        return t
+
+    def nearest_pairs(self, arrays: PlaneArrays, origins, directions, index, leaving=None) -> Nearest:
+        t = self._pair_roots(arrays, origins, directions, index, leaving)
+        return Nearest(np.where(t > 0, t, np.asarray(np.inf, dtype=t.dtype)), index)
+
+    def crossing_pairs(self, arrays: PlaneArrays, origins, directions, t_max, index, leaving=None):
+        t = self._pair_roots(arrays, origins, directions, index, leaving)
+        return ((t > 0) & (t < t_max)).astype(np.int8), arrays.material[index]
 
     def point_error(self, arrays: PlaneArrays, index, hits: Hits, points):
         return np.zeros(points.shape[0], dtype=points.dtype)  # flat: rays skip the plane they leave

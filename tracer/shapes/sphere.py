@@ -19,7 +19,7 @@ import numpy as np
 
 from whitted.core.ir import Spheres, cast_table
 
-from .base import ConvexShape, Hits, SurfaceUV, quadric_drawable
+from .base import ConvexShape, Hits, SurfaceUV, dot3, quadric_drawable
 
 UV_PER_OBJECT_UNIT = (1 / (2 * np.pi) + 1 / np.pi) / 2
 """How fast (u, v) change per unit of arc on the unit sphere, averaged over u (longitude) and v (latitude)."""
@@ -39,15 +39,24 @@ def quadratic_roots(a, b, c, disc):
     return np.where(miss, inf, near), np.where(miss, inf, far)
 
 
+def sphere_roots(origins: np.ndarray, directions: np.ndarray, center: np.ndarray, radius: np.ndarray):
+    """``(t_near, t_far)`` of rays and spheres that broadcast: ``(..., 3)`` vectors, ``(...)`` radii.
+
+    ``(N, 1, 3)`` rays with ``(1, P, 3)`` centres give ``(N, P)``; ``(n, 3)``
+    with ``(n, 3)`` give the n pairs' roots, with the same bits.
+    """
+    oc = origins - center
+    b = dot3(oc, directions)
+    f = oc - b[..., None] * directions
+    r2 = radius * radius
+    disc = r2 - dot3(f, f)
+    c = dot3(oc, oc) - r2
+    return quadratic_roots(np.ones_like(b), b, c, disc)
+
+
 def roots(origins: np.ndarray, directions: np.ndarray, spheres: Spheres):
     """Entry and exit parameters ``(t_near, t_far)``, each ``(N, P)``, ``+inf`` where a ray misses."""
-    oc = origins[:, None, :] - spheres.center[None, :, :]
-    b = np.einsum("npk,nk->np", oc, directions)
-    f = oc - b[..., None] * directions[:, None, :]
-    r2 = spheres.radius * spheres.radius
-    disc = r2[None, :] - np.einsum("npk,npk->np", f, f)
-    c = np.einsum("npk,npk->np", oc, oc) - r2[None, :]
-    return quadratic_roots(np.ones_like(b), b, c, disc)
+    return sphere_roots(origins[:, None, :], directions[:, None, :], spheres.center[None], spheres.radius[None])
 
 
 def longitude_latitude(q: np.ndarray) -> np.ndarray:
@@ -72,6 +81,13 @@ class Sphere(ConvexShape):
 
     def roots(self, arrays: Spheres, origins, directions):
         return roots(origins, directions, arrays)
+
+    def root_pairs(self, arrays: Spheres, origins, directions, index):
+        return sphere_roots(origins, directions, arrays.center[index], arrays.radius[index])
+
+    def bounds(self, arrays: Spheres):
+        extent = arrays.radius[:, None]
+        return arrays.center - extent, arrays.center + extent
 
     def surface(self, arrays: Spheres, index, hits: Hits, points):
         radial = points - arrays.center[index]
