@@ -3,15 +3,25 @@
 Rays are ``origins (N, 3)`` and unit ``directions (N, 3)``; a ray is
 ``p(t) = o + t d`` with ``t`` in scene units. Each function here loops over
 the primitive kinds present (the registry :data:`whitted.tracer.shapes.SHAPES`,
-in global-id order) and leaves the geometry of a kind to its module. Rays go
-to a kind in chunks (:data:`RAY_PRIMITIVE_BUDGET`), so memory does not grow
-with rays x primitives.
+in global-id order) and leaves the geometry of a kind to its module.
+
+Two paths give the same hits and shadows, bit for bit. *Brute force* tests
+every ray against every primitive of a kind, ``(N, P)`` at once, the rays in
+chunks (:data:`RAY_PRIMITIVE_BUDGET`) so memory does not grow with rays x
+primitives. When the render scene has a BVH (:mod:`whitted.tracer.bvh`,
+large scenes), all rays of a generation walk it together instead: a
+*frontier* of (ray, node) pairs, box-tested at once, pairs that miss or
+enter beyond the ray's best hit dropped, interior nodes replaced by their
+children and leaves expanded to (ray, primitive) pairs, which each kind tests
+with its pairwise methods (``nearest_pairs``, ``crossing_pairs``), whose
+arithmetic is that of its ``(N, P)`` ones.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from .bvh import BVH, ray_pads, segments, slab_entries
 from .scene import RenderScene, hits_by_kind
 from .shapes import SHAPES
 from .shapes.base import Crossings, Hits, Leaving, Nearest
@@ -75,27 +85,155 @@ def _kind_crossings(shape, arrays, origins: np.ndarray, directions: np.ndarray, 
     if len(chunks) == 1:
         yield from shape.crossings(arrays, origins, directions, t_max, leaving)
         return
-    rows, counts, materials = [], [], []
+    rows, columns, counts, materials = [], [], [], []
     for c in chunks:
         for part in shape.crossings(arrays, origins[c], directions[c], t_max[c], _chunk_of(leaving, c)):
             ray, column = np.nonzero(part.count)
             rows.append(ray + c.start)
+            columns.append(column)
             counts.append(part.count[ray, column])
             material = part.material
             materials.append(material[column] if material.ndim == 1 else material[ray, column])
-    n = origins.shape[0]
-    row = np.concatenate(rows) if rows else np.zeros(0, dtype=np.int64)
-    order = np.argsort(row, kind="stable")
-    row = row[order]
+    yield packed_crossings(origins.shape[0], _joined(rows), [_joined(columns)], _joined(counts, np.int8), _joined(materials))
+
+
+def _joined(parts: list, dtype=np.int64) -> np.ndarray:
+    return np.concatenate(parts) if parts else np.zeros(0, dtype=dtype)
+
+
+def packed_crossings(n: int, ray: np.ndarray, keys: list, count: np.ndarray, material: np.ndarray) -> Crossings:
+    """The ``(n, K)`` :class:`Crossings` of single crossings ``(ray, count, material)``, each ``(m,)``, non-zero counts.
+
+    Each ray's crossings fill its row in the order of ``keys`` (arrays ``(m,)``,
+    the first most significant: the primitive, then its surface), the order in
+    which the kind's own :class:`Crossings` has its columns, so the
+    transmissive rule multiplies the same factors in the same order. K is the
+    most crossings of any one ray (zero counts pad the rest): memory bounded
+    by the work, not by rays x primitives.
+    """
+    order = np.lexsort([*reversed(keys), ray])
+    row = ray[order]
     first = np.searchsorted(row, np.arange(n))
     slot = np.arange(row.shape[0]) - first[row]  # the k-th crossing of its ray
-    width = int(slot.max(initial=-1)) + 1
-    count = np.zeros((n, max(width, 1)), dtype=np.int8)
-    material = np.zeros((n, max(width, 1)), dtype=np.int64)
-    if width:
-        count[row, slot] = np.concatenate(counts)[order]
-        material[row, slot] = np.concatenate(materials)[order]
-    yield Crossings(count, material)
+    width = max(int(slot.max(initial=-1)) + 1, 1)
+    packed_count = np.zeros((n, width), dtype=np.int8)
+    packed_material = np.zeros((n, width), dtype=np.int64)
+    packed_count[row, slot] = count[order]
+    packed_material[row, slot] = material[order]
+    return Crossings(packed_count, packed_material)
+
+
+FRONTIER_BUDGET = 1 << 16
+"""The most (ray, node) pairs one step of a BVH traversal box-tests at once.
+
+A step makes a few ``(pairs, 3)`` temporaries (some 1.5 MiB per float64
+column), and expands the leaves it reaches to at most
+``FRONTIER_BUDGET * MAX_LEAF`` (ray, primitive) pairs: tens of MiB whatever
+the numbers of rays and primitives. Larger frontiers wait on a stack.
+"""
+
+
+def leaf_pairs(bvh: BVH, origins: np.ndarray, directions: np.ndarray, limit: np.ndarray, done: np.ndarray | None = None):
+    """Yield ``(ray, primitive)`` pairs ``(m,)``: each ray with the primitives (global ids) of the leaves its segment enters.
+
+    The rays walk the tree together, one frontier of (ray, node) pairs at a
+    time, depth first over frontiers. A pair is dropped when the ray misses
+    the node's box, the box lies behind the origin or is entered beyond
+    ``limit[ray]`` (``(N,)``: the best hit so far, or the segment's end), or
+    ``done[ray]`` (``(N,)`` bool, or ``None``). Both are read at every step,
+    so the caller tightens them while the walk goes on.
+    """
+    n = origins.shape[0]
+    with np.errstate(divide="ignore"):
+        inverse = 1 / directions
+    pads = ray_pads(origins)
+    stack = [(np.arange(n), np.zeros(n, dtype=np.int64))]
+    while stack:
+        ray, node = stack.pop()
+        if ray.shape[0] > FRONTIER_BUDGET:
+            stack.append((ray[FRONTIER_BUDGET:], node[FRONTIER_BUDGET:]))
+            ray, node = ray[:FRONTIER_BUDGET], node[:FRONTIER_BUDGET]
+        if done is not None:
+            ray, node = ray[~done[ray]], node[~done[ray]]
+        enter, exit_ = slab_entries(bvh, origins[ray], inverse[ray], pads[ray], node)
+        keep = ~((enter > exit_) | (exit_ < 0) | (enter > limit[ray]))  # NaN (no verdict) keeps the pair
+        ray, node = ray[keep], node[keep]
+        is_leaf = bvh.count[node] > 0
+        inner_ray, inner = ray[~is_leaf], node[~is_leaf]
+        if inner.size:
+            stack.append((np.concatenate([inner_ray, inner_ray]), np.concatenate([bvh.first[inner], bvh.first[inner] + 1])))
+        leaf_ray, leaf = ray[is_leaf], node[is_leaf]
+        if leaf.size:
+            segment, _, local = segments(bvh.count[leaf])
+            yield leaf_ray[segment], bvh.primitives[bvh.first[leaf][segment] + local]
+
+
+def _pairs_by_kind(scene: RenderScene, ray: np.ndarray, primitive: np.ndarray, leaving: Leaving | None):
+    """Yield ``(kind, shape, arrays, rows, index, leaving within the kind)`` for the (ray, primitive) pairs of each kind."""
+    for kind, mask, index in hits_by_kind(scene, primitive):
+        rows = ray[mask]
+        within = None if leaving is None else _within_kind(scene, kind, Leaving(leaving.primitive[rows], leaving.inward[rows]))
+        yield kind, SHAPES[kind], scene.primitives[kind], rows, index, within
+
+
+def _keep_nearest(best: Hits, ray: np.ndarray, primitive: np.ndarray, found: Nearest) -> None:
+    """Fold pairwise hits into ``best`` (in place): the nearest ``t`` per ray, ties to the lower global id."""
+    t = found.t
+    better = (t < best.t[ray]) | ((t == best.t[ray]) & (primitive < best.primitive[ray]))
+    ray, t, primitive = ray[better], t[better], primitive[better]
+    order = np.lexsort((primitive, t, ray))
+    first = order[np.concatenate([[True], ray[order][1:] != ray[order][:-1]])] if order.size else order
+    rows = ray[first]
+    best.t[rows], best.primitive[rows] = t[first], primitive[first]
+    if best.leaf is not None:
+        best.leaf[rows] = -1 if found.leaf is None else found.leaf[better][first]
+        best.flip[rows] = False if found.flip is None else found.flip[better][first]
+
+
+def _bvh_nearest(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, leaving: Leaving | None) -> Hits:
+    """:func:`nearest_hits` through the scene's BVH."""
+    n = origins.shape[0]
+    parts = any(SHAPES[kind].has_parts for kind in scene.primitives)
+    best = Hits(
+        np.full(n, np.inf, dtype=scene.dtype), np.full(n, -1, dtype=np.int64),
+        np.full(n, -1, dtype=np.int64) if parts else None, np.zeros(n, dtype=bool) if parts else None,
+    )
+    for ray, primitive in leaf_pairs(scene.bvh, origins, directions, best.t):
+        for kind, shape, arrays, rows, index, within in _pairs_by_kind(scene, ray, primitive, leaving):
+            found = shape.nearest_pairs(arrays, origins[rows], directions[rows], index, within)
+            _keep_nearest(best, rows, index + scene.kind_offsets[kind], found)
+    return best
+
+
+def _bvh_crossings(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, t_max: np.ndarray, leaving: Leaving | None):
+    """:func:`segment_crossings` through the scene's BVH.
+
+    ``opaque`` rule: one :class:`Crossings` ``(N, 1)``, 1 where a segment is
+    blocked; a ray leaves the walk at its first blocker. ``transmissive``:
+    one per kind with crossings, gathered in the kind's own column order
+    (:func:`packed_crossings`).
+    """
+    n = origins.shape[0]
+    opaque = not scene.transmissive_shadows
+    blocked = np.zeros(n, dtype=bool)
+    found: dict[str, list] = {}
+    for ray, primitive in leaf_pairs(scene.bvh, origins, directions, t_max, blocked if opaque else None):
+        for kind, shape, arrays, rows, index, within in _pairs_by_kind(scene, ray, primitive, leaving):
+            count, material = shape.crossing_pairs(arrays, origins[rows], directions[rows], t_max[rows], index, within)
+            count = count.reshape(rows.shape[0], -1)
+            if opaque:
+                blocked[rows[count.any(axis=1)]] = True
+                continue
+            pair, column = np.nonzero(count)
+            material = material.reshape(rows.shape[0], -1)
+            found.setdefault(kind, []).append((rows[pair], index[pair], column, count[pair, column], material[pair, column]))
+    if opaque:
+        yield Crossings(blocked[:, None].astype(np.int8), np.zeros(1, dtype=np.int64))
+        return
+    for kind in scene.primitives:  # registry order, as the brute force multiplies
+        if kind in found:
+            ray, index, column, count, material = (np.concatenate(part) for part in zip(*found[kind]))
+            yield packed_crossings(n, ray, [index, column], count, material)
 
 
 def _hits_by_shape(scene: RenderScene, hits: Hits):
@@ -111,8 +249,11 @@ def nearest_hits(scene: RenderScene, origins: np.ndarray, directions: np.ndarray
     cannot meet again (see :class:`whitted.tracer.shapes.base.Leaving`).
     Ties go to the kind first in the registry, then to the lower index (the
     prim order of the scene file within a kind): coplanar surfaces show the
-    first one, the same way at every pixel.
+    first one, the same way at every pixel. With a BVH the rays walk it
+    (:func:`leaf_pairs`), with the same result.
     """
+    if scene.bvh is not None:
+        return _bvh_nearest(scene, origins, directions, leaving)
     n = origins.shape[0]
     best_t = np.full(n, np.inf, dtype=scene.dtype)
     best = np.full(n, -1, dtype=np.int64)
@@ -168,8 +309,12 @@ def segment_crossings(scene: RenderScene, origins: np.ndarray, directions: np.nd
 
     A sphere or ellipsoid counts 2 when the segment passes through it and 1
     when the segment starts or ends inside it; a bounded plane counts 1; a
-    CSG solid counts each boundary of its spans.
+    CSG solid counts each boundary of its spans. With a BVH the segments
+    walk it (:func:`_bvh_crossings`), with the same shadows.
     """
+    if scene.bvh is not None:
+        yield from _bvh_crossings(scene, origins, directions, t_max, leaving)
+        return
     for kind, arrays in scene.primitives.items():
         yield from _kind_crossings(SHAPES[kind], arrays, origins, directions, t_max, _within_kind(scene, kind, leaving))
 

@@ -24,6 +24,7 @@ import numpy as np
 
 from whitted.core.ir import Lights, Materials, SceneIR, Settings, cast_table
 
+from .bvh import BVH, BVH_MIN_PRIMITIVES, build_bvh
 from .lights import light_kind
 from .shapes import SHAPES
 from .texture import TextureArrays
@@ -60,6 +61,8 @@ class RenderScene:
     cone_width: float = 0.0  # ray-cone width at the primary rays' origin
     origin_shift: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
     """(3,) float64: world position of the render scene's origin (the eye); world = render + origin_shift."""
+    bvh: BVH | None = None
+    """The BVH over all primitives (global ids), or ``None``: rays test every primitive (see :mod:`whitted.tracer.intersect`)."""
 
 
 def hits_by_kind(scene: "RenderScene", primitive: np.ndarray):
@@ -70,13 +73,26 @@ def hits_by_kind(scene: "RenderScene", primitive: np.ndarray):
             yield kind, mask, primitive[mask] - first
 
 
-def build_render_scene(ir: SceneIR, precision: str = "float64", *, camera_relative: bool = True) -> RenderScene:
+def bvh_of(primitives: dict, dtype: type) -> BVH:
+    """The BVH of the render arrays ``primitives`` (kind -> arrays, in global-id order), from each kind's boxes."""
+    boxes = [SHAPES[kind].bounds(arrays) for kind, arrays in primitives.items()]
+    lo = np.concatenate([np.asarray(lo, dtype) for lo, _ in boxes])
+    hi = np.concatenate([np.asarray(hi, dtype) for _, hi in boxes])
+    return build_bvh(lo, hi)
+
+
+def build_render_scene(
+    ir: SceneIR, precision: str = "float64", *, camera_relative: bool = True, accelerate: bool | None = None
+) -> RenderScene:
     """Cast ``ir`` to ``precision`` (``"float64"`` or ``"float32"``) and derive render data.
 
     With ``camera_relative`` (the default, and what every render and trace
     uses) the render scene's origin is the eye; ``False`` keeps world
     coordinates (``origin_shift`` zero), for code that works on the render
-    arrays directly with world-space rays.
+    arrays directly with world-space rays. ``accelerate`` builds a BVH
+    (``True``), none (``False``), or one for scenes of at least
+    :data:`whitted.tracer.bvh.BVH_MIN_PRIMITIVES` primitives (``None``);
+    the images are the same either way.
     """
     if precision not in PRECISIONS:
         raise ValueError(f"precision must be one of {', '.join(PRECISIONS)}, got {precision!r}")
@@ -140,4 +156,5 @@ def build_render_scene(ir: SceneIR, precision: str = "float64", *, camera_relati
         cone_spread=cone_spread,
         cone_width=cone_width,
         origin_shift=shift,
+        bvh=bvh_of(primitives, dtype) if count and (accelerate or (accelerate is None and count >= BVH_MIN_PRIMITIVES)) else None,
     )
