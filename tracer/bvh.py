@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-BVH_MIN_PRIMITIVES = 24
+BVH_MIN_PRIMITIVES = 16
 """Render scenes with at least this many primitives get a BVH (unless told otherwise).
 
 Measured crossover (``benchmarks/bench_bvh.py --crossover``, 320x240, depth 1):
@@ -70,6 +70,15 @@ def surface_area(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return 2 * (size[0] * size[1] + size[1] * size[2] + size[2] * size[0])
 
 
+def running(op, a: np.ndarray) -> np.ndarray:
+    """``op.accumulate(a, axis=1)`` as a loop over that (short) axis: whole slabs per step, many times faster."""
+    out = np.empty_like(a)
+    out[:, 0] = a[:, 0]
+    for j in range(1, a.shape[1]):
+        op(out[:, j - 1], a[:, j], out=out[:, j])
+    return out
+
+
 def segments(counts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(segment, offset, local)`` for consecutive runs of ``counts`` (all > 0) items.
 
@@ -93,28 +102,29 @@ def _split_costs(lo, hi, centroid, segment, offset, counts, cmin, extent):
     with np.errstate(invalid="ignore", divide="ignore"):
         scaled = (centroid - cmin[segment]) / extent[segment] * n_bins
     bins = np.clip(np.where(extent[segment] > 0, scaled, 0), 0, n_bins - 1).astype(np.int64)  # (total, 3)
-    key = (segment[:, None] * 3 + np.arange(3)) * n_bins + bins  # (total, 3): node, axis, bin
-    cells = k * 3 * n_bins
-    bin_count = np.bincount(key.ravel(), minlength=cells).reshape(k, 3, n_bins)
-    bin_lo = np.full((3, cells), np.inf)  # per coordinate, contiguous for ufunc.at
+    # Cells ordered (bin, node, axis): the scans along the bins run over whole (node, axis) slabs at a time.
+    key = (bins * k + segment[:, None]) * 3 + np.arange(3)  # (total, 3)
+    cells = n_bins * k * 3
+    bin_count = np.bincount(key.ravel(), minlength=cells).reshape(n_bins, k, 3)
+    bin_lo = np.full((3, cells), np.inf)  # (coordinate, cell), contiguous per coordinate for ufunc.at
     bin_hi = np.full((3, cells), -np.inf)
     for axis in range(3):
         for c in range(3):
             np.minimum.at(bin_lo[c], key[:, axis], lo[:, c])
             np.maximum.at(bin_hi[c], key[:, axis], hi[:, c])
-    # (coordinate, node, axis, bin): the scans along the bins run over contiguous memory.
-    bin_lo = bin_lo.reshape(3, k, 3, n_bins)
-    bin_hi = bin_hi.reshape(3, k, 3, n_bins)
+    bin_lo = bin_lo.reshape(3, n_bins, k, 3)
+    bin_hi = bin_hi.reshape(3, n_bins, k, 3)
     # Left side of the split after bin s: bins 0..s; right side: bins s+1..n_bins-1.
-    left_count = np.cumsum(bin_count, axis=2)[:, :, :-1]
-    right_count = counts[:, None, None] - left_count
-    left_area = surface_area(np.minimum.accumulate(bin_lo, axis=3), np.maximum.accumulate(bin_hi, axis=3))[:, :, :-1]
-    right_lo = np.minimum.accumulate(bin_lo[..., ::-1], axis=3)[..., ::-1]
-    right_hi = np.maximum.accumulate(bin_hi[..., ::-1], axis=3)[..., ::-1]
-    right_area = surface_area(right_lo, right_hi)[:, :, 1:]
-    node_area = np.maximum(surface_area(bin_lo[:, :, 0].min(axis=2), bin_hi[:, :, 0].max(axis=2)), np.finfo(np.float64).tiny)
-    cost = TRAVERSAL_COST + (left_count * left_area + right_count * right_area) / node_area[:, None, None]
-    cost = np.where((left_count > 0) & (right_count > 0), cost, np.inf).reshape(k, -1)
+    left_count = np.cumsum(bin_count, axis=0)[:-1]
+    right_count = counts[None, :, None] - left_count
+    left_area = surface_area(running(np.minimum, bin_lo), running(np.maximum, bin_hi))[:-1]
+    right_lo = running(np.minimum, bin_lo[:, ::-1])[:, ::-1]
+    right_hi = running(np.maximum, bin_hi[:, ::-1])[:, ::-1]
+    right_area = surface_area(right_lo, right_hi)[1:]
+    node_area = np.maximum(surface_area(bin_lo[:, :, :, 0].min(axis=1), bin_hi[:, :, :, 0].max(axis=1)), np.finfo(np.float64).tiny)
+    cost = TRAVERSAL_COST + (left_count * left_area + right_count * right_area) / node_area[None, :, None]
+    cost = np.where((left_count > 0) & (right_count > 0), cost, np.inf)  # (split, node, axis)
+    cost = cost.transpose(1, 2, 0).reshape(k, -1)  # (node, axis * (n_bins - 1) + split)
     best = np.argmin(cost, axis=1)
     return cost[np.arange(k), best], best // (n_bins - 1), best % (n_bins - 1), bins
 

@@ -64,20 +64,31 @@ def leaving_none(n: int) -> Leaving:
     return Leaving(np.full(n, -1, dtype=np.int64), np.zeros(n, dtype=bool))
 
 
-def dot3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``a . b`` over the last axis (length 3), broadcasting the rest: ``(N, 1, 3) x (1, P, 3) -> (N, P)``, ``(n, 3) x (n, 3) -> (n,)``.
+def xyz(vectors: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The x, y and z components of ``(..., 3)`` vectors: three contiguous ``(...)`` arrays.
 
-    Written as elementwise products and sums in a fixed order (not BLAS or
-    einsum, whose summation order depends on the shapes), so a ray gets the
-    same bits against a primitive whether it is tested against all of a
-    kind's primitives at once or as one (ray, primitive) pair of a BVH.
+    The root arithmetic of the kinds works on components, each one array of
+    the broadcast shape: rays ``(N, 1)`` with primitives ``(1, P)`` give
+    ``(N, P)`` contiguous temporaries (no strided ``(N, P, 3)`` ones), and
+    pairs ``(n,)`` with ``(n,)`` give ``(n,)``.
     """
-    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+    return tuple(np.ascontiguousarray(vectors[..., i]) for i in range(3))
 
 
-def matvec3(m: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """``m v`` for 3x3 matrices ``m (..., 3, 3)`` and vectors ``v (..., 3)``, broadcasting, in :func:`dot3`'s order."""
-    return np.stack([dot3(m[..., i, :], v) for i in range(3)], axis=-1)
+def dot3(a, b) -> np.ndarray:
+    """``a . b`` of vectors given by their components (:func:`xyz`), broadcasting.
+
+    Elementwise products and sums in a fixed order (not BLAS or einsum, whose
+    summation order depends on the shapes), so a ray gets the same bits
+    against a primitive whether it is tested against all of a kind's
+    primitives at once or as one (ray, primitive) pair of a BVH.
+    """
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def matvec3(rows, v) -> tuple:
+    """``m v`` by components: ``rows`` the components of m's three rows (``rows[i]`` as :func:`xyz` gives), ``v`` a vector's."""
+    return tuple(dot3(row, v) for row in rows)
 
 
 def without_start(near: np.ndarray, far: np.ndarray, leaving: Leaving | None):

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .base import ConvexShape, Hits, SurfaceUV, dot3, matvec3, quadric_drawable, semi_axes, translated_maps
+from .base import ConvexShape, Hits, SurfaceUV, dot3, matvec3, quadric_drawable, semi_axes, translated_maps, xyz
 from .sphere import UV_PER_OBJECT_UNIT, longitude_latitude, quadratic_roots
 
 
@@ -34,32 +34,42 @@ def unit_sphere_maps(world_to_object: np.ndarray, material: np.ndarray, dtype) -
     )
 
 
-def unit_sphere_roots(origins: np.ndarray, directions: np.ndarray, linear: np.ndarray, translation: np.ndarray):
-    """``(t_near, t_far)`` of rays and unit spheres under world-to-object maps that broadcast.
+def unit_sphere_roots(origins, directions, rows, translation):
+    """``(t_near, t_far)`` of rays and unit spheres under world-to-object maps, all by components, broadcasting.
 
-    ``(N, 1, 3)`` rays with ``(1, P, 3, 3)`` linear parts and ``(1, P, 3)``
-    translations give ``(N, P)``; ``(n, 3)`` with ``(n, 3, 3)`` and ``(n, 3)``
-    give the n pairs' roots, with the same bits. The ray goes to object space,
-    where its direction is not renormalized, so ``t`` is the world's.
+    ``rows[i]`` are the components of row i of the maps' linear parts and
+    ``translation`` their translations' (:func:`whitted.tracer.shapes.base.xyz`):
+    ray components ``(N, 1)`` with maps ``(1, P)`` give ``(N, P)``, ``(n,)``
+    with ``(n,)`` the n pairs' roots, with the same bits. The ray goes to
+    object space, where its direction is not renormalized, so ``t`` is the world's.
     """
-    o_obj = matvec3(linear, origins) + translation
-    d_obj = matvec3(linear, directions)
+    o_obj = [x + t for x, t in zip(matvec3(rows, origins), translation)]
+    d_obj = matvec3(rows, directions)
     a = dot3(d_obj, d_obj)
     b = dot3(o_obj, d_obj)
     c = dot3(o_obj, o_obj) - 1
-    f = o_obj - (b / a)[..., None] * d_obj
+    ratio = b / a
+    f = [o - ratio * d for o, d in zip(o_obj, d_obj)]
     disc = a * (1 - dot3(f, f))
     return quadratic_roots(a, b, c, disc)
 
 
+def _map_components(linear: np.ndarray, translation: np.ndarray):
+    return [xyz(linear[..., i, :]) for i in range(3)], xyz(translation)
+
+
 def roots(origins: np.ndarray, directions: np.ndarray, ellipsoids: EllipsoidArrays):
     """``(t_near, t_far)``, each ``(N, P)``, ``+inf`` where a ray misses."""
-    return unit_sphere_roots(origins[:, None, :], directions[:, None, :], ellipsoids.linear[None], ellipsoids.translation[None])
+    return unit_sphere_roots(
+        xyz(origins[:, None]), xyz(directions[:, None]), *_map_components(ellipsoids.linear[None], ellipsoids.translation[None])
+    )
 
 
 def root_pairs(origins: np.ndarray, directions: np.ndarray, ellipsoids: EllipsoidArrays, index: np.ndarray):
     """``(t_near, t_far)``, each ``(n,)``, of ray i and unit sphere ``index[i]``."""
-    return unit_sphere_roots(origins, directions, ellipsoids.linear[index], ellipsoids.translation[index])
+    return unit_sphere_roots(
+        xyz(origins), xyz(directions), *_map_components(ellipsoids.linear[index], ellipsoids.translation[index])
+    )
 
 
 def unit_sphere_bounds(ellipsoids: EllipsoidArrays) -> tuple[np.ndarray, np.ndarray]:

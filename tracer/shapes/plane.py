@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .base import Crossings, Hits, Leaving, Nearest, Shape, SurfaceUV, dot3, nearest_of, polygon_drawable
+from .base import Crossings, Hits, Leaving, Nearest, Shape, SurfaceUV, dot3, nearest_of, polygon_drawable, xyz
 
 
 @dataclass(frozen=True)
@@ -47,11 +47,12 @@ def duals(half_u: np.ndarray, half_v: np.ndarray) -> tuple[np.ndarray, np.ndarra
 
 
 def plane_roots(origins, directions, normal, offset, dual_u, center_u, dual_v, center_v) -> np.ndarray:
-    """Parameters of bounded-plane hits (of either sign), ``+inf`` where a ray misses, for rays and planes that broadcast.
+    """Parameters of bounded-plane hits (of either sign), ``+inf`` where a ray misses, by components, broadcasting.
 
-    ``(N, 1, 3)`` rays with ``(1, P, 3)`` plane vectors (``(1, P)`` scalars)
-    give ``(N, P)``; ``(n, 3)`` with ``(n, 3)`` give the n pairs', with the
-    same bits (every dot product is :func:`whitted.tracer.shapes.base.dot3`).
+    Vectors are given by their components (:func:`whitted.tracer.shapes.base.xyz`):
+    ray components ``(N, 1)`` with plane ones ``(1, P)`` (and ``(1, P)``
+    scalars) give ``(N, P)``; ``(n,)`` with ``(n,)`` give the n pairs', with
+    the same bits.
     """
     denom = dot3(directions, normal)
     numer = offset - dot3(origins, normal)
@@ -60,26 +61,26 @@ def plane_roots(origins, directions, normal, offset, dual_u, center_u, dual_v, c
     # t overflows to inf, and inf (or inf * 0 = nan) fails the containment test, a miss, which is right.
     with np.errstate(over="ignore", invalid="ignore"):
         t = numer / np.where(parallel, 1, denom)
-        a = dot3(origins, dual_u) - center_u + t * dot3(directions, dual_u)
-        b = dot3(origins, dual_v) - center_v + t * dot3(directions, dual_v)
+        point = [o + t * d for o, d in zip(origins, directions)]  # on the plane: its coordinates a, b decide
+        a = dot3(point, dual_u) - center_u
+        b = dot3(point, dual_v) - center_v
         inside = (np.abs(a) <= 1) & (np.abs(b) <= 1) & ~parallel
     return np.where(inside, t, np.asarray(np.inf, dtype=t.dtype))
 
 
 def roots(origins: np.ndarray, directions: np.ndarray, planes: PlaneArrays) -> np.ndarray:
     """``(N, P)`` parameters of bounded-plane hits (of either sign), ``+inf`` where a ray misses."""
-    row = lambda a: a[None]  # noqa: E731
     return plane_roots(
-        origins[:, None, :], directions[:, None, :], row(planes.normal), row(planes.offset),
-        row(planes.dual_u), row(planes.center_u), row(planes.dual_v), row(planes.center_v),
+        xyz(origins[:, None]), xyz(directions[:, None]), xyz(planes.normal[None]), planes.offset[None],
+        xyz(planes.dual_u[None]), planes.center_u[None], xyz(planes.dual_v[None]), planes.center_v[None],
     )
 
 
 def root_pairs(origins: np.ndarray, directions: np.ndarray, planes: PlaneArrays, index: np.ndarray) -> np.ndarray:
     """``(n,)`` parameters of the hits of ray i and plane ``index[i]``, as :func:`roots`."""
     return plane_roots(
-        origins, directions, planes.normal[index], planes.offset[index],
-        planes.dual_u[index], planes.center_u[index], planes.dual_v[index], planes.center_v[index],
+        xyz(origins), xyz(directions), xyz(planes.normal[index]), planes.offset[index],
+        xyz(planes.dual_u[index]), planes.center_u[index], xyz(planes.dual_v[index]), planes.center_v[index],
     )
 
 

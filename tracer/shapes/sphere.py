@@ -19,7 +19,7 @@ import numpy as np
 
 from whitted.core.ir import Spheres, cast_table
 
-from .base import ConvexShape, Hits, SurfaceUV, dot3, quadric_drawable
+from .base import ConvexShape, Hits, SurfaceUV, dot3, quadric_drawable, xyz
 
 UV_PER_OBJECT_UNIT = (1 / (2 * np.pi) + 1 / np.pi) / 2
 """How fast (u, v) change per unit of arc on the unit sphere, averaged over u (longitude) and v (latitude)."""
@@ -39,15 +39,15 @@ def quadratic_roots(a, b, c, disc):
     return np.where(miss, inf, near), np.where(miss, inf, far)
 
 
-def sphere_roots(origins: np.ndarray, directions: np.ndarray, center: np.ndarray, radius: np.ndarray):
-    """``(t_near, t_far)`` of rays and spheres that broadcast: ``(..., 3)`` vectors, ``(...)`` radii.
+def sphere_roots(origins, directions, center, radius: np.ndarray):
+    """``(t_near, t_far)`` of rays and spheres given by components (:func:`whitted.tracer.shapes.base.xyz`) that broadcast.
 
-    ``(N, 1, 3)`` rays with ``(1, P, 3)`` centres give ``(N, P)``; ``(n, 3)``
-    with ``(n, 3)`` give the n pairs' roots, with the same bits.
+    Ray components ``(N, 1)`` with centres ``(1, P)`` give ``(N, P)``;
+    ``(n,)`` with ``(n,)`` give the n pairs' roots, with the same bits.
     """
-    oc = origins - center
+    oc = [o - c for o, c in zip(origins, center)]
     b = dot3(oc, directions)
-    f = oc - b[..., None] * directions
+    f = [x - b * d for x, d in zip(oc, directions)]
     r2 = radius * radius
     disc = r2 - dot3(f, f)
     c = dot3(oc, oc) - r2
@@ -56,7 +56,12 @@ def sphere_roots(origins: np.ndarray, directions: np.ndarray, center: np.ndarray
 
 def roots(origins: np.ndarray, directions: np.ndarray, spheres: Spheres):
     """Entry and exit parameters ``(t_near, t_far)``, each ``(N, P)``, ``+inf`` where a ray misses."""
-    return sphere_roots(origins[:, None, :], directions[:, None, :], spheres.center[None], spheres.radius[None])
+    return sphere_roots(xyz(origins[:, None]), xyz(directions[:, None]), xyz(spheres.center[None]), spheres.radius[None])
+
+
+def root_pairs(origins: np.ndarray, directions: np.ndarray, spheres: Spheres, index: np.ndarray):
+    """``(t_near, t_far)``, each ``(n,)``, of ray i and sphere ``index[i]``."""
+    return sphere_roots(xyz(origins), xyz(directions), xyz(spheres.center[index]), spheres.radius[index])
 
 
 def longitude_latitude(q: np.ndarray) -> np.ndarray:
@@ -83,7 +88,7 @@ class Sphere(ConvexShape):
         return roots(origins, directions, arrays)
 
     def root_pairs(self, arrays: Spheres, origins, directions, index):
-        return sphere_roots(origins, directions, arrays.center[index], arrays.radius[index])
+        return root_pairs(origins, directions, arrays, index)
 
     def bounds(self, arrays: Spheres):
         extent = arrays.radius[:, None]
