@@ -248,11 +248,16 @@ def test_small_scenes_get_no_bvh_unless_asked():
     assert build_render_scene(many, accelerate=False).bvh is None
 
 
-def test_the_frontier_is_walked_in_bounded_steps(monkeypatch):
+@pytest.mark.parametrize("budget, merge", [(64, 1), (64, 1 << 13), (1 << 16, 1)])
+def test_any_frontier_steps_give_the_same_hits(monkeypatch, budget, merge):
     from whitted.tracer import intersect
 
-    brute, fast = both(mixed_scene(8, csg_copies=1))
+    brute, fast = both(mixed_scene(8, csg_copies=1, shadow_rule="transmissive"))
     origins, directions = random_rays(3000, 9)
     expected = nearest_hits(brute, origins, directions)
-    monkeypatch.setattr(intersect, "FRONTIER_BUDGET", 64)  # many steps, a deep stack
+    ends = np.full(origins.shape[0], 6.0)
+    passed = transmittance(brute, origins, directions, ends)
+    monkeypatch.setattr(intersect, "FRONTIER_BUDGET", budget)  # many small steps, a deep stack
+    monkeypatch.setattr(intersect, "FRONTIER_MERGE", merge)  # near children strictly first, or merged
     assert_same_hits(expected, nearest_hits(fast, origins, directions))
+    assert np.array_equal(passed, transmittance(fast, origins, directions, ends))

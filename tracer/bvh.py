@@ -8,7 +8,8 @@ the heuristic taken, so the work is a few NumPy passes over the primitives per
 level, never a Python loop per primitive or per node. It is flattened into node
 arrays: a node is a leaf of ``count > 0`` primitives
 ``primitives[first : first + count]`` (global ids), or an interior node
-(``count == 0``) whose two children are nodes ``first`` and ``first + 1``.
+(``count == 0``) whose two children are nodes ``first`` and ``first + 1``,
+split along ``axis`` (so a ray going up that axis meets ``first`` first).
 
 The boxes are padded for rounding (:func:`padded`), so a box test never
 rejects a hit that a primitive's own arithmetic finds: traversing the tree
@@ -55,6 +56,7 @@ class BVH:
     hi: np.ndarray  # (M, 3)
     first: np.ndarray  # (M,) int64: the first child (interior) or the first position in primitives (leaf)
     count: np.ndarray  # (M,) int64: primitives of a leaf, 0 for an interior node
+    axis: np.ndarray  # (M,) int8: an interior node's split axis; its first child holds the lower centroids along it
     primitives: np.ndarray  # (P,) int64: global primitive ids in leaf order
     depth: int  # levels of the tree (1 for a single leaf)
 
@@ -143,6 +145,7 @@ def build_bvh(lo: np.ndarray, hi: np.ndarray) -> BVH:
     node_hi = np.zeros((capacity, 3))
     first = np.zeros(capacity, dtype=np.int64)
     count = np.zeros(capacity, dtype=np.int64)
+    split_axis = np.zeros(capacity, dtype=np.int8)
     ids, starts, counts = np.array([0]), np.array([0]), np.array([p])  # the open nodes of this level, by start
     used, depth = 1, 0
     while ids.size:
@@ -170,12 +173,13 @@ def build_bvh(lo: np.ndarray, hi: np.ndarray) -> BVH:
         k = int(splits.sum())
         children = used + 2 * np.arange(k)
         first[ids[splits]] = children
+        split_axis[ids[splits]] = axis[splits]  # halved nodes: any axis does
         used += 2 * k
         ids = np.stack([children, children + 1], axis=1).ravel()
         starts = np.stack([starts[splits], starts[splits] + n_left[splits]], axis=1).ravel()
         counts = np.stack([n_left[splits], counts[splits] - n_left[splits]], axis=1).ravel()
     lo_padded, hi_padded = padded(node_lo[:used], node_hi[:used], dtype)
-    return BVH(lo_padded, hi_padded, first[:used], count[:used], order, depth)
+    return BVH(lo_padded, hi_padded, first[:used], count[:used], split_axis[:used], order, depth)
 
 
 def padded(lo: np.ndarray, hi: np.ndarray, dtype) -> tuple[np.ndarray, np.ndarray]:

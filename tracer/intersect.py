@@ -133,23 +133,35 @@ the numbers of rays and primitives. Larger frontiers wait on a stack.
 """
 
 
+FRONTIER_MERGE = 1 << 13
+"""A frontier smaller than this takes the next ones of the stack along (fewer, fuller steps)."""
+
+
 def leaf_pairs(bvh: BVH, origins: np.ndarray, directions: np.ndarray, limit: np.ndarray, done: np.ndarray | None = None):
     """Yield ``(ray, primitive)`` pairs ``(m,)``: each ray with the primitives (global ids) of the leaves its segment enters.
 
     The rays walk the tree together, one frontier of (ray, node) pairs at a
-    time, depth first over frontiers. A pair is dropped when the ray misses
-    the node's box, the box lies behind the origin or is entered beyond
-    ``limit[ray]`` (``(N,)``: the best hit so far, or the segment's end), or
-    ``done[ray]`` (``(N,)`` bool, or ``None``). Both are read at every step,
-    so the caller tightens them while the walk goes on.
+    time. A pair is dropped when the ray misses the node's box, the box lies
+    behind the origin or is entered beyond ``limit[ray]`` (``(N,)``: the best
+    hit so far, or the segment's end), or ``done[ray]`` (``(N,)`` bool, or
+    ``None``). Both are read at every step, so the caller tightens them while
+    the walk goes on. Interior nodes give two frontiers, each ray's nearer
+    children (by the sign of its direction along the split axis) walked
+    before the farther ones, so hits found near cut the walk far away, as in
+    pbrt's depth-first traversal; small frontiers are merged
+    (:data:`FRONTIER_MERGE`), so the steps stay few and full.
     """
     n = origins.shape[0]
     with np.errstate(divide="ignore"):
         inverse = 1 / directions
     pads = ray_pads(origins)
+    negative = directions < 0
     stack = [(np.arange(n), np.zeros(n, dtype=np.int64))]
     while stack:
         ray, node = stack.pop()
+        while ray.shape[0] < FRONTIER_MERGE and stack:
+            more_ray, more_node = stack.pop()
+            ray, node = np.concatenate([ray, more_ray]), np.concatenate([node, more_node])
         if ray.shape[0] > FRONTIER_BUDGET:
             stack.append((ray[FRONTIER_BUDGET:], node[FRONTIER_BUDGET:]))
             ray, node = ray[:FRONTIER_BUDGET], node[:FRONTIER_BUDGET]
@@ -161,7 +173,9 @@ def leaf_pairs(bvh: BVH, origins: np.ndarray, directions: np.ndarray, limit: np.
         is_leaf = bvh.count[node] > 0
         inner_ray, inner = ray[~is_leaf], node[~is_leaf]
         if inner.size:
-            stack.append((np.concatenate([inner_ray, inner_ray]), np.concatenate([bvh.first[inner], bvh.first[inner] + 1])))
+            second = negative[inner_ray, bvh.axis[inner]]  # going down the split axis, the second child is nearer
+            stack.append((inner_ray, bvh.first[inner] + ~second))  # the farther children wait below
+            stack.append((inner_ray, bvh.first[inner] + second))
         leaf_ray, leaf = ray[is_leaf], node[is_leaf]
         if leaf.size:
             segment, _, local = segments(bvh.count[leaf])
