@@ -92,7 +92,7 @@ def segments(counts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return segment, offset, np.arange(segment.shape[0]) - offset[segment]
 
 
-def _split_costs(lo, hi, centroid, segment, offset, counts, cmin, extent):
+def _split_costs(lo, hi, centroid, segment, counts, cmin, extent):
     """Binned SAH over the open nodes: ``(cost (k,), axis (k,), bin (k,), bins (total, 3))``.
 
     A split after bin ``s`` of ``axis`` sends the primitives of bins ``<= s``
@@ -131,6 +131,33 @@ def _split_costs(lo, hi, centroid, segment, offset, counts, cmin, extent):
     return cost[np.arange(k), best], best // (n_bins - 1), best % (n_bins - 1), bins
 
 
+SIZE_CLASSES = (2, 4, 8)
+"""Nodes of at most this many primitives are binned apart, with as many bins (deep levels: most nodes are small)."""
+
+
+def _level_splits(lo, hi, centroid, segment, counts, cmin, extent):
+    """:func:`_split_costs` of a level's nodes, in groups by size: ``(cost, axis, bin)`` ``(k,)`` and ``bins (total, 3)``.
+
+    A node's bins are at most its primitive count, so the many small nodes of
+    the deep levels do not pay for :data:`BINS` bins each. Single primitives
+    are leaves (cost ``inf``).
+    """
+    k = counts.shape[0]
+    cost, axis, split = np.full(k, np.inf), np.zeros(k, dtype=np.int64), np.zeros(k, dtype=np.int64)
+    bins = np.zeros((segment.shape[0], 3), dtype=np.int64)
+    smallest = 1
+    for largest in (*SIZE_CLASSES, np.iinfo(np.int64).max):
+        nodes = (counts > smallest) & (counts <= largest)
+        smallest = largest
+        if not nodes.any():
+            continue
+        items = nodes[segment]
+        renumbered = (np.cumsum(nodes) - 1)[segment[items]]
+        found = _split_costs(lo[items], hi[items], centroid[items], renumbered, counts[nodes], cmin[nodes], extent[nodes])
+        cost[nodes], axis[nodes], split[nodes], bins[items] = found
+    return cost, axis, split, bins
+
+
 def build_bvh(lo: np.ndarray, hi: np.ndarray) -> BVH:
     """The BVH of ``P`` primitives with boxes ``lo``, ``hi`` ``(P, 3)`` (global ids ``0 .. P - 1``), boxes in their dtype."""
     dtype = lo.dtype.type
@@ -156,7 +183,7 @@ def build_bvh(lo: np.ndarray, hi: np.ndarray) -> BVH:
         node_hi[ids] = np.maximum.reduceat(box_hi[members], offset)
         cmin = np.minimum.reduceat(centroid[members], offset)
         extent = np.maximum.reduceat(centroid[members], offset) - cmin
-        cost, axis, split, bins = _split_costs(box_lo[members], box_hi[members], centroid[members], segment, offset, counts, cmin, extent)
+        cost, axis, split, bins = _level_splits(box_lo[members], box_hi[members], centroid[members], segment, counts, cmin, extent)
         coincide = ~np.isfinite(cost)  # no split separates the centroids: halve by position
         leaf = (counts == 1) | ((counts <= MAX_LEAF) & (coincide | (counts <= cost)))
         count[ids[leaf]], first[ids[leaf]] = counts[leaf], starts[leaf]
