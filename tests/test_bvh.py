@@ -261,3 +261,13 @@ def test_any_frontier_steps_give_the_same_hits(monkeypatch, budget, merge):
     monkeypatch.setattr(intersect, "FRONTIER_MERGE", merge)  # near children strictly first, or merged
     assert_same_hits(expected, nearest_hits(fast, origins, directions))
     assert np.array_equal(passed, transmittance(fast, origins, directions, ends))
+
+
+def test_worker_processes_get_the_bvh_with_the_scene_and_render_the_same_bytes(monkeypatch):
+    from whitted.tracer import render, renderer
+
+    monkeypatch.setattr(renderer, "TILE_SAMPLES", 256)  # several tiles, so the workers render them
+    scene = mixed_scene(10, count=20, csg_copies=1, width=32, height=24, max_depth=2)
+    assert build_render_scene(scene).bvh is not None  # the default for a scene of this size
+    brute = render_rows(build_render_scene(scene, accelerate=False), range(24))[0]
+    assert np.array_equal(render(scene, workers=2, progress=False).image, brute)
