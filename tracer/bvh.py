@@ -11,10 +11,14 @@ arrays: a node is a leaf of ``count > 0`` primitives
 (``count == 0``) whose two children are nodes ``first`` and ``first + 1``,
 split along ``axis`` (so a ray going up that axis meets ``first`` first).
 
-The boxes are padded for rounding (:func:`padded`), so a box test never
-rejects a hit that a primitive's own arithmetic finds: traversing the tree
-gives the same hits, bit for bit, as testing every primitive
-(:mod:`whitted.tracer.intersect`).
+The boxes are padded for rounding (:func:`padded`, :func:`ray_pads`) so that
+a box test does not reject a hit that a primitive's own arithmetic finds a
+few ulps outside the primitive's true box: traversing the tree then gives
+the same hits, bit for bit, as testing every primitive
+(:mod:`whitted.tracer.intersect`; ``tests/test_bvh.py`` checks it on
+random scenes of every kind). A primitive test that erred by more than the
+padding (a grazing hit on an extremely thin ellipsoid seen from very far)
+is the one way the two could differ.
 """
 
 from __future__ import annotations
@@ -26,9 +30,12 @@ import numpy as np
 BVH_MIN_PRIMITIVES = 16
 """Render scenes with at least this many primitives get a BVH (unless told otherwise).
 
-Measured crossover (``benchmarks/bench_bvh.py --crossover``, 320x240, depth 1):
-below some 16 to 32 spheres testing every primitive is as fast or faster; the
-showcase ``whitted_1980.usda`` (70 primitives) is faster with the tree.
+The measured crossover (``benchmarks/bench_bvh.py --counts 4 8 16 32 64
+--scenes cornell_room.usda whitted_1980.usda``, 320x240, depth 1): with 4
+to 8 random spheres the two are level (0.9x to 1.3x, within the noise), from 16
+on the tree wins (1.3x to 1.4x at 16, 2.2x to 2.5x at 32); the Cornell room
+(8 primitives, 5 of them walls that every ray's box test enters) is 1.6x
+slower with it, the showcase ``whitted_1980.usda`` (66) 2.4x to 3.4x faster.
 """
 
 BINS = 12
