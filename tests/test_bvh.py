@@ -271,3 +271,12 @@ def test_worker_processes_get_the_bvh_with_the_scene_and_render_the_same_bytes(m
     assert build_render_scene(scene).bvh is not None  # the default for a scene of this size
     brute = render_rows(build_render_scene(scene, accelerate=False), range(24))[0]
     assert np.array_equal(render(scene, workers=2, progress=False).image, brute)
+
+
+@pytest.mark.parametrize("shadow_rule", ["opaque", "transmissive"])
+def test_no_rays_walk_the_tree_to_empty_answers(shadow_rule):
+    fast = both(mixed_scene(12, count=10, csg_copies=1, shadow_rule=shadow_rule))[1]
+    none = np.zeros((0, 3))
+    hits = nearest_hits(fast, none, none)
+    assert hits.t.shape == hits.primitive.shape == hits.leaf.shape == (0,)
+    assert transmittance(fast, none, none, np.zeros(0)).shape == (0,)
