@@ -30,18 +30,27 @@ from __future__ import annotations
 
 import argparse
 import os
-import shutil
 import statistics
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_render import environment, machine_busy_seconds  # noqa: E402
+from bench_render import environment  # noqa: E402
+from processes import (  # noqa: E402
+    ROOT,
+    UNSET_IN_CHILDREN,
+    child_environment,
+    median_of,
+    paired_ratios,
+    povray_executable,
+    povray_version,
+    ratio_text,
+    run_process,
+    whitted_script,
+)
 
-ROOT = Path(__file__).resolve().parent.parent
 SCENE = "scenes/whitted_1980.usda"
 POV_SCENE = "benchmarks/povray/whitted_1980.pov"
 WIDTH, HEIGHT = 8, 6
@@ -53,30 +62,8 @@ LIBRARIES = ("numpy", "OpenImageIO", "tqdm", "threadpoolctl", "pxr", "colour", "
 TOP_IMPORTS = 15
 
 
-def whitted_script() -> str:
-    """The ``whitted`` command beside the running interpreter (the project's virtualenv)."""
-    script = Path(sys.executable).parent / "whitted"
-    if not script.is_file():
-        sys.exit(f"no whitted script beside {sys.executable}: run `make setup` first")
-    return str(script)
-
-
-UNSET_IN_CHILDREN = ("PYTHONDONTWRITEBYTECODE", "OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")
-
-
-def child_environment() -> dict:
-    """The environment of the measured processes: ours, without :data:`UNSET_IN_CHILDREN`.
-
-    ``PYTHONDONTWRITEBYTECODE`` would make every run compile the project's
-    modules from source again (about 30 ms), which no installed copy does; the
-    BLAS thread variables are left to each command (the library defaults, or
-    what whitted's CLI sets), as on a machine where nobody set them.
-    """
-    return {k: v for k, v in os.environ.items() if k not in UNSET_IN_CHILDREN}
-
-
 def povray_command(width: int, height: int, output: Path) -> list[str] | None:
-    povray = shutil.which("povray")
+    povray = povray_executable()
     if povray is None:
         return None
     return [
@@ -108,24 +95,6 @@ LABELS = {
     "whitted_usd": f"`whitted render` of the USD file, {WIDTH}x{HEIGHT}",
     "povray": f"POV-Ray 3.7, {WIDTH}x{HEIGHT}",
 }
-
-
-def run_process(command: list[str], env: dict) -> dict:
-    """Run ``command`` to the end; its wall seconds, CPU seconds and the machine's other load."""
-    busy_before = machine_busy_seconds()
-    with tempfile.TemporaryFile() as errors:
-        start = time.perf_counter()
-        process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=errors, env=env, cwd=ROOT)
-        _, status, usage = os.wait4(process.pid, 0)
-        wall = time.perf_counter() - start
-        process.returncode = os.waitstatus_to_exitcode(status)
-        if process.returncode != 0:
-            errors.seek(0)
-            sys.exit(f"{' '.join(command)} failed ({process.returncode}):\n{errors.read().decode(errors='replace')[-2000:]}")
-    busy_after = machine_busy_seconds()
-    cpu = usage.ru_utime + usage.ru_stime
-    other = None if busy_before is None or busy_after is None else max(0.0, busy_after - busy_before - cpu)
-    return {"wall": wall, "cpu": cpu, "user": usage.ru_utime, "sys": usage.ru_stime, "other": other}
 
 
 def measure(cmds: dict, rounds: int, env: dict) -> dict[str, list[dict]]:
@@ -233,13 +202,8 @@ def compare_images(ir_path: Path, workdir: Path, env: dict) -> dict | None:
 # ---------------------------------------------------------------------------
 
 
-def median_of(runs: list[dict], key: str) -> float:
-    return statistics.median(r[key] for r in runs)
-
-
 def ratio_cell(runs: dict, numerator: str, denominator: str, key: str = "wall") -> str:
-    ratios = [a[key] / b[key] for a, b in zip(runs[numerator], runs[denominator])]
-    return f"**{statistics.median(ratios):.2f}** ({min(ratios):.2f}-{max(ratios):.2f})"
+    return ratio_text(paired_ratios(runs[numerator], runs[denominator], key))
 
 
 def report(runs: dict, profiles: tuple[list[dict], list[dict]], check: dict | None, env: dict, rounds: int, unset: list[str]) -> str:
@@ -255,7 +219,7 @@ def report(runs: dict, profiles: tuple[list[dict], list[dict]], check: dict | No
     add(f"- Python {env['python']}, NumPy {env['numpy']}, {env['platform']}")
     if env["commit"]:
         add(f"- Source: commit {env['commit']}")
-    povray = shutil.which("povray")
+    povray = povray_executable()
     add(f"- POV-Ray: {povray_version() if povray else 'not installed (Debian package povray; `make bench` installs it when run as root)'}")
     add(f"- Scene: `{SCENE}` (POV-Ray: `{POV_SCENE}`), {WIDTH}x{HEIGHT} pixels, max depth 5, 1 spp")
     add(f"- {rounds} interleaved rounds after an untimed one; each command a fresh process; medians over the rounds.")
@@ -352,14 +316,6 @@ def report(runs: dict, profiles: tuple[list[dict], list[dict]], check: dict | No
         add("`transmissive` rule does; the showcase uses the `opaque` rule, so with it the glass sphere's shadows differ.")
     add("")
     return "\n".join(lines)
-
-
-def povray_version() -> str:
-    proc = subprocess.run(["povray", "--version"], capture_output=True, text=True)
-    for line in (proc.stdout + proc.stderr).splitlines():
-        if line.startswith("POV-Ray ") or "Ray Tracer Version" in line:
-            return line.split("Version", 1)[-1].replace("POV-Ray", "").strip().split(" ")[0]
-    return "installed (version unknown)"
 
 
 def main(argv=None) -> int:
