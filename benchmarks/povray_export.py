@@ -1,0 +1,305 @@
+"""A USD stage's meshes, planes, spheres, camera, lights and materials as a POV-Ray 3.7 include file.
+
+The POV-Ray comparison (``benchmarks/bench_peer.py``) renders the mesh scene
+with both programs. This module reads the stage with USD's API and writes the
+numbers; ``benchmarks/povray/usd_scene.pov``, written by hand, includes them
+and says how POV-Ray's model expresses whitted's (camera window, point
+lights, finish). What it translates:
+
+* ``UsdGeomMesh`` -> ``mesh2``: the points in world space (the prim's
+  local-to-world transform applied), each face fanned into triangles from its
+  first vertex, and the authored ``normals`` (vertex or faceVarying
+  interpolation, transformed by the inverse transpose) when there are any;
+* ``UsdGeomPlane`` -> a ``polygon`` (whitted's bounded plane: ``width`` by
+  ``length`` about the origin, normal along ``axis``), ``UsdGeomSphere`` ->
+  ``sphere`` (under a similarity transform);
+* ``SphereLight`` -> a point light at its centre, colour ``color * intensity *
+  2**exposure``, no falloff (whitted's model);
+* the primary camera of the render settings (its ``Gf.Camera`` frustum: eye,
+  view direction, up, window at the focal distance);
+* each bound ``WhittedMaterialAPI`` material's coefficients, with the
+  schema's fallbacks (:data:`whitted.builder.DEFAULT_MATERIAL`) for what it
+  leaves unsaid; the render settings' background, ambient light and depth.
+
+**Handedness.** USD is right-handed and POV-Ray left-handed, both with +Y up:
+every point and direction written here has its z negated (:data:`FLIP`),
+which keeps the image the same way round. Triangles keep their vertex order
+(mirroring reverses their winding, which neither renderer uses: both shade
+the side the ray sees).
+
+What it does not translate raises :class:`NotTranslated` naming the prim:
+other light and geometry types, time samples, aperture offsets.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+FLIP = np.array([1.0, 1.0, -1.0])
+"""USD (right-handed) to POV-Ray (left-handed): z negated."""
+
+LENS_UNIT = 0.1  # USD: focal length and aperture are in tenths of a scene unit
+
+
+class NotTranslated(ValueError):
+    """Something in the stage this exporter cannot write for POV-Ray."""
+
+
+def _vector(values) -> str:
+    return "<" + ", ".join(repr(float(v)) for v in values) + ">"
+
+
+def _rows(array: np.ndarray, kind: str = "float") -> str:
+    """``<a, b, c>`` per row, comma-separated, several per line (POV-Ray's list syntax)."""
+    if kind == "int":
+        rows = [f"<{a},{b},{c}>" for a, b, c in array.tolist()]
+    else:
+        rows = [f"<{a!r},{b!r},{c!r}>" for a, b, c in array.tolist()]
+    return ",\n".join(", ".join(rows[i : i + 4]) for i in range(0, len(rows), 4))
+
+
+def fan_triangles(counts: np.ndarray, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each polygon fanned from its first vertex.
+
+    ``counts`` (F,) vertices per face, ``indices`` (sum(counts),) into the
+    points. Returns ``(triangles, corners)``: (T, 3) int64 point indices and
+    (T, 3) int64 positions in ``indices`` (the face-vertices, for
+    faceVarying values). Faces of fewer than 3 vertices give no triangle.
+    """
+    counts = np.asarray(counts, dtype=np.int64)
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    per_face = np.maximum(counts - 2, 0)
+    face = np.repeat(np.arange(len(counts)), per_face)
+    # k-th triangle of a face: corners (start, start + k + 1, start + k + 2)
+    k = np.arange(per_face.sum()) - np.repeat(np.cumsum(per_face) - per_face, per_face)
+    first = starts[face]
+    corners = np.stack([first, first + k + 1, first + k + 2], axis=1)
+    return np.asarray(indices, dtype=np.int64)[corners], corners
+
+
+def _world(prim, time):
+    from pxr import UsdGeom
+
+    return np.array(UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(time), dtype=np.float64).T  # column vectors
+
+
+def _points_to_world(matrix: np.ndarray, points: np.ndarray) -> np.ndarray:
+    return points @ matrix[:3, :3].T + matrix[:3, 3]
+
+
+def mesh2(prim, material: int, time=None) -> str:
+    """A ``UsdGeomMesh`` as a POV-Ray ``mesh2`` in world space, flipped to left-handed, with ``Whitted_Texture(material)``."""
+    from pxr import Usd, UsdGeom
+
+    time = Usd.TimeCode.Default() if time is None else time
+    mesh = UsdGeom.Mesh(prim)
+    points = np.array(mesh.GetPointsAttr().Get(time), dtype=np.float64).reshape(-1, 3)
+    counts = np.array(mesh.GetFaceVertexCountsAttr().Get(time), dtype=np.int64)
+    indices = np.array(mesh.GetFaceVertexIndicesAttr().Get(time), dtype=np.int64)
+    if counts.sum() != len(indices) or (len(indices) and (indices.min() < 0 or indices.max() >= len(points))):
+        raise NotTranslated(f"{prim.GetPath()}: faceVertexCounts and faceVertexIndices do not match the points")
+    matrix = _world(prim, time)
+    triangles, corners = fan_triangles(counts, indices)
+    lines = [f"mesh2 {{  // {prim.GetPath()}: {len(points)} points, {len(triangles)} triangles",
+             f"  vertex_vectors {{ {len(points)},", _rows(_points_to_world(matrix, points) * FLIP), "  }"]  # fmt: skip
+    normals_attr = mesh.GetNormalsAttr()
+    normals = normals_attr.Get(time) if normals_attr.HasAuthoredValue() else None
+    normal_indices = None
+    if normals is not None and len(normals):
+        normals = np.array(normals, dtype=np.float64).reshape(-1, 3)
+        interpolation = mesh.GetNormalsInterpolation()
+        if interpolation in ("vertex", "varying") and len(normals) == len(points):
+            pass  # indexed like the points: face_indices serve
+        elif interpolation == "faceVarying" and len(normals) == len(indices):
+            normal_indices = corners
+        else:
+            raise NotTranslated(f"{prim.GetPath()}: normals with {interpolation} interpolation are not translated")
+        # Normals transform by the inverse transpose; POV-Ray normalizes them, so the scale does not matter.
+        normals = normals @ np.linalg.inv(matrix[:3, :3]) * FLIP
+        lines += [f"  normal_vectors {{ {len(normals)},", _rows(normals), "  }"]
+    lines += [f"  face_indices {{ {len(triangles)},", _rows(triangles, "int"), "  }"]
+    if normal_indices is not None:
+        lines += [f"  normal_indices {{ {len(normal_indices)},", _rows(normal_indices, "int"), "  }"]
+    lines += [f"  Whitted_Texture({material})", "}"]
+    return "\n".join(lines)
+
+
+def _plane(prim, material: int, time) -> str:
+    from pxr import UsdGeom
+
+    from whitted.core.affine import PLANE_AXES
+
+    plane = UsdGeom.Plane(prim)
+    width, length = plane.GetWidthAttr().Get(time), plane.GetLengthAttr().Get(time)
+    u_axis, v_axis, _ = PLANE_AXES[plane.GetAxisAttr().Get(time)]  # the compiler's width and length directions
+    u, v = 0.5 * width * u_axis, 0.5 * length * v_axis
+    local = np.array([-u - v, u - v, u + v, -u + v, -u - v])
+    corners = _points_to_world(_world(prim, time), local) * FLIP
+    return f"polygon {{ 5, {', '.join(_vector(c) for c in corners)} Whitted_Texture({material}) }}  // {prim.GetPath()}"
+
+
+def _sphere(prim, material: int, time) -> str:
+    from pxr import UsdGeom
+
+    matrix = _world(prim, time)
+    linear = matrix[:3, :3]
+    scale = abs(np.linalg.det(linear)) ** (1 / 3)
+    if not np.allclose(linear.T @ linear, scale**2 * np.eye(3), rtol=1e-9, atol=1e-12):
+        raise NotTranslated(f"{prim.GetPath()}: a sphere under a non-uniform transform (an ellipsoid) is not translated")
+    radius = float(UsdGeom.Sphere(prim).GetRadiusAttr().Get(time) * scale)
+    return f"sphere {{ {_vector(matrix[:3, 3] * FLIP)}, {radius!r} Whitted_Texture({material}) }}  // {prim.GetPath()}"
+
+
+def _material(prim, defaults: dict) -> tuple[str, tuple]:
+    """The bound material's path and its (diffuse colour, ka, kd, ks, n, kr, kt, ior), fallbacks filled in."""
+    from pxr import UsdShade
+
+    bound, _ = UsdShade.MaterialBindingAPI(prim).ComputeBoundMaterial()
+    names = ("diffuseColor", "ka", "kd", "ks", "specularExponent", "kr", "kt", "ior")
+    keys = ("diffuse_color", "ka", "kd", "ks", "specular_exponent", "kr", "kt", "ior")
+    values = {key: defaults[key] for key in keys}
+    path = "<default>"
+    if bound:
+        path = str(bound.GetPath())
+        if bound.GetPrim().GetAttribute("whitted:fresnel").HasAuthoredValue():
+            if bound.GetPrim().GetAttribute("whitted:fresnel").Get() != "none":
+                raise NotTranslated(f"{path}: Fresnel weighting is not translated")
+        for name, key in zip(names, keys):
+            attr = bound.GetPrim().GetAttribute(f"whitted:{name}")
+            if attr and attr.HasAuthoredValue():
+                values[key] = attr.Get()
+    colour = tuple(float(c) for c in values["diffuse_color"])
+    return path, (colour, *(float(values[k]) for k in keys[1:]))
+
+
+def _camera(stage, settings, time) -> list[str]:
+    from pxr import Gf, UsdGeom
+
+    targets = settings.GetRelationship("camera").GetTargets() if settings else []
+    prims = [stage.GetPrimAtPath(t) for t in targets] or [p for p in stage.Traverse() if p.IsA(UsdGeom.Camera)][:1]
+    if not prims:
+        raise NotTranslated("the stage has no camera")
+    usd_camera = UsdGeom.Camera(prims[0])
+    if usd_camera.GetHorizontalApertureOffsetAttr().Get(time) or usd_camera.GetVerticalApertureOffsetAttr().Get(time):
+        raise NotTranslated(f"{prims[0].GetPath()}: aperture offsets are not translated")
+    gf_camera = usd_camera.GetCamera(time)
+    if gf_camera.projection != Gf.Camera.Perspective:
+        raise NotTranslated(f"{prims[0].GetPath()}: only perspective cameras are translated")
+    frustum = gf_camera.frustum
+    forward = np.array(frustum.ComputeViewDirection(), float)
+    up = np.array(frustum.ComputeUpVector(), float)
+    forward, up = forward / np.linalg.norm(forward), up / np.linalg.norm(up)
+    right = np.cross(forward, up)
+    window = frustum.GetWindow()  # at unit distance, in the camera's right and up
+    distance = gf_camera.focalLength * LENS_UNIT
+    return [
+        f"// {prims[0].GetPath()}: the eye, the view direction (its length the focal distance), unit right and up",
+        f"#declare Camera_Location = {_vector(np.array(frustum.GetPosition()) * FLIP)};",
+        f"#declare Camera_Direction = {_vector(forward * distance * FLIP)};",
+        f"#declare Camera_Right = {_vector(right * FLIP)};",
+        f"#declare Camera_Up = {_vector(up * FLIP)};",
+        f"#declare Window_Width = {distance * (window.max[0] - window.min[0])!r};  // at the focal distance",
+        f"#declare Window_Height = {distance * (window.max[1] - window.min[1])!r};",
+    ]
+
+
+def _settings(stage):
+    from pxr import UsdRender
+
+    settings = UsdRender.Settings.GetStageRenderSettings(stage)
+    if settings:
+        return settings.GetPrim()
+    found = [p for p in stage.Traverse() if p.IsA(UsdRender.Settings)]
+    return found[0] if found else None
+
+
+def export_stage(usd_path: str | Path, include_path: str | Path) -> dict:
+    """Write ``include_path`` for ``benchmarks/povray/usd_scene.pov``; counts of what was written.
+
+    The returned dict has ``triangles``, ``meshes``, ``planes``, ``spheres``,
+    ``lights`` and ``materials``.
+    """
+    from pxr import Usd, UsdGeom, UsdLux
+
+    from whitted.builder import DEFAULT_MATERIAL
+
+    stage = Usd.Stage.Open(str(usd_path))
+    time = Usd.TimeCode.Default()
+    settings = _settings(stage)
+
+    def setting(name, fallback):
+        attr = settings.GetAttribute(f"whitted:{name}") if settings else None
+        return attr.Get() if attr and attr.HasAuthoredValue() else fallback
+
+    lines = [f"// {Path(usd_path).name} for benchmarks/povray/usd_scene.pov, written by benchmarks/povray_export.py.",
+             "// Every point and direction has its z negated (USD is right-handed, POV-Ray left-handed)."]  # fmt: skip
+    lines += _camera(stage, settings, time)
+    lines += [
+        f"#declare Background = rgb {_vector(setting('backgroundColor', (0.0, 0.0, 0.0)))};",
+        f"#declare Ambient_Light = rgb {_vector(setting('ambientLight', (1.0, 1.0, 1.0)))};",
+        f"#declare Max_Depth = {int(setting('maxDepth', 5))};",
+    ]
+    materials: dict[str, int] = {}
+    material_rows: list[tuple] = []
+    objects: list[str] = []
+    counts = dict(triangles=0, meshes=0, planes=0, spheres=0, lights=0)
+    lights: list[str] = []
+    for prim in stage.Traverse():
+        if not UsdGeom.Imageable(prim) or UsdGeom.Imageable(prim).ComputeVisibility(time) == UsdGeom.Tokens.invisible:
+            continue
+        if prim.IsA(UsdLux.SphereLight):
+            light = UsdLux.SphereLight(prim)
+            colour = np.array(light.GetColorAttr().Get(time), float) * light.GetIntensityAttr().Get(time) * 2.0 ** light.GetExposureAttr().Get(time)
+            lights.append(f"light_source {{ {_vector(_world(prim, time)[:3, 3] * FLIP)} color rgb {_vector(colour)} }}  // {prim.GetPath()}")
+            counts["lights"] += 1
+            continue
+        if prim.HasAPI(UsdLux.LightAPI) or prim.IsA(UsdLux.BoundableLightBase) or prim.IsA(UsdLux.NonboundableLightBase):
+            raise NotTranslated(f"{prim.GetPath()}: only SphereLight is translated")
+        writers = {UsdGeom.Mesh: (mesh2, "meshes"), UsdGeom.Plane: (_plane, "planes"), UsdGeom.Sphere: (_sphere, "spheres")}
+        kind = next((k for k in writers if prim.IsA(k)), None)
+        if kind is None:
+            if prim.IsA(UsdGeom.Gprim):
+                raise NotTranslated(f"{prim.GetPath()}: a {prim.GetTypeName()} is not translated")
+            continue
+        path, row = _material(prim, DEFAULT_MATERIAL)
+        if path not in materials:
+            materials[path] = len(material_rows)
+            material_rows.append(row)
+        writer, count = writers[kind]
+        objects.append(writer(prim, materials[path], time))
+        counts[count] += 1
+        if kind is UsdGeom.Mesh:
+            counts["triangles"] += int(np.maximum(np.array(UsdGeom.Mesh(prim).GetFaceVertexCountsAttr().Get(time)) - 2, 0).sum())
+    if not lights:
+        raise NotTranslated("the stage has no SphereLight")
+    lines.append(f"#declare Material_Count = {len(material_rows)};")
+    lines.append("// Each material: diffuse colour, then ka, kd, ks, specular exponent, kr, kt, ior")
+    for name, column in zip(("Colour", "Ka", "Kd", "Ks", "Exponent", "Kr", "Kt", "Ior"), zip(*material_rows)):
+        cells = [_vector(c) if name == "Colour" else repr(c) for c in column]
+        lines.append(f"#declare Material_{name} = array[Material_Count] {{{', '.join(cells)}}}")
+    lines.append("#macro Scene_Lights()")
+    lines += lights
+    lines.append("#end")
+    lines.append("#macro Scene_Objects()")
+    lines += objects
+    lines.append("#end")
+    Path(include_path).write_text("\n".join(lines) + "\n", encoding="ascii")
+    counts["materials"] = len(material_rows)
+    return counts
+
+
+def _main(argv=None) -> int:
+    import argparse
+
+    parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
+    parser.add_argument("scene", help="USD file")
+    parser.add_argument("-o", "--output", required=True, help="the include file (benchmarks/povray/usd_scene.pov includes usd_scene_data.inc)")
+    args = parser.parse_args(argv)
+    print(export_stage(args.scene, args.output))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(_main())
