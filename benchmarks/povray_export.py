@@ -215,9 +215,11 @@ def _settings(stage):
     return found[0] if found else None
 
 
-def export_stage(usd_path: str | Path, include_path: str | Path) -> dict:
+def export_stage(usd_path: str | Path, include_path: str | Path, *, max_depth: int | None = None) -> dict:
     """Write ``include_path`` for ``benchmarks/povray/usd_scene.pov``; counts of what was written.
 
+    ``max_depth`` replaces the scene's ``whitted:maxDepth`` (as ``whitted
+    render --depth`` does).
     The returned dict has ``triangles``, ``meshes``, ``planes``, ``spheres``,
     ``lights`` and ``materials``.
     """
@@ -239,7 +241,7 @@ def export_stage(usd_path: str | Path, include_path: str | Path) -> dict:
     lines += [
         f"#declare Background = rgb {_vector(setting('backgroundColor', (0.0, 0.0, 0.0)))};",
         f"#declare Ambient_Light = rgb {_vector(setting('ambientLight', (1.0, 1.0, 1.0)))};",
-        f"#declare Max_Depth = {int(setting('maxDepth', 5))};",
+        f"#declare Max_Depth = {int(max_depth or setting('maxDepth', 5))};",
     ]
     materials: dict[str, int] = {}
     material_rows: list[tuple] = []
