@@ -47,14 +47,14 @@ demo: $(STAMP)
 test: $(STAMP) tools
 	$(BIN)/python -m pytest -q
 
-# The start-up benchmark runs POV-Ray beside whitted: Debian's povray package.
+# The start-up and POV-Ray comparison benchmarks run POV-Ray beside whitted: Debian's povray package.
 bench: $(STAMP)
 	@command -v povray >/dev/null 2>&1 || { \
 	  if [ "$$(id -u)" = 0 ]; then \
-	    echo "installing POV-Ray (Debian package povray) for the start-up benchmark"; \
+	    echo "installing POV-Ray (Debian package povray) for the start-up and POV-Ray comparison benchmarks"; \
 	    apt-get update -qq >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq povray >/dev/null; \
 	  else \
-	    echo "note: the start-up benchmark compares with POV-Ray and will measure whitted alone: sudo apt-get install povray" >&2; \
+	    echo "note: the start-up and POV-Ray comparison benchmarks compare with POV-Ray and will measure whitted alone: sudo apt-get install povray" >&2; \
 	  fi; }
 	$(BIN)/python benchmarks/bench_render.py --output benchmarks/results.md
 	$(BIN)/python benchmarks/bench_textures.py --output benchmarks/texture_filters.md
@@ -62,6 +62,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_golden.py --output benchmarks/golden.md
 	$(BIN)/python benchmarks/bench_grading.py --output benchmarks/grading.md
 	$(BIN)/whitted bench trade scenes/whitted_1980.usda scenes/refraction.usda scenes/textured_room.usda
+	$(BIN)/python benchmarks/bench_peer.py --output benchmarks/peer.md
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

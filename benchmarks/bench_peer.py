@@ -116,6 +116,7 @@ class Workload:
     known_differences: str = ""
     runs: dict[str, list[dict]] = dataclasses.field(default_factory=dict)
     timed_out: dict[str, float] = dataclasses.field(default_factory=dict)  # command key -> limit
+    not_run: dict[str, str] = dataclasses.field(default_factory=dict)  # command key -> why
     long: bool = False
 
 
@@ -226,7 +227,13 @@ def measure(workloads: list[Workload], rounds: int, timeout: float, env: dict) -
             if index > 0 and workload.long:
                 continue
             for command in workload.commands:
-                if command.key in workload.timed_out:
+                if command.key in workload.timed_out or command.key in workload.not_run:
+                    continue
+                smaller = [w for w in workloads if w.spheres and workload.spheres and w.spheres < workload.spheres and command.key in w.timed_out]
+                if smaller:  # the time grows with the count: a larger one would time out too
+                    workload.not_run[command.key] = f"not run: {smaller[0].spheres:,} spheres timed out"
+                    workload.long = True
+                    _log(f"round {index + 1}/{rounds}: {workload.label}, {command.label}: {workload.not_run[command.key]}")
                     continue
                 limit = timeout if command.program == "whitted" else None
                 try:
@@ -287,6 +294,8 @@ def ratio(workload: Workload, key: str, povray_key: str) -> tuple[str, float | N
 
 
 def time_cell(workload: Workload, key: str, field: str = "wall") -> str:
+    if key in workload.not_run:
+        return workload.not_run[key]
     if key in workload.timed_out:
         return f"timed out after {workload.timed_out[key]:g} s"
     runs = workload.runs.get(key)
@@ -297,8 +306,8 @@ def goals(workloads: dict[str, Workload], quick: bool) -> list[tuple[str, str, s
     """(goal, measured, met) rows; a goal whose workloads did not run reads 'not measured'."""
     rows = []
     large = workloads.get("showcase_large")
-    text, value = ratio(large, "whitted_workers_2", "povray_2") if large else ("-", None)
-    rows.append((GOALS["showcase"], f"whitted / POV-Ray {text}", _met(value, 1.0)))
+    text, value = ratio(large, "whitted_workers_2", "povray_2") if large else ("not measured", None)
+    rows.append((GOALS["showcase"], f"whitted / POV-Ray {text}" if large else text, _met(value, 1.0)))
     small, big = workloads.get("spheres_10"), workloads.get("spheres_10000")
     if small and big and "whitted" in small.runs and ("whitted" in big.runs or "whitted" in big.timed_out):
         if "whitted" in big.timed_out:
@@ -330,7 +339,7 @@ def write_csv(workloads: list[Workload], path: Path) -> None:
     from whitted.core.files import atomic_path
 
     columns = ["workload", "command", "program", "threads", "width", "height", "depth", "spheres", "round",
-               "wall_s", "cpu_s", "user_s", "sys_s", "other_load_cpu_s", "timed_out_after_s"]  # fmt: skip
+               "wall_s", "cpu_s", "user_s", "sys_s", "other_load_cpu_s", "timed_out_after_s", "note"]  # fmt: skip
     with atomic_path(path) as tmp, open(tmp, "w", newline="", encoding="utf-8") as out:
         writer = csv.writer(out)
         writer.writerow(columns)
@@ -339,9 +348,11 @@ def write_csv(workloads: list[Workload], path: Path) -> None:
                 common = [w.key, c.key, c.program, c.threads, w.width, w.height, w.depth, w.spheres or ""]
                 for index, run in enumerate(w.runs.get(c.key, []), 1):
                     other = "" if run["other"] is None else f"{run['other']:.3f}"
-                    writer.writerow(common + [index, f"{run['wall']:.4f}", f"{run['cpu']:.4f}", f"{run['user']:.4f}", f"{run['sys']:.4f}", other, ""])
+                    writer.writerow(common + [index, f"{run['wall']:.4f}", f"{run['cpu']:.4f}", f"{run['user']:.4f}", f"{run['sys']:.4f}", other, "", ""])
                 if c.key in w.timed_out:
-                    writer.writerow(common + [len(w.runs.get(c.key, [])) + 1, "", "", "", "", "", f"{w.timed_out[c.key]:g}"])
+                    writer.writerow(common + [len(w.runs.get(c.key, [])) + 1, "", "", "", "", "", f"{w.timed_out[c.key]:g}", "killed"])
+                if c.key in w.not_run:
+                    writer.writerow(common + ["", "", "", "", "", "", "", w.not_run[c.key]])
 
 
 def write_plot(workloads: list[Workload], path: Path, timeout: float) -> None:
@@ -460,7 +471,7 @@ def report(workloads: list[Workload], checks: dict, env: dict, args, loads: tupl
                 if (w.key, c.key) not in checks:
                     continue
                 check = checks[w.key, c.key]
-                cells = f"{check['max_code']} | {check['mean_code']:.3f} | {check['share_over']:.2%}" if check else "not compared (timed out) | | "
+                cells = f"{check['max_code']} | {check['mean_code']:.3f} | {check['share_over']:.2%}" if check else "not compared (no whitted image: not run or timed out) | | "
                 add(f"| {w.label}, {w.width}x{w.height} | {c.label} | {cells} | {w.known_differences} |")
     add("")
     return "\n".join(lines)
