@@ -265,6 +265,7 @@ def compare_images(whitted_png: Path, povray_png: Path) -> dict | None:
     return {
         "max_code": int(largest.max()),
         "mean_code": float(difference.mean()),
+        "share_differing": float((largest > 0).mean()),
         "share_over": float((largest > CODE_TOLERANCE).mean()),
     }
 
@@ -279,17 +280,20 @@ def median_wall(workload: Workload, key: str) -> float | None:
     return median_of(runs, "wall") if runs else None
 
 
-def ratio(workload: Workload, key: str, povray_key: str) -> tuple[str, float | None]:
-    """``key`` over ``povray_key`` in wall time: the cell text and the median (None when not measured);
-    a timed-out whitted render gives a lower bound, its limit over POV-Ray's median."""
+def ratio(workload: Workload, key: str, povray_key: str, field: str = "wall") -> tuple[str, float | None]:
+    """``key`` over ``povray_key`` in wall (or CPU) time: the cell text and the median (None when not
+    measured); a timed-out whitted render gives a lower bound of the wall time ratio, its limit over
+    POV-Ray's median."""
     if povray_key not in workload.runs:
         return "-", None
     if key in workload.timed_out:
+        if field != "wall":
+            return "-", None
         bound = workload.timed_out[key] / median_wall(workload, povray_key)
         return f"> {bound:.1f} (timed out)", float("inf")
     if key not in workload.runs:
         return "-", None
-    ratios = paired_ratios(workload.runs[key], workload.runs[povray_key])
+    ratios = paired_ratios(workload.runs[key], workload.runs[povray_key], field)
     return ratio_text(ratios), statistics.median(ratios)
 
 
@@ -435,13 +439,18 @@ def report(workloads: list[Workload], checks: dict, env: dict, args, loads: tupl
     add("")
     add("### Every workload")
     add("")
-    add("| workload | what | command | wall s | CPU s | whitted / POV-Ray 1 thread | whitted / POV-Ray 2 threads |")
-    add("|---|---|---|---:|---:|---|---|")
+    add("Wall time ratios, and the CPU time ratio against POV-Ray with 1 thread: CPU time (user + system, all threads")
+    add("and worker processes) counts only work, so it depends less on the machine's load than wall time; POV-Ray's")
+    add("wall time includes about 0.65 s of waiting between its front end and its render threads (`benchmarks/README.md`).")
+    add("")
+    add("| workload | what | command | wall s | CPU s | whitted / POV-Ray 1 thread | whitted / POV-Ray 2 threads | CPU: whitted / POV-Ray 1 thread |")
+    add("|---|---|---|---:|---:|---|---|---|")
     for w in workloads:
         for c in w.commands:
-            one = ratio(w, c.key, "povray_1")[0] if c.program == "whitted" else ""
-            two = ratio(w, c.key, "povray_2")[0] if c.program == "whitted" else ""
-            add(f"| {w.label}, {w.width}x{w.height}, depth {w.depth} | {w.primitives} | {c.label} | {time_cell(w, c.key)} | {time_cell(w, c.key, 'cpu')} | {one} | {two} |")
+            cells = [ratio(w, c.key, "povray_1")[0], ratio(w, c.key, "povray_2")[0], ratio(w, c.key, "povray_1", "cpu")[0]]
+            cells = cells if c.program == "whitted" else ["", "", ""]
+            add(f"| {w.label}, {w.width}x{w.height}, depth {w.depth} | {w.primitives} | {c.label} | {time_cell(w, c.key)} | "
+                f"{time_cell(w, c.key, 'cpu')} | {' | '.join(cells)} |")  # fmt: skip
     add("")
     series = [w for w in workloads if w.spheres]
     if series:
@@ -462,16 +471,18 @@ def report(workloads: list[Workload], checks: dict, env: dict, args, loads: tupl
         add("POV-Ray is not installed: not checked.")
     else:
         add(f"The last round's images, whitted's against POV-Ray's (1 thread), in 8-bit sRGB codes: the largest difference, the"
-            f" mean absolute difference over all channels, and the share of pixels off by more than {CODE_TOLERANCE} codes in some channel.")  # fmt: skip
+            f" mean absolute difference over all channels, and the share of pixels that differ at all and by more than"
+            f" {CODE_TOLERANCE} codes in some channel.")  # fmt: skip
         add("")
-        add(f"| workload | whitted | largest (codes) | mean (codes) | pixels off by > {CODE_TOLERANCE} | known model differences |")
-        add("|---|---|---:|---:|---:|---|")
+        add(f"| workload | whitted | largest (codes) | mean (codes) | pixels differing | pixels off by > {CODE_TOLERANCE} | known model differences |")
+        add("|---|---|---:|---:|---:|---:|---|")
         for w in workloads:
             for c in w.commands:
                 if (w.key, c.key) not in checks:
                     continue
                 check = checks[w.key, c.key]
-                cells = f"{check['max_code']} | {check['mean_code']:.3f} | {check['share_over']:.2%}" if check else "not compared (no whitted image: not run or timed out) | | "
+                cells = (f"{check['max_code']} | {check['mean_code']:.4f} | {check['share_differing']:.2%} | {check['share_over']:.2%}"
+                         if check else "not compared (no whitted image: not run or timed out) | | | ")  # fmt: skip
                 add(f"| {w.label}, {w.width}x{w.height} | {c.label} | {cells} | {w.known_differences} |")
     add("")
     return "\n".join(lines)
