@@ -17,9 +17,10 @@ lights, finish). What it translates:
   2**exposure``, no falloff (whitted's model);
 * the primary camera of the render settings (its ``Gf.Camera`` frustum: eye,
   view direction, up, window at the focal distance);
-* each bound ``WhittedMaterialAPI`` material's coefficients, with the
-  schema's fallbacks (:data:`whitted.builder.DEFAULT_MATERIAL`) for what it
-  leaves unsaid; the render settings' background, ambient light and depth.
+* each primitive's material as whitted's compiler reads it (its material
+  table, ``whitted.compiler.materials.MaterialTable``: ``WhittedMaterialAPI`` with
+  the schema's fallbacks, ``UsdPreviewSurface`` mapped, ``displayColor`` for
+  unbound prims); the render settings' background, ambient light and depth.
 
 **Handedness.** USD is right-handed and POV-Ray left-handed, both with +Y up:
 every point and direction written here has its z negated (:data:`FLIP`),
@@ -28,7 +29,7 @@ which keeps the image the same way round. Triangles keep their vertex order
 the side the ray sees).
 
 What it does not translate raises :class:`NotTranslated` naming the prim:
-other light and geometry types, time samples, aperture offsets.
+other light and geometry types, textures, Fresnel weighting, aperture offsets.
 """
 
 from __future__ import annotations
@@ -152,28 +153,6 @@ def _sphere(prim, material: int, time) -> str:
     return f"sphere {{ {_vector(matrix[:3, 3] * FLIP)}, {radius!r} Whitted_Texture({material}) }}  // {prim.GetPath()}"
 
 
-def _material(prim, defaults: dict) -> tuple[str, tuple]:
-    """The bound material's path and its (diffuse colour, ka, kd, ks, n, kr, kt, ior), fallbacks filled in."""
-    from pxr import UsdShade
-
-    bound, _ = UsdShade.MaterialBindingAPI(prim).ComputeBoundMaterial()
-    names = ("diffuseColor", "ka", "kd", "ks", "specularExponent", "kr", "kt", "ior")
-    keys = ("diffuse_color", "ka", "kd", "ks", "specular_exponent", "kr", "kt", "ior")
-    values = {key: defaults[key] for key in keys}
-    path = "<default>"
-    if bound:
-        path = str(bound.GetPath())
-        if bound.GetPrim().GetAttribute("whitted:fresnel").HasAuthoredValue():
-            if bound.GetPrim().GetAttribute("whitted:fresnel").Get() != "none":
-                raise NotTranslated(f"{path}: Fresnel weighting is not translated")
-        for name, key in zip(names, keys):
-            attr = bound.GetPrim().GetAttribute(f"whitted:{name}")
-            if attr and attr.HasAuthoredValue():
-                values[key] = attr.Get()
-    colour = tuple(float(c) for c in values["diffuse_color"])
-    return path, (colour, *(float(values[k]) for k in keys[1:]))
-
-
 def _camera(stage, settings, time) -> list[str]:
     from pxr import Gf, UsdGeom
 
@@ -225,9 +204,10 @@ def export_stage(usd_path: str | Path, include_path: str | Path, *, max_depth: i
     """
     from pxr import Usd, UsdGeom, UsdLux
 
-    from whitted.builder import DEFAULT_MATERIAL
+    from whitted.compiler.diagnostics import Collector
+    from whitted.compiler.materials import MaterialTable
 
-    stage = Usd.Stage.Open(str(usd_path))
+    stage = Usd.Stage.Open(str(usd_path))  # after importing whitted.compiler, which registers whitted's schemas
     time = Usd.TimeCode.Default()
     settings = _settings(stage)
 
@@ -243,8 +223,8 @@ def export_stage(usd_path: str | Path, include_path: str | Path, *, max_depth: i
         f"#declare Ambient_Light = rgb {_vector(setting('ambientLight', (1.0, 1.0, 1.0)))};",
         f"#declare Max_Depth = {int(max_depth or setting('maxDepth', 5))};",
     ]
-    materials: dict[str, int] = {}
-    material_rows: list[tuple] = []
+    collector = Collector()
+    table = MaterialTable(collector)  # the compiler's rules, so both programs shade with the same coefficients
     objects: list[str] = []
     counts = dict(triangles=0, meshes=0, planes=0, spheres=0, lights=0)
     lights: list[str] = []
@@ -265,21 +245,26 @@ def export_stage(usd_path: str | Path, include_path: str | Path, *, max_depth: i
             if prim.IsA(UsdGeom.Gprim):
                 raise NotTranslated(f"{prim.GetPath()}: a {prim.GetTypeName()} is not translated")
             continue
-        path, row = _material(prim, DEFAULT_MATERIAL)
-        if path not in materials:
-            materials[path] = len(material_rows)
-            material_rows.append(row)
+        material = table.index_for(prim)
+        if table.is_textured(material):
+            raise NotTranslated(f"{prim.GetPath()}: textured materials are not translated")
         writer, count = writers[kind]
-        objects.append(writer(prim, materials[path], time))
+        objects.append(writer(prim, material, time))
         counts[count] += 1
         if kind is UsdGeom.Mesh:
             counts["triangles"] += int(np.maximum(np.array(UsdGeom.Mesh(prim).GetFaceVertexCountsAttr().Get(time)) - 2, 0).sum())
     if not lights:
         raise NotTranslated("the stage has no SphereLight")
-    lines.append(f"#declare Material_Count = {len(material_rows)};")
-    lines.append("// Each material: diffuse colour, then ka, kd, ks, specular exponent, kr, kt, ior")
-    for name, column in zip(("Colour", "Ka", "Kd", "Ks", "Exponent", "Kr", "Kt", "Ior"), zip(*material_rows)):
-        cells = [_vector(c) if name == "Colour" else repr(c) for c in column]
+    if collector.errors:
+        raise NotTranslated("; ".join(f"{d.prim}: {d.message}" for d in collector.errors))
+    materials = table.build()
+    if materials.fresnel.any():
+        raise NotTranslated(f"Fresnel weighting is not translated (materials {', '.join(materials.names)})")
+    lines.append(f"#declare Material_Count = {len(materials.names)};")
+    lines.append(f"// Materials: {', '.join(materials.names)}")
+    for name, column in (("Colour", materials.diffuse_color), ("Ka", materials.ka), ("Kd", materials.kd), ("Ks", materials.ks),
+                         ("Exponent", materials.specular_exponent), ("Kr", materials.kr), ("Kt", materials.kt), ("Ior", materials.ior)):  # fmt: skip
+        cells = [_vector(c) if name == "Colour" else repr(float(c)) for c in column]
         lines.append(f"#declare Material_{name} = array[Material_Count] {{{', '.join(cells)}}}")
     lines.append("#macro Scene_Lights()")
     lines += lights
@@ -288,7 +273,7 @@ def export_stage(usd_path: str | Path, include_path: str | Path, *, max_depth: i
     lines += objects
     lines.append("#end")
     Path(include_path).write_text("\n".join(lines) + "\n", encoding="ascii")
-    counts["materials"] = len(material_rows)
+    counts["materials"] = len(materials.names)
     return counts
 
 

@@ -14,6 +14,8 @@ import sys
 
 import numpy as np
 import pytest
+
+import whitted.compiler  # noqa: F401 - registers whitted's USD schemas before the first stage is made
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade
 
 from conftest import ROOT
@@ -126,6 +128,7 @@ def test_export_stage_writes_the_camera_light_and_material(tmp_path):
     light.CreateAttribute("inputs:intensity", Sdf.ValueTypeNames.Float).Set(2.0)
     UsdGeom.Xformable(light).AddTranslateOp().Set(Gf.Vec3d(1, 2, 3))
     material = UsdShade.Material.Define(stage, "/World/Clay")
+    material.GetPrim().SetMetadata("apiSchemas", Sdf.TokenListOp.Create(prependedItems=["WhittedMaterialAPI"]))
     material.GetPrim().CreateAttribute("whitted:ks", Sdf.ValueTypeNames.Float).Set(0.5)
     UsdShade.MaterialBindingAPI.Apply(prim).Bind(material)
     stage.GetRootLayer().Save()
@@ -138,6 +141,7 @@ def test_export_stage_writes_the_camera_light_and_material(tmp_path):
     assert _vec(re.search(r"#declare Camera_Direction = (<[^>]*>);", text).group(1)) == pytest.approx((0, 0, 5))
     assert "light_source { <1.0, 2.0, -2.0> color rgb <2.0, 2.0, 2.0> }" in text  # (1, 2, 3 - 1), z negated
     assert _pov_array(text, "Material_Ks") == ["0.5"] and "#declare Max_Depth = 3;" in text
+    assert [float(k) for k in _pov_array(text, "Material_Kd")] == pytest.approx([0.9])  # the schema's fallback, as the compiler reads it
 
 
 def _smoke(tmp_path, env):
