@@ -311,7 +311,7 @@ def goals(workloads: dict[str, Workload], quick: bool) -> list[tuple[str, str, s
     rows = []
     large = workloads.get("showcase_large")
     text, value = ratio(large, "whitted_workers_2", "povray_2") if large else ("not measured", None)
-    rows.append((GOALS["showcase"], f"whitted / POV-Ray {text}" if large else text, _met(value, 1.0)))
+    rows.append((GOALS["showcase"], f"whitted / POV-Ray {text}{_cpu_note(large, 'whitted_workers_2', 'povray_2', quick)}" if large else text, _met(value, 1.0)))
     small, big = workloads.get("spheres_10"), workloads.get("spheres_10000")
     if small and big and "whitted" in small.runs and ("whitted" in big.runs or "whitted" in big.timed_out):
         if "whitted" in big.timed_out:
@@ -326,11 +326,18 @@ def goals(workloads: dict[str, Workload], quick: bool) -> list[tuple[str, str, s
         rows.append((GOALS["growth"], "not measured" + (" (`--quick`)" if quick else ""), "-"))
     thousand = workloads.get("spheres_1000")
     text, value = ratio(thousand, "whitted", "povray_1") if thousand else ("not measured", None)
-    rows.append((GOALS["spheres_1000"], f"whitted / POV-Ray {text}" if thousand else text, _met(value, 2.0)))
+    rows.append((GOALS["spheres_1000"], f"whitted / POV-Ray {text}{_cpu_note(thousand, 'whitted', 'povray_1', quick)}" if thousand else text, _met(value, 2.0)))
     mesh = workloads.get("mesh")
     text, value = ratio(mesh, "whitted", "povray_1") if mesh else (f"not measured (`{MESH_SCENE}` is not in the tree)", None)
-    rows.append((GOALS["mesh"], f"whitted / POV-Ray {text}" if mesh else text, _met(value, 3.0)))
+    rows.append((GOALS["mesh"], f"whitted / POV-Ray {text}{_cpu_note(mesh, 'whitted', 'povray_1', quick)}" if mesh else text, _met(value, 3.0)))
     return rows
+
+
+def _cpu_note(workload: Workload, key: str, povray_key: str, quick: bool) -> str:
+    """The CPU time ratio after a goal's wall time ratio, and the image size under ``--quick`` (not the goal's)."""
+    text, value = ratio(workload, key, povray_key, "cpu")
+    note = "" if value is None else f"; CPU time {text}"
+    return note + (f" (at {workload.width}x{workload.height}, `--quick`)" if quick else "")
 
 
 def _met(value: float | None, limit: float) -> str:
@@ -431,6 +438,8 @@ def report(workloads: list[Workload], checks: dict, env: dict, args, loads: tupl
         add(f"**{note}**")
     add("")
     add("### Goals")
+    add("")
+    add("Met or not by the wall time ratio (median of the rounds); the CPU time ratio is given beside it.")
     add("")
     add("| goal | measured | |")
     add("|---|---|---|")
