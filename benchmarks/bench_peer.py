@@ -132,9 +132,7 @@ def _log(message: str) -> None:
 def whitted_command(key, label, scene, size, depth, image, *extra, threads=1) -> Command:
     width, height = size
     argv = [whitted_script(), "render", str(scene), "--width", str(width), "--height", str(height),
-            "--depth", str(depth), "--spp", "1", "--quiet", "-o", str(image), *extra]  # fmt: skip
-    if threads > 1:
-        argv += ["--workers", str(threads)]
+            "--depth", str(depth), "--spp", "1", "--workers", str(threads), "--quiet", "-o", str(image), *extra]  # fmt: skip
     return Command(key, label, argv, image, "whitted", threads)
 
 
@@ -190,7 +188,7 @@ def sphere_workloads(workdir: Path, counts, size) -> list[Workload]:
         commands = [whitted_command("whitted", "whitted", scene, size, 1, folder / "whitted.png")]
         commands += povray_pair(SPHERES_POV, size, folder, library=folder)
         workloads.append(Workload(f"spheres_{count}", f"{count:,} spheres", *size, 1, f"{count:,} spheres, 1 light", commands,
-                                  spheres=count, known_differences="none expected"))  # fmt: skip
+                                  spheres=count, known_differences="none: the same model (diffuse, one point light, no falloff)"))  # fmt: skip
     return workloads
 
 
