@@ -8,8 +8,8 @@ one point light, ambient light and a background; nothing reflects or refracts
 (the series renders at depth 1: primary rays, their shading and shadow rays).
 
 :func:`write_usd` writes the layout as a USD file for ``whitted render``
-(one ``Sphere`` prim per sphere, written with the Sdf API because the stage
-API is slow for 100,000 prims); :func:`write_povray_data` writes the same
+(one ``Sphere`` prim per sphere, written as specs with the Sdf API in one
+change block: 100,000 spheres take about 10 s); :func:`write_povray_data` writes the same
 numbers as an include file for ``benchmarks/povray/spheres.pov``, the
 hand-written POV-Ray template that does the translation (handedness, camera
 angle, light, finish). Numbers are rounded to :data:`DECIMALS` decimals
