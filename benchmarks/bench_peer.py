@@ -388,8 +388,9 @@ def write_plot(workloads: list[Workload], path: Path, timeout: float) -> None:
                       label=f"{label}: timed out (at least {timeout:g} s)")  # fmt: skip
     left.set_xscale("log")
     left.set_yscale("log")
+    left.yaxis.set_major_locator(matplotlib.ticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
     left.yaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
-    left.yaxis.set_minor_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+    left.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     left.set_xlabel("spheres")
     left.set_ylabel("wall time of the whole process, s")
     size = f"{series[0].width}x{series[0].height}, depth 1" if series else ""
@@ -488,7 +489,7 @@ def report(workloads: list[Workload], checks: dict, env: dict, args, loads: tupl
                 if (w.key, c.key) not in checks:
                     continue
                 check = checks[w.key, c.key]
-                cells = (f"{check['max_code']} | {check['mean_code']:.4f} | {check['share_differing']:.2%} | {check['share_over']:.2%}"
+                cells = (f"{check['max_code']} | {check['mean_code']:.2g} | {check['share_differing']:.3%} | {check['share_over']:.3%}"
                          if check else "not compared (no whitted image: not run or timed out) | | | ")  # fmt: skip
                 add(f"| {w.label}, {w.width}x{w.height} | {c.label} | {cells} | {w.known_differences} |")
     add("")

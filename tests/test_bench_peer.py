@@ -178,6 +178,6 @@ def test_the_benchmark_runs_povray_beside_whitted_and_the_pictures_agree(tmp_pat
     proc, rows, page = _smoke(tmp_path, dict(os.environ))
     assert sorted(r["command"] for r in rows) == ["povray_1", "povray_2", "whitted"]
     assert "round 1/1: 10 spheres, POV-Ray, 2 threads" in proc.stderr
-    check = re.search(r"\| 10 spheres, 160x120 \| whitted \| (\d+) \| ([\d.]+) \| ([\d.]+)% \| ([\d.]+)% \|", page)
+    check = re.search(r"\| 10 spheres, 160x120 \| whitted \| (\d+) \| ([\de.+-]+) \| ([\d.]+)% \| ([\d.]+)% \|", page)
     assert check is not None, page
     assert int(check.group(1)) <= 1 and float(check.group(4)) == 0.0  # the translation is exact today (at most 1 code)
