@@ -181,3 +181,86 @@ def test_the_benchmark_runs_povray_beside_whitted_and_the_pictures_agree(tmp_pat
     check = re.search(r"\| 10 spheres, 160x120 \| whitted \| (\d+) \| ([\de.+-]+) \| ([\d.]+)% \| ([\d.]+)% \|", page)
     assert check is not None, page
     assert int(check.group(1)) <= 1 and float(check.group(4)) == 0.0  # the translation is exact today (at most 1 code)
+
+
+def _ball_stage(path, mesh_segments: int | None) -> None:
+    """A ball on a floor plane under a tilted, turned camera, one light, a diffuse + specular material:
+    an analytic ``Sphere`` (``mesh_segments`` None) or a quad-sphere ``Mesh`` of the same ball with vertex normals."""
+    stage = Usd.Stage.CreateNew(str(path))
+    UsdGeom.SetStageUpAxis(stage, "Y")
+    camera = UsdGeom.Camera.Define(stage, "/World/Camera")
+    camera.CreateFocalLengthAttr(35)
+    camera.CreateHorizontalApertureAttr(36)
+    camera.CreateVerticalApertureAttr(27)
+    camera.AddTranslateOp().Set(Gf.Vec3d(0, 2.5, 7))
+    camera.AddRotateXOp().Set(-12)
+    camera.AddRotateYOp().Set(8)
+    if mesh_segments is None:
+        ball = UsdGeom.Sphere.Define(stage, "/World/Ball")
+        ball.CreateRadiusAttr(1.0)
+    else:
+        n = mesh_segments
+        theta, phi = np.meshgrid(np.linspace(0, np.pi, n + 1), np.linspace(0, 2 * np.pi, 2 * n, endpoint=False), indexing="ij")
+        points = np.stack([np.sin(theta) * np.cos(phi), np.cos(theta), np.sin(theta) * np.sin(phi)], -1).reshape(-1, 3)
+        i, j = np.meshgrid(np.arange(n), np.arange(2 * n), indexing="ij")
+        ring = 2 * n
+        quads = np.stack([i * ring + j, (i + 1) * ring + j, (i + 1) * ring + (j + 1) % ring, i * ring + (j + 1) % ring], -1)
+        ball = UsdGeom.Mesh.Define(stage, "/World/Ball")
+        ball.CreatePointsAttr([Gf.Vec3f(*p) for p in points.tolist()])
+        ball.CreateFaceVertexCountsAttr([4] * (quads.size // 4))
+        ball.CreateFaceVertexIndicesAttr(quads.ravel().tolist())
+        ball.CreateNormalsAttr([Gf.Vec3f(*p) for p in points.tolist()])
+        ball.SetNormalsInterpolation("vertex")
+    ball.AddTranslateOp().Set(Gf.Vec3d(0.3, 1.2, -0.5))
+    ball.AddScaleOp().Set(Gf.Vec3f(1.2, 1.2, 1.2))
+    floor = UsdGeom.Plane.Define(stage, "/World/Floor")
+    floor.CreateWidthAttr(10)
+    floor.CreateLengthAttr(10)
+    material = UsdShade.Material.Define(stage, "/World/Clay")
+    material.GetPrim().SetMetadata("apiSchemas", Sdf.TokenListOp.Create(prependedItems=["WhittedMaterialAPI"]))
+    for name, value in (("ka", 0.1), ("kd", 0.7), ("ks", 0.5), ("specularExponent", 40.0)):
+        material.GetPrim().CreateAttribute(f"whitted:{name}", Sdf.ValueTypeNames.Float).Set(value)
+    material.GetPrim().CreateAttribute("whitted:diffuseColor", Sdf.ValueTypeNames.Color3f).Set(Gf.Vec3f(0.8, 0.5, 0.3))
+    for prim in (ball.GetPrim(), floor.GetPrim()):
+        UsdShade.MaterialBindingAPI.Apply(prim).Bind(material)
+    light = stage.DefinePrim("/World/Light", "SphereLight")
+    light.CreateAttribute("inputs:intensity", Sdf.ValueTypeNames.Float).Set(0.9)
+    UsdGeom.Xformable(light).AddTranslateOp().Set(Gf.Vec3d(4, 7, 5))
+    settings = stage.DefinePrim("/Render/Settings", "RenderSettings")
+    settings.CreateRelationship("camera").SetTargets(["/World/Camera"])
+    settings.SetMetadata("apiSchemas", Sdf.TokenListOp.Create(prependedItems=["WhittedRenderSettingsAPI"]))
+    settings.CreateAttribute("whitted:backgroundColor", Sdf.ValueTypeNames.Color3f).Set(Gf.Vec3f(0.2, 0.3, 0.5))
+    stage.GetRootLayer().Save()
+
+
+def _codes(path):
+    from whitted.core.image_io import read_image
+
+    return np.round(read_image(path)[0][..., :3] * 255)
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(shutil.which("povray") is None, reason="needs POV-Ray (Debian package povray)")
+def test_povray_renders_an_exported_stage_as_whitted_does(tmp_path):
+    """The exported camera, plane, sphere, light and material give whitted's picture; the exported mesh
+    of the same ball differs only along its tessellated outline."""
+    _ball_stage(tmp_path / "sphere.usda", None)
+    _ball_stage(tmp_path / "mesh.usda", 48)
+    size = ["+W96", "+H72", "-A", "-D", "-V", "-GA", "Output_File_Type=N", "File_Gamma=sRGB"]
+    pictures = {}
+    for name in ("sphere", "mesh"):
+        folder = tmp_path / name
+        folder.mkdir()
+        povray_export.export_stage(tmp_path / f"{name}.usda", folder / "usd_scene_data.inc", max_depth=3)
+        subprocess.run(["povray", f"+I{ROOT / 'benchmarks/povray/usd_scene.pov'}", f"+L{folder}", f"+O{folder / 'povray.png'}", *size],
+                       check=True, capture_output=True, cwd=tmp_path)  # fmt: skip
+        pictures[name] = _codes(folder / "povray.png")
+    whitted = tmp_path / "whitted.png"
+    script = os.path.join(os.path.dirname(sys.executable), "whitted")
+    subprocess.run([script, "render", str(tmp_path / "sphere.usda"), "--width", "96", "--height", "72", "--depth", "3",
+                    "--quiet", "-o", str(whitted)], check=True, capture_output=True)  # fmt: skip
+    ours = _codes(whitted)
+    assert np.abs(pictures["sphere"] - ours).max() <= 1
+    mesh_difference = np.abs(pictures["mesh"] - ours).max(axis=2)
+    assert (mesh_difference > 0).any()  # it is a mesh ...
+    assert mesh_difference.max() <= 8 and (mesh_difference > 0).mean() < 0.03  # ... of the same ball, lit and seen alike
