@@ -8,8 +8,9 @@ lights, finish). What it translates:
 
 * ``UsdGeomMesh`` -> ``mesh2``: the points in world space (the prim's
   local-to-world transform applied), each face fanned into triangles from its
-  first vertex, and the authored ``normals`` (vertex or faceVarying
-  interpolation, transformed by the inverse transpose) when there are any;
+  first vertex, and the authored normals (``primvars:normals`` or
+  ``normals``, vertex or faceVarying interpolation, transformed by the
+  inverse transpose) when there are any;
 * ``UsdGeomPlane`` -> a ``polygon`` (whitted's bounded plane: ``width`` by
   ``length`` about the origin, normal along ``axis``), ``UsdGeomSphere`` ->
   ``sphere`` (under a similarity transform);
@@ -105,12 +106,17 @@ def mesh2(prim, material: int, time=None) -> str:
     triangles, corners = fan_triangles(counts, indices)
     lines = [f"mesh2 {{  // {prim.GetPath()}: {len(points)} points, {len(triangles)} triangles",
              f"  vertex_vectors {{ {len(points)},", _rows(_points_to_world(matrix, points) * FLIP), "  }"]  # fmt: skip
-    normals_attr = mesh.GetNormalsAttr()
-    normals = normals_attr.Get(time) if normals_attr.HasAuthoredValue() else None
+    # primvars:normals, when authored, wins over the normals attribute (UsdGeomPointBased); indexed ones are flattened.
+    primvar = UsdGeom.PrimvarsAPI(prim).GetPrimvar("normals")
+    if primvar and primvar.HasAuthoredValue():
+        normals, interpolation = primvar.ComputeFlattened(time), primvar.GetInterpolation()
+    elif mesh.GetNormalsAttr().HasAuthoredValue():
+        normals, interpolation = mesh.GetNormalsAttr().Get(time), mesh.GetNormalsInterpolation()
+    else:
+        normals, interpolation = None, None
     normal_indices = None
     if normals is not None and len(normals):
         normals = np.array(normals, dtype=np.float64).reshape(-1, 3)
-        interpolation = mesh.GetNormalsInterpolation()
         if interpolation in ("vertex", "varying") and len(normals) == len(points):
             pass  # indexed like the points: face_indices serve
         elif interpolation == "faceVarying" and len(normals) == len(indices):

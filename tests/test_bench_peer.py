@@ -101,6 +101,11 @@ def _quad_stage(path, normals_interpolation=None):
     if normals_interpolation == "faceVarying":
         mesh.CreateNormalsAttr([(0, 0, 1), (0, 0, 1), (0, 1, 1), (0, 1, 1)])
         mesh.SetNormalsInterpolation("faceVarying")
+    elif normals_interpolation == "indexed primvar":  # wins over the attribute, as in UsdGeomPointBased
+        mesh.CreateNormalsAttr([(1, 0, 0)] * 4)
+        primvar = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar("normals", Sdf.ValueTypeNames.Normal3fArray, UsdGeom.Tokens.faceVarying)
+        primvar.Set([(0, 0, 1), (0, 1, 1)])
+        primvar.SetIndices([0, 0, 1, 1])
     return stage, mesh.GetPrim()
 
 
@@ -115,6 +120,13 @@ def test_mesh2_writes_world_points_fanned_faces_and_flips_z(tmp_path):
 
 def test_mesh2_writes_facevarying_normals_flipped_with_their_indices(tmp_path):
     _, prim = _quad_stage(tmp_path / "quad.usda", "faceVarying")
+    text = povray_export.mesh2(prim, material=0)
+    assert _mesh2_section(text, "normal_vectors") == [(0, 0, -1), (0, 0, -1), (0, 1, -1), (0, 1, -1)]
+    assert _mesh2_section(text, "normal_indices") == [(0, 1, 2), (0, 2, 3)]
+
+
+def test_mesh2_prefers_the_normals_primvar_and_flattens_its_indices(tmp_path):
+    _, prim = _quad_stage(tmp_path / "quad.usda", "indexed primvar")
     text = povray_export.mesh2(prim, material=0)
     assert _mesh2_section(text, "normal_vectors") == [(0, 0, -1), (0, 0, -1), (0, 1, -1), (0, 1, -1)]
     assert _mesh2_section(text, "normal_indices") == [(0, 1, 2), (0, 2, 3)]
