@@ -76,16 +76,16 @@ def test_the_image_is_the_same_for_any_number_of_workers_and_tiles():
 def test_cuts_stop_at_the_maximum_level_and_area_weights_sum_to_one():
     calls = []
 
-    def ramp(x, y):  # corners of a square of side s differ by s: every level cuts (0.1 < 1/8)
+    def ramp(x, y):  # corners of a square of side 1/8 differ by 1/24 in red: over 0.018 encoded (slope >= 0.44)
         calls.append(len(x))
-        return np.stack([x, y, x + y], axis=1)
+        return np.stack([x / 3, y / 2, (x + y) / 5], axis=1)
 
-    pixels = adaptive_pixels(range(0, 2), range(0, 3), 0.1, ramp)
+    pixels = adaptive_pixels(range(0, 2), range(0, 3), 0.01, ramp)
     assert len(calls) == MAX_LEVEL + 1
     points_per_side = 3 * 2**MAX_LEVEL + 1, 2 * 2**MAX_LEVEL + 1
     assert sum(calls) == points_per_side[0] * points_per_side[1]  # every lattice point traced exactly once
     x, y = np.meshgrid(np.arange(3) + 0.5, np.arange(2) + 0.5)
-    assert np.allclose(pixels, np.stack([x, y, x + y], axis=2))  # area weights: a ramp's mean is its centre
+    assert np.allclose(pixels, np.stack([x / 3, y / 2, (x + y) / 5], axis=2))  # area weights: a ramp's mean is its centre
 
 
 def test_bad_thresholds_and_spp_are_refused():
@@ -93,3 +93,82 @@ def test_bad_thresholds_and_spp_are_refused():
         ball().with_settings(adaptive_threshold=-1.0)
     with pytest.raises(irmod.IRError, match="samples per pixel"):
         ball().with_settings(adaptive_threshold=0.1, samples_per_pixel=4)
+
+
+def test_corners_are_judged_in_srgb_encoded_values_not_linear():
+    from whitted.core.colours import srgb_encode
+    from whitted.tracer.adaptive import corner_spread
+
+    dark = np.array([[[0.0] * 3, [0.0] * 3, [0.0] * 3, [0.01] * 3]])  # linear 0.01 apart: 25 of 255 once encoded
+    bright = np.array([[[0.80] * 3, [0.80] * 3, [0.80] * 3, [0.85] * 3]])  # linear 0.05 apart: 6 of 255 once encoded
+    assert corner_spread(dark)[0] == pytest.approx(srgb_encode(0.01) - srgb_encode(0.0))
+    assert corner_spread(dark)[0] > 0.05 > corner_spread(bright)[0]
+    over = np.array([[[2.0] * 3, [5.0] * 3, [2.0] * 3, [2.0] * 3]])  # both beyond white: the image cannot show it
+    assert corner_spread(over)[0] == 0.0
+
+
+def test_a_dark_edge_is_cut_where_linear_rgb_would_not_see_it():
+    calls = []
+
+    def dim_edge(x, y):  # linear 0.002 against 0.02: invisible in linear RGB at 0.05, 0.1 apart encoded
+        calls.append(len(x))
+        return np.where((x < 1.3)[:, None], 0.002, 0.02) * np.ones((1, 3))
+
+    adaptive_pixels(range(0, 1), range(0, 2), 0.05, dim_edge)
+    assert len(calls) > 1  # cut
+
+
+def test_the_points_of_a_pixel_are_the_renders_and_weigh_what_the_pixel_is():
+    from whitted.tracer.adaptive import pixel_points
+
+    def edge(x, y):
+        return np.stack([(x + 0.5 * y > 2.1).astype(float), np.full_like(x, 0.3), 0.1 + 0.001 * y], axis=1)
+
+    block = adaptive_pixels(range(0, 3), range(0, 4), 0.05, edge)
+    for x, y in ((1, 1), (2, 0), (3, 2)):
+        points = pixel_points(x, y, 0.05, edge)
+        assert points.weight.sum() == pytest.approx(1.0) and np.all(points.weight > 0)
+        assert np.allclose((points.weight[:, None] * edge(points.x, points.y)).sum(axis=0), block[y, x])
+        assert np.array_equal(points.value, block[y, x])
+        assert list(points.level[:4]) == [0, 0, 0, 0] and np.all(np.diff(points.level) >= 0)
+        assert set(zip(points.x[:4], points.y[:4])) == {(x, y), (x + 1, y), (x, y + 1), (x + 1, y + 1)}
+        assert np.all((points.x >= x) & (points.x <= x + 1) & (points.y >= y) & (points.y <= y + 1))
+    cut = pixel_points(1, 1, 0.05, edge)
+    assert len(cut.x) > 4 and cut.level.max() >= 1  # the edge crosses pixel (1, 1)
+    assert len(pixel_points(0, 0, 0.05, edge).x) == 4  # flat: its corners only
+
+
+def test_a_pixel_probe_under_adaptive_supersampling_holds_the_points_the_render_traced():
+    from whitted.core import trace_format
+    from whitted.tracer.probe import probe_pixels
+    from whitted.tracer.snapshot import snapshot
+
+    scene = ball(adaptive_threshold=0.05)
+    image = render(scene, progress=False).image
+    edge = [(x, 12) for x in range(24) if 0.01 < image[12, x, 0] < 0.5]
+    assert edge
+    probes = probe_pixels(scene, [edge[0], (0, 0)])
+    silhouette, background = probes
+    assert np.allclose(silhouette.color, image[12, edge[0][0]]) and np.allclose(background.color, image[0, 0])
+    points = silhouette.sample_points
+    roots = silhouette.tree.roots()
+    assert len(roots) == len(points.x) > 4 and len(background.tree.roots()) == 4
+    assert np.allclose((points.weight[:, None] * silhouette.tree.color[roots]).sum(axis=0), silhouette.color)
+    document = trace_format.loads(trace_format.dumps(snapshot(scene, probes)))  # valid against the schema
+    record = document["probes"][0]
+    assert document["scene"]["adaptive_threshold"] == 0.05
+    assert len(record["sample_points"]) == len(record["samples"])
+    assert record["sample_points"][0] == {"position": [float(edge[0][0]), 12.0], "level": 0, "weight": points.weight[0]}
+    assert "sample_points" not in trace_format.loads(trace_format.dumps(snapshot(ball(), probe_pixels(ball(), [(3, 3)]))))["probes"][0]
+
+
+def test_a_snapshot_with_one_sample_point_too_few_is_invalid():
+    from whitted.core import trace_format
+    from whitted.tracer.probe import probe_pixels
+    from whitted.tracer.snapshot import snapshot
+
+    scene = ball(adaptive_threshold=0.05)
+    document = snapshot(scene, probe_pixels(scene, [(0, 0)]))
+    document["probes"][0]["sample_points"].pop()
+    with pytest.raises(trace_format.TraceFormatError, match="sample_points: 3 entries for 4 samples"):
+        trace_format.loads(trace_format.dumps(document))

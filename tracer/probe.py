@@ -3,6 +3,11 @@
 A pixel probe traces exactly the samples the renderer traced for that pixel
 (same sub-pixel offsets, same seed) through :func:`whitted.tracer.wavefront.trace`
 with a recorder observing it, so the tree's returned colour is the pixel's colour.
+Under adaptive supersampling (``settings.adaptive_threshold`` > 0) the samples
+are the points the adaptive render traced for that pixel, its corners and the
+points of its cuts (:func:`whitted.tracer.adaptive.pixel_points`), one tree
+each, with their image positions, weights and cut levels in
+:attr:`Probe.sample_points`; the pixel's colour is their weighted sum.
 """
 
 from __future__ import annotations
@@ -13,6 +18,7 @@ import numpy as np
 
 from whitted.core.ir import SceneIR
 
+from .adaptive import PixelPoints, pixel_points
 from .camera import rays_through, sample_offsets
 from .raytree import RayTree, RayTreeRecorder
 from .scene import RenderScene, build_render_scene
@@ -26,14 +32,22 @@ class Probe:
     label: str  # "px320_240" or "ray"
     pixel: tuple[int, int] | None  # (x, y), x from the left, y from the top
     tree: RayTree  # one root per sample
-    color: np.ndarray  # (3,) linear RGB: the mean of the roots' colours, the pixel's value
+    color: np.ndarray  # (3,) linear RGB: the pixel's value (the mean of the roots' colours, or their weighted sum)
+    sample_points: PixelPoints | None = None  # adaptive supersampling: where each root's ray went through, and its weight
 
 
-def _probe(scene: RenderScene, label: str, pixel, origins: np.ndarray, directions: np.ndarray) -> Probe:
+def _probe(scene: RenderScene, label: str, pixel, origins: np.ndarray, directions: np.ndarray, points: PixelPoints | None = None) -> Probe:
     recorder = RayTreeRecorder(scene)
     trace(scene, origins, directions, recorder)  # as a render does: NumPy's warnings go to the caller
     tree = recorder.build()
-    return Probe(label, pixel, tree, tree.color[tree.roots()].mean(axis=0))
+    color = tree.color[tree.roots()].mean(axis=0) if points is None else points.value
+    return Probe(label, pixel, tree, color, points)
+
+
+def adaptive_points(scene: RenderScene, x: int, y: int) -> PixelPoints:
+    """The points the adaptive render traced for pixel ``(x, y)`` (traced here for their radiance, without trees)."""
+    s = scene.settings
+    return pixel_points(x, y, s.adaptive_threshold, lambda px, py: trace(scene, *rays_through(scene, px, py)))
 
 
 def probe_pixels(ir: SceneIR, pixels, precision: str = "float64", scene: RenderScene | None = None) -> list[Probe]:
@@ -47,9 +61,14 @@ def probe_pixels(ir: SceneIR, pixels, precision: str = "float64", scene: RenderS
     for x, y in pixels:
         if not (0 <= x < s.width and 0 <= y < s.height):
             raise ValueError(f"pixel ({x}, {y}) is outside the {s.width}x{s.height} image")
-        offsets = sample_offsets(s.seed, y, s.width, s.samples_per_pixel, range(x, x + 1))[0]
-        origins, directions = rays_through(scene, x + offsets[:, 0], y + offsets[:, 1])
-        probes.append(_probe(scene, f"px{x}_{y}", (int(x), int(y)), origins, directions))
+        if s.adaptive_threshold > 0:
+            points = adaptive_points(scene, x, y)
+            origins, directions = rays_through(scene, points.x, points.y)
+        else:
+            points = None
+            offsets = sample_offsets(s.seed, y, s.width, s.samples_per_pixel, range(x, x + 1))[0]
+            origins, directions = rays_through(scene, x + offsets[:, 0], y + offsets[:, 1])
+        probes.append(_probe(scene, f"px{x}_{y}", (int(x), int(y)), origins, directions, points))
     return probes
 
 

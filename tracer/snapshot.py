@@ -43,6 +43,7 @@ def scene_header(ir: SceneIR) -> dict:
         "height": s.height,
         "max_depth": s.max_depth,
         "samples_per_pixel": s.samples_per_pixel,
+        **({"adaptive_threshold": float(s.adaptive_threshold)} if s.adaptive_threshold > 0 else {}),
         "shadow_rule": s.shadow_rule,
         "background": _vec(s.background),
         "camera": {
@@ -146,6 +147,12 @@ def probe_record(ir: SceneIR, probe: Probe) -> dict:
     }
     if probe.pixel is not None:
         record["pixel"] = list(probe.pixel)
+    points = probe.sample_points
+    if points is not None:  # adaptive supersampling: which point of the pixel each sample is, and its share
+        record["sample_points"] = [
+            {"position": [float(x), float(y)], "weight": float(w), "level": int(level)}
+            for x, y, w, level in zip(points.x, points.y, points.weight, points.level)
+        ]
     return record
 
 

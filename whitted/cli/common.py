@@ -209,7 +209,7 @@ def scene_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--adaptive-threshold", type=non_negative_float, metavar="T",
         help="adaptive supersampling (Whitted 1980): trace pixel corners and cut a pixel whose corners differ by more "
-        "than T (linear RGB) into quarters, up to 3 times; needs --spp 1 (default 0 = off)",
+        "than T (sRGB-encoded, any channel) into quarters, up to 3 times; needs --spp 1 (default 0 = off)",
     )
     p.add_argument("--precision", choices=("float64", "float32"), default="float64", help="floating-point precision (default float64)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -139,9 +139,15 @@ def run(args: argparse.Namespace) -> int:
         if count > MAX_GRID_PROBES:
             raise BadInput(f"--grid {args.grid} probes {count} pixels; at most {MAX_GRID_PROBES}: use a larger N")
         pixels += [(x, y) for y in range(0, s.height, args.grid) for x in range(0, s.width, args.grid)]
-    trees = len(pixels) * s.samples_per_pixel
+    from whitted.tracer.adaptive import MAX_POINTS
+
+    # Under adaptive supersampling a pixel's trees are its traced points, up to MAX_POINTS; counted at the worst case,
+    # since they are known only once traced.
+    per_pixel, how = (MAX_POINTS, f"adaptive supersampling (up to {MAX_POINTS} points a pixel)") if s.adaptive_threshold > 0 \
+        else (s.samples_per_pixel, f"{s.samples_per_pixel} spp")
+    trees = len(pixels) * per_pixel
     if trees > MAX_SAMPLE_TREES:
-        raise BadInput(f"{len(pixels)} pixel probes at {s.samples_per_pixel} spp trace {trees} sample trees; at most "
+        raise BadInput(f"{len(pixels)} pixel probes at {how} trace up to {trees} sample trees; at most "
                        f"{MAX_SAMPLE_TREES} fit in a snapshot: probe fewer pixels (a larger --grid N) or use a lower --spp")
     if not pixels and not args.ray:
         raise BadInput("say what to probe: --pixel X Y, --grid N or --ray OX OY OZ DX DY DZ")

@@ -193,6 +193,9 @@ def validate(data) -> list[str]:
     for p, probe in enumerate(data["probes"]):
         for s, ray in enumerate(probe["samples"]):
             _check_ray(ray, f"$.probes[{p}].samples[{s}]", None, problems)
+        points = probe.get("sample_points")
+        if points is not None and len(points) != len(probe["samples"]):
+            problems.append(f"$.probes[{p}].sample_points: {len(points)} entries for {len(probe['samples'])} samples (one each)")
     return problems
 
 

@@ -28,7 +28,7 @@ from .drawing import (  # noqa: F401  (WIDTH ... RAY_COLORS are this module's pu
 from .observer import DEFAULT_AZIMUTH, DEFAULT_ELEVATION, Observer, choose_observer
 from .text import printable
 from .tooltips import hit_title, ray_title, shadow_title
-from .tree import draw_tree  # noqa: F401  (importable from here, as before)
+from .tree import draw_tree, sample_point_text  # noqa: F401  (draw_tree: importable from here, as before)
 
 GENERATION_SECONDS = 0.8
 GRID_MAX_LINES = 16
@@ -227,15 +227,18 @@ def draw_rays(svg: Svg, parent, probe: dict, view: ViewFrame, animate: bool = Fa
     node does; with ``animate``, one generation of rays appears at a time.
     """
     observer, reach = view.observer, view.reach
-    for index, ray in enumerate(iter_rays(probe)):  # the order of tree.ray_indices
+    sample = -1
+    for index, ray in enumerate(iter_rays(probe)):  # the order of tree.ray_indices: each sample's root, then its tree
         generation = ray["depth"]  # one generation of the wavefront per depth
+        sample += generation == 1
         origin = np.asarray(ray["origin"], dtype=float)
         direction = np.asarray(ray["direction"], dtype=float)
         end = np.asarray(ray["hit"]["point"], dtype=float) if ray["hit"] else origin + reach * direction
         a, b = observer.project([origin, end])
         segment = svg.line(parent, a, b, stroke=RAY_COLORS[ray["kind"]], class_=f"ray {ray['kind']} generation-{generation}",
                            data_ray=index)
-        segment.append(_title(ray_title(ray)))
+        which = f"sample {sample + 1} of {len(probe['samples'])}{sample_point_text(probe, sample)}\n" if generation == 1 and "sample_points" in probe else ""
+        segment.append(_title(which + ray_title(ray)))
         if animate:
             _animate_draw(svg, segment, float(np.linalg.norm(b - a)), generation)
         if ray["hit"]:

@@ -35,6 +35,17 @@ def _legend(detail_name: str) -> str:
     return "node colour: ray kind; a node's tooltip holds its numbers"
 
 
+def sample_point_text(probe: dict, index: int) -> str:
+    """Under adaptive supersampling, which point of the pixel sample ``index`` is: ``": corner (3, 4), weight 0.25"``."""
+    points = probe.get("sample_points")
+    if not points:
+        return ""
+    point = points[index]
+    where = "corner" if point["level"] == 0 else f"cut {point['level']} point"
+    x, y = point["position"]
+    return f": {where} ({x:g}, {y:g}), weight {point['weight']:.4g}"
+
+
 def draw_tree(svg: Svg, probe: dict, parent=None, area=None, heading: str = "ray tree", **group_attrs):
     """The node-link diagram of ``probe``'s first sample inside ``area`` = ``(x, y, width, height)``.
 
@@ -44,7 +55,7 @@ def draw_tree(svg: Svg, probe: dict, parent=None, area=None, heading: str = "ray
     x0, y0, w, h = TREE_PANEL if area is None else area
     panel = svg.add(svg.root if parent is None else parent, "g", **(group_attrs or {"id": "tree"}))
     svg.add(panel, "rect", x=x0, y=y0, width=w, height=h, fill="#ffffff", stroke="#cccccc", class_="tree-panel")
-    heading += f" (sample 1 of {len(probe['samples'])})" if len(probe["samples"]) > 1 else ""
+    heading += f" (sample 1 of {len(probe['samples'])}{sample_point_text(probe, 0)})" if len(probe["samples"]) > 1 else ""
     svg.text(panel, x0 + 12, y0 + 20, fit_text(heading, w - 24, HEADING_SIZE, bold=True), HEADING_SIZE, font_weight="bold")
     inner = (x0 + SIDE_MARGIN, y0 + HEADING_SPACE, w - 2 * SIDE_MARGIN, h - HEADING_SPACE - FOOTER_SPACE)
     layout = layout_tree(probe["samples"][0], inner)
