@@ -61,7 +61,9 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_startup.py --output benchmarks/startup.md
 	$(BIN)/python benchmarks/bench_golden.py --output benchmarks/golden.md
 	$(BIN)/python benchmarks/bench_grading.py --output benchmarks/grading.md
+# The 256-spp references of the trade are cached in out/bench-cache (by scene content, settings and tracer code).
 	$(BIN)/whitted bench trade scenes/whitted_1980.usda scenes/refraction.usda scenes/textured_room.usda
+	$(BIN)/whitted bench features scenes/*.usda
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

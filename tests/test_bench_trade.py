@@ -35,14 +35,23 @@ def test_the_sweep_has_every_knob_and_texture_filters_only_with_textures():
     assert any(s.name.startswith("filter") for s in bench.sweep(has_textures=True))
 
 
-def test_the_command_writes_the_csv_the_page_and_the_plot(tmp_path):
-    out = tmp_path / "docs"
-    done = subprocess.run(
+def _bench_trade(out, cache, *extra):
+    return subprocess.run(
         [sys.executable, "-m", "whitted.cli", "bench", "trade", str(ROOT / "scenes" / "refraction.usda"), "--width", "16",
-         "--repeats", "1", "--quiet", "--csv", str(out / "t.csv"), "--markdown", str(out / "p.md"), "--plot", str(out / "i" / "p.png")],
+         "--repeats", "1", "--csv", str(out / "t.csv"), "--markdown", str(out / "p.md"), "--plot", str(out / "i" / "p.png"),
+         "--cache", str(cache), *extra],
         capture_output=True, text=True, cwd=ROOT,
     )
+
+
+def test_the_command_writes_the_csv_its_section_and_the_plot_and_caches_the_reference(tmp_path):
+    out = tmp_path / "docs"
+    out.mkdir()
+    (out / "p.md").write_text("# Performance\n\nA head written by hand.\n")
+    done = _bench_trade(out, tmp_path / "cache")
     assert done.returncode == 0, done.stderr
+    assert "refraction: reference (256 spp) traced in" in done.stderr
+    assert len(list((tmp_path / "cache").glob("*.npy"))) == 1
     rows = bench.read_csv(out / "t.csv")
     assert [r["setting"] for r in rows] == [s.name for s in bench.sweep(has_textures=False)]
     assert any(r["pareto"] for r in rows) and all(r["seconds"] > 0 for r in rows)
@@ -50,8 +59,14 @@ def test_the_command_writes_the_csv_the_page_and_the_plot(tmp_path):
     assert by_name["16 spp"]["flip_mean"] < by_name["1 spp"]["flip_mean"]  # more samples, closer to the reference
     assert by_name["16 spp"]["primary_rays"] == 16 * by_name["1 spp"]["primary_rays"]
     page = (out / "p.md").read_text()
-    assert "| 16 spp" in page and "![mean FLIP against time](i/p.png)" in page
+    assert page.startswith("# Performance\n\nA head written by hand.\n\n<!-- generated section trade: begin -->")
+    assert "| 16 spp" in page and "| 64 spp" in page and "![mean FLIP against time](i/p.png)" in page
+    assert "| refraction | " in page.split("### The goal")[1]  # the goal's table has the scene's row
     assert (out / "i" / "p.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    again = _bench_trade(out, tmp_path / "cache", "--quiet")
+    assert again.returncode == 0, again.stderr
+    assert "refraction read from the cache" in (out / "p.md").read_text()
+    assert (out / "p.md").read_text().count("<!-- generated section trade: begin -->") == 1
 
 
 def test_a_missing_csv_is_bad_input(tmp_path):
@@ -85,3 +100,44 @@ def test_render_with_a_target_error_says_what_it_chose(tmp_path):
     assert "chose 4 spp" in done.stdout and "4 spp:" in done.stdout.splitlines()[-1]
     refused = subprocess.run(command + ["--target-error", "0.05", "--spp", "2"], capture_output=True, text=True, cwd=ROOT)
     assert refused.returncode == 2 and "--spp does not combine with --target-error" in refused.stderr
+
+
+def test_the_reference_cache_key_follows_the_scene_content_and_settings(tmp_path):
+    from whitted.cli import bench_cache
+
+    from conftest import make_ir
+
+    scene = make_ir(spheres=[((0, 0, 0), 1.0, 0)], width=8, height=6)
+    key = bench_cache.reference_key(scene)
+    assert key == bench_cache.reference_key(make_ir(spheres=[((0, 0, 0), 1.0, 0)], width=8, height=6))  # content, not identity
+    assert key != bench_cache.reference_key(make_ir(spheres=[((0, 0, 0), 1.001, 0)], width=8, height=6))
+    assert key != bench_cache.reference_key(scene.with_settings(samples_per_pixel=4))
+    renders = []
+
+    def image(ir):
+        renders.append(ir)
+        return np.full((6, 8, 3), 0.25)
+
+    first, cached = bench_cache.cached_reference(scene, tmp_path, image)
+    assert not cached and len(renders) == 1
+    second, cached = bench_cache.cached_reference(scene, tmp_path, image)
+    assert cached and len(renders) == 1 and np.array_equal(first, second)
+    (tmp_path / f"{key}.npy").write_bytes(b"\x93NUMPY cut short")
+    third, cached = bench_cache.cached_reference(scene, tmp_path, image)
+    assert not cached and len(renders) == 2 and np.array_equal(third, first)  # a damaged file is traced again
+
+
+def test_the_goal_row_compares_the_cheapest_settings_reaching_the_bound():
+    rows = _rows(("a", "16 spp", 2.0, 0.012), ("a", "32 spp", 4.0, 0.008), ("a", "adaptive 0.1", 1.5, 0.011),
+                 ("a", "adaptive 0.05", 1.2, 0.009), ("a", "adaptive 0.02", 1.0, 0.02))
+    assert bench.cheapest(rows, "uniform")["setting"] == "32 spp"
+    assert bench.cheapest(rows, "adaptive")["setting"] == "adaptive 0.05"
+    row = bench.goal_row("a", rows)
+    assert "32 spp (FLIP 0.0080) | 4.000" in row and "adaptive 0.05 (FLIP 0.0090) | 1.200" in row
+    spp, seconds = bench.interpolated_uniform(rows)  # FLIP 0.012 -> 0.008 from 16 to 32 spp: 0.01 at 16 * 2**0.45
+    assert spp == pytest.approx(16 * 2 ** (np.log(1.2) / np.log(1.5))) and seconds == pytest.approx(2.0 + (spp - 16) / 16 * 2.0)
+    assert f"{spp:.0f} spp, {seconds:.3f} s" in row
+    assert row.endswith(f"| 0.30 | {1.2 / seconds:.2f} | no |")  # a third of 32 spp's time, not of the interpolated
+    fast = _rows(("b", "16 spp", 2.0, 0.012), ("b", "32 spp", 4.0, 0.008), ("b", "adaptive 0.05", 0.5, 0.009))
+    assert bench.goal_row("b", fast).endswith("| yes |")
+    assert bench.goal_row("c", _rows(("c", "64 spp", 9.0, 0.02), ("c", "adaptive 0.02", 1.0, 0.009))).endswith("| - | - | no |")

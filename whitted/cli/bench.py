@@ -1,14 +1,19 @@
 """``whitted bench trade SCENE...``: the speed/accuracy trade of the render settings, measured.
 
 Per scene, every setting of the sweep (:func:`sweep`, one change at a time
-from the scene's own settings at 1 spp) is rendered at a small size; its wall
-time is the median of interleaved repeats (every setting once, then every
-setting again, ...) in this one process, and its error is measured against a
-converged reference of the same size (:data:`REFERENCE`: 64 spp, float64,
-depth 12, no weight cut-off): mean FLIP (LDR, as the grader computes it) and
-the mean and 99th percentile of CIEDE2000, both on the sRGB-encoded images.
-Writes a CSV (one row per scene and setting), a markdown page with a table per
-scene, and a Pareto plot (mean FLIP against seconds, the frontier marked).
+from the scene's own settings at 1 spp) is rendered at :data:`DEFAULT_WIDTH`
+pixels wide; its wall time is the median of interleaved repeats (every
+setting once, then every setting again, ...) in this one process, and its
+error is measured against a converged reference of the same size
+(:data:`REFERENCE`: 256 spp, float64, depth 12, no weight cut-off): mean FLIP
+(LDR, as the grader computes it) and the mean and 99th percentile of
+CIEDE2000, both on the sRGB-encoded images. The reference is kept in a cache
+folder (:mod:`whitted.cli.bench_cache`), keyed by the scene's content, the
+reference settings and the tracer's code, so a second run does not trace it
+again. Writes a CSV (one row per scene and setting), the section ``trade`` of
+the performance page (a table per scene, the comparison of uniform and
+adaptive supersampling at :data:`GOAL_FLIP`) and a Pareto plot (mean FLIP
+against seconds, the frontier marked).
 """
 
 from __future__ import annotations
@@ -23,10 +28,32 @@ from pathlib import Path
 
 import numpy as np
 
-from .common import EXIT_OK, BadInput, compile_options, load_checked_scene, positive_int, writable_folder, write_text
+from .common import EXIT_OK, BadInput, compile_options, load_checked_scene, positive_int, writable_folder
 
-REFERENCE = dict(samples_per_pixel=64, max_depth=12, min_weight=0.0, adaptive_threshold=0.0)
+REFERENCE = dict(samples_per_pixel=256, max_depth=12, min_weight=0.0, adaptive_threshold=0.0)
 """The converged reference's settings (float64), over the scene's own."""
+
+DEFAULT_WIDTH = 160
+"""Width of every render of the trade. At 80 pixels the silhouettes and texture edges are a large share of the
+pixels; 160 x 120 is the size of the issue's measurements, and the 256-spp references of the three showcase scenes
+take about a minute each on a 2-CPU machine (cached after the first run)."""
+
+UNIFORM_SPP = (1, 4, 16, 32, 64)
+"""The uniform supersampling sweep (32 between 16 and 64, so the cheapest spp reaching :data:`GOAL_FLIP` is measured,
+not interpolated)."""
+
+ADAPTIVE_THRESHOLDS = (0.2, 0.1, 0.05, 0.02)
+"""The adaptive sweep: corner differences in sRGB-encoded values (0.02 is about 5 of 255)."""
+
+GOAL_FLIP = 0.01
+"""The mean FLIP at which the page compares uniform and adaptive supersampling (issue 10's goal: adaptive in at most
+a third of uniform's time)."""
+
+GOAL_RATIO = 1 / 3
+
+SECTION = "trade"
+PAGE_TITLE = "Performance"
+"""The title of a performance page that does not exist yet (the page's head is written by hand)."""
 
 CSV_FIELDS = ("scene", "setting", "seconds", "primary_rays", "flip_mean", "ciede2000_mean", "ciede2000_p99", "pareto")
 
@@ -47,8 +74,8 @@ def sweep(has_textures: bool) -> list[Setting]:
     float64). Fresnel mode is a per-material property, not a render setting,
     so it is not swept.
     """
-    settings = [Setting(f"{spp} spp", dict(samples_per_pixel=spp)) for spp in (1, 4, 16)]
-    settings += [Setting(f"adaptive {t:g}", dict(samples_per_pixel=1, adaptive_threshold=t)) for t in (0.2, 0.05, 0.01)]
+    settings = [Setting(f"{spp} spp", dict(samples_per_pixel=spp)) for spp in UNIFORM_SPP]
+    settings += [Setting(f"adaptive {t:g}", dict(samples_per_pixel=1, adaptive_threshold=t)) for t in ADAPTIVE_THRESHOLDS]
     settings.append(Setting("float32", dict(samples_per_pixel=1), "float32"))
     settings += [Setting(f"depth {d}", dict(samples_per_pixel=1, max_depth=d)) for d in (1, 3, 8)]
     settings += [Setting(f"min weight {w:g}", dict(samples_per_pixel=1, min_weight=w)) for w in (0.0, 0.01, 0.1)]
@@ -60,32 +87,44 @@ def sweep(has_textures: bool) -> list[Setting]:
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("bench", help="measure the tracer: bench trade sweeps the speed/accuracy trade (docs/performance.md)")
+    from . import bench_features
+
+    p = sub.add_parser("bench", help="measure the tracer: bench trade (speed/accuracy), bench features (docs/performance.md)")
     kinds = p.add_subparsers(dest="kind", metavar="KIND", required=True)
     t = kinds.add_parser("trade", help="time and error (FLIP, CIEDE2000) of each render setting against a converged reference")
     t.add_argument("scenes", nargs="+", metavar="SCENE", help="USD scenes or IR files (.npz)")
-    t.add_argument("--width", type=positive_int, default=80, help="width of every render (default 80; the aspect is the scene's)")
+    t.add_argument("--width", type=positive_int, default=DEFAULT_WIDTH,
+                   help=f"width of every render (default {DEFAULT_WIDTH}; the aspect is the scene's)")
     t.add_argument("--repeats", type=positive_int, default=3, help="timed renders of each setting, interleaved (default 3)")
     t.add_argument("--csv", type=Path, default=Path("docs/images/trade.csv"), help="CSV written (default docs/images/trade.csv)")
     t.add_argument("--markdown", type=Path, default=Path("docs/performance.md"), help="page written (default docs/performance.md)")
     t.add_argument("--plot", type=Path, default=Path("docs/images/trade_pareto.png"), help="Pareto plot (default docs/images/trade_pareto.png)")
+    t.add_argument("--cache", type=Path, default=Path("out/bench-cache"),
+                   help="folder of the cached references (default out/bench-cache; see whitted.cli.bench_cache)")
     t.add_argument("--quiet", action="store_true", help="no progress lines")
     compile_options(t)
     t.set_defaults(run=run)
+    bench_features.add_parser(kinds)
 
 
 def run(args: argparse.Namespace) -> int:
+    from whitted.core.files import write_section
+
     for path in (args.csv, args.markdown, args.plot):
         writable_folder(path.parent)
+    started = time.perf_counter()
     rows: list[dict] = []
+    references: dict[str, str] = {}
     for scene_path in args.scenes:
         scene = load_checked_scene(argparse.Namespace(scene=scene_path, variant=args.variant, strict=args.strict))
         scene = scene.with_settings(width=args.width)
-        rows += measure_scene(Path(scene_path).stem, scene, args.repeats, log=None if args.quiet else _log)
+        name = Path(scene_path).stem
+        scene_rows, references[name] = measure_scene(name, scene, args.repeats, log=None if args.quiet else _log, cache=args.cache)
+        rows += scene_rows
     write_csv(args.csv, rows)
     plot(args.plot, rows)
-    write_text(args.markdown, page(rows, args))
-    print(f"wrote {args.csv}, {args.plot} and {args.markdown}")
+    write_section(args.markdown, SECTION, section(rows, args, time.perf_counter() - started, references), title=PAGE_TITLE)
+    print(f"wrote {args.csv}, {args.plot} and section {SECTION!r} of {args.markdown}")
     return EXIT_OK
 
 
@@ -93,14 +132,21 @@ def _log(text: str) -> None:
     print(text, file=sys.stderr, flush=True)
 
 
-def measure_scene(name: str, scene, repeats: int, log=None) -> list[dict]:
-    """One CSV row per setting of :func:`sweep` for ``scene`` (its width already set), errors against the reference."""
+def measure_scene(name: str, scene, repeats: int, log=None, cache: Path | None = None) -> tuple[list[dict], str]:
+    """One CSV row per setting of :func:`sweep` for ``scene`` (its width already set), errors against the reference.
+
+    Also returns a sentence on the reference: traced now (in how long) or read from ``cache``.
+    """
     from whitted.tracer import render
 
+    from .bench_cache import cached_reference
+
     started = time.perf_counter()
-    reference = _encoded(render(scene.with_settings(**REFERENCE), progress=False).image)
+    linear, cached = cached_reference(scene.with_settings(**REFERENCE), cache, lambda ir: render(ir, progress=False).image)
+    reference = _encoded(linear)
+    how = "read from the cache" if cached else f"traced in {time.perf_counter() - started:.0f} s"
     if log:
-        log(f"{name}: reference ({REFERENCE['samples_per_pixel']} spp) in {time.perf_counter() - started:.1f} s")
+        log(f"{name}: reference ({REFERENCE['samples_per_pixel']} spp) {how}")
     settings = sweep(scene.textures is not None)
     variants = [scene.with_settings(**setting.changes) for setting in settings]
     seconds: list[list[float]] = [[] for _ in settings]
@@ -120,7 +166,7 @@ def measure_scene(name: str, scene, repeats: int, log=None) -> list[dict]:
     frontier = pareto(rows)
     for index, row in enumerate(rows):
         row["pareto"] = index in frontier
-    return rows
+    return rows, how
 
 
 def _encoded(linear: np.ndarray) -> np.ndarray:
@@ -207,16 +253,17 @@ def plot(path: Path, rows: list[dict]) -> None:
     plt.close(figure)
 
 
-def page(rows: list[dict], args: argparse.Namespace) -> str:
-    """``docs/performance.md``: how it was measured, the command, a table per scene, the plot."""
+def section(rows: list[dict], args: argparse.Namespace, elapsed: float, references: dict[str, str]) -> str:
+    """The section ``trade`` of the performance page: how it was measured, the command, the goal, a table per scene, the plot."""
     import os
     import platform
 
     command = "whitted bench trade " + " ".join(str(s) for s in args.scenes)
-    if args.width != 80 or args.repeats != 3:
+    if args.width != DEFAULT_WIDTH or args.repeats != 3:
         command += f" --width {args.width} --repeats {args.repeats}"
+    scenes = list(dict.fromkeys(row["scene"] for row in rows))
     lines = [
-        "# Performance: the speed/accuracy trade",
+        "## The speed/accuracy trade",
         "",
         "Generated by `make bench`, which runs:",
         "",
@@ -224,6 +271,9 @@ def page(rows: list[dict], args: argparse.Namespace) -> str:
         command,
         "```",
         "",
+        f"The run took {elapsed / 60:.1f} minutes (references: "
+        + "; ".join(f"{name} {how}" for name, how in references.items())
+        + f"; they are cached in `{args.cache.as_posix()}` by the scene's content, the reference settings and the tracer's code). "
         f"Every setting renders each scene at {args.width} pixels wide in one process with one worker "
         f"({platform.machine()}, {os.cpu_count()} CPUs); its time is the median of {args.repeats} interleaved "
         "renders. Each setting changes one thing from the baseline (the scene's own settings at 1 spp, float64). "
@@ -235,9 +285,10 @@ def page(rows: list[dict], args: argparse.Namespace) -> str:
         f"The numbers are in `{args.csv.as_posix()}`.",
         "",
         "Adaptive supersampling (`--adaptive-threshold T`, Whitted 1980) traces the corners of every pixel and cuts a "
-        "pixel into quarters where its corners differ by more than T in any channel of linear RGB, up to 3 times "
-        "(at most 81 points a pixel); it needs `--spp 1`. It is a render setting of the command line and the Python "
-        "API (`whitted.render(scene, adaptive_threshold=T)`), not a USD attribute.",
+        "pixel into quarters where its corners differ by more than T in any channel of the sRGB-encoded values (the "
+        "values the image is written and its error measured in), up to 3 times (at most 81 points a pixel); it needs "
+        "`--spp 1`. It is a render setting of the command line and the Python API "
+        "(`whitted.render(scene, adaptive_threshold=T)`), not a USD attribute.",
         "",
         f"`whitted render SCENE --target-error E` reads `{args.csv.as_posix()}` (or `--measurements CSV`) and renders with "
         "the fastest setting whose mean FLIP is at most E, measured on that scene (by its file's stem) or, for a scene not "
@@ -245,34 +296,73 @@ def page(rows: list[dict], args: argparse.Namespace) -> str:
         "",
         f"![mean FLIP against time]({os.path.relpath(args.plot, args.markdown.parent).replace(os.sep, '/')})",
         "",
+        f"### The goal: adaptive supersampling at a mean FLIP of {GOAL_FLIP:g} in at most a third of uniform's time",
+        "",
+        "Per scene, the cheapest measured uniform and adaptive settings whose mean FLIP is at most "
+        f"{GOAL_FLIP:g}, and where uniform supersampling would reach it between the two measured spp that bracket it "
+        "(mean FLIP interpolated linearly in log spp against log FLIP, time linearly in spp). The goal is judged against "
+        "that interpolated time, the stricter of the two comparisons.",
+        "",
+        "| scene | cheapest uniform | seconds | uniform, interpolated | cheapest adaptive | seconds | adaptive / uniform "
+        "| adaptive / interpolated | goal met |",
+        "|---|---|---:|---|---|---:|---:|---:|---|",
     ]
-    for scene in dict.fromkeys(row["scene"] for row in rows):
-        lines += [f"## {scene}", "", "| setting | seconds | primary rays | mean FLIP | mean CIEDE2000 | p99 CIEDE2000 |",
+    lines += [goal_row(scene, [row for row in rows if row["scene"] == scene]) for scene in scenes]
+    lines.append("")
+    for scene in scenes:
+        lines += [f"### {scene}", "", "| setting | seconds | primary rays | mean FLIP | mean CIEDE2000 | p99 CIEDE2000 |",
                   "|---|---:|---:|---:|---:|---:|"]
         for r in (row for row in rows if row["scene"] == scene):
             mark = " *" if r["pareto"] else ""
             lines.append(f"| {r['setting']}{mark} | {r['seconds']:.3f} | {r['primary_rays']:,} | {r['flip_mean']:.4f} | "
                          f"{r['ciede2000_mean']:.3f} | {r['ciede2000_p99']:.2f} |")
-        lines += ["", _reading([row for row in rows if row["scene"] == scene]), ""]
+        lines.append("")
     return "\n".join(lines)
 
 
-READING_BOUND = 0.02
-"""The mean FLIP at which :func:`page` compares uniform and adaptive supersampling."""
+def cheapest(rows: list[dict], kind: str, bound: float = GOAL_FLIP) -> dict | None:
+    """The fastest row of ``kind`` (``"uniform"``: the spp settings; ``"adaptive"``) whose mean FLIP is at most ``bound``."""
+    mine = [r for r in rows if (r["setting"].endswith(" spp") if kind == "uniform" else r["setting"].startswith("adaptive "))
+            and r["flip_mean"] <= bound]
+    return min(mine, key=lambda r: r["seconds"]) if mine else None
 
 
-def _reading(rows: list[dict]) -> str:
-    """One sentence: the cheapest uniform and the cheapest adaptive setting reaching :data:`READING_BOUND`."""
-    parts = []
-    for kind, prefix in (("uniform", "spp"), ("adaptive", "adaptive")):
-        found = [r for r in rows if (r["setting"].endswith(" spp") if prefix == "spp" else r["setting"].startswith("adaptive"))
-                 and r["flip_mean"] <= READING_BOUND]
-        if found:
-            best = min(found, key=lambda r: r["seconds"])
-            parts.append(f"{kind} supersampling needs {best['setting']} ({best['seconds']:.3f} s)")
-        else:
-            parts.append(f"no {kind} setting measured reaches it")
-    return f"To reach a mean FLIP of {READING_BOUND:g}: {parts[0]}; {parts[1]}."
+def interpolated_uniform(rows: list[dict], bound: float = GOAL_FLIP) -> tuple[float, float] | None:
+    """``(spp, seconds)`` at which uniform supersampling would reach ``bound``, between the two measured spp that bracket it.
+
+    The sweep's spp double or quadruple, so the cheapest measured spp can
+    overshoot the bound by far; comparing adaptive against it would flatter
+    adaptive. Mean FLIP is interpolated linearly in log(spp) against
+    log(FLIP) (error falls about as a power of spp), the time linearly in spp.
+    ``None`` when no measured spp reaches the bound; the 1-spp time when 1 spp does.
+    """
+    uniform = sorted(((int(r["setting"].split()[0]), r) for r in rows if r["setting"].endswith(" spp")), key=lambda item: item[0])
+    for (spp_a, a), (spp_b, b) in zip(uniform, uniform[1:]):
+        if a["flip_mean"] > bound >= b["flip_mean"]:
+            if b["flip_mean"] <= 0:
+                return float(spp_b), b["seconds"]
+            fraction = np.log(a["flip_mean"] / bound) / np.log(a["flip_mean"] / b["flip_mean"])
+            spp = float(np.exp(np.log(spp_a) + fraction * np.log(spp_b / spp_a)))
+            return spp, a["seconds"] + (spp - spp_a) / (spp_b - spp_a) * (b["seconds"] - a["seconds"])
+    if uniform and uniform[0][1]["flip_mean"] <= bound:
+        return float(uniform[0][0]), uniform[0][1]["seconds"]
+    return None
+
+
+def goal_row(scene: str, rows: list[dict]) -> str:
+    """A table row: the cheapest uniform and adaptive settings reaching :data:`GOAL_FLIP`, the time ratios, the verdict.
+
+    The verdict is taken against the interpolated uniform time (:func:`interpolated_uniform`), the stricter comparison.
+    """
+    uniform, adaptive, between = cheapest(rows, "uniform"), cheapest(rows, "adaptive"), interpolated_uniform(rows)
+    cells = [f"{r['setting']} (FLIP {r['flip_mean']:.4f}) | {r['seconds']:.3f}" if r else "none measured | -" for r in (uniform, adaptive)]
+    cells.insert(1, f"{between[0]:.0f} spp, {between[1]:.3f} s" if between else "-")
+    if uniform and adaptive:
+        ratio, strict = adaptive["seconds"] / uniform["seconds"], adaptive["seconds"] / between[1]
+        verdict = f"{ratio:.2f} | {strict:.2f} | {'yes' if strict <= GOAL_RATIO else 'no'}"
+    else:
+        verdict = "- | - | no"
+    return f"| {scene} | {cells[0]} | {cells[1]} | {cells[2]} | {verdict} |"
 
 
 TARGET_CONFLICTS = ("spp", "adaptive_threshold", "depth", "min_weight", "texture_filter")
