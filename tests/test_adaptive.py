@@ -64,8 +64,8 @@ def test_the_image_is_the_same_for_any_number_of_workers_and_tiles():
     from whitted.tracer.renderer import ADAPTIVE_TILE_SPP, render_rows, tiles
     from whitted.tracer.scene import build_render_scene
 
-    scene = ball(adaptive_threshold=0.05, width=96, height=48)
-    assert len(tiles(96, 48, ADAPTIVE_TILE_SPP)) > 2  # the corners on tile edges are traced by both tiles
+    scene = ball(adaptive_threshold=0.05, width=192, height=96)
+    assert len(tiles(192, 96, ADAPTIVE_TILE_SPP)) > 2  # the corners on tile edges are traced by both tiles
     one = render(scene, progress=False).image
     two = render(scene, workers=2, progress=False).image
     assert one.tobytes() == two.tobytes()
@@ -172,3 +172,18 @@ def test_a_snapshot_with_one_sample_point_too_few_is_invalid():
     document["probes"][0]["sample_points"].pop()
     with pytest.raises(trace_format.TraceFormatError, match="sample_points: 3 entries for 4 samples"):
         trace_format.loads(trace_format.dumps(document))
+
+
+def test_points_go_through_in_bounded_runs_with_the_same_result(monkeypatch):
+    import whitted.tracer.adaptive as adaptive
+
+    def edge(x, y):
+        runs.append(len(x))
+        return np.stack([(x + 0.5 * y > 7.3).astype(float), np.full_like(x, 0.3), 0.1 + 0.001 * y], axis=1)
+
+    runs = []
+    whole = adaptive_pixels(range(0, 6), range(0, 10), 0.05, edge)
+    monkeypatch.setattr(adaptive, "CHUNK_POINTS", 7)
+    runs = []
+    chunked = adaptive_pixels(range(0, 6), range(0, 10), 0.05, edge)
+    assert max(runs) == 7 and chunked.tobytes() == whole.tobytes()

@@ -39,6 +39,12 @@ MAX_LEVEL = 3
 MAX_POINTS = ((1 << MAX_LEVEL) + 1) ** 2
 """Most points traced for one pixel."""
 
+CHUNK_POINTS = 4096
+"""At most this many points go through ``radiance_at`` together: a level's working set is bounded whatever the
+number of cut pixels, so a tile can be large (few tile edges, whose corners both tiles trace). Measured at 160 x 120,
+threshold 0.05: runs of 4096 with 2-spp tiles render about 10% faster than runs of 16384 with 16-spp tiles
+(whitted_1980 and refraction, interleaved)."""
+
 RadianceAt = Callable[[np.ndarray, np.ndarray], np.ndarray]
 """``radiance_at(x, y)``: linear RGB ``(N, 3)`` of primary rays through image positions ``x, y`` ``(N,)`` (pixels)."""
 
@@ -51,7 +57,8 @@ def adaptive_pixels(
 
     ``threshold`` > 0 is the largest corner difference (sRGB-encoded, any
     channel, :func:`corner_spread`) a square may have and still be left whole; ``radiance_at`` traces
-    the points (one call for the corners, then one per level that cuts).
+    the points (one call for the corners, then one per level that cuts, each
+    split into runs of at most :data:`CHUNK_POINTS`).
     A ``leaves`` list receives, per level, the squares left whole:
     ``(left, top, size, pixel)``, lattice positions and size (``2 ** max_level``
     steps per pixel) and the index of the pixel (row-major in the block).
@@ -63,7 +70,7 @@ def adaptive_pixels(
     corner_y, corner_x = np.meshgrid(
         np.arange(rows.start, rows.stop + 1), np.arange(columns.start, columns.stop + 1), indexing="ij"
     )
-    corner = radiance_at(corner_x.ravel().astype(np.float64), corner_y.ravel().astype(np.float64))
+    corner = _in_chunks(radiance_at, corner_x.ravel().astype(np.float64), corner_y.ravel().astype(np.float64))
     corner = corner.reshape(height + 1, width + 1, 3)
     # Squares: lattice position of the top-left corner, the pixel they belong to, and the corner radiances
     # (N, 4, 3) ordered top-left, top-right, bottom-left, bottom-right.
@@ -139,6 +146,13 @@ def corner_spread(values: np.ndarray) -> np.ndarray:
     return (encoded.max(axis=1) - encoded.min(axis=1)).max(axis=1)
 
 
+def _in_chunks(radiance_at: RadianceAt, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """``radiance_at(x, y)`` in runs of at most :data:`CHUNK_POINTS` points (a ray's radiance does not depend on its run)."""
+    if len(x) <= CHUNK_POINTS:
+        return radiance_at(x, y)
+    return np.concatenate([radiance_at(x[i : i + CHUNK_POINTS], y[i : i + CHUNK_POINTS]) for i in range(0, len(x), CHUNK_POINTS)])
+
+
 def _quarters(left, top, pixel, values, size, scale, radiance_at):
     """The four quarters of each square (``left``, ``top``, ``pixel``: ``(N,)``; ``values`` ``(N, 4, 3)``), new points traced."""
     half = size // 2
@@ -148,7 +162,7 @@ def _quarters(left, top, pixel, values, size, scale, radiance_at):
     y = np.stack([top + r * half for _, r in new_cells], axis=1).ravel()
     key = x.astype(np.int64) * (np.int64(1) << 32) + y.astype(np.int64)
     unique, inverse = np.unique(key, return_inverse=True)
-    traced = radiance_at((unique >> 32).astype(np.float64) / scale, (unique & 0xFFFFFFFF).astype(np.float64) / scale)
+    traced = _in_chunks(radiance_at, (unique >> 32).astype(np.float64) / scale, (unique & 0xFFFFFFFF).astype(np.float64) / scale)
     new = traced[inverse.ravel()].reshape(len(left), 5, 3)
     grid = np.empty((len(left), 3, 3, 3), dtype=values.dtype)  # (square, row, column, rgb)
     grid[:, 0, 0], grid[:, 0, 2], grid[:, 2, 0], grid[:, 2, 2] = values[:, 0], values[:, 1], values[:, 2], values[:, 3]

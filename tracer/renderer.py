@@ -29,8 +29,9 @@ from .wavefront import RayBudgetExceeded, trace
 TILE_SAMPLES = 16384
 """About this many primary samples go through the wavefront together (bounds memory)."""
 
-ADAPTIVE_TILE_SPP = 16
-"""Tiles of an adaptive render are sized as for this many samples per pixel (a cut pixel traces up to 81 points)."""
+ADAPTIVE_TILE_SPP = 2
+"""Tiles of an adaptive render are sized as for this many samples per pixel: large, since the corners on a tile's edge
+are traced by both tiles, and adaptive.py bounds each trace call's points itself (CHUNK_POINTS)."""
 
 
 @dataclass
