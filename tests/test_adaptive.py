@@ -158,7 +158,7 @@ def test_a_pixel_probe_under_adaptive_supersampling_holds_the_points_the_render_
     record = document["probes"][0]
     assert document["scene"]["adaptive_threshold"] == 0.05
     assert len(record["sample_points"]) == len(record["samples"])
-    assert record["sample_points"][0] == {"position": [float(edge[0][0]), 12.0], "level": 0, "weight": points.weight[0]}
+    assert record["sample_points"][0] == {"position": [float(edge[0][0]), 12.0], "level": 0, "share": points.weight[0]}
     assert "sample_points" not in trace_format.loads(trace_format.dumps(snapshot(ball(), probe_pixels(ball(), [(3, 3)]))))["probes"][0]
 
 

@@ -279,3 +279,40 @@ def test_unwritable_output_is_reported_before_rendering(tmp_path, capsys):
     assert main(["render", str(SCENES / "shadows.usda"), "-o", str(blocker / "x.png"), "--quiet"]) == 2
     err = capsys.readouterr()
     assert "cannot write into" in err.err and "rendered" not in err.out
+
+
+def test_trace_cli_under_adaptive_supersampling_shows_the_points_the_render_traced(tmp_path, capsys):
+    from whitted.core.image_io import read_image
+
+    out = tmp_path / "out"
+    args = ["trace", str(SCENES / "whitted_1980.usda"), "--width", "40", "--adaptive-threshold", "0.05", "-o", str(out), "--quiet"]
+    assert main([*args, "--grid", "8", "--format", "json"]) == 0
+    grid = trace_format.load(out / "whitted_1980.grid8.tree.json")
+    cut = max(grid["probes"], key=lambda p: len(p["samples"]))  # a pixel the render cut
+    assert len(cut["samples"]) > 4 and len(cut["sample_points"]) == len(cut["samples"])
+    assert grid["scene"]["adaptive_threshold"] == 0.05
+    x, y = cut["pixel"]
+    assert main([*args, "--pixel", str(x), str(y)]) == 0
+    image, _ = read_image(out / "whitted_1980.trace.png")
+    snapshot_file = trace_format.load(out / f"whitted_1980.px{x}_{y}.tree.json")
+    (probe,) = snapshot_file["probes"]
+    assert probe["sample_points"] == cut["sample_points"]
+    weights = np.array([p["share"] for p in probe["sample_points"]])
+    roots = np.array([s["color"] for s in probe["samples"]])
+    assert np.allclose(weights @ roots, probe["color"], rtol=0, atol=2e-6)  # the weighted sum of its points' trees (colours to 6 decimals)
+    assert np.all(np.abs(_encoded_pixel(probe["color"]) - np.round(image[y, x] * 255)) <= 1)  # the rendered pixel, to a code
+    svg = (out / f"whitted_1980.px{x}_{y}.svg").read_text()
+    assert f"sample 1 of {len(probe['samples'])}: corner ({x}, {y}), share " in svg
+    assert f"sample {len(probe['samples'])} of {len(probe['samples'])}: cut " in svg  # every root's tooltip says which it is
+
+
+def _encoded_pixel(linear) -> np.ndarray:
+    from whitted.core.colours import srgb_encode
+
+    return np.round(srgb_encode(np.asarray(linear)) * 255)
+
+
+def test_trace_cli_counts_adaptive_probes_at_their_most_points(tmp_path, capsys):
+    code = main(["trace", str(SCENES / "whitted_1980.usda"), "--width", "80", "--adaptive-threshold", "0.05", "--grid", "1",
+                 "--format", "json", "-o", str(tmp_path), "--quiet"])
+    assert code == 2 and "at adaptive supersampling (up to 81 points a pixel)" in capsys.readouterr().err

@@ -150,7 +150,7 @@ def probe_record(ir: SceneIR, probe: Probe) -> dict:
     points = probe.sample_points
     if points is not None:  # adaptive supersampling: which point of the pixel each sample is, and its share
         record["sample_points"] = [
-            {"position": [float(x), float(y)], "weight": float(w), "level": int(level)}
+            {"position": [float(x), float(y)], "share": float(w), "level": int(level)}  # share: exact (a dyadic fraction)
             for x, y, w, level in zip(points.x, points.y, points.weight, points.level)
         ]
     return record

@@ -36,14 +36,14 @@ def _legend(detail_name: str) -> str:
 
 
 def sample_point_text(probe: dict, index: int) -> str:
-    """Under adaptive supersampling, which point of the pixel sample ``index`` is: ``": corner (3, 4), weight 0.25"``."""
+    """Under adaptive supersampling, which point of the pixel sample ``index`` is: ``": corner (3, 4), share 0.25"``."""
     points = probe.get("sample_points")
     if not points:
         return ""
     point = points[index]
     where = "corner" if point["level"] == 0 else f"cut {point['level']} point"
     x, y = point["position"]
-    return f": {where} ({x:g}, {y:g}), weight {point['weight']:.4g}"
+    return f": {where} ({x:g}, {y:g}), share {point['share']:g}"
 
 
 def draw_tree(svg: Svg, probe: dict, parent=None, area=None, heading: str = "ray tree", **group_attrs):
