@@ -58,6 +58,7 @@ def test_the_command_writes_the_csv_its_section_and_the_plot_and_caches_the_refe
     by_name = {r["setting"]: r for r in rows}
     assert by_name["16 spp"]["flip_mean"] < by_name["1 spp"]["flip_mean"]  # more samples, closer to the reference
     assert by_name["16 spp"]["primary_rays"] == 16 * by_name["1 spp"]["primary_rays"]
+    assert all(r["rays"] > r["primary_rays"] for r in rows)  # refraction.usda has glass and lights
     page = (out / "p.md").read_text()
     assert page.startswith("# Performance\n\nA head written by hand.\n\n<!-- generated section trade: begin -->")
     assert "| 16 spp" in page and "| 64 spp" in page and "![mean FLIP against time](i/p.png)" in page
@@ -75,7 +76,9 @@ def test_a_missing_csv_is_bad_input(tmp_path):
 
 
 def _rows(*items):
-    return [dict(scene=scene, setting=setting, seconds=seconds, flip_mean=flip_mean) for scene, setting, seconds, flip_mean in items]
+    """Rows of the CSV; rays are taken as 1000 a second, so the ratios of rays are those of times."""
+    return [dict(scene=scene, setting=setting, seconds=seconds, flip_mean=flip_mean, rays=int(seconds * 1000))
+            for scene, setting, seconds, flip_mean in items]
 
 
 def test_the_target_picks_the_cheapest_setting_that_meets_the_bound():
@@ -134,10 +137,11 @@ def test_the_goal_row_compares_the_cheapest_settings_reaching_the_bound():
     assert bench.cheapest(rows, "adaptive")["setting"] == "adaptive 0.05"
     row = bench.goal_row("a", rows)
     assert "32 spp (FLIP 0.0080) | 4.000" in row and "adaptive 0.05 (FLIP 0.0090) | 1.200" in row
-    spp, seconds = bench.interpolated_uniform(rows)  # FLIP 0.012 -> 0.008 from 16 to 32 spp: 0.01 at 16 * 2**0.45
+    spp, seconds, rays = bench.interpolated_uniform(rows)  # FLIP 0.012 -> 0.008 from 16 to 32 spp: 0.01 at 16 * 2**0.45
     assert spp == pytest.approx(16 * 2 ** (np.log(1.2) / np.log(1.5))) and seconds == pytest.approx(2.0 + (spp - 16) / 16 * 2.0)
     assert f"{spp:.0f} spp, {seconds:.3f} s" in row
-    assert row.endswith(f"| 0.30 | {1.2 / seconds:.2f} | no |")  # a third of 32 spp's time, not of the interpolated
+    assert rays == pytest.approx(seconds * 1000)
+    assert row.endswith(f"| 0.30 | {1.2 / seconds:.2f} | {1.2 / seconds:.2f} | no |")  # a third of 32 spp's time, not of the interpolated
     fast = _rows(("b", "16 spp", 2.0, 0.012), ("b", "32 spp", 4.0, 0.008), ("b", "adaptive 0.05", 0.5, 0.009))
     assert bench.goal_row("b", fast).endswith("| yes |")
-    assert bench.goal_row("c", _rows(("c", "64 spp", 9.0, 0.02), ("c", "adaptive 0.02", 1.0, 0.009))).endswith("| - | - | no |")
+    assert bench.goal_row("c", _rows(("c", "64 spp", 9.0, 0.02), ("c", "adaptive 0.02", 1.0, 0.009))).endswith("| - | - | - | no |")

@@ -36,11 +36,11 @@ REFERENCE = dict(samples_per_pixel=256, max_depth=12, min_weight=0.0, adaptive_t
 DEFAULT_WIDTH = 160
 """Width of every render of the trade. At 80 pixels the silhouettes and texture edges are a large share of the
 pixels; 160 x 120 is the size of the issue's measurements, and the 256-spp references of the three showcase scenes
-take about a minute each on a 2-CPU machine (cached after the first run)."""
+take one to a few minutes each on a 2-CPU machine (cached after the first run)."""
 
 UNIFORM_SPP = (1, 4, 16, 32, 64)
-"""The uniform supersampling sweep (32 between 16 and 64, so the cheapest spp reaching :data:`GOAL_FLIP` is measured,
-not interpolated)."""
+"""The uniform supersampling sweep: the issue's 1, 4, 16, 64, and 32, since at 160 px the showcase scenes cross
+:data:`GOAL_FLIP` between 16 and 64 spp (a narrower bracket for :func:`interpolated_uniform`)."""
 
 ADAPTIVE_THRESHOLDS = (0.2, 0.1, 0.05, 0.02)
 """The adaptive sweep: corner differences in sRGB-encoded values (0.02 is about 5 of 255)."""
@@ -55,7 +55,7 @@ SECTION = "trade"
 PAGE_TITLE = "Performance"
 """The title of a performance page that does not exist yet (the page's head is written by hand)."""
 
-CSV_FIELDS = ("scene", "setting", "seconds", "primary_rays", "flip_mean", "ciede2000_mean", "ciede2000_p99", "pareto")
+CSV_FIELDS = ("scene", "setting", "seconds", "primary_rays", "rays", "flip_mean", "ciede2000_mean", "ciede2000_p99", "pareto")
 
 
 @dataclass(frozen=True)
@@ -160,6 +160,7 @@ def measure_scene(name: str, scene, repeats: int, log=None, cache: Path | None =
     for setting, times, result in zip(settings, seconds, results):
         flip_mean, ciede_mean, ciede_p99 = errors(reference, _encoded(result.image))
         rows.append(dict(scene=name, setting=setting.name, seconds=statistics.median(times), primary_rays=result.stats["primary"],
+                         rays=sum(result.stats.get(kind, 0) for kind in ("primary", "reflected", "refracted", "shadow")),
                          flip_mean=flip_mean, ciede2000_mean=ciede_mean, ciede2000_p99=ciede_p99))
         if log:
             log(f"{name}: {setting.name}: {rows[-1]['seconds']:.3f} s, mean FLIP {flip_mean:.4f}")
@@ -212,7 +213,7 @@ def read_csv(path: Path) -> list[dict]:
     try:
         with open(path, newline="") as source:
             rows = list(csv.DictReader(source))
-        return [dict(row, seconds=float(row["seconds"]), primary_rays=int(row["primary_rays"]), flip_mean=float(row["flip_mean"]),
+        return [dict(row, seconds=float(row["seconds"]), primary_rays=int(row["primary_rays"]), rays=int(row["rays"]), flip_mean=float(row["flip_mean"]),
                      ciede2000_mean=float(row["ciede2000_mean"]), ciede2000_p99=float(row["ciede2000_p99"]),
                      pareto=row["pareto"] == "1") for row in rows]
     except OSError as exc:
@@ -288,7 +289,10 @@ def section(rows: list[dict], args: argparse.Namespace, elapsed: float, referenc
         "pixel into quarters where its corners differ by more than T in any channel of the sRGB-encoded values (the "
         "values the image is written and its error measured in), up to 3 times (at most 81 points a pixel); it needs "
         "`--spp 1`. It is a render setting of the command line and the Python API "
-        "(`whitted.render(scene, adaptive_threshold=T)`), not a USD attribute.",
+        "(`whitted.render(scene, adaptive_threshold=T)`), not a USD attribute. The tables give the rays of every kind "
+        "each setting traced and how many that is per primary ray: where an adaptive row has more rays per primary than "
+        "the uniform rows, the pixels it cut lie where rays branch (glass and mirrors), so a point there costs more than "
+        "the image's average sample.",
         "",
         f"`whitted render SCENE --target-error E` reads `{args.csv.as_posix()}` (or `--measurements CSV`) and renders with "
         "the fastest setting whose mean FLIP is at most E, measured on that scene (by its file's stem) or, for a scene not "
@@ -303,18 +307,19 @@ def section(rows: list[dict], args: argparse.Namespace, elapsed: float, referenc
         "(mean FLIP interpolated linearly in log spp against log FLIP, time linearly in spp). The goal is judged against "
         "that interpolated time, the stricter of the two comparisons.",
         "",
-        "| scene | cheapest uniform | seconds | uniform, interpolated | cheapest adaptive | seconds | adaptive / uniform "
-        "| adaptive / interpolated | goal met |",
-        "|---|---|---:|---|---|---:|---:|---:|---|",
+        "| scene | cheapest uniform | seconds | uniform, interpolated | cheapest adaptive | seconds | time, adaptive / uniform "
+        "| time, adaptive / interpolated | rays, adaptive / interpolated | goal met |",
+        "|---|---|---:|---|---|---:|---:|---:|---:|---|",
     ]
     lines += [goal_row(scene, [row for row in rows if row["scene"] == scene]) for scene in scenes]
     lines.append("")
     for scene in scenes:
-        lines += [f"### {scene}", "", "| setting | seconds | primary rays | mean FLIP | mean CIEDE2000 | p99 CIEDE2000 |",
-                  "|---|---:|---:|---:|---:|---:|"]
+        lines += [f"### {scene}", "", "| setting | seconds | primary rays | rays (all kinds) | rays per primary | mean FLIP "
+                  "| mean CIEDE2000 | p99 CIEDE2000 |", "|---|---:|---:|---:|---:|---:|---:|---:|"]
         for r in (row for row in rows if row["scene"] == scene):
             mark = " *" if r["pareto"] else ""
-            lines.append(f"| {r['setting']}{mark} | {r['seconds']:.3f} | {r['primary_rays']:,} | {r['flip_mean']:.4f} | "
+            lines.append(f"| {r['setting']}{mark} | {r['seconds']:.3f} | {r['primary_rays']:,} | {r['rays']:,} | "
+                         f"{r['rays'] / r['primary_rays']:.2f} | {r['flip_mean']:.4f} | "
                          f"{r['ciede2000_mean']:.3f} | {r['ciede2000_p99']:.2f} |")
         lines.append("")
     return "\n".join(lines)
@@ -327,41 +332,45 @@ def cheapest(rows: list[dict], kind: str, bound: float = GOAL_FLIP) -> dict | No
     return min(mine, key=lambda r: r["seconds"]) if mine else None
 
 
-def interpolated_uniform(rows: list[dict], bound: float = GOAL_FLIP) -> tuple[float, float] | None:
-    """``(spp, seconds)`` at which uniform supersampling would reach ``bound``, between the two measured spp that bracket it.
+def interpolated_uniform(rows: list[dict], bound: float = GOAL_FLIP) -> tuple[float, float, float] | None:
+    """``(spp, seconds, rays)`` at which uniform supersampling would reach ``bound``, between the two measured spp around it.
 
     The sweep's spp double or quadruple, so the cheapest measured spp can
     overshoot the bound by far; comparing adaptive against it would flatter
     adaptive. Mean FLIP is interpolated linearly in log(spp) against
-    log(FLIP) (error falls about as a power of spp), the time linearly in spp.
-    ``None`` when no measured spp reaches the bound; the 1-spp time when 1 spp does.
+    log(FLIP) (error falls about as a power of spp), time and rays linearly in
+    spp. ``None`` when no measured spp reaches the bound; the lowest spp's
+    figures when it already does.
     """
     uniform = sorted(((int(r["setting"].split()[0]), r) for r in rows if r["setting"].endswith(" spp")), key=lambda item: item[0])
+    if uniform and uniform[0][1]["flip_mean"] <= bound:
+        spp, row = uniform[0]
+        return float(spp), row["seconds"], float(row["rays"])
     for (spp_a, a), (spp_b, b) in zip(uniform, uniform[1:]):
         if a["flip_mean"] > bound >= b["flip_mean"]:
             if b["flip_mean"] <= 0:
-                return float(spp_b), b["seconds"]
+                return float(spp_b), b["seconds"], float(b["rays"])
             fraction = np.log(a["flip_mean"] / bound) / np.log(a["flip_mean"] / b["flip_mean"])
             spp = float(np.exp(np.log(spp_a) + fraction * np.log(spp_b / spp_a)))
-            return spp, a["seconds"] + (spp - spp_a) / (spp_b - spp_a) * (b["seconds"] - a["seconds"])
-    if uniform and uniform[0][1]["flip_mean"] <= bound:
-        return float(uniform[0][0]), uniform[0][1]["seconds"]
+            along = (spp - spp_a) / (spp_b - spp_a)
+            return spp, a["seconds"] + along * (b["seconds"] - a["seconds"]), a["rays"] + along * (b["rays"] - a["rays"])
     return None
 
 
 def goal_row(scene: str, rows: list[dict]) -> str:
-    """A table row: the cheapest uniform and adaptive settings reaching :data:`GOAL_FLIP`, the time ratios, the verdict.
+    """A table row: the cheapest uniform and adaptive settings reaching :data:`GOAL_FLIP`, the ratios, the verdict.
 
-    The verdict is taken against the interpolated uniform time (:func:`interpolated_uniform`), the stricter comparison.
+    The verdict is taken on time against the interpolated uniform setting (:func:`interpolated_uniform`), the
+    stricter comparison; the ratio of rays traced, which the machine's load does not change, is shown beside it.
     """
     uniform, adaptive, between = cheapest(rows, "uniform"), cheapest(rows, "adaptive"), interpolated_uniform(rows)
     cells = [f"{r['setting']} (FLIP {r['flip_mean']:.4f}) | {r['seconds']:.3f}" if r else "none measured | -" for r in (uniform, adaptive)]
     cells.insert(1, f"{between[0]:.0f} spp, {between[1]:.3f} s" if between else "-")
     if uniform and adaptive:
-        ratio, strict = adaptive["seconds"] / uniform["seconds"], adaptive["seconds"] / between[1]
-        verdict = f"{ratio:.2f} | {strict:.2f} | {'yes' if strict <= GOAL_RATIO else 'no'}"
+        ratio, strict, rays = adaptive["seconds"] / uniform["seconds"], adaptive["seconds"] / between[1], adaptive["rays"] / between[2]
+        verdict = f"{ratio:.2f} | {strict:.2f} | {rays:.2f} | {'yes' if strict <= GOAL_RATIO else 'no'}"
     else:
-        verdict = "- | - | no"
+        verdict = "- | - | - | no"
     return f"| {scene} | {cells[0]} | {cells[1]} | {cells[2]} | {verdict} |"
 
 
