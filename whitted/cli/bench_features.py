@@ -24,6 +24,8 @@ from .common import EXIT_OK, compile_options, load_checked_scene, positive_int, 
 
 RAY_KINDS = ("primary", "reflected", "refracted", "shadow")
 SECTION = "features"
+REPEATS = 7
+"""Timed renders per setting: a render at 80 px takes 10 to 200 ms, where a shared machine's noise is tens of percent."""
 
 
 def feature_code() -> dict[str, tuple[object, ...]]:
@@ -76,7 +78,7 @@ class SceneFeatures:
     min_weight: float  # the scene's default cut-off
 
 
-def measure(name: str, scene, repeats: int = 3) -> SceneFeatures:
+def measure(name: str, scene, repeats: int = REPEATS) -> SceneFeatures:
     """:class:`SceneFeatures` of ``scene`` (its size already set) at one sample per pixel."""
     from whitted.tracer import render
 
@@ -110,7 +112,7 @@ def add_parser(kinds) -> None:
     f = kinds.add_parser("features", help="rays per kind, seconds per generation, the code each feature ran, the weight cut-off's savings")
     f.add_argument("scenes", nargs="+", metavar="SCENE", help="USD scenes or IR files (.npz)")
     f.add_argument("--width", type=positive_int, default=80, help="width of every render (default 80; the aspect is the scene's)")
-    f.add_argument("--repeats", type=positive_int, default=3, help="timed renders of each setting, interleaved (default 3)")
+    f.add_argument("--repeats", type=positive_int, default=REPEATS, help=f"timed renders of each setting, interleaved (default {REPEATS})")
     f.add_argument("--markdown", type=Path, default=Path("docs/performance.md"), help=f"page whose section {SECTION!r} is written")
     f.add_argument("--quiet", action="store_true", help="no progress lines")
     compile_options(f)
@@ -146,7 +148,7 @@ def section(measured: list[SceneFeatures], args: argparse.Namespace, elapsed: fl
     import platform
 
     command = "whitted bench features " + " ".join(str(s) for s in args.scenes)
-    if args.width != 80 or args.repeats != 3:
+    if args.width != 80 or args.repeats != REPEATS:
         command += f" --width {args.width} --repeats {args.repeats}"
     lines = [
         "## Model only what a scene requires",
@@ -181,7 +183,8 @@ def section(measured: list[SceneFeatures], args: argparse.Namespace, elapsed: fl
         cells = [f"{m.calls[f]:,}" + (" (in scene)" if FEATURE_OF_SCENE[f] in m.features else "") for f in FEATURE_OF_SCENE]
         lines.append(f"| {m.name} | " + " | ".join(cells) + " |")
     lines += ["", "### The weight cut-off's savings", "",
-              "Rays and seconds at the scene's default cut-off (`min_weight`) against none (`--min-weight 0`).", "",
+              "Rays and seconds at the scene's default cut-off (`min_weight`) against none (`--min-weight 0`). Where no ray "
+              "is saved the two renders do the same work, and their difference in time is the machine's noise.", "",
               "| scene | min weight | rays, cut-off | rays, none | rays saved | seconds, cut-off | seconds, none | time saved |",
               "|---|---:|---:|---:|---:|---:|---:|---:|"]
     for m in measured:
