@@ -223,7 +223,7 @@ def read_csv(path: Path) -> list[dict]:
 
 
 def plot(path: Path, rows: list[dict]) -> None:
-    """Mean FLIP against seconds, one panel per scene, the Pareto frontier joined and every point labelled."""
+    """Mean FLIP against seconds, one panel per scene, the Pareto frontier joined, every point labelled, the goal a line."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -243,7 +243,12 @@ def plot(path: Path, rows: list[dict]) -> None:
             axis.annotate(r["setting"], (r["seconds"], r["flip_mean"]), fontsize=6, xytext=(3, 2), textcoords="offset points")
         axis.set_xscale("log")
         axis.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())  # crowded labels otherwise
-        axis.set_yscale("symlog", linthresh=1e-3)
+        axis.axhline(GOAL_FLIP, color="0.5", ls="--", lw=0.8, label=f"goal: mean FLIP {GOAL_FLIP:g}")
+        # Log scale; symlog only when a setting matches the reference exactly (FLIP 0), which log cannot show.
+        if all(r["flip_mean"] > 0 for r in mine):
+            axis.set_yscale("log")
+        else:
+            axis.set_yscale("symlog", linthresh=1e-3)
         axis.set_xlabel("wall time (s, median)")
         axis.set_ylabel("mean FLIP against the reference")
         axis.set_title(scene)
