@@ -61,8 +61,11 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_startup.py --output benchmarks/startup.md
 	$(BIN)/python benchmarks/bench_golden.py --output benchmarks/golden.md
 	$(BIN)/python benchmarks/bench_grading.py --output benchmarks/grading.md
+# The 256-spp references of the trade are cached in out/bench-cache (by scene content, settings and tracer code).
 	$(BIN)/whitted bench trade scenes/whitted_1980.usda scenes/refraction.usda scenes/textured_room.usda
 	$(BIN)/python benchmarks/bench_peer.py --output benchmarks/peer.md
+	$(BIN)/python benchmarks/bench_bvh.py --counts 4 8 16 32 64 128 256 1000 10000 100000 --scenes whitted_1980.usda cornell_room.usda refraction.usda csg_showcase.usda --repeat 2 --page docs/performance.md
+	$(BIN)/whitted bench features scenes/*.usda
 
 clean:
 	rm -rf $(VENV) out .pytest_cache
