@@ -42,10 +42,12 @@ import argparse
 import csv
 import dataclasses
 import os
+import re
 import statistics
 import sys
 import tempfile
 from pathlib import Path
+from typing import NamedTuple
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import povray_export  # noqa: E402
@@ -73,6 +75,8 @@ SPHERE_COUNTS = (10, 100, 1_000, 10_000, 100_000)
 QUICK_SPHERE_COUNTS = (10, 100)
 LONG_SECONDS = 30.0
 """A workload whose whitted render takes longer than this is measured in the first round only."""
+CHECK_SIZE = (80, 60)
+"""The size of the mesh scene's image check when its full-size whitted render timed out (brute force today)."""
 CODE_TOLERANCE = 4
 """The image check counts pixels whose largest channel differs by more than this many 8-bit codes."""
 
@@ -118,6 +122,7 @@ class Workload:
     timed_out: dict[str, float] = dataclasses.field(default_factory=dict)  # command key -> limit
     not_run: dict[str, str] = dataclasses.field(default_factory=dict)  # command key -> why
     long: bool = False
+    check_size: tuple[int, int] | None = None  # where the full-size whitted render timed out, check the pictures at this size
 
 
 def _log(message: str) -> None:
@@ -201,8 +206,8 @@ def mesh_workload(workdir: Path, size) -> Workload | None:
     commands = [whitted_command("whitted", "whitted", MESH_SCENE, size, 3, folder / "whitted.png")]
     commands += povray_pair(USD_SCENE_POV, size, folder, library=folder)
     what = f"{counts['triangles']:,} triangles in {counts['meshes']} mesh(es), {counts['planes'] + counts['spheres']} other, {counts['lights']} light(s)"
-    known = "mesh normals: POV-Ray interpolates the authored vertex normals in mesh2; see benchmarks/README.md"
-    return Workload("mesh", f"mesh `{MESH_SCENE}`", *size, 3, what, commands, known_differences=known)
+    known = "none expected: POV-Ray's mesh2 interpolates the authored normals across each triangle, as whitted does"
+    return Workload("mesh", f"mesh `{MESH_SCENE}`", *size, 3, what, commands, known_differences=known, check_size=CHECK_SIZE)
 
 
 # ---------------------------------------------------------------------------
@@ -247,6 +252,31 @@ def measure(workloads: list[Workload], rounds: int, timeout: float, env: dict) -
                 _log(f"round {index + 1}/{rounds}: {workload.label}, {command.label}: {run['wall']:.2f} s wall, {run['cpu']:.2f} s CPU")
 
 
+def _resized(command: Command, size: tuple[int, int], image: Path) -> list[str]:
+    """``command``'s argv at another image size, writing ``image``."""
+    argv = list(command.argv)
+    if command.program == "whitted":
+        argv[argv.index("--width") + 1], argv[argv.index("--height") + 1] = map(str, size)
+        argv[argv.index("-o") + 1] = str(image)
+        return argv
+    replace = {r"\+W\d+": f"+W{size[0]}", r"\+H\d+": f"+H{size[1]}", r"\+O.*": f"+O{image}"}  # not +WT: the threads
+    return [next((new for pattern, new in replace.items() if re.fullmatch(pattern, a)), a) for a in argv]
+
+
+def small_check(workload: Workload, whitted: Command, povray: Command, env: dict, timeout: float) -> dict | None:
+    """The pictures of both programs at ``workload.check_size``, compared; None if whitted times out there too."""
+    folder = whitted.image.parent
+    images = folder / "check_whitted.png", folder / "check_povray.png"
+    _log(f"{workload.label}: checking the pictures at {workload.check_size[0]}x{workload.check_size[1]}")
+    try:
+        run_process(_resized(whitted, workload.check_size, images[0]), env, timeout=timeout)
+    except TimedOut:
+        return None
+    run_process(_resized(povray, workload.check_size, images[1]), env)
+    check = compare_images(*images)
+    return None if check is None else {**check, "size": workload.check_size}
+
+
 def compare_images(whitted_png: Path, povray_png: Path) -> dict | None:
     """The two 8-bit images code by code: largest and mean absolute difference, share of pixels off by more than
     :data:`CODE_TOLERANCE` codes in some channel. None when either image is missing (a render timed out)."""
@@ -278,21 +308,28 @@ def median_wall(workload: Workload, key: str) -> float | None:
     return median_of(runs, "wall") if runs else None
 
 
-def ratio(workload: Workload, key: str, povray_key: str, field: str = "wall") -> tuple[str, float | None]:
-    """``key`` over ``povray_key`` in wall (or CPU) time: the cell text and the median (None when not
-    measured); a timed-out whitted render gives a lower bound of the wall time ratio, its limit over
-    POV-Ray's median."""
+class Ratio(NamedTuple):
+    """A table cell and its number: the median ratio, or (``lower_bound``) the least it can be, for a timed-out render."""
+
+    text: str
+    value: float | None = None
+    lower_bound: bool = False
+
+
+def ratio(workload: Workload, key: str, povray_key: str, field: str = "wall") -> Ratio:
+    """``key`` over ``povray_key`` in wall (or CPU) time; a timed-out whitted render gives a lower bound
+    of the wall time ratio, its limit over POV-Ray's median."""
     if povray_key not in workload.runs:
-        return "-", None
+        return Ratio("-")
     if key in workload.timed_out:
         if field != "wall":
-            return "-", None
+            return Ratio("-")
         bound = workload.timed_out[key] / median_wall(workload, povray_key)
-        return f"> {bound:.1f} (timed out)", float("inf")
+        return Ratio(f"> {bound:.1f} (timed out)", bound, lower_bound=True)
     if key not in workload.runs:
-        return "-", None
+        return Ratio("-")
     ratios = paired_ratios(workload.runs[key], workload.runs[povray_key], field)
-    return ratio_text(ratios), statistics.median(ratios)
+    return Ratio(ratio_text(ratios), statistics.median(ratios))
 
 
 def time_cell(workload: Workload, key: str, field: str = "wall") -> str:
@@ -308,40 +345,44 @@ def goals(workloads: dict[str, Workload], quick: bool) -> list[tuple[str, str, s
     """(goal, measured, met) rows; a goal whose workloads did not run reads 'not measured'."""
     rows = []
     large = workloads.get("showcase_large")
-    text, value = ratio(large, "whitted_workers_2", "povray_2") if large else ("not measured", None)
-    rows.append((GOALS["showcase"], f"whitted / POV-Ray {text}{_cpu_note(large, 'whitted_workers_2', 'povray_2', quick)}" if large else text, _met(value, 1.0)))
+    r = ratio(large, "whitted_workers_2", "povray_2") if large else Ratio("not measured")
+    rows.append((GOALS["showcase"], f"whitted / POV-Ray {r.text}{_cpu_note(large, 'whitted_workers_2', 'povray_2', quick)}" if large else r.text, _met(r, 1.0)))
     small, big = workloads.get("spheres_10"), workloads.get("spheres_10000")
     if small and big and "whitted" in small.runs and ("whitted" in big.runs or "whitted" in big.timed_out):
         if "whitted" in big.timed_out:
-            growth, measured = float("inf"), f"> {big.timed_out['whitted'] / median_wall(small, 'whitted'):.0f}x (timed out)"
+            bound = big.timed_out["whitted"] / median_wall(small, "whitted")
+            growth = Ratio(f"> {bound:.0f}x (timed out)", bound, lower_bound=True)
         else:
-            growth = median_wall(big, "whitted") / median_wall(small, "whitted")
-            measured = f"{growth:.1f}x"
+            value = median_wall(big, "whitted") / median_wall(small, "whitted")
+            growth = Ratio(f"{value:.1f}x", value)
+        measured = growth.text
         if "povray_1" in small.runs and "povray_1" in big.runs:
             measured += f"; POV-Ray (1 thread) {median_wall(big, 'povray_1') / median_wall(small, 'povray_1'):.2f}x"
         rows.append((GOALS["growth"], measured, _met(growth, 3.0)))
     else:
         rows.append((GOALS["growth"], "not measured" + (" (`--quick`)" if quick else ""), "-"))
     thousand = workloads.get("spheres_1000")
-    text, value = ratio(thousand, "whitted", "povray_1") if thousand else ("not measured", None)
-    rows.append((GOALS["spheres_1000"], f"whitted / POV-Ray {text}{_cpu_note(thousand, 'whitted', 'povray_1', quick)}" if thousand else text, _met(value, 2.0)))
+    r = ratio(thousand, "whitted", "povray_1") if thousand else Ratio("not measured")
+    rows.append((GOALS["spheres_1000"], f"whitted / POV-Ray {r.text}{_cpu_note(thousand, 'whitted', 'povray_1', quick)}" if thousand else r.text, _met(r, 2.0)))
     mesh = workloads.get("mesh")
-    text, value = ratio(mesh, "whitted", "povray_1") if mesh else (f"not measured (`{MESH_SCENE}` is not in the tree)", None)
-    rows.append((GOALS["mesh"], f"whitted / POV-Ray {text}{_cpu_note(mesh, 'whitted', 'povray_1', quick)}" if mesh else text, _met(value, 3.0)))
+    r = ratio(mesh, "whitted", "povray_1") if mesh else Ratio(f"not measured (`{MESH_SCENE}` is not in the tree)")
+    rows.append((GOALS["mesh"], f"whitted / POV-Ray {r.text}{_cpu_note(mesh, 'whitted', 'povray_1', quick)}" if mesh else r.text, _met(r, 3.0)))
     return rows
 
 
 def _cpu_note(workload: Workload, key: str, povray_key: str, quick: bool) -> str:
     """The CPU time ratio after a goal's wall time ratio, and the image size under ``--quick`` (not the goal's)."""
-    text, value = ratio(workload, key, povray_key, "cpu")
-    note = "" if value is None else f"; CPU time {text}"
+    cpu = ratio(workload, key, povray_key, "cpu")
+    note = "" if cpu.value is None else f"; CPU time {cpu.text}"
     return note + (f" (at {workload.width}x{workload.height}, `--quick`)" if quick else "")
 
 
-def _met(value: float | None, limit: float) -> str:
-    if value is None:
+def _met(measured: Ratio, limit: float) -> str:
+    if measured.value is None:
         return "-"
-    return "**met**" if value <= limit else "**not met**"
+    if measured.lower_bound:  # timed out: known only when even the bound is past the limit
+        return "**not met**" if measured.value > limit else "unknown (timed out)"
+    return "**met**" if measured.value <= limit else "**not met**"
 
 
 def write_csv(workloads: list[Workload], path: Path) -> None:
@@ -396,7 +437,10 @@ def write_plot(workloads: list[Workload], path: Path, timeout: float) -> None:
     size = f"{series[0].width}x{series[0].height}, depth 1" if series else ""
     left.set_title(f"Sphere-count series ({size})")
     left.grid(True, which="both", alpha=0.3)
-    left.legend(fontsize=8)
+    if series:
+        left.legend(fontsize=8)
+    else:
+        left.text(0.5, 0.5, "sphere-count series not measured", transform=left.transAxes, ha="center", va="center")
     if mesh is not None:
         bars = [(styles[k][0], median_wall(mesh, k) or mesh.timed_out.get(k), styles[k][1]) for k in styles if k in mesh.runs or k in mesh.timed_out]
         right.bar([b[0].replace(", ", "\n") for b in bars], [b[1] for b in bars], color=[b[2] for b in bars])
@@ -455,7 +499,7 @@ def report(workloads: list[Workload], checks: dict, env: dict, args, loads: tupl
     add("|---|---|---|---:|---:|---|---|---|")
     for w in workloads:
         for c in w.commands:
-            cells = [ratio(w, c.key, "povray_1")[0], ratio(w, c.key, "povray_2")[0], ratio(w, c.key, "povray_1", "cpu")[0]]
+            cells = [ratio(w, c.key, "povray_1").text, ratio(w, c.key, "povray_2").text, ratio(w, c.key, "povray_1", "cpu").text]
             cells = cells if c.program == "whitted" else ["", "", ""]
             add(f"| {w.label}, {w.width}x{w.height}, depth {w.depth} | {w.primitives} | {c.label} | {time_cell(w, c.key)} | "
                 f"{time_cell(w, c.key, 'cpu')} | {' | '.join(cells)} |")  # fmt: skip
@@ -469,7 +513,7 @@ def report(workloads: list[Workload], checks: dict, env: dict, args, loads: tupl
         add("| spheres | whitted s | POV-Ray 1 thread s | POV-Ray 2 threads s | whitted / POV-Ray 1 thread |")
         add("|---:|---:|---:|---:|---|")
         for w in series:
-            add(f"| {w.spheres:,} | {time_cell(w, 'whitted')} | {time_cell(w, 'povray_1')} | {time_cell(w, 'povray_2')} | {ratio(w, 'whitted', 'povray_1')[0]} |")
+            add(f"| {w.spheres:,} | {time_cell(w, 'whitted')} | {time_cell(w, 'povray_1')} | {time_cell(w, 'povray_2')} | {ratio(w, 'whitted', 'povray_1').text} |")
         add("")
         add(f"![wall time against sphere count, whitted and POV-Ray]({os.path.relpath(ROOT / args.plot, (ROOT / args.page).parent) if not Path(args.plot).is_absolute() else args.plot})")
         add("")
@@ -491,7 +535,9 @@ def report(workloads: list[Workload], checks: dict, env: dict, args, loads: tupl
                 check = checks[w.key, c.key]
                 cells = (f"{check['max_code']} | {check['mean_code']:.2g} | {check['share_differing']:.3%} | {check['share_over']:.3%}"
                          if check else "not compared (no whitted image: not run or timed out) | | | ")  # fmt: skip
-                add(f"| {w.label}, {w.width}x{w.height} | {c.label} | {cells} | {w.known_differences} |")
+                where = f"{w.width}x{w.height}" if not check or "size" not in check else (
+                    f"{w.width}x{w.height}, checked at {check['size'][0]}x{check['size'][1]} (the full size timed out)")  # fmt: skip
+                add(f"| {w.label}, {where} | {c.label} | {cells} | {w.known_differences} |")
     add("")
     return "\n".join(lines)
 
@@ -499,7 +545,7 @@ def report(workloads: list[Workload], checks: dict, env: dict, args, loads: tupl
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     parser.add_argument("--rounds", type=int, default=3, help="interleaved rounds (default 3)")
-    parser.add_argument("--timeout", type=float, default=150.0, help="seconds after which a whitted render is killed (default 150)")
+    parser.add_argument("--timeout", type=float, default=120.0, help="seconds after which a whitted render is killed (default 120)")
     parser.add_argument("--quick", action="store_true", help="a check: 10 and 100 spheres, small images")
     parser.add_argument("--only", action="append", default=[], metavar="WORKLOAD",
                         help="measure only these workloads (showcase_small, showcase_large, spheres_N, mesh); repeatable")  # fmt: skip
@@ -544,6 +590,8 @@ def main(argv=None) -> int:
             for c in w.commands if povray is not None else ():
                 if c.program == "whitted":
                     checks[w.key, c.key] = compare_images(c.image, povray.image)
+                    if checks[w.key, c.key] is None and c.key in w.timed_out and w.check_size:
+                        checks[w.key, c.key] = small_check(w, c, povray, env, args.timeout)
         loads = (start_load, os.getloadavg()[0])
         text = report(workloads, checks, environment(), args, loads, skipped)
         write_csv(workloads, ROOT / args.csv)
