@@ -30,7 +30,9 @@ ratios with their range. A whitted render that runs past ``--timeout`` is
 killed and reported as timed out; a workload whose whitted render took more
 than :data:`LONG_SECONDS` (or timed out) is measured in the first round only.
 The images of the last round are compared code by code (the check of each
-translation). Nothing here asserts anything about time.
+translation); where the mesh scene's whitted render timed out, both programs
+render it at :data:`CHECK_SIZE` for the check. Larger sphere counts than one
+that timed out are not run. Nothing here asserts anything about time.
 
 Writes ``benchmarks/peer.csv`` (every run), the section ``peer`` of
 ``docs/performance.md`` and ``docs/images/peer_scaling.png``.
