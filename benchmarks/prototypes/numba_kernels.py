@@ -37,6 +37,7 @@ rest of the arguments go to ``whitted render``.
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import statistics
 import sys
@@ -44,9 +45,13 @@ import time
 import types
 from pathlib import Path
 
-import numba
-import numpy as np
-from numba import njit, prange
+# OpenMP threads that wait spinning for the next kernel call cost 4x the CPU time (and wall time) of the
+# serial kernel on a loaded machine (measured: 0.40 s against 0.10 s CPU); waiting passively they cost nothing.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+import numba  # noqa: E402
+import numpy as np  # noqa: E402
+from numba import njit, prange  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "benchmarks"))
@@ -531,17 +536,32 @@ def whole_render_seconds(scene) -> tuple[float, float]:
 # Whole processes: whitted, whitted with the kernels, POV-Ray, interleaved
 # ---------------------------------------------------------------------------
 
+def _init_patched_worker(scene, parent: int, threads: int) -> None:
+    """A worker process of ``render(workers > 1)``: the renderer's own set-up, then the kernels patched in."""
+    from whitted.tracer import renderer
+
+    renderer._init_worker(scene, parent)
+    numba.set_num_threads(threads)
+    patched(FlatScene(scene), threads > 1).__enter__()  # for the rest of the worker's life
+
+
 def patched_render(argv: list[str], threads: int) -> int:
-    """``whitted render argv`` with the kernels patched in (float64, spheres and planes), ``threads`` Numba threads."""
+    """``whitted render argv`` with the kernels patched in (float64, spheres and planes), ``threads`` Numba threads.
+
+    With ``--workers N`` in ``argv`` each worker process patches them in too,
+    through the renderer's worker initializer.
+    """
     from whitted.cli import main
     from whitted.tracer import renderer
 
     numba.set_num_threads(threads)
     build = renderer.build_render_scene
+    init = functools.partial(_init_patched_worker, threads=threads)
 
     def build_and_patch(ir, precision="float64", **options):
         scene = build(ir, precision, **options)
         patched(FlatScene(scene), threads > 1).__enter__()  # for the rest of this process
+        renderer._init_worker = init  # render() looks it up when it starts its workers
         return scene
 
     renderer.build_render_scene = build_and_patch
@@ -557,26 +577,35 @@ def processes(rounds: int, size, depth) -> dict:
     folder.mkdir(exist_ok=True)
     common = [SHOWCASE, "--width", str(width), "--height", str(height), "--depth", str(depth), "--spp", "1", "--quiet",
               "--shadow-rule", "transmissive"]
+    kernels = [sys.executable, __file__, "--render", "--threads"]
     commands = {
+        "whitted, `--workers 1`": [whitted_script(), "render", *common, "--workers", "1", "-o", str(folder / "numpy1.png")],
         "whitted, `--workers 2`": [whitted_script(), "render", *common, "--workers", "2", "-o", str(folder / "numpy.png")],
-        "whitted + kernels, 2 threads": [sys.executable, __file__, "--render", "--threads", "2", "--", *common, "-o", str(folder / "kernel.png")],
-        "whitted + kernels, 1 thread": [sys.executable, __file__, "--render", "--threads", "1", "--", *common, "-o", str(folder / "kernel1.png")],
+        "whitted + kernels, 1 thread": [*kernels, "1", "--", *common, "-o", str(folder / "kernel1.png")],
+        "whitted + kernels, 2 threads": [*kernels, "2", "--", *common, "-o", str(folder / "kernel.png")],
+        "whitted + kernels, `--workers 2`, 1 thread each": [*kernels, "1", "--", *common, "--workers", "2", "-o", str(folder / "kernel_w2.png")],
+    }
+    tiny = [*common[:1], "--width", "8", "--height", "6", *common[5:]]
+    startup = {
+        "start-up: whitted, 8x6 image": [whitted_script(), "render", *tiny, "-o", str(folder / "tiny.png")],
+        "start-up: whitted + kernels, 8x6 image": [*kernels, "1", "--", *tiny, "-o", str(folder / "tiny_kernel.png")],
     }
     povray = povray_executable()
     if povray:
         commands["POV-Ray, 2 threads"] = [povray, f"+I{POV_SCENE}", f"+O{folder / 'povray.png'}", f"+W{width}", f"+H{height}",
                                           "+WT2", "-A", "-D", "-V", "-GA", "Output_File_Type=N", "File_Gamma=sRGB"]
     env = child_environment()
-    warm = [sys.executable, __file__, "--render", "--threads", "2", "--", *common, "-o", str(folder / "warm.png")]
-    warm[warm.index("--width") + 1 : warm.index("--height") + 2] = ["8", "--height", "6"]
-    run_process(warm, env)  # fills Numba's cache, so no round pays for compiling
+    for threads in ("1", "2"):  # fill Numba's cache, so that no round pays for compiling
+        run_process([*kernels, threads, "--", *tiny, "-o", str(folder / "tiny_kernel.png")], env)
+    commands.update(startup)
     runs = {name: [] for name in commands}
     for _ in range(rounds):
         for name, argv in commands.items():
             runs[name].append(run_process(argv, env))
     from whitted.core.image_io import read_image
 
-    same = np.array_equal(read_image(folder / "numpy.png")[0], read_image(folder / "kernel.png")[0])
+    reference = read_image(folder / "numpy.png")[0]
+    same = all(np.array_equal(reference, read_image(folder / name)[0]) for name in ("numpy1.png", "kernel1.png", "kernel.png", "kernel_w2.png"))
     return {"runs": runs, "same_image": same}
 
 
@@ -632,12 +661,13 @@ def main() -> int:
         (nw, nc), (sw, sc) = times[path, "nearest"], times[path, "shadow"]
         print(f"| {path} | {nw:.2f} / {nc:.2f} | {sw:.2f} / {sc:.2f} | {nw + sw:.2f} / {nc + sc:.2f} | {base / (nw + sw):.1f}x |")
     numpy_cpu = times["NumPy", "nearest"][1] + times["NumPy", "shadow"][1]
-    print(f"\nWhole trace in this process with NumPy: {render_wall:.2f} s wall, {render_cpu:.2f} s CPU; "
-          f"intersection (nearest + shadows) is {numpy_cpu / render_cpu:.0%} of its CPU time.")
+    rest = render_cpu - numpy_cpu
+    print(f"\nWhole trace in this process with NumPy: {render_wall:.2f} s wall, {render_cpu:.2f} s CPU; intersection "
+          f"(nearest + shadows) is {numpy_cpu / render_cpu:.0%} of its CPU time, the rest {rest:.2f} s.")
     for path in ("kernel, 1 thread", "kernel parallel, 2 threads"):
-        kernel_wall = times[path, "nearest"][0] + times[path, "shadow"][0]
-        rest = render_cpu - numpy_cpu
-        print(f"Estimated trace with {path}: {rest:.2f} s of the rest (CPU) + {kernel_wall:.2f} s (wall) = {rest + kernel_wall:.2f} s")
+        kernel_cpu = times[path, "nearest"][1] + times[path, "shadow"][1]
+        print(f"Estimated trace CPU time with {path}: {rest:.2f} s (the rest) + {kernel_cpu:.2f} s = {rest + kernel_cpu:.2f} s "
+              f"({render_cpu / (rest + kernel_cpu):.1f}x less)")
     print(f"load: {os.getloadavg()[0]:.2f} (1 min) at the end of the ray timings")
 
     if args.processes:
@@ -652,7 +682,7 @@ def main() -> int:
             ratio = "" if pov is None else f"{statistics.median(a['wall'] / b['wall'] for a, b in zip(measured, pov)):.2f} " \
                 f"({min(a['wall'] / b['wall'] for a, b in zip(measured, pov)):.2f}-{max(a['wall'] / b['wall'] for a, b in zip(measured, pov)):.2f})"
             print(f"| {name} | {statistics.median(r['wall'] for r in measured):.2f} | {statistics.median(r['cpu'] for r in measured):.2f} | {ratio} |")
-        print(f"kernel image identical to the NumPy one: {result['same_image']}")
+        print(f"images of the kernels identical to the NumPy ones: {result['same_image']}")
         print(f"load: {os.getloadavg()[0]:.2f} (1 min) at the end")
         if not result["same_image"]:
             return 1
