@@ -39,10 +39,13 @@ from __future__ import annotations
 import argparse
 import functools
 import os
+import shutil
 import statistics
 import sys
+import tempfile
 import time
 import types
+from dataclasses import dataclass
 from pathlib import Path
 
 # OpenMP threads that wait spinning for the next kernel call cost 4x the CPU time (and wall time) of the
@@ -80,6 +83,40 @@ MAX_CROSSINGS = 16
 
 SHOWCASE = "scenes/whitted_1980.usda"
 POV_SCENE = "benchmarks/povray/whitted_1980.pov"
+SPHERES_POV = "benchmarks/povray/spheres.pov"
+
+
+@dataclass(frozen=True)
+class Workload:
+    """A scene and how both tracers render it (as ``benchmarks/bench_peer.py`` does)."""
+
+    scene: Path
+    size: tuple[int, int]
+    depth: int
+    shadow_rule: str | None  # None: the scene's own
+    pov_template: str
+    pov_library: Path | None = None  # POV-Ray's +L folder (the sphere series' include file)
+
+    def whitted_arguments(self, size=None) -> list[str]:
+        width, height = size or self.size
+        rule = [] if self.shadow_rule is None else ["--shadow-rule", self.shadow_rule]
+        return [str(self.scene), "--width", str(width), "--height", str(height), "--depth", str(self.depth), "--spp", "1",
+                "--quiet", *rule]
+
+
+def showcase(size, depth) -> Workload:
+    """The showcase with POV-Ray's shadow rule (``transmissive``), as the peer benchmark renders it."""
+    return Workload(ROOT / SHOWCASE, tuple(size), depth, "transmissive", POV_SCENE)
+
+
+def spheres(count: int, size, folder: Path) -> Workload:
+    """The peer benchmark's scene of ``count`` random spheres (depth 1), written into ``folder`` for both tracers."""
+    import sphere_scenes
+
+    layout = sphere_scenes.sphere_layout(count)
+    scene = sphere_scenes.write_usd(layout, folder / f"spheres_{count}.usdc", width=size[0], height=size[1], max_depth=1)
+    sphere_scenes.write_povray_data(layout, folder / "spheres_data.inc", max_depth=1)
+    return Workload(Path(scene), tuple(size), 1, None, SPHERES_POV, folder)
 
 
 # ---------------------------------------------------------------------------
@@ -406,12 +443,14 @@ class Recorder(TraceObserver):
         self.shadows.append((shadows.origin.copy(), shadows.direction.copy(), shadows.length.copy(), shadows.leaving))
 
 
-def showcase_scene(width, height, depth, shadow_rule):
+def render_scene(workload: Workload, shadow_rule: str | None):
+    """The workload's float64 render scene, with ``shadow_rule`` (None: the scene's own)."""
     from whitted.options import settings_changes
     from whitted.scene_files import load_scene
 
-    ir = load_scene(ROOT / SHOWCASE)
-    ir = ir.with_settings(**settings_changes(width=width, height=height, depth=depth, spp=1, shadow_rule=shadow_rule))
+    ir = load_scene(workload.scene)
+    width, height = workload.size
+    ir = ir.with_settings(**settings_changes(width=width, height=height, depth=workload.depth, spp=1, shadow_rule=shadow_rule))
     return build_render_scene(ir, "float64")
 
 
@@ -568,15 +607,12 @@ def patched_render(argv: list[str], threads: int) -> int:
     return main(["render", *argv])
 
 
-def processes(rounds: int, size, depth) -> dict:
-    """Whole-process wall and CPU seconds of the three commands, ``rounds`` interleaved rounds."""
+def processes(rounds: int, workload: Workload, folder: Path) -> dict:
+    """Whole-process wall and CPU seconds of each command, ``rounds`` interleaved rounds; images into ``folder``."""
     from processes import child_environment, povray_executable, run_process, whitted_script
 
-    width, height = size
-    folder = Path(os.environ.get("TMPDIR", "/tmp")) / "whitted_numba_prototype"
-    folder.mkdir(exist_ok=True)
-    common = [SHOWCASE, "--width", str(width), "--height", str(height), "--depth", str(depth), "--spp", "1", "--quiet",
-              "--shadow-rule", "transmissive"]
+    width, height = workload.size
+    common = workload.whitted_arguments()
     kernels = [sys.executable, __file__, "--render", "--threads"]
     commands = {
         "whitted, `--workers 1`": [whitted_script(), "render", *common, "--workers", "1", "-o", str(folder / "numpy1.png")],
@@ -585,15 +621,19 @@ def processes(rounds: int, size, depth) -> dict:
         "whitted + kernels, 2 threads": [*kernels, "2", "--", *common, "-o", str(folder / "kernel.png")],
         "whitted + kernels, `--workers 2`, 1 thread each": [*kernels, "1", "--", *common, "--workers", "2", "-o", str(folder / "kernel_w2.png")],
     }
-    tiny = [*common[:1], "--width", "8", "--height", "6", *common[5:]]
+    tiny = workload.whitted_arguments((8, 6))
     startup = {
         "start-up: whitted, 8x6 image": [whitted_script(), "render", *tiny, "-o", str(folder / "tiny.png")],
         "start-up: whitted + kernels, 8x6 image": [*kernels, "1", "--", *tiny, "-o", str(folder / "tiny_kernel.png")],
     }
     povray = povray_executable()
     if povray:
-        commands["POV-Ray, 2 threads"] = [povray, f"+I{POV_SCENE}", f"+O{folder / 'povray.png'}", f"+W{width}", f"+H{height}",
-                                          "+WT2", "-A", "-D", "-V", "-GA", "Output_File_Type=N", "File_Gamma=sRGB"]
+        library = [] if workload.pov_library is None else [f"+L{workload.pov_library}"]
+        for threads in (1, 2):
+            commands[f"POV-Ray, {threads} thread{'s' if threads > 1 else ''}"] = [
+                povray, f"+I{workload.pov_template}", *library, f"+O{folder / 'povray.png'}", f"+W{width}", f"+H{height}",
+                f"+WT{threads}", "-A", "-D", "-V", "-GA", "Output_File_Type=N", "File_Gamma=sRGB",
+            ]
     env = child_environment()
     for threads in ("1", "2"):  # fill Numba's cache, so that no round pays for compiling
         run_process([*kernels, threads, "--", *tiny, "-o", str(folder / "tiny_kernel.png")], env)
@@ -609,12 +649,21 @@ def processes(rounds: int, size, depth) -> dict:
     return {"runs": runs, "same_image": same}
 
 
+def _ratio_text(runs: list[dict], reference: list[dict] | None) -> str:
+    """**median** (lowest-highest) of the per-round wall time ratios, or empty without a reference."""
+    if not reference:
+        return ""
+    ratios = [a["wall"] / b["wall"] for a, b in zip(runs, reference)]
+    return f"**{statistics.median(ratios):.2f}** ({min(ratios):.2f}-{max(ratios):.2f})"
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--render", action="store_true", help="render with the kernels patched in; the arguments after -- go to `whitted render`")
     parser.add_argument("--threads", type=int, default=2, help="Numba threads of --render")
-    parser.add_argument("--size", type=int, nargs=2, default=(1280, 960), metavar=("WIDTH", "HEIGHT"))
-    parser.add_argument("--depth", type=int, default=5)
+    parser.add_argument("--spheres", type=int, metavar="COUNT", help="the peer benchmark's scene of COUNT spheres instead of the showcase")
+    parser.add_argument("--size", type=int, nargs=2, metavar=("WIDTH", "HEIGHT"), help="default 1280 960 (showcase), 320 240 (spheres)")
+    parser.add_argument("--depth", type=int, default=5, help="the showcase's depth (the sphere scenes: 1)")
     parser.add_argument("--rounds", type=int, default=3, help="interleaved timing rounds on the recorded rays")
     parser.add_argument("--processes", type=int, default=0, metavar="N", help="also N interleaved rounds of whole renders")
     parser.add_argument("rest", nargs="*", help=argparse.SUPPRESS)
@@ -623,7 +672,14 @@ def main() -> int:
         return patched_render(args.rest, args.threads)
 
     print(f"load: {os.getloadavg()[0]:.2f} (1 min) at the start; Numba {numba.__version__}, NumPy {np.__version__}, {os.cpu_count()} CPUs")
-    scene = showcase_scene(*args.size, args.depth, "transmissive")
+    folder = Path(tempfile.mkdtemp(prefix="whitted_numba_prototype_"))
+    if args.spheres:
+        workload = spheres(args.spheres, args.size or (320, 240), folder)
+    else:
+        workload = showcase(args.size or (1280, 960), args.depth)
+    print(f"{workload.scene.name}, {workload.size[0]}x{workload.size[1]}, depth {workload.depth}, "
+          f"shadow rule {workload.shadow_rule or 'of the scene'}")
+    scene = render_scene(workload, workload.shadow_rule)
     flat = FlatScene(scene)
     started = time.perf_counter()
     recorder = record(scene)
@@ -637,19 +693,20 @@ def main() -> int:
         list(segment_crossings(flat, *recorder.shadows[0], parallel))
     print(f"kernels compiled or loaded in {time.perf_counter() - started:.1f} s")
     problems = check(flat, recorder)
-    for rule in ("opaque",):  # the scene's own rule too: the first-blocker walk
-        opaque_scene = showcase_scene(*args.size, args.depth, rule)
-        opaque_flat = FlatScene(opaque_scene)
+    other = "opaque" if scene.transmissive_shadows else "transmissive"  # the other rule's walk too, on the same segments
+    other_scene = render_scene(workload, other)
+    other_flat = FlatScene(other_scene)
+    with np.errstate(all="ignore"):
         for o, d, t_max, leaving in recorder.shadows:
-            want = list(intersect.segment_crossings(opaque_scene, o, d, t_max, leaving))
+            want = list(intersect.segment_crossings(other_scene, o, d, t_max, leaving))
             for parallel in (False, True):
-                if not _same_crossings(want, list(segment_crossings(opaque_flat, o, d, t_max, leaving, parallel))):
-                    problems.append(f"opaque rule, parallel={parallel}: blockers differ")
+                if not _same_crossings(want, list(segment_crossings(other_flat, o, d, t_max, leaving, parallel))):
+                    problems.append(f"{other} rule, parallel={parallel}: crossings differ")
     if problems:
         print("MISMATCH between the kernels and the NumPy path:\n  " + "\n  ".join(problems[:20]))
         return 1
-    print("bit-identical: t and primitive of every generation's rays, crossings and transmittance of every shadow batch "
-          "(transmissive rule; opaque rule's blockers too), serial and parallel")
+    print("bit-identical: t and primitive of every generation's rays, crossings and transmittance of every shadow batch, "
+          f"and the {other} rule's crossings of the same segments, serial and parallel")
 
     render_wall, render_cpu = whole_render_seconds(scene)
     times = time_paths(flat, recorder, args.rounds)
@@ -671,21 +728,20 @@ def main() -> int:
     print(f"load: {os.getloadavg()[0]:.2f} (1 min) at the end of the ray timings")
 
     if args.processes:
-        result = processes(args.processes, args.size, args.depth)
+        result = processes(args.processes, workload, folder)
         runs = result["runs"]
-        print(f"\nWhole processes, {args.processes} interleaved rounds, {args.size[0]}x{args.size[1]} depth {args.depth}, "
-              "transmissive shadows (medians; ratio: median of per-round ratios):")
-        print("| command | wall s | CPU s | wall / POV-Ray 2 threads |")
-        print("|---|---:|---:|---|")
-        pov = runs.get("POV-Ray, 2 threads")
+        print(f"\nWhole processes, {args.processes} interleaved rounds (medians; ratio: median of per-round ratios, lowest-highest):")
+        print("| command | wall s | CPU s | wall / POV-Ray 1 thread | wall / POV-Ray 2 threads |")
+        print("|---|---:|---:|---|---|")
         for name, measured in runs.items():
-            ratio = "" if pov is None else f"{statistics.median(a['wall'] / b['wall'] for a, b in zip(measured, pov)):.2f} " \
-                f"({min(a['wall'] / b['wall'] for a, b in zip(measured, pov)):.2f}-{max(a['wall'] / b['wall'] for a, b in zip(measured, pov)):.2f})"
-            print(f"| {name} | {statistics.median(r['wall'] for r in measured):.2f} | {statistics.median(r['cpu'] for r in measured):.2f} | {ratio} |")
+            ratios = [_ratio_text(measured, runs.get(pov)) for pov in ("POV-Ray, 1 thread", "POV-Ray, 2 threads")]
+            print(f"| {name} | {statistics.median(r['wall'] for r in measured):.2f} | {statistics.median(r['cpu'] for r in measured):.2f} | "
+                  f"{' | '.join(ratios)} |")
         print(f"images of the kernels identical to the NumPy ones: {result['same_image']}")
         print(f"load: {os.getloadavg()[0]:.2f} (1 min) at the end")
         if not result["same_image"]:
             return 1
+    shutil.rmtree(folder)
     return 0
 
 
