@@ -37,6 +37,7 @@ rest of the arguments go to ``whitted render``.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import functools
 import os
 import shutil
@@ -65,7 +66,7 @@ from whitted.tracer.camera import row_samples  # noqa: E402
 from whitted.tracer.intersect import Hits, packed_crossings  # noqa: E402
 from whitted.tracer.observers import TraceObserver  # noqa: E402
 from whitted.tracer.renderer import tiles  # noqa: E402
-from whitted.tracer.scene import build_render_scene  # noqa: E402
+from whitted.tracer.scene import build_render_scene, bvh_of  # noqa: E402
 from whitted.tracer.shapes.base import Crossings  # noqa: E402
 
 SPHERE, PLANE = 0, 1
@@ -347,11 +348,15 @@ KERNELS = {
 # ---------------------------------------------------------------------------
 
 class FlatScene:
-    """A render scene's BVH and primitives as the kernels' arguments (float64, spheres and planes only)."""
+    """A render scene's BVH and primitives as the kernels' arguments (float64, spheres and planes only).
+
+    A scene too small for a BVH of its own (brute force in NumPy) gets one
+    here: the kernels always walk a tree.
+    """
 
     def __init__(self, scene):
-        if scene.bvh is None or scene.dtype != np.float64 or not set(scene.primitives) <= set(KINDS):
-            raise SystemExit(f"the kernels handle float64 scenes with a BVH over spheres and planes, not {sorted(scene.primitives)}")
+        if scene.dtype != np.float64 or not set(scene.primitives) <= set(KINDS):
+            raise SystemExit(f"the kernels handle float64 scenes of spheres and planes, not {scene.dtype.__name__} {sorted(scene.primitives)}")
         total = sum(scene.kind_counts.values())
         self.kind = np.zeros(total, dtype=np.int64)
         self.index = np.zeros(total, dtype=np.int64)
@@ -367,9 +372,11 @@ class FlatScene:
         ) + (
             (p.normal, p.offset, p.dual_u, p.center_u, p.dual_v, p.center_v) if p is not None else (empty3, empty, empty3, empty, empty3, empty)
         )
-        b = scene.bvh
+        b = scene.bvh if scene.bvh is not None else bvh_of(scene.primitives, scene.dtype)
         self.tree = (b.lo, b.hi, b.first, b.count, b.axis.astype(np.int64), b.primitives)
         self.scene = scene
+        self.walked = dataclasses.replace(scene, bvh=b)
+        """The scene with the tree: its NumPy walk packs crossings as the kernel's stand-in does (brute force does not)."""
 
 
 def _starts(leaving, n):
@@ -490,7 +497,7 @@ def check(flat: FlatScene, recorder: Recorder) -> list[str]:
                     wrong = np.flatnonzero((want.primitive != got.primitive) | (want.t != got.t))
                     problems.append(f"generation {number} (depth {depth}), parallel={parallel}: {wrong.size} of {o.shape[0]} rays differ")
         for number, (o, d, t_max, leaving) in enumerate(recorder.shadows):
-            want = list(intersect.segment_crossings(scene, o, d, t_max, leaving))
+            want = list(intersect.segment_crossings(flat.walked, o, d, t_max, leaving))
             want_passed = shading.transmittance(scene, o, d, t_max, leaving)
             for parallel in (False, True):
                 got = list(segment_crossings(flat, o, d, t_max, leaving, parallel))
@@ -698,7 +705,7 @@ def main() -> int:
     other_flat = FlatScene(other_scene)
     with np.errstate(all="ignore"):
         for o, d, t_max, leaving in recorder.shadows:
-            want = list(intersect.segment_crossings(other_scene, o, d, t_max, leaving))
+            want = list(intersect.segment_crossings(other_flat.walked, o, d, t_max, leaving))
             for parallel in (False, True):
                 if not _same_crossings(want, list(segment_crossings(other_flat, o, d, t_max, leaving, parallel))):
                     problems.append(f"{other} rule, parallel={parallel}: crossings differ")
