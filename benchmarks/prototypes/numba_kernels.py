@@ -219,7 +219,7 @@ def _plane_root(o0, o1, o2, d0, d1, d2, normal, offset, dual_u, center_u, dual_v
 @njit(inline="always")
 def _crossing_count(kind, index, g, o0, o1, o2, d0, d1, d2, t_max, start, inward, sc, sr, pn, po, pu, pcu, pv, pcv):
     """Surfaces of primitive ``g`` (kind code, index within the kind) that the segment ``0 < t < t_max`` crosses."""
-    if kind[g] == 0:
+    if kind[g] == SPHERE:
         near, far = _sphere_roots(o0, o1, o2, d0, d1, d2, sc, sr, index[g])
         if start == g:  # without_start_pairs
             near = -np.inf
@@ -258,7 +258,7 @@ def _nearest_body(origins, directions, pads, start, inward, lo, hi, first, count
                     continue
                 for j in range(first[node], first[node] + count[node]):
                     g = primitives[j]
-                    if kind[g] == 0:
+                    if kind[g] == SPHERE:
                         near, far = _sphere_roots(o0, o1, o2, d0, d1, d2, sc, sr, index[g])
                         if start[i] == g:
                             near = -np.inf
