@@ -680,6 +680,14 @@ def main() -> int:
 
     print(f"load: {os.getloadavg()[0]:.2f} (1 min) at the start; Numba {numba.__version__}, NumPy {np.__version__}, {os.cpu_count()} CPUs")
     folder = Path(tempfile.mkdtemp(prefix="whitted_numba_prototype_"))
+    try:
+        return measure(args, folder)
+    finally:
+        shutil.rmtree(folder)
+
+
+def measure(args: argparse.Namespace, folder: Path) -> int:
+    """Check and time the kernels on the workload ``args`` name; scenes and images go into ``folder``."""
     if args.spheres:
         workload = spheres(args.spheres, args.size or (320, 240), folder)
     else:
@@ -748,7 +756,6 @@ def main() -> int:
         print(f"load: {os.getloadavg()[0]:.2f} (1 min) at the end")
         if not result["same_image"]:
             return 1
-    shutil.rmtree(folder)
     return 0
 
 
