@@ -812,7 +812,7 @@ def test_ctrl_c_is_one_line_and_exit_130(tmp_path, workers):
 
     proc = _slow_render(tmp_path, workers)
     if workers > 1:
-        assert _wait_for(lambda: len(_children(proc.pid)) >= 3, 30)  # two workers and the resource tracker
+        assert _wait_for(lambda: len(_children(proc.pid)) >= 2, 30)  # one worker (the command renders too) and the resource tracker
     time.sleep(1.0)
     os.killpg(proc.pid, signal.SIGINT)  # as a terminal does: the whole foreground group
     err = proc.communicate(timeout=30)[1]
@@ -825,8 +825,8 @@ def test_workers_die_with_a_killed_parent(tmp_path):
     import os
     import signal
 
-    proc = _slow_render(tmp_path, 2)
-    assert _wait_for(lambda: len(_children(proc.pid)) >= 3, 30)
+    proc = _slow_render(tmp_path, 3)
+    assert _wait_for(lambda: len(_children(proc.pid)) >= 3, 30)  # two workers (the command renders too) and the resource tracker
     assert _wait_for(lambda: False, 1.0) is False  # let the workers start their initializer
     workers = _children(proc.pid)
     os.kill(proc.pid, signal.SIGKILL)

@@ -1,4 +1,4 @@
-"""Render a whole image: tiles of rows (or of pixels of a row) through the wavefront, optionally in worker processes."""
+"""Render a whole image: tiles of rows (or of pixels of a row) through the wavefront, optionally in several processes."""
 
 from __future__ import annotations
 
@@ -9,7 +9,8 @@ import sys
 import threading
 import time
 import warnings
-from concurrent.futures import ProcessPoolExecutor
+from collections import deque
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 import multiprocessing
 
@@ -128,13 +129,20 @@ def _die_with_parent(parent: int) -> None:
 
 
 def _render_tile_in_worker(tile: tuple[range, range]):
-    """One tile in a worker; NumPy's RuntimeWarnings come back counted in the stats, for the parent to raise.
+    """One tile in a worker process (:func:`_render_tile_counting_warnings` with the worker's scene)."""
+    return _render_tile_counting_warnings(_WORKER_SCENE, tile)
 
-    (A worker's own stderr would show them raw, once per source line.)
+
+def _render_tile_counting_warnings(scene: RenderScene, tile: tuple[range, range]):
+    """One tile; NumPy's RuntimeWarnings come back counted in the stats, for :func:`render` to raise once each.
+
+    (A worker's own stderr would show them raw, once per source line; the
+    parent's tiles of a render with workers count theirs the same way, so a
+    message says how often it happened in the whole render.)
     """
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", RuntimeWarning)
-        pixels, stats = render_rows(_WORKER_SCENE, *tile)
+        pixels, stats = render_rows(scene, *tile)
     numerical: dict[str, int] = {}
     for warning in caught:
         if issubclass(warning.category, RuntimeWarning):
@@ -177,6 +185,51 @@ def _stop_workers(pool: ProcessPoolExecutor) -> None:
         process.join(timeout=5)
 
 
+TILES_QUEUED_PER_WORKER = 2
+"""Tiles sent ahead to each worker process, so it has the next one when it finishes one."""
+
+
+def _render_shared(scene: RenderScene, work: list[tuple[range, range]], processes: int, place) -> None:
+    """Render ``work`` in this process and ``processes`` worker processes; ``place(tile, pixels, stats)`` each result.
+
+    This process is one of the renderers: whenever it is not collecting
+    results it renders the next tile itself. The workers' start-up (a fresh
+    interpreter importing NumPy and the tracer, some 0.3 s, and the scene
+    sent once, to the initializer) thus overlaps rendering instead of adding
+    to the wall time, and N renderers on N cores leave no core to a parent
+    that would only wait. Tiles go out one by one as renderers free up
+    (:data:`TILES_QUEUED_PER_WORKER` ahead per worker), so the end of the
+    image is balanced to one tile and at most that many results are ever
+    held: memory does not grow with the frame.
+    """
+    context = multiprocessing.get_context("spawn")
+    pool = ProcessPoolExecutor(processes, mp_context=context, initializer=_init_worker, initargs=(scene, os.getpid()))
+    queue = deque(work)
+    sent: dict = {}  # future -> tile
+
+    def send() -> None:
+        while queue and len(sent) < TILES_QUEUED_PER_WORKER * processes:
+            tile = queue.popleft()
+            sent[pool.submit(_render_tile_in_worker, tile)] = tile
+
+    try:
+        with _workers_ignore_ctrl_c():
+            send()  # starts the workers
+        while queue or sent:
+            for future in [f for f in sent if f.done()]:
+                place(sent.pop(future), *future.result())
+            send()
+            if queue:
+                tile = queue.popleft()
+                place(tile, *_render_tile_counting_warnings(scene, tile))
+            elif sent:
+                wait(sent, return_when=FIRST_COMPLETED)
+    except BaseException:
+        _stop_workers(pool)  # Ctrl-C or an error: the remaining tiles are not rendered
+        raise
+    pool.shutdown()
+
+
 def render(
     ir: SceneIR, *, precision: str = "float64", workers: int = 1, progress: bool = True, tune_process: bool = False
 ) -> RenderResult:
@@ -190,8 +243,9 @@ def render(
     products are 3 to 4 times slower with OpenBLAS's thread pool.
     ``tune_process=True`` also makes glibc keep freed memory, for good, in the
     calling process (:func:`whitted.tracer.tuning.keep_freed_memory`); by
-    default nothing outlives the call. Worker processes (``workers > 1``) are
-    render's own and always tuned.
+    default nothing outlives the call. ``workers`` counts the processes that
+    render, this one included: ``workers - 1`` worker processes, render's
+    own and always tuned, start beside it (:func:`_render_shared`).
     Non-finite pixels (which the math should never produce) are set to 0 and
     reported in ``warnings`` rather than written to a file; NumPy's own
     floating-point warnings are silenced on the render path (their effect, a
@@ -207,32 +261,24 @@ def render(
     image = np.zeros((s.height, s.width, 3), dtype=scene.dtype)
     stats: dict = {}
     bar = tqdm(total=len(work), desc="render", unit="tile", delay=1.0, disable=None if progress else True, file=sys.stderr)
+
+    def place(tile: tuple[range, range], pixels: np.ndarray, tile_stats: dict) -> None:
+        rows, columns = tile
+        image[rows.start : rows.stop, columns.start : columns.stop] = pixels
+        merge_stats(stats, tile_stats)
+        bar.update()
+
     try:
         with tuned_process() if tune_process else one_blas_thread():
             if workers == 1 or len(work) == 1:
-                results = (render_rows(scene, rows, columns) for rows, columns in work)
-                for (rows, columns), (pixels, tile_stats) in zip(work, results):
-                    image[rows.start : rows.stop, columns.start : columns.stop] = pixels
-                    merge_stats(stats, tile_stats)
-                    bar.update()
+                for tile in work:
+                    place(tile, *render_rows(scene, *tile))
             else:
-                context = multiprocessing.get_context("spawn")
-                pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker, initargs=(scene, os.getpid()))
-                try:
-                    with _workers_ignore_ctrl_c():
-                        results = pool.map(_render_tile_in_worker, work)  # starts the workers
-                    for (rows, columns), (pixels, tile_stats) in zip(work, results):
-                        image[rows.start : rows.stop, columns.start : columns.stop] = pixels
-                        merge_stats(stats, tile_stats)
-                        bar.update()
-                except BaseException:
-                    _stop_workers(pool)  # Ctrl-C or an error: the remaining tiles are not rendered
-                    raise
-                pool.shutdown()
+                _render_shared(scene, work, min(workers, len(work)) - 1, place)
     finally:
         bar.close()
     for message, count in stats.pop(WORKER_RUNTIME_WARNINGS, {}).items():
-        warnings.warn(f"{message} (in worker processes, {count} times)", RuntimeWarning, stacklevel=2)
+        warnings.warn(f"{message} ({count} times in the render)", RuntimeWarning, stacklevel=2)
     problems = precision_warnings(ir, precision)
     bad = ~np.isfinite(image)
     if np.any(bad):
