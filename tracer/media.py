@@ -61,9 +61,10 @@ def left(media: np.ndarray, material: np.ndarray) -> np.ndarray:
     columns = np.arange(media.shape[1])
     matches = media == material[:, None]
     last = np.where(matches, columns[None, :], -1).max(axis=1)
-    keep = columns[None, :] != last[:, None]
-    order = np.argsort(~keep, axis=1, kind="stable")  # kept entries first, in order; the removed one last
-    out = np.take_along_axis(media, order, axis=1)
+    # Entries after the removed one move one slot to the left (a gather, not a sort); the freed last slot empties.
+    shift = (columns[None, :] >= last[:, None]) & (last >= 0)[:, None]
+    source = np.minimum(columns[None, :] + shift, media.shape[1] - 1)
+    out = np.take_along_axis(media, source, axis=1)
     out[last >= 0, -1] = -1
     return out
 
@@ -74,6 +75,19 @@ def pad(parts: list[np.ndarray]) -> list[np.ndarray]:
     return [part if part.shape[1] == width else np.pad(part, ((0, 0), (0, width - part.shape[1])), constant_values=-1) for part in parts]
 
 
+def _sides(media: np.ndarray, material: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(outside, after_exit)`` ``(N,)``: the innermost medium now, and after leaving ``material`` (-1 for vacuum)."""
+    return innermost(media), innermost(left(media, material))
+
+
+def _indices(ior, material, entering, outside, after_exit):
+    medium_index = lambda rows: np.where(rows >= 0, ior[np.maximum(rows, 0)], 1)  # noqa: E731
+    own = ior[material]
+    n1 = np.where(entering, medium_index(outside), own)
+    n2 = np.where(entering, own, medium_index(after_exit))
+    return n1.astype(ior.dtype, copy=False), n2.astype(ior.dtype, copy=False)
+
+
 def indices(ior: np.ndarray, media: np.ndarray, material: np.ndarray, entering: np.ndarray):
     """``(n1, n2, inner_after)`` at N hits on ``material`` ``(N,)``: the indices on the incident and far side.
 
@@ -81,14 +95,9 @@ def indices(ior: np.ndarray, media: np.ndarray, material: np.ndarray, entering: 
     material the refracted ray will be in (-1 for vacuum), which decides
     :func:`seamless`.
     """
-    outside = innermost(media)
-    after_exit = innermost(left(media, material))
-    inner_after = np.where(entering, material, after_exit)
-    medium_index = lambda rows: np.where(rows >= 0, ior[np.maximum(rows, 0)], 1)  # noqa: E731
-    own = ior[material]
-    n1 = np.where(entering, medium_index(outside), own)
-    n2 = np.where(entering, own, medium_index(after_exit))
-    return n1.astype(ior.dtype, copy=False), n2.astype(ior.dtype, copy=False), inner_after
+    outside, after_exit = _sides(media, material)
+    n1, n2 = _indices(ior, material, entering, outside, after_exit)
+    return n1, n2, np.where(entering, material, after_exit)
 
 
 def seamless(media: np.ndarray, material: np.ndarray, entering: np.ndarray) -> np.ndarray:
@@ -98,9 +107,15 @@ def seamless(media: np.ndarray, material: np.ndarray, entering: np.ndarray) -> n
     nested or touching, are one body of glass). The ray goes on unchanged,
     with no local light and no reflection.
     """
-    outside = innermost(media)
-    after_exit = innermost(left(media, material))
+    outside, after_exit = _sides(media, material)
     return np.where(entering, outside == material, after_exit == material)
+
+
+def interface(ior: np.ndarray, media: np.ndarray, material: np.ndarray, entering: np.ndarray):
+    """``(n1, n2, seamless)`` at N hits: :func:`indices`' n1 and n2 and :func:`seamless`, the stacks read once."""
+    outside, after_exit = _sides(media, material)
+    n1, n2 = _indices(ior, material, entering, outside, after_exit)
+    return n1, n2, np.where(entering, outside == material, after_exit == material)
 
 
 def refracted_media(media: np.ndarray, material: np.ndarray, entering: np.ndarray) -> np.ndarray:

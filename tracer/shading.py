@@ -101,23 +101,24 @@ def local_illumination(
         lit = np.nonzero((n_dot_l > 0) if unlit is None else (n_dot_l > 0) & ~unlit)[0]
         if lit.size == 0:
             continue
-        start = points[lit] if point_error is None else offset_origins(points[lit], normals[lit], 1, point_error[lit])
+        # The lit hits' rows, gathered once for the shadow rays and the terms below.
+        at, normal, towards_light, nl = points[lit], normals[lit], direction[lit], n_dot_l[lit]
+        start = at if point_error is None else offset_origins(at, normal, 1, point_error[lit])
         starts_on = None if leaving is None else Leaving(leaving.primitive[lit], leaving.inward[lit])
         t_max = kind.shadow_length(lights, light, start, distance[lit])
         started = time.perf_counter()
-        shadow = transmittance(scene, start, direction[lit], t_max, starts_on)
+        shadow = transmittance(scene, start, towards_light, t_max, starts_on)
         observer.shadow_rays(
             ShadowRays(
-                rows=lit, light=light, origin=start, direction=direction[lit], length=t_max, transmittance=shadow,
+                rows=lit, light=light, origin=start, direction=towards_light, length=t_max, transmittance=shadow,
                 leaving=starts_on,
             ),
             time.perf_counter() - started,
         )
-        nl = n_dot_l[lit]
-        mirrored = 2 * nl[:, None] * normals[lit] - direction[lit]
+        mirrored = 2 * nl[:, None] * normal - towards_light
         r_dot_v = np.maximum(dot(mirrored, view[lit]), 0)
         highlight = ks[lit] * r_dot_v ** exponent[lit]
         contribution = kd_od[lit] * nl[:, None] + highlight[:, None]
-        arriving = kind.intensity(lights, light, points[lit], direction[lit])
+        arriving = kind.intensity(lights, light, at, towards_light)
         color[lit] += (shadow[:, None] * arriving) * contribution
     return color

@@ -47,11 +47,15 @@ from .surface import footprint_widths, textured_coefficients
 
 
 def _accumulate(radiance: np.ndarray, sample: np.ndarray, values: np.ndarray) -> None:
-    """``radiance[sample] += values`` with repeated indices summed (bincount, per channel)."""
-    for channel in range(3):
-        radiance[:, channel] += np.bincount(sample, weights=values[:, channel], minlength=radiance.shape[0]).astype(
-            radiance.dtype, copy=False
-        )
+    """``radiance[sample] += values`` ``(N, 3)`` with repeated samples summed: one bincount over (sample, channel).
+
+    bincount sums in float64 whatever the dtype (its only accumulator); the
+    sums are cast to ``radiance.dtype`` once, deliberately, before they are added.
+    """
+    channels = radiance.shape[1]
+    flat = (sample[:, None] * channels + np.arange(channels)).ravel()
+    sums = np.bincount(flat, weights=values.ravel(), minlength=radiance.size).reshape(radiance.shape)
+    radiance += sums.astype(radiance.dtype, copy=False)
 
 
 class Secondary(NamedTuple):
@@ -162,8 +166,7 @@ def trace(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, obser
         through = None
         n1 = n2 = None
         if scene.any_refraction:
-            n1, n2, _ = media.indices(scene.materials.ior, hit_rays.media, material, entering)
-            through = media.seamless(hit_rays.media, material, entering)
+            n1, n2, through = media.interface(scene.materials.ior, hit_rays.media, material, entering)
             through = through if np.any(through) else None
         local = local_illumination(
             scene, points, facing, -d, material, surface, error, od=od, ks=ks, observer=observer, unlit=through
