@@ -13,10 +13,11 @@ Per generation ``depth`` (1 for primary rays) the calls come in this order::
     intersected(depth, rays, hits, seconds)
     shadow_rays(shadows, seconds)        # once per light that lights some hit
     shaded(rays_that_hit, hits_of_those, shading)
+    phases_timed(depth, seconds_by_phase)
     generation_done(depth, seconds)
 
-A generation in which no ray hits anything gets only ``intersected`` and
-``generation_done``.
+A generation in which no ray hits anything gets only ``intersected``,
+``phases_timed`` and ``generation_done``.
 """
 
 from __future__ import annotations
@@ -27,6 +28,19 @@ import numpy as np
 
 from .intersect import Hits
 from .rays import Rays
+
+
+PHASES = ("intersect", "surface", "lighting", "secondary", "spawn")
+"""The phases of a generation, in order, as :meth:`TraceObserver.phases_timed` reports them:
+
+* ``intersect``: the nearest hit of every ray;
+* ``surface``: the escaped rays' background, hit points, normals, materials, textures, media;
+* ``lighting``: local illumination, its shadow rays included, added to the samples;
+* ``secondary``: the weights and directions of the reflected and refracted rays;
+* ``spawn``: the next generation's rays built and joined.
+
+A generation that ends early reports the phases it reached.
+"""
 
 
 class ShadowRays(NamedTuple):
@@ -68,6 +82,9 @@ class TraceObserver:
 
     def shaded(self, rays: Rays, hits: Hits, shading: Shading) -> None:
         """The rays of the generation that hit (in order), their hit records and what their hits gave."""
+
+    def phases_timed(self, depth: int, seconds: dict[str, float]) -> None:
+        """Wall-clock seconds of each phase of generation ``depth`` it reached (:data:`PHASES`), summing to its total."""
 
     def generation_done(self, depth: int, seconds: float) -> None:
         """Generation ``depth`` is finished (its secondary rays spawned) after ``seconds`` in all."""

@@ -262,8 +262,15 @@ def render(
     stats: dict = {}
     bar = tqdm(total=len(work), desc="render", unit="tile", delay=1.0, disable=None if progress else True, file=sys.stderr)
 
+    not_finite = 0
+
     def place(tile: tuple[range, range], pixels: np.ndarray, tile_stats: dict) -> None:
+        nonlocal not_finite
         rows, columns = tile
+        bad = ~np.isfinite(pixels)  # checked tile by tile: no frame-sized temporary
+        if np.any(bad):
+            not_finite += int(bad.any(axis=2).sum())
+            pixels = np.where(bad, 0, pixels)
         image[rows.start : rows.stop, columns.start : columns.stop] = pixels
         merge_stats(stats, tile_stats)
         bar.update()
@@ -280,9 +287,7 @@ def render(
     for message, count in stats.pop(WORKER_RUNTIME_WARNINGS, {}).items():
         warnings.warn(f"{message} ({count} times in the render)", RuntimeWarning, stacklevel=2)
     problems = precision_warnings(ir, precision)
-    bad = ~np.isfinite(image)
-    if np.any(bad):
-        problems.append(f"{int(bad.any(axis=2).sum())} pixels were not finite and were set to 0")
-        image[bad] = 0
+    if not_finite:
+        problems.append(f"{not_finite} pixels were not finite and were set to 0")
     stats.update(depth=s.max_depth, spp=s.samples_per_pixel, precision=precision, workers=workers)
     return RenderResult(image, stats, time.perf_counter() - started, problems)

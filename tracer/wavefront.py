@@ -139,15 +139,16 @@ def trace(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, obser
     samples = rays.size
     traced = rays.size
     for depth in range(1, max_depth + 1):
-        started = time.perf_counter()
+        laps = _Laps()
         hits = nearest_hits(scene, rays.origin, rays.direction, Leaving(rays.leaving, rays.inward))
-        observer.intersected(depth, rays, hits, time.perf_counter() - started)
+        observer.intersected(depth, rays, hits, laps.lap("intersect"))
         missed = ~hits.hit
         if np.any(missed):
             _accumulate(radiance, rays.sample[missed], rays.weight[missed] * scene.background[None, :])
         keep = np.nonzero(hits.hit)[0]
         if keep.size == 0:
-            observer.generation_done(depth, time.perf_counter() - started)
+            laps.lap("surface")
+            laps.report(observer, depth)
             break
         hit_rays = rays.subset(keep)
         o, d, w = hit_rays.origin, hit_rays.direction, hit_rays.weight
@@ -168,10 +169,12 @@ def trace(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, obser
         if scene.any_refraction:
             n1, n2, through = media.interface(scene.materials.ior, hit_rays.media, material, entering)
             through = through if np.any(through) else None
+        laps.lap("surface")
         local = local_illumination(
             scene, points, facing, -d, material, surface, error, od=od, ks=ks, observer=observer, unlit=through
         )
         _accumulate(radiance, hit_rays.sample, w * local)
+        laps.lap("lighting")
         last = depth == max_depth or not (scene.any_reflection or scene.any_refraction)
         secondary = None if last else secondary_weights(scene, material, d, facing, entering, kr, n1, n2)
         if secondary is not None and through is not None:
@@ -183,8 +186,9 @@ def trace(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, obser
                 fresnel=None if last else secondary.fresnel, total_internal=None if last else secondary.total_internal,
             ),
         )
+        laps.lap("secondary")
         if last:
-            observer.generation_done(depth, time.perf_counter() - started)
+            laps.report(observer, depth)
             break
         spawned = []
         for code, coefficient, direction, side in (
@@ -215,13 +219,35 @@ def trace(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, obser
                 )
             )
             next_id += spawn.size
-        observer.generation_done(depth, time.perf_counter() - started)
         if not spawned:
+            laps.lap("spawn")
+            laps.report(observer, depth)
             break
         traced += sum(part.size for part in spawned)
         _check_budget(scene, traced, samples, depth + 1)
         rays = Rays.concatenate(spawned)
+        laps.lap("spawn")
+        laps.report(observer, depth)
     return radiance
+
+
+class _Laps:
+    """Wall-clock seconds of one generation's phases (:data:`whitted.tracer.observers.PHASES`), one clock read per phase."""
+
+    def __init__(self):
+        self.seconds: dict[str, float] = {}
+        self._started = self._last = time.perf_counter()
+
+    def lap(self, phase: str) -> float:
+        """End ``phase`` now; its seconds."""
+        now = time.perf_counter()
+        self.seconds[phase] = now - self._last
+        self._last = now
+        return self.seconds[phase]
+
+    def report(self, observer: TraceObserver, depth: int) -> None:
+        observer.phases_timed(depth, self.seconds)
+        observer.generation_done(depth, self._last - self._started)
 
 
 def _seamless(secondary: Secondary, through: np.ndarray, d: np.ndarray) -> Secondary:
