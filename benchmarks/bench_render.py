@@ -36,7 +36,9 @@ import tempfile
 import time
 
 SCENE = "scenes/whitted_1980.usda"
+MEMORY_SCENES = {"showcase": SCENE, "refraction": "scenes/refraction.usda"}  # the 4K memory rows render both
 DEPTH = 5
+TILE_SIZES = (2048, 4096, 8192, 16384, 32768, 65536)  # samples per tile, measured against each other at 640x480
 KINDS = ("primary", "reflected", "refracted", "shadow")
 BLAS_THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 ONE_BLAS_THREAD = {name: "1" for name in BLAS_THREAD_VARS}
@@ -97,11 +99,13 @@ def run_one(config: dict) -> dict:
 
     import numpy as np
 
-    from whitted.tracer import render
+    from whitted.tracer import render, renderer
     from whitted.core import ir as irmod
 
     source = source_fingerprint()
-    ir = irmod.load(config["ir"]).with_settings(
+    if config.get("tile_samples"):
+        renderer.TILE_SAMPLES = config["tile_samples"]  # the one tunable this benchmark sweeps
+    ir = irmod.load(config["irs"][config.get("scene", "showcase")]).with_settings(
         width=config["width"],
         height=config["height"],
         max_depth=config["depth"],
@@ -132,7 +136,7 @@ def run_one(config: dict) -> dict:
     rss_children = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
 
     image = np.ascontiguousarray(result.image)
-    if config.get("image_out"):
+    if config.get("image_out") and not config.get("memory"):
         np.save(config["image_out"], image)
     stats = dict(result.stats)
     stats["seconds_per_generation"] = {str(k): v for k, v in stats.get("seconds_per_generation", {}).items()}
@@ -151,6 +155,7 @@ def run_one(config: dict) -> dict:
         "maxrss_kib": rss_peak,
         "maxrss_kib_children": rss_children,
         "tracemalloc_peak_bytes": traced_peak,
+        "tile_samples": renderer.TILE_SAMPLES,
         "image_sha256": hashlib.sha256(image.tobytes()).hexdigest(),
         "image_dtype": str(image.dtype),
         "image_nbytes": int(image.nbytes),
@@ -186,6 +191,7 @@ def plan() -> tuple[list[dict], list[dict]]:
         _config("f32_640", "640x480 float32", 640, 480, precision="float32"),
         _config("w2_640", "640x480 float64, workers=2", 640, 480, workers=2),
         _config("f64_1280", "1280x960 float64", 1280, 960),
+        _config("w2_1280", "1280x960 float64, workers=2", 1280, 960, workers=2),
         _config("spp1_160", "160x120, 1 spp", 160, 120, spp=1),
         _config("spp4_160", "160x120, 4 spp", 160, 120, spp=4),
         _config("spp16_160", "160x120, 16 spp", 160, 120, spp=16),
@@ -198,11 +204,17 @@ def plan() -> tuple[list[dict], list[dict]]:
             480,
             env={**ONE_BLAS_THREAD, **MALLOC_KEEP},
         ),
+        *(_config(f"tile{size}_640", f"640x480 float64, tiles of {size:,} samples", 640, 480, tile_samples=size) for size in TILE_SIZES),
     ]
     once = [
         _config("spp64_160", "160x120, 64 spp (reference)", 160, 120, spp=64),
         _config("mem_640", "640x480 float64 (tracemalloc on)", 640, 480, tracemalloc=True),
         _config("mem_1280", "1280x960 float64 (tracemalloc on)", 1280, 960, tracemalloc=True),
+        *(
+            _config(f"mem4k_{scene}_w{workers}", f"3840x2160 {scene}, workers={workers}", 3840, 2160, workers=workers, scene=scene, memory=True)
+            for scene in MEMORY_SCENES
+            for workers in (1, 2)
+        ),
     ]
     return timed, once
 
@@ -252,10 +264,10 @@ def launcher_loop() -> int:
     return 0
 
 
-def spawn(launcher: Launcher, config: dict, ir_path: str, image_out: str | None) -> dict:
+def spawn(launcher: Launcher, config: dict, ir_paths: dict, image_out: str | None) -> dict:
     """Run ``config`` in a fresh interpreter; return its JSON answer."""
     child = {k: v for k, v in config.items() if k not in ("label", "env")}
-    child.update(ir=ir_path, image_out=image_out)
+    child.update(irs=ir_paths, image_out=image_out)
     env = {**os.environ, **config["env"]}
     command = [sys.executable, os.path.abspath(__file__), "--run-one", json.dumps(child)]
     returncode, stdout = launcher.run(command, env)
@@ -270,10 +282,12 @@ def execute(repeats: int, workdir: str, launcher: Launcher) -> dict:
     from whitted.compiler import compile_file
     from whitted.core import ir as irmod
 
-    _log(f"compiling {SCENE}")
-    ir = compile_file(SCENE)
-    ir_path = os.path.join(workdir, "scene.npz")
-    irmod.save(ir, ir_path)
+    ir_paths = {}
+    for name, path in MEMORY_SCENES.items():
+        _log(f"compiling {path}")
+        ir_paths[name] = os.path.join(workdir, f"{name}.npz")
+        irmod.save(compile_file(path), ir_paths[name])
+    ir = irmod.load(ir_paths["showcase"])
     scene_info = {
         "spheres": 0 if ir.spheres is None else len(ir.spheres.radius),
         "ellipsoids": 0 if ir.ellipsoids is None else len(ir.ellipsoids.material),
@@ -292,7 +306,7 @@ def execute(repeats: int, workdir: str, launcher: Launcher) -> dict:
         nonlocal step
         step += 1
         image_out = os.path.join(workdir, f"{config['name']}_{round_index}.npy")
-        answer = spawn(launcher, config, ir_path, image_out)
+        answer = spawn(launcher, config, ir_paths, image_out)
         answer["image_path"] = image_out
         answer["step"] = step
         runs[config["name"]].append(answer)
@@ -407,7 +421,15 @@ def environment() -> dict:
 def report(data: dict, env: dict) -> str:
     import numpy as np
 
+    from whitted.tracer import renderer
     from whitted.tracer.renderer import TILE_SAMPLES
+
+    def tiling(width, height, spp, size):
+        saved, renderer.TILE_SAMPLES = renderer.TILE_SAMPLES, size
+        try:
+            return renderer.tiles(width, height, spp)
+        finally:
+            renderer.TILE_SAMPLES = saved
 
     runs, configs, repeats = data["runs"], data["configs"], data["repeats"]
     lines: list[str] = []
@@ -471,6 +493,11 @@ def report(data: dict, env: dict) -> str:
         f"images bit-identical: **{'yes' if all_identical else 'NO'}** |"
     )
     add(
+        f"| workers=2 / workers=1, 1280x960 | {ratio_cell(data, 'w2_1280', 'f64_1280')} "
+        f"(speed-up {best(runs['f64_1280'])['seconds'] / best(runs['w2_1280'])['seconds']:.2f}x) | images bit-identical: "
+        f"**{'yes' if len({r['image_sha256'] for r in runs['f64_1280'] + runs['w2_1280']}) == 1 else 'NO'}** |"
+    )
+    add(
         f"| same, with 1 BLAS thread per process | {ratio_cell(data, 'b1w2_640', 'b1w1_640')} | "
         f"images bit-identical: **{'yes' if len({r['image_sha256'] for r in runs['b1w1_640'] + runs['b1w2_640'] + runs['f64_640']}) == 1 else 'NO'}** |"
     )
@@ -483,6 +510,11 @@ def report(data: dict, env: dict) -> str:
     for spp in (4, 16):
         add(f"| {spp} spp / 1 spp, 160x120 | {ratio_cell(data, f'spp{spp}_160', 'spp1_160')} | RMSE vs 64 spp {rmse[spp]:.4f} (1 spp: {rmse[1]:.4f}) |")
     add(f"| 1280x960 / 640x480, float64 | {ratio_cell(data, 'f64_1280', 'f64_640')} | (4x the pixels) |")
+    fastest_tile = min(TILE_SIZES, key=lambda size: best(runs[f"tile{size}_640"])["seconds"])
+    add(
+        f"| tiles of {fastest_tile:,} / {TILE_SAMPLES:,} samples (the fastest measured / today's), 640x480 | "
+        f"{ratio_cell(data, f'tile{fastest_tile}_640', f'tile{TILE_SAMPLES}_640')} | (section 6) |"
+    )
     add("")
 
     # -- 1. resolution -------------------------------------------------------
@@ -520,6 +552,22 @@ def report(data: dict, env: dict) -> str:
             f"| {configs[name]['label']} | "
             + " | ".join(f"{v:.2f}" for v in values)
             + f" | {sum(values):.2f} | {run['seconds'] - sum(values):.2f} |"
+        )
+    add("")
+    add("Seconds per phase, summed over the generations (`seconds_by_phase`, see `whitted.tracer.observers.PHASES`):")
+    add("intersect = nearest hits; surface = escaped rays, hit points, normals, materials, media; shading = local")
+    add("illumination without its shadow rays; shadow = the shadow rays' transmittance; secondary = reflected and")
+    add("refracted weights and directions; spawn = the next generation built. With workers=2 the seconds are")
+    add("summed over the processes (so they are CPU-like, not wall-clock).")
+    add("")
+    phases = ("intersect", "surface", "shading", "shadow", "secondary", "spawn")
+    add("| config | " + " | ".join(phases) + " | sum |")
+    add("|---|" + "---:|" * (len(phases) + 1))
+    for name in ("f64_640", "f64_1280", "w2_1280", "f32_640"):
+        by_phase = best(runs[name])["stats"].get("seconds_by_phase", {})
+        add(
+            f"| {configs[name]['label']} | " + " | ".join(f"{by_phase.get(p, 0.0):.2f}" for p in phases)
+            + f" | {sum(by_phase.values()):.2f} |"
         )
     add("")
     add("Peak memory. `maxrss` is `getrusage(RUSAGE_SELF).ru_maxrss` of the render's process (interpreter,")
@@ -595,15 +643,16 @@ def report(data: dict, env: dict) -> str:
     add("")
 
     # -- 4. workers ----------------------------------------------------------
-    add("## 4. Worker processes: workers=2 against workers=1, 640x480 float64")
+    add("## 4. Worker processes: workers=2 against workers=1, float64")
     add("")
     add("| config | best s | s per round | CPU s, parent + workers (best round) | time / workers=1 | image identical to workers=1 |")
     add("|---|---:|---|---:|---|---|")
-    base_sha = runs["f64_640"][0]["image_sha256"]
-    short = {"f64_640": "workers=1", "b1w1_640": "workers=1, 1 BLAS thread"}
-    for name, base in (("f64_640", "f64_640"), ("w2_640", "f64_640"), ("b1w1_640", "b1w1_640"), ("b1w2_640", "b1w1_640")):
+    short = {"f64_640": "workers=1", "b1w1_640": "workers=1, 1 BLAS thread", "f64_1280": "workers=1"}
+    pairs = (("f64_640", "f64_640"), ("w2_640", "f64_640"), ("b1w1_640", "b1w1_640"), ("b1w2_640", "b1w1_640"),
+             ("f64_1280", "f64_1280"), ("w2_1280", "f64_1280"))
+    for name, base in pairs:
         run = best(runs[name])
-        same = all(r["image_sha256"] == base_sha for r in runs[name])
+        same = all(r["image_sha256"] == runs[base][0]["image_sha256"] for r in runs[name])
         add(
             f"| {configs[name]['label']} | {run['seconds']:.2f} | " + ", ".join(f"{r['seconds']:.2f}" for r in runs[name])
             + f" | {run['cpu_seconds_self']:.2f} + {run['cpu_seconds_children']:.2f} | "
@@ -613,7 +662,8 @@ def report(data: dict, env: dict) -> str:
     add("")
     add("The first two rows are the library defaults. '1 BLAS thread' rows set OPENBLAS_NUM_THREADS,")
     add("OMP_NUM_THREADS and MKL_NUM_THREADS to 1 in the render's process (its workers inherit them).")
-    add("workers=2 times include starting the worker processes and sending them the scene.")
+    add("workers=2 is this process and one worker process, both rendering (`tracer/renderer.py`); its times")
+    add("include starting the worker and sending it the scene, which overlap the parent's first tiles.")
     add("")
 
     # -- 5. diagnostics ------------------------------------------------------
@@ -641,6 +691,48 @@ def report(data: dict, env: dict) -> str:
             + " | "
             + (f"{ratio_cell(data, name, 'f64_640')}" if name in ("b1w1_640", "b1m_640") else "")
             + " |"
+        )
+    add("")
+
+    # -- 6. tile size --------------------------------------------------------
+    add("## 6. Tile size: samples per tile, 640x480 float64")
+    add("")
+    add(f"`TILE_SAMPLES` (`tracer/renderer.py`, today {TILE_SAMPLES:,}) is how many primary samples go through the")
+    add("wavefront together: small tiles keep a generation's temporaries (rays x primitives) in the cache, large")
+    add("ones spread the per-call overhead of NumPy over more rays.")
+    add("")
+    add(f"| samples per tile | tiles | best s | s per round | time / {TILE_SAMPLES:,} | image identical |")
+    add("|---:|---:|---:|---|---|---|")
+    tile_base = f"tile{TILE_SAMPLES}_640" if TILE_SAMPLES in TILE_SIZES else "f64_640"
+    for size in TILE_SIZES:
+        name = f"tile{size}_640"
+        run = best(runs[name])
+        tiles = len(tiling(640, 480, 1, size))
+        same = all(r["image_sha256"] == runs["f64_640"][0]["image_sha256"] for r in runs[name])
+        add(
+            f"| {size:,} | {tiles} | {run['seconds']:.2f} | " + ", ".join(f"{r['seconds']:.2f}" for r in runs[name])
+            + f" | {ratio_cell(data, name, tile_base)} | {'yes' if same else 'NO'} |"
+        )
+    add("")
+
+    # -- 7. memory at 4K -------------------------------------------------------
+    add("## 7. Peak memory of a 3840x2160 render, depth 5 (run once, not timed against anything)")
+    add("")
+    add("`maxrss` of the render's own process and of its largest worker process (`RUSAGE_CHILDREN`), each a")
+    add("fresh process; the image (3 float64 per pixel) is part of the parent's. The tiles' working set does not")
+    add("grow with the frame: only the image does.")
+    add("")
+    add("| config | wall s | parent maxrss MiB | largest worker maxrss MiB | parent + workers MiB | image MiB |")
+    add("|---|---:|---:|---:|---:|---:|")
+    for name in (n for n in configs if n.startswith("mem4k_")):
+        run = runs[name][0]
+        parent, worker = run["maxrss_kib"] * 1024, run["maxrss_kib_children"] * 1024
+        workers = configs[name]["workers"]
+        together = parent + (workers - 1) * worker
+        add(
+            f"| {configs[name]['label']} | {run['seconds']:.1f} | {mib(parent)} | "
+            + (f"{mib(worker)} | {mib(together)}" if workers > 1 else f"- | {mib(together)}")
+            + f" | {mib(run['image_nbytes'])} |"
         )
     add("")
 

@@ -27,8 +27,15 @@ from .stats import RenderStats, merge_stats
 from .tuning import one_blas_thread, tune_this_process, tuned_process
 from .wavefront import RayBudgetExceeded, trace
 
-TILE_SAMPLES = 16384
-"""About this many primary samples go through the wavefront together (bounds memory)."""
+TILE_SAMPLES = 4096
+"""About this many primary samples go through the wavefront together (bounds memory).
+
+Small enough that a generation's (rays x primitives) temporaries stay in a
+core's cache (4,096 rays x 64 planes x 8 bytes = 2 MiB), large enough that
+NumPy's per-call overhead is spread over many rays: on the showcase, tiles of
+4,096 samples took some 15% less CPU time than 16,384 and 2,048 a little more
+(``make bench``, section 6, sweeps 2,048 to 65,536).
+"""
 
 ADAPTIVE_TILE_SPP = 16
 """Tiles of an adaptive render are sized as for this many samples per pixel (a cut pixel traces up to 81 points)."""
