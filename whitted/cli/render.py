@@ -19,8 +19,8 @@ def add_parser(sub) -> None:
     p.add_argument("-o", "--output", help="one scene: the image, .png (sRGB) or .exr (linear), default out/SCENE.png; "
                    "a batch: the folder (default out/)")
     scene_options(p)
-    p.add_argument("--workers", type=positive_int, help="worker processes (one scene: default 1, the image is identical for any "
-                   "number; a batch: the local Dask cluster's, default the usable cores)")
+    p.add_argument("--workers", type=positive_int, help="processes that render (one scene: default 1, this one included, the image is "
+                   "identical for any number; a batch: the local Dask cluster's, default the usable cores)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="a batch: use the existing Dask cluster of this scheduler (tcp://HOST:PORT)")
     p.add_argument("--format", choices=("png", "exr"), default="png", help="a batch: the image format (default png)")
     p.add_argument("--bits", type=int, choices=(8, 16), help="PNG bit depth (default 8; not for EXR)")
