@@ -20,6 +20,17 @@ RAY_KINDS = ("primary", "reflected", "refracted")
 PRIMARY, REFLECTED, REFRACTED = range(3)
 
 
+def take_rows(array: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """``array[rows]`` for an index array ``rows``: the same values, gathered by ``np.take``.
+
+    For arrays of several columns (``(N, 3)`` points, ``(N, K)`` stacks)
+    NumPy's advanced indexing copies the trailing axis element by element and
+    is 5 to 6 times slower than ``np.take`` (NumPy 2.4, 12k of 16k rows);
+    the wavefront gathers such rows several times per generation.
+    """
+    return np.take(array, rows, axis=0)
+
+
 class Rays(NamedTuple):
     """N rays of one generation (all arrays have N rows)."""
 
@@ -62,7 +73,7 @@ class Rays(NamedTuple):
 
     def subset(self, rows: np.ndarray) -> "Rays":
         """The rays at ``rows`` (an index array), every field alike."""
-        return Rays(*(field[rows] for field in self))
+        return Rays(*(take_rows(field, rows) for field in self))
 
     @staticmethod
     def concatenate(parts: list["Rays"]) -> "Rays":

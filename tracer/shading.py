@@ -20,6 +20,7 @@ from .intersect import Leaving, segment_crossings
 from .lights import LIGHTS
 from .observers import NO_OBSERVER, ShadowRays, TraceObserver
 from .optics import dot
+from .rays import take_rows
 from .scene import RenderScene
 
 
@@ -102,7 +103,7 @@ def local_illumination(
         if lit.size == 0:
             continue
         # The lit hits' rows, gathered once for the shadow rays and the terms below.
-        at, normal, towards_light, nl = points[lit], normals[lit], direction[lit], n_dot_l[lit]
+        at, normal, towards_light, nl = take_rows(points, lit), take_rows(normals, lit), take_rows(direction, lit), n_dot_l[lit]
         start = at if point_error is None else offset_origins(at, normal, 1, point_error[lit])
         starts_on = None if leaving is None else Leaving(leaving.primitive[lit], leaving.inward[lit])
         t_max = kind.shadow_length(lights, light, start, distance[lit])
@@ -116,9 +117,9 @@ def local_illumination(
             time.perf_counter() - started,
         )
         mirrored = 2 * nl[:, None] * normal - towards_light
-        r_dot_v = np.maximum(dot(mirrored, view[lit]), 0)
+        r_dot_v = np.maximum(dot(mirrored, take_rows(view, lit)), 0)
         highlight = ks[lit] * r_dot_v ** exponent[lit]
-        contribution = kd_od[lit] * nl[:, None] + highlight[:, None]
+        contribution = take_rows(kd_od, lit) * nl[:, None] + highlight[:, None]
         arriving = kind.intensity(lights, light, at, towards_light)
         color[lit] += (shadow[:, None] * arriving) * contribution
     return color

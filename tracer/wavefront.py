@@ -40,7 +40,7 @@ from whitted.core.ir import IRError
 from .observers import NO_OBSERVER, Shading, TraceObserver
 from . import media
 from .optics import dielectric, dot, reflect, refract, schlick
-from .rays import REFLECTED, REFRACTED, Rays
+from .rays import REFLECTED, REFRACTED, Rays, take_rows
 from .scene import RenderScene
 from .shading import local_illumination, offset_origins
 from .surface import footprint_widths, textured_coefficients
@@ -142,9 +142,9 @@ def trace(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, obser
         laps = _Laps()
         hits = nearest_hits(scene, rays.origin, rays.direction, Leaving(rays.leaving, rays.inward))
         observer.intersected(depth, rays, hits, laps.lap("intersect"))
-        missed = ~hits.hit
-        if np.any(missed):
-            _accumulate(radiance, rays.sample[missed], rays.weight[missed] * scene.background[None, :])
+        missed = np.flatnonzero(~hits.hit)
+        if missed.size:
+            _accumulate(radiance, rays.sample[missed], take_rows(rays.weight, missed) * scene.background[None, :])
         keep = np.nonzero(hits.hit)[0]
         if keep.size == 0:
             laps.lap("surface")
@@ -198,15 +198,17 @@ def trace(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, obser
             spawn = np.nonzero((coefficient > 0) & ((w * coefficient[:, None]).max(axis=1) >= min_weight))[0]
             if spawn.size == 0:
                 continue
-            stacks = hit_rays.media[spawn]
+            stacks = take_rows(hit_rays.media, spawn)
             if code == REFRACTED:
                 stacks = media.refracted_media(stacks, material[spawn], entering[spawn])
-            directions = direction[spawn]
+            directions = take_rows(direction, spawn)
             spawned.append(
                 Rays(
-                    origin=offset_origins(points[spawn], facing[spawn], np.full(spawn.size, side, dtype), error[spawn]),
+                    origin=offset_origins(
+                        take_rows(points, spawn), take_rows(facing, spawn), np.full(spawn.size, side, dtype), error[spawn]
+                    ),
                     direction=directions,
-                    weight=w[spawn] * coefficient[spawn, None],
+                    weight=take_rows(w, spawn) * coefficient[spawn, None],
                     sample=hit_rays.sample[spawn],
                     cone=widths[spawn],
                     id=np.arange(next_id, next_id + spawn.size),
@@ -214,7 +216,7 @@ def trace(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, obser
                     kind=np.full(spawn.size, code),
                     attenuation=coefficient[spawn],
                     leaving=hit_subset.primitive[spawn],
-                    inward=dot(directions, outward[spawn]) < 0,
+                    inward=dot(directions, take_rows(outward, spawn)) < 0,
                     media=stacks,
                 )
             )
