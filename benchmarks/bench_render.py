@@ -746,6 +746,15 @@ def report(data: dict, env: dict) -> str:
         counts = {tuple(r["stats"].get(k, 0) for k in KINDS) for r in config_runs}
         if len(counts) > 1:
             notes.append(f"{configs[name]['label']}: ray counts differed between rounds.")
+    for name in ("w2_640", "w2_1280"):
+        run = best(runs[name])
+        own = run["cpu_seconds_self"] + run["cpu_seconds_children"]
+        if run["other_cpu_seconds"] is not None and run["other_cpu_seconds"] > 0.2 * own:
+            notes.append(
+                f"{configs[name]['label']}: other processes used {run['other_cpu_seconds']:.1f} CPU s beside the render's "
+                f"{own:.1f}: the cores were not free, so its time against workers=1 says little (with Linux's autogroup "
+                "scheduling the render's processes share one session's part of the CPU however many they are)."
+            )
     cpu_ratio = (f64["cpu_seconds_self"] + f64["cpu_seconds_children"]) / f64["seconds"]
     if cpu_ratio > 1.3:
         notes.append(
