@@ -40,18 +40,22 @@ from whitted.core.ir import IRError
 from .observers import NO_OBSERVER, Shading, TraceObserver
 from . import media
 from .optics import dielectric, dot, reflect, refract, schlick
-from .rays import REFLECTED, REFRACTED, Rays
+from .rays import REFLECTED, REFRACTED, Rays, take_rows
 from .scene import RenderScene
 from .shading import local_illumination, offset_origins
 from .surface import footprint_widths, textured_coefficients
 
 
 def _accumulate(radiance: np.ndarray, sample: np.ndarray, values: np.ndarray) -> None:
-    """``radiance[sample] += values`` with repeated indices summed (bincount, per channel)."""
-    for channel in range(3):
-        radiance[:, channel] += np.bincount(sample, weights=values[:, channel], minlength=radiance.shape[0]).astype(
-            radiance.dtype, copy=False
-        )
+    """``radiance[sample] += values`` ``(N, 3)`` with repeated samples summed: one bincount over (sample, channel).
+
+    bincount sums in float64 whatever the dtype (its only accumulator); the
+    sums are cast to ``radiance.dtype`` once, deliberately, before they are added.
+    """
+    channels = radiance.shape[1]
+    flat = (sample[:, None] * channels + np.arange(channels)).ravel()
+    sums = np.bincount(flat, weights=values.ravel(), minlength=radiance.size).reshape(radiance.shape)
+    radiance += sums.astype(radiance.dtype, copy=False)
 
 
 class Secondary(NamedTuple):
@@ -135,15 +139,16 @@ def trace(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, obser
     samples = rays.size
     traced = rays.size
     for depth in range(1, max_depth + 1):
-        started = time.perf_counter()
+        laps = _Laps()
         hits = nearest_hits(scene, rays.origin, rays.direction, Leaving(rays.leaving, rays.inward))
-        observer.intersected(depth, rays, hits, time.perf_counter() - started)
-        missed = ~hits.hit
-        if np.any(missed):
-            _accumulate(radiance, rays.sample[missed], rays.weight[missed] * scene.background[None, :])
+        observer.intersected(depth, rays, hits, laps.lap("intersect"))
+        missed = np.flatnonzero(~hits.hit)
+        if missed.size:
+            _accumulate(radiance, rays.sample[missed], take_rows(rays.weight, missed) * scene.background[None, :])
         keep = np.nonzero(hits.hit)[0]
         if keep.size == 0:
-            observer.generation_done(depth, time.perf_counter() - started)
+            laps.lap("surface")
+            laps.report(observer, depth)
             break
         hit_rays = rays.subset(keep)
         o, d, w = hit_rays.origin, hit_rays.direction, hit_rays.weight
@@ -162,13 +167,14 @@ def trace(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, obser
         through = None
         n1 = n2 = None
         if scene.any_refraction:
-            n1, n2, _ = media.indices(scene.materials.ior, hit_rays.media, material, entering)
-            through = media.seamless(hit_rays.media, material, entering)
+            n1, n2, through = media.interface(scene.materials.ior, hit_rays.media, material, entering)
             through = through if np.any(through) else None
+        laps.lap("surface")
         local = local_illumination(
             scene, points, facing, -d, material, surface, error, od=od, ks=ks, observer=observer, unlit=through
         )
         _accumulate(radiance, hit_rays.sample, w * local)
+        laps.lap("lighting")
         last = depth == max_depth or not (scene.any_reflection or scene.any_refraction)
         secondary = None if last else secondary_weights(scene, material, d, facing, entering, kr, n1, n2)
         if secondary is not None and through is not None:
@@ -180,8 +186,9 @@ def trace(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, obser
                 fresnel=None if last else secondary.fresnel, total_internal=None if last else secondary.total_internal,
             ),
         )
+        laps.lap("secondary")
         if last:
-            observer.generation_done(depth, time.perf_counter() - started)
+            laps.report(observer, depth)
             break
         spawned = []
         for code, coefficient, direction, side in (
@@ -191,15 +198,17 @@ def trace(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, obser
             spawn = np.nonzero((coefficient > 0) & ((w * coefficient[:, None]).max(axis=1) >= min_weight))[0]
             if spawn.size == 0:
                 continue
-            stacks = hit_rays.media[spawn]
+            stacks = take_rows(hit_rays.media, spawn)
             if code == REFRACTED:
                 stacks = media.refracted_media(stacks, material[spawn], entering[spawn])
-            directions = direction[spawn]
+            directions = take_rows(direction, spawn)
             spawned.append(
                 Rays(
-                    origin=offset_origins(points[spawn], facing[spawn], np.full(spawn.size, side, dtype), error[spawn]),
+                    origin=offset_origins(
+                        take_rows(points, spawn), take_rows(facing, spawn), np.full(spawn.size, side, dtype), error[spawn]
+                    ),
                     direction=directions,
-                    weight=w[spawn] * coefficient[spawn, None],
+                    weight=take_rows(w, spawn) * coefficient[spawn, None],
                     sample=hit_rays.sample[spawn],
                     cone=widths[spawn],
                     id=np.arange(next_id, next_id + spawn.size),
@@ -207,18 +216,40 @@ def trace(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, obser
                     kind=np.full(spawn.size, code),
                     attenuation=coefficient[spawn],
                     leaving=hit_subset.primitive[spawn],
-                    inward=dot(directions, outward[spawn]) < 0,
+                    inward=dot(directions, take_rows(outward, spawn)) < 0,
                     media=stacks,
                 )
             )
             next_id += spawn.size
-        observer.generation_done(depth, time.perf_counter() - started)
         if not spawned:
+            laps.lap("spawn")
+            laps.report(observer, depth)
             break
         traced += sum(part.size for part in spawned)
         _check_budget(scene, traced, samples, depth + 1)
         rays = Rays.concatenate(spawned)
+        laps.lap("spawn")
+        laps.report(observer, depth)
     return radiance
+
+
+class _Laps:
+    """Wall-clock seconds of one generation's phases (:data:`whitted.tracer.observers.PHASES`), one clock read per phase."""
+
+    def __init__(self):
+        self.seconds: dict[str, float] = {}
+        self._started = self._last = time.perf_counter()
+
+    def lap(self, phase: str) -> float:
+        """End ``phase`` now; its seconds."""
+        now = time.perf_counter()
+        self.seconds[phase] = now - self._last
+        self._last = now
+        return self.seconds[phase]
+
+    def report(self, observer: TraceObserver, depth: int) -> None:
+        observer.phases_timed(depth, self.seconds)
+        observer.generation_done(depth, self._last - self._started)
 
 
 def _seamless(secondary: Secondary, through: np.ndarray, d: np.ndarray) -> Secondary:
