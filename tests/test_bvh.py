@@ -280,3 +280,25 @@ def test_no_rays_walk_the_tree_to_empty_answers(shadow_rule):
     hits = nearest_hits(fast, none, none)
     assert hits.t.shape == hits.primitive.shape == hits.leaf.shape == (0,)
     assert transmittance(fast, none, none, np.zeros(0)).shape == (0,)
+
+
+def test_the_bvh_can_be_forced_from_the_api_and_the_command_line(tmp_path, capsys):
+    """``bvh=`` / ``--bvh`` choose the path; the image is the same bytes, and a batch refuses the option."""
+    import whitted
+    from whitted.cli import main
+
+    scene = SCENES / "whitted_1980.usda"
+    on = whitted.render(scene, width=32, bvh=True)
+    off = whitted.render(scene, width=32, bvh=False)
+    assert on.array.tobytes() == off.array.tobytes()
+    with pytest.raises(TypeError, match="bvh must be"):
+        whitted.render(scene, width=8, bvh="yes")
+    images = []
+    for mode in ("on", "off"):
+        out = tmp_path / f"{mode}.png"
+        assert main(["render", str(scene), "--width", "24", "--bvh", mode, "-o", str(out), "--quiet"]) == 0
+        images.append(out.read_bytes())
+    assert images[0] == images[1]
+    capsys.readouterr()
+    code = main(["render", str(scene), str(SCENES / "shadows.usda"), "--bvh", "off", "-o", str(tmp_path / "batch")])
+    assert code == 2 and "--bvh off does not combine with a batch" in capsys.readouterr().err

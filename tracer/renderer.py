@@ -239,7 +239,13 @@ def _render_shared(scene: RenderScene, work: list[tuple[range, range]], processe
 
 
 def render(
-    ir: SceneIR, *, precision: str = "float64", workers: int = 1, progress: bool = True, tune_process: bool = False
+    ir: SceneIR,
+    *,
+    precision: str = "float64",
+    workers: int = 1,
+    progress: bool = True,
+    tune_process: bool = False,
+    accelerate: bool | None = None,
 ) -> RenderResult:
     """Render ``ir`` with its settings; the image is linear RGB in ``precision``.
 
@@ -259,11 +265,14 @@ def render(
     floating-point warnings are silenced on the render path (their effect, a
     non-finite pixel, is what is reported). In float32, ``warnings`` also
     carries :func:`whitted.tracer.precision.precision_warnings`' advice.
+    ``accelerate`` forces the BVH on (``True``) or off (``False``); ``None``
+    uses it from :data:`whitted.tracer.scene.BVH_MIN_PRIMITIVES` primitives up.
+    The image is the same bytes either way (``tests/test_bvh.py``).
     """
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
     started = time.perf_counter()
-    scene = build_render_scene(ir, precision)
+    scene = build_render_scene(ir, precision, accelerate=accelerate)
     s = scene.settings
     work = tiles(s.width, s.height, ADAPTIVE_TILE_SPP if s.adaptive_threshold > 0 else s.samples_per_pixel)
     image = np.zeros((s.height, s.width, 3), dtype=scene.dtype)

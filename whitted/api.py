@@ -67,6 +67,7 @@ def render(
     precision: str = "float64",
     workers: int = 1,
     progress: bool = False,
+    bvh: bool | None = None,
 ) -> Image:
     """Render ``scene`` (a SceneIR, or a file for :func:`load`) with its settings, overridden by the options.
 
@@ -77,7 +78,9 @@ def render(
     rays per sample (see ``docs/stability.md``); ``adaptive_threshold`` > 0
     supersamples adaptively (``docs/performance.md``; needs ``spp=1``); ``precision`` ``"float64"``
     or ``"float32"``; ``workers`` processes (the image is the same for any
-    number); ``progress`` shows a progress bar on stderr. Non-finite pixels
+    number); ``progress`` shows a progress bar on stderr; ``bvh`` ``True`` or
+    ``False`` forces the BVH on or off (default: on from 16 primitives; the
+    image is the same either way). Non-finite pixels
     (never expected) are set to 0 with a ``RuntimeWarning``.
     """
     from whitted.tracer import render as render_scene
@@ -89,7 +92,9 @@ def render(
     )
     if isinstance(workers, bool) or not isinstance(workers, int):
         raise TypeError(f"workers must be an integer, got {workers!r}")
-    result = render_scene(scene, precision=precision, workers=workers, progress=bool(progress))
+    if bvh is not None and not isinstance(bvh, bool):
+        raise TypeError(f"bvh must be True, False or None, got {bvh!r}")
+    result = render_scene(scene, precision=precision, workers=workers, progress=bool(progress), accelerate=bvh)
     for message in result.warnings:
         warnings.warn(message, RuntimeWarning, stacklevel=2)
     return Image(result.image, result.stats, result.seconds, result.warnings, scene, precision)

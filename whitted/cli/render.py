@@ -24,6 +24,8 @@ def add_parser(sub) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS", help="a batch: use the existing Dask cluster of this scheduler (tcp://HOST:PORT)")
     p.add_argument("--format", choices=("png", "exr"), default="png", help="a batch: the image format (default png)")
     p.add_argument("--bits", type=int, choices=(8, 16), help="PNG bit depth (default 8; not for EXR)")
+    p.add_argument("--bvh", choices=("auto", "on", "off"), default="auto", help="one scene: the bounding volume "
+                   "hierarchy, on from 16 primitives (auto, the default), always or never; the image is the same")
     p.add_argument("--target-error", type=finite_float, metavar="E", help="one scene: render with the cheapest setting "
                    "measured by `whitted bench trade` whose mean FLIP is at most E, and say which")
     p.add_argument("--measurements", type=Path, default=Path("docs/images/trade.csv"),
@@ -35,6 +37,8 @@ def run(args: argparse.Namespace) -> int:
     from whitted.batch.assignment import ASSIGNMENT_FILE
 
     if len(args.scene) > 1 or (Path(args.scene[0]) / ASSIGNMENT_FILE).is_file():
+        if args.bvh != "auto":
+            refuse(f"--bvh {args.bvh}", "a batch", "a batch renders with the BVH where it pays (auto)")
         return run_batch(args)
     if args.scheduler:
         refuse("--scheduler", "one scene", "a single image renders in this process; give several scenes or a folder")
@@ -57,7 +61,8 @@ def run(args: argparse.Namespace) -> int:
     from whitted.core.image_io import write_image
     from whitted.tracer import render
 
-    result = render(scene, precision=precision, workers=args.workers or 1, progress=not args.quiet)
+    accelerate = {"auto": None, "on": True, "off": False}[args.bvh]
+    result = render(scene, precision=precision, workers=args.workers or 1, progress=not args.quiet, accelerate=accelerate)
     warn(result.warnings)
     metadata = {
         "ImageDescription": scene.source,
