@@ -144,13 +144,25 @@ def _positive_length(prim: Usd.Prim, name: str, collector: Collector) -> float |
     return value
 
 
+_IDENTITY = np.eye(3)
+
+
+def _similarity_scale(linear: np.ndarray) -> float | None:
+    """:func:`similarity_scale`, with its answer for an unscaled, unrotated prim (1.0 exactly) given at once.
+
+    Most prims of a big scene are only translated; ``similarity_scale`` of
+    the identity is ``sqrt(3 / 3) == 1.0``, so the shortcut changes no value.
+    """
+    return 1.0 if (linear == _IDENTITY).all() else similarity_scale(linear)
+
+
 def add_sphere(prim: Usd.Prim, tables: PrimitiveTables, materials: MaterialTable, collector: Collector) -> None:
     radius = _positive_length(prim, "radius", collector)
     matrix = world_matrix(prim, collector)
     if radius is None or matrix is None:
         return
     material = materials.index_for(prim)
-    scale = similarity_scale(matrix[:3, :3])
+    scale = _similarity_scale(matrix[:3, :3])
     # A textured sphere keeps its full transform: its (u, v) turn with it.
     if scale is not None and not materials.is_textured(material):
         tables.add_row("spheres", center=matrix[:3, 3].copy(), radius=radius * scale, material=material, prim=tables.prim_index(prim))

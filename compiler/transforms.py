@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from pxr import Tf, UsdGeom
 
-from whitted.core.affine import affine_problem
+from whitted.core.affine import SINGULAR_RTOL, affine_problem
 
 from .diagnostics import Collector
 from .stage import TIME
@@ -36,11 +36,31 @@ def world_matrix(prim, collector: Collector) -> np.ndarray | None:
         _report_bad_op(prim, collector)
         return None
     matrix = np.array(usd_matrix, dtype=np.float64).T
-    problem = affine_problem(matrix)
+    problem = _affine_problem(matrix)
     if problem is not None:
         collector.error_at(prim, f"the world transform {problem}", "xformOpOrder")
         return None
     return matrix
+
+
+_AFFINE_ROW = np.array([0.0, 0.0, 0.0, 1.0])
+
+
+def _affine_problem(matrix: np.ndarray) -> str | None:
+    """:func:`whitted.core.affine.affine_problem`, answered without ``np.allclose`` in the common case.
+
+    Every transform USD composes from xform ops has the last row exactly
+    0 0 0 1; for it (and finite entries) only the singularity test is left,
+    the very test ``affine_problem`` makes. Any other matrix goes to
+    ``affine_problem`` itself, so the verdict and its words are the same.
+    ``np.allclose`` costs more than the rest of a sphere's compile.
+    """
+    if np.isfinite(matrix).all() and (matrix[3] == _AFFINE_ROW).all():
+        linear = matrix[:3, :3]
+        scale = np.abs(linear).max()
+        if scale != 0 and abs(np.linalg.det(linear)) > SINGULAR_RTOL * scale**3:
+            return None
+    return affine_problem(matrix)
 
 
 def _report_bad_op(prim, collector: Collector) -> None:
