@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from pxr import Usd
+from pxr import Usd, UsdGeom
 
 from whitted.core.diagnostics import CompileError, Diagnostic
 
@@ -36,11 +36,17 @@ def _layer_name(layer) -> str:
 
 @dataclass
 class Collector:
-    """Gathers errors and warnings while a scene compiles, and which attributes were read."""
+    """Gathers errors and warnings while a scene compiles, and which attributes were read.
+
+    It also carries the compile's one ``UsdGeom.XformCache`` (at whitted's
+    time, the earliest), so that each prim's world transform is composed
+    from its parent's cached one instead of from the root every time.
+    """
 
     errors: list[Diagnostic] = field(default_factory=list)
     warnings: list[Diagnostic] = field(default_factory=list)
     reads: ReadLog = field(default_factory=ReadLog)
+    transforms: UsdGeom.XformCache = field(default_factory=lambda: UsdGeom.XformCache(Usd.TimeCode.EarliestTime()))
 
     def error_at(self, prim: Usd.Prim, message: str, attribute: str = "", value: object = None) -> None:
         self.errors.append(self._at(prim, message, attribute, value))

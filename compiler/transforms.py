@@ -25,14 +25,17 @@ def world_matrix(prim, collector: Collector) -> np.ndarray | None:
     """The prim's local-to-world matrix, acting on column vectors (4x4 float64).
 
     USD composes the whole xform stack (rotations, translations, uniform and
-    non-uniform scales, pivots) and returns a row-vector matrix; we transpose
+    non-uniform scales, pivots), through the compile's ``XformCache``
+    (``collector.transforms``), and returns a row-vector matrix; we transpose
     it so that ``p_world = M @ p``. A NaN, projective or singular transform is
     reported to ``collector`` and gives ``None``.
     """
     note_transform_read(prim, collector)
     try:
-        usd_matrix = UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(TIME)
+        usd_matrix = collector.transforms.GetLocalToWorldTransform(prim)
     except Tf.ErrorException:
+        # The cache keeps an identity for the prim that failed; cleared, the prims below it fail (and are reported) too.
+        collector.transforms.Clear()
         _report_bad_op(prim, collector)
         return None
     matrix = np.array(usd_matrix, dtype=np.float64).T
