@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from fnmatch import fnmatchcase
 from typing import TYPE_CHECKING
 
-from pxr import Sdr, Usd, UsdGeom, UsdShade
+from pxr import Sdf, Sdr, Usd, UsdGeom, UsdShade
 
 if TYPE_CHECKING:
     from .diagnostics import Collector
@@ -43,24 +43,24 @@ SUGGESTION_CUTOFF = 0.8  # difflib ratio; names share namespaces, so a lower cut
 
 @dataclass
 class ReadLog:
-    """The attributes read during one compile, by prim path.
+    """The attributes read during one compile, by prim path (an ``Sdf.Path``: hashed without making a string).
 
     ``compiled`` holds the prims whitted compiles, in the order first read:
     their every authored attribute must have been read.
     """
 
-    names: dict[str, set[str]] = field(default_factory=dict)
-    compiled: dict[str, Usd.Prim] = field(default_factory=dict)
+    names: dict[Sdf.Path, set[str]] = field(default_factory=dict)
+    compiled: dict[Sdf.Path, Usd.Prim] = field(default_factory=dict)
 
     def read(self, prim: Usd.Prim, name: str) -> None:
         """A reader read attribute ``name`` of ``prim``: the prim is one whitted compiles."""
-        path = str(prim.GetPath())
+        path = prim.GetPath()
         self.names.setdefault(path, set()).add(name)
         self.compiled.setdefault(path, prim)
 
     def consumed(self, prim: Usd.Prim, *names: str) -> None:
         """USD evaluated ``names`` of ``prim`` for whitted (a transform, visibility); not a compile of the prim."""
-        self.names.setdefault(str(prim.GetPath()), set()).update(names)
+        self.names.setdefault(prim.GetPath(), set()).update(names)
 
 
 def report_unread(stage: Usd.Stage, collector: Collector) -> None:
@@ -74,7 +74,7 @@ def report_unread(stage: Usd.Stage, collector: Collector) -> None:
     log = collector.reads
     whitted_names = _whitted_schema_names()
     for prim in Usd.PrimRange(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies()):
-        path = str(prim.GetPath())
+        path = prim.GetPath()
         compiled = path in log.compiled
         read = log.names.get(path, set())
         unread = [
