@@ -18,7 +18,7 @@ def note_transform_read(prim, collector: Collector) -> None:
     is reported (USD ignores it).
     """
     ops = UsdGeom.Xformable(prim).GetOrderedXformOps()
-    collector.reads.consumed(prim, "xformOpOrder", *(op.GetAttr().GetName() for op in ops))
+    collector.reads.consumed(prim, "xformOpOrder", *(op.GetName() for op in ops))  # the attribute's name, also of an inverted op
 
 
 def world_matrix(prim, collector: Collector) -> np.ndarray | None:

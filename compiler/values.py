@@ -24,7 +24,8 @@ _MISSING = object()
 
 
 def _is_number(value) -> bool:
-    return isinstance(value, Real) and not isinstance(value, bool)
+    # USD hands doubles and floats to Python as float: answered before the slower abstract-class check.
+    return type(value) is float or (isinstance(value, Real) and not isinstance(value, bool))
 
 
 def check_value(value, kind: str):
