@@ -61,8 +61,10 @@ def test_render_memory_does_not_grow_with_the_frame(showcase, monkeypatch, worke
             tracemalloc.stop()
         beyond_image.append(peak - image.nbytes)
     small, large = beyond_image
-    # Keeping the tiles' results, or any other temporary as large as the image, would add 4.7 MB: twice the margin.
-    assert large < 1.5 * small, beyond_image
+    # The peak is the busiest tile's working set, and a bigger frame has more tiles to be the busiest, so the
+    # two peaks differ by some tile-to-tile variation (up to about 1 MB here). Keeping the tiles' results, or any
+    # other temporary as large as the image, would add at least the image itself: 4.7 MB.
+    assert large - small < image.nbytes / 2, beyond_image
 
 
 def test_seconds_by_phase_add_up_to_the_generations(showcase):
