@@ -510,7 +510,7 @@ def report(workloads: list[Workload], checks: dict, env: dict, args, loads: tupl
     if series:
         add("### The sphere-count series")
         add("")
-        add("Wall time against the number of spheres (whitted tests every ray against every sphere today):")
+        add("Wall time against the number of spheres (whitted traces them through its BVH; the whole process includes compiling the USD file, which grows with the sphere count):")
         add("")
         add("| spheres | whitted s | POV-Ray 1 thread s | POV-Ray 2 threads s | whitted / POV-Ray 1 thread |")
         add("|---:|---:|---:|---:|---|")

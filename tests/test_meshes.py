@@ -459,7 +459,7 @@ def test_whitted_render_and_trace_a_mesh_scene(tmp_path, capsys):
 def test_the_teapot_compiles_to_its_triangles_and_renders_a_few_pixels():
     scene = compile_file(SCENES / "mesh_teapot.usda")
     t = scene.triangles
-    assert len(t.material) == 65_280 and t.normals.shape == (65_280, 3, 3) and not scene.warnings
+    assert len(t.material) == 102_080 and t.normals.shape == (102_080, 3, 3) and not scene.warnings
     assert scene.settings.max_depth == 3 and (scene.settings.width, scene.settings.height) == (640, 480)
     assert scene.prim_paths[t.prim[0]] == "/World/Teapot"
     lo, hi = t.vertices.reshape(-1, 3).min(axis=0), t.vertices.reshape(-1, 3).max(axis=0)

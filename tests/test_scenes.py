@@ -16,7 +16,7 @@ from conftest import SCENES
 ALL_SCENES = sorted(p.name for p in SCENES.glob("*.usda"))
 WIDTH = 96
 NARROW = {"mesh_teapot.usda": 8}
-"""Scenes too big for brute-force intersection at WIDTH in a test (65,280 triangles): rendered this wide instead."""
+"""Scenes too big for brute-force intersection at WIDTH in a test (102,080 triangles): rendered this wide instead."""
 
 
 def test_the_issue_scenes_are_all_there():

@@ -12,7 +12,7 @@ Run by hand (it needs ``pxr``); the scenes it writes are committed::
   patches (1975; the public data set, given below as its 290 distinct control
   points and each patch's 16 of them), each patch evaluated on a
   ``TEAPOT_STEPS`` x ``TEAPOT_STEPS`` grid and cut into two triangles a cell:
-  65,280 triangles once the degenerate ones at the lid's knob and the bottom's
+  102,080 triangles once the degenerate ones at the lid's knob and the bottom's
   centre are dropped. The corners shared by neighbouring patches are welded,
   and the smooth normals are the area-weighted average of the welded
   triangles' normals. The patches are Z-up; the scene is Y-up, so the points
@@ -33,7 +33,7 @@ import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade, Vt
 
 ROOT = Path(__file__).resolve().parent.parent
-TEAPOT_STEPS = 32
+TEAPOT_STEPS = 40
 """Grid cells along each parameter of a Bezier patch: 32 x 32 x 2 triangles a patch."""
 
 # Newell's teapot (public domain): distinct control points (x, y, z), Z up.
@@ -314,12 +314,12 @@ def write_icosphere_scene(path: Path) -> None:
     stage.GetRootLayer().Save()
 
 
-TEAPOT_DOC = """mesh_teapot: the Utah teapot, 65,280 smooth-shaded triangles.
+TEAPOT_DOC = """mesh_teapot: the Utah teapot, 102,080 smooth-shaded triangles.
 
     What it teaches: a big triangle mesh traced with smooth (interpolated)
     normals. Martin Newell's teapot (1975), the 32 bicubic Bezier patches of
     the public data set, tessellated by tools/make_mesh_scenes.py into
-    65,280 triangles with area-weighted vertex normals (the mesh itself is in
+    102,080 triangles with area-weighted vertex normals (the mesh itself is in
     meshes/teapot.usdc, which this layer references). One point light, a
     diffuse and specular glaze, a matte floor; depth 3 (nothing here is a
     mirror or glass, so the depth only bounds the work). The highlight on
