@@ -7,7 +7,7 @@ from pathlib import Path
 
 from whitted.core.diagnostics import CompileError, Diagnostic
 
-from .common import EXIT_OK, compile_options, load_checked_scene, parse_variants
+from .common import EXIT_OK, compile_options, load_checked_scene, parse_variants, tune_this_process
 
 
 def add_parser(sub) -> None:
@@ -19,6 +19,7 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    tune_this_process()  # glibc keeps freed memory: USD's many small allocations of a big stage cost less, as in render
     scene = load_checked_scene(args)
     if args.strict:
         _refuse_usd_validation_errors(args)
