@@ -23,6 +23,8 @@ from __future__ import annotations
 import numpy as np
 from pxr import Usd, UsdGeom, UsdShade
 
+from whitted.core.ir import barycentric_st, geometric_normals
+
 from .diagnostics import Collector
 from .materials import MaterialTable
 from .stage import TIME
@@ -63,15 +65,13 @@ def add_mesh(prim: Usd.Prim, tables, materials: MaterialTable, collector: Collec
     if matrix is None:
         return
     flip = (get(prim, "orientation", collector) == UsdGeom.Tokens.leftHanded) != (np.linalg.det(matrix[:3, :3]) < 0)
-    if flip:  # counter-clockwise seen from the outward side
+    if flip:  # counter-clockwise seen from the outward side; each corner keeps its own normal and st
         corners = corners[:, [0, 2, 1]]
+        normals = None if normals is None else normals[:, [0, 2, 1]]
+        st = None if st is None else st[:, [0, 2, 1]]
     world_points = points @ matrix[:3, :3].T + matrix[:3, 3]
     vertices = world_points[mesh["indices"][corners]]  # (T, 3, 3)
-    geometric = np.cross(vertices[:, 1] - vertices[:, 0], vertices[:, 2] - vertices[:, 0])
-    largest = np.abs(geometric).max(axis=1)
-    keep = largest > 0
-    unit = geometric[keep] / largest[keep, None]
-    unit /= np.linalg.norm(unit, axis=1, keepdims=True)
+    unit, keep = geometric_normals(vertices)
     dropped = int(np.count_nonzero(~keep))
     if dropped:
         collector.warn_at(prim, f"{dropped} of {len(keep)} triangles have no area and are not traced", "points")
@@ -93,11 +93,6 @@ def add_mesh(prim: Usd.Prim, tables, materials: MaterialTable, collector: Collec
     if st is not None:
         columns["st"] = st[keep]
     tables.add_block("triangles", columns, fallbacks={"normals": np.repeat(unit[:, None, :], 3, axis=1), "st": barycentric_st(len(unit))})
-
-
-def barycentric_st(count: int) -> np.ndarray:
-    """``(count, 3, 2)`` st of triangles that have none: ``(0, 0), (1, 0), (0, 1)``, so st are the barycentric (b1, b2)."""
-    return np.broadcast_to(np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]), (count, 3, 2)).copy()
 
 
 def fan_triangles(counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

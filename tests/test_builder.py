@@ -227,3 +227,71 @@ def test_a_refused_primitive_leaves_no_trace():
         b.sphere(material="glass", name="/ball")  # the name clashes: the material must not count as used
     scene = b.camera((0, 0, 5), (0, 0, 0)).build()
     assert scene.materials.names == ("<default>",) and scene.prim_paths == ("/ball",)
+
+
+TETRAHEDRON = np.array([(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)])
+TETRAHEDRON_FACES = np.array([(0, 2, 1), (0, 1, 3), (0, 3, 2), (1, 2, 3)])  # counter-clockwise seen from outside
+
+
+def _usd_list(rows) -> str:
+    return "[" + ", ".join("(" + ", ".join(repr(float(x)) for x in row) + ")" for row in rows) + "]"
+
+
+def test_meshes_match_the_compiler_smooth_flat_mirrored_and_textured(usda):
+    """A mirrored smooth mesh with st and a flat one: the builder's triangles table is the compiler's."""
+    normals = TETRAHEDRON - TETRAHEDRON.mean(axis=0)
+    st = TETRAHEDRON[:, :2]
+    path = usda(f'''
+    def Mesh "Smooth" {{
+        point3f[] points = {_usd_list(TETRAHEDRON)}
+        int[] faceVertexCounts = [3, 3, 3, 3]
+        int[] faceVertexIndices = {TETRAHEDRON_FACES.ravel().tolist()}
+        normal3f[] normals = {_usd_list(normals)} (interpolation = "vertex")
+        texCoord2f[] primvars:st = {_usd_list(st)} (interpolation = "vertex")
+        uniform token subdivisionScheme = "none"
+        double3 xformOp:translate = (1, 2, 3)
+        double3 xformOp:scale = (-2, 1, 1)
+        uniform token[] xformOpOrder = ["xformOp:translate", "xformOp:scale"]
+    }}
+    def Mesh "Flat" {{
+        point3f[] points = {_usd_list(TETRAHEDRON)}
+        int[] faceVertexCounts = [3, 3, 3, 3]
+        int[] faceVertexIndices = {TETRAHEDRON_FACES.ravel().tolist()}
+        uniform token subdivisionScheme = "none"
+    }}
+    def Camera "Camera" {{ double3 xformOp:translate = (0, 0, 10)
+        uniform token[] xformOpOrder = ["xformOp:translate"]
+    }}
+    ''')
+    compiled = compile_file(path)
+    mirror = np.diag([-2.0, 1.0, 1.0, 1.0])
+    mirror[:3, 3] = (1, 2, 3)
+    b = SceneBuilder()
+    b.mesh(TETRAHEDRON, TETRAHEDRON_FACES, normals=normals, st=st, transform=mirror, name="/Smooth")
+    b.mesh(TETRAHEDRON, TETRAHEDRON_FACES, name="/Flat")
+    b.camera((0, 0, 10), (0, 0, 0))
+    built = b.build()
+    assert built.prim_paths == compiled.prim_paths and not compiled.warnings
+    for field in dataclasses.fields(built.triangles):
+        ours, theirs = getattr(built.triangles, field.name), getattr(compiled.triangles, field.name)
+        assert ours.dtype == theirs.dtype and ours.shape == theirs.shape, field.name
+        np.testing.assert_allclose(ours, theirs, rtol=0, atol=1e-6, err_msg=field.name)  # points are float in USD
+    image = render(built.with_settings(width=16, height=12), progress=False).image
+    assert np.isfinite(image).all() and image.max() > 0
+
+
+def test_a_flat_mesh_alone_has_no_normal_or_st_rows_and_bad_meshes_are_refused():
+    scene = SceneBuilder().mesh(TETRAHEDRON, TETRAHEDRON_FACES).camera((0, 0, 5), (0, 0, 0)).build()
+    assert scene.triangles.vertices.shape == (4, 3, 3) and len(scene.triangles.normals) == len(scene.triangles.st) == 0
+    cases = [
+        (dict(points=TETRAHEDRON, triangles=[(0, 1, 4)]), ValueError, "indices must lie in 0 .. 3"),
+        (dict(points=TETRAHEDRON, triangles=[(0.0, 1.0, 2.0)]), ValueError, "integer point indices"),
+        (dict(points=TETRAHEDRON[:, :2], triangles=TETRAHEDRON_FACES), ValueError, "mesh points must have shape N x 3"),
+        (dict(points=[(0, 0, 0), (1, 1, 1), (2, 2, 2)], triangles=[(0, 1, 2)]), ValueError, "triangle 0 has no area"),
+        (dict(points=TETRAHEDRON, triangles=TETRAHEDRON_FACES, normals=np.zeros((4, 3))), ValueError, "non-zero"),
+        (dict(points=TETRAHEDRON, triangles=TETRAHEDRON_FACES, st=np.zeros((3, 2))), ValueError, "mesh st must have shape 4 x 2"),
+        (dict(points=np.full((4, 3), np.nan), triangles=TETRAHEDRON_FACES), ValueError, "finite"),
+    ]
+    for arguments, error, message in cases:
+        with pytest.raises(error, match=message):
+            SceneBuilder().mesh(**arguments)

@@ -335,6 +335,19 @@ def test_left_handed_and_mirrored_meshes_keep_the_outward_side(usda):
     np.testing.assert_allclose(normal('uniform token orientation = "leftHanded"\n' + mirror), np.tile((0, 0, -1), (4, 1)))
 
 
+def test_a_flipped_winding_keeps_each_corner_its_own_normal_and_st(usda):
+    """Reversing a triangle's corners (leftHanded) must carry their normals and st along with their points."""
+    per_point = (' normal3f[] normals = [(-1, -1, 1), (1, -1, 1), (1, 1, 1), (-1, 1, 1), (0, -1, 1), (0, 1, 1)] '
+                 '(interpolation = "vertex")\n'
+                 '        texCoord2f[] primvars:st = [(0, 0), (1, 0), (1, 1), (0, 1), (0.5, 0), (0.5, 1)] (interpolation = "vertex")\n'
+                 '        uniform token orientation = "leftHanded"')
+    t = compile_file(usda(quad_usda(prim_extra=per_point))).triangles
+    corner = t.vertices[:, :, :2]  # the quad's points are (x, y, 0), so each corner's st is ((x + 1) / 2, (y + 1) / 2)
+    np.testing.assert_allclose(t.st, (corner + 1) / 2, atol=1e-7)
+    expected = np.concatenate([corner, np.ones(corner.shape[:2] + (1,))], axis=2)  # and its normal is (x, y, 1), unit
+    np.testing.assert_allclose(t.normals, expected / np.linalg.norm(expected, axis=2, keepdims=True), atol=1e-7)
+
+
 def test_transforms_and_normals_go_to_world_space(usda):
     transform = ('double3 xformOp:translate = (1, 2, 3)\n        float xformOp:rotateY = 90\n'
                  '        double3 xformOp:scale = (2, 1, 1)\n'

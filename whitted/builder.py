@@ -66,10 +66,11 @@ class SceneBuilder:
         self._declared: dict[str, dict] = {}
         self._material_rows: dict[str, int] = {}  # name -> row, in order of first use
         self._prim_paths: list[str] = []
-        self._counts = {"sphere": 0, "plane": 0, "light": 0}
+        self._counts = {"sphere": 0, "plane": 0, "mesh": 0, "light": 0}
         self._spheres: list[tuple] = []
         self._ellipsoids: list[tuple] = []
         self._planes: list[tuple] = []
+        self._meshes: list[dict] = []  # per mesh: vertices (T, 3, 3), normals and st (T, 3, k) or None, material, prim
         self._lights: list[tuple] = []
         self._settings = ir.Settings()
         self._camera: dict | None = None
@@ -227,6 +228,52 @@ class SceneBuilder:
         self._planes.append((center, u, v, n, *self._register("plane", name, material)))
         return self
 
+    def mesh(
+        self,
+        points,
+        triangles,
+        *,
+        normals=None,
+        st=None,
+        material: str | None = None,
+        transform=None,
+        name: str | None = None,
+    ) -> "SceneBuilder":
+        """Add a triangle mesh: ``points`` ``(V, 3)`` and ``triangles`` ``(T, 3)`` indices into them.
+
+        Each triangle's corners run counter-clockwise seen from its outward
+        side, as in a USD mesh of ``orientation = rightHanded``. ``normals``
+        ``(V, 3)`` are smooth shading normals at the points (interpolated
+        across each triangle; without them the mesh is flat-shaded) and ``st``
+        ``(V, 2)`` texture coordinates at the points. ``transform`` maps the
+        mesh to the world (a mirroring one keeps the outward side, as the
+        compiler does). A triangle without area is an error here; the
+        compiler drops it with a warning.
+        """
+        p = _array(points, "mesh points", (None, 3))
+        if len(p) < 3:
+            raise ValueError(f"mesh points: a mesh needs at least 3 points, got {len(p)}")
+        corners = _indices(triangles, len(p))
+        matrix = np.eye(4) if transform is None else _affine(transform, "mesh transform")
+        if np.linalg.det(matrix[:3, :3]) < 0:
+            corners = corners[:, [0, 2, 1]]  # counter-clockwise seen from the outward side
+        world = p @ matrix[:3, :3].T + matrix[:3, 3]
+        vertices = world[corners]
+        _, has_area = ir.geometric_normals(vertices)
+        if not np.all(has_area):
+            raise ValueError(f"mesh triangles: triangle {int(np.flatnonzero(~has_area)[0])} has no area (its corners are collinear)")
+        shading = None
+        if normals is not None:
+            n = _array(normals, "mesh normals", (len(p), 3)) @ np.linalg.inv(matrix[:3, :3])  # by the inverse transpose
+            length = np.linalg.norm(n, axis=1, keepdims=True)
+            if np.any(length == 0):
+                raise ValueError("mesh normals must be non-zero vectors")
+            shading = (n / length)[corners]
+        coordinates = None if st is None else _array(st, "mesh st", (len(p), 2))[corners]
+        material_row, prim = self._register("mesh", name, material)
+        self._meshes.append({"vertices": vertices, "normals": shading, "st": coordinates, "material": material_row, "prim": prim})
+        return self
+
     # ----------------------------------------------------------------- lights
 
     def point_light(self, position, *, color=(1.0, 1.0, 1.0), intensity: float = 1.0, radius: float = 0.0,
@@ -307,6 +354,7 @@ class SceneBuilder:
             "ellipsoids": _table("ellipsoids", ("object_to_world", "world_to_object", "material", "prim"), self._ellipsoids),
             "planes": _table("planes", ("center", "half_u", "half_v", "normal", "material", "prim"), self._planes),
             "lights": _table("lights", ("kind", "position", "direction", "color", "radius", "prim"), self._lights),
+            "triangles": self._triangle_table(),
         }
         return ir.make_scene(
             camera=camera,
@@ -316,6 +364,26 @@ class SceneBuilder:
             source=self._source,
             **tables,
         )
+
+    def _triangle_table(self) -> ir.Triangles | None:
+        """Every mesh in one table; normals and st only if some mesh has them (the others get the compiler's fallbacks)."""
+        if not self._meshes:
+            return None
+        columns = {
+            "vertices": np.concatenate([m["vertices"] for m in self._meshes]),
+            "material": np.concatenate([np.full(len(m["vertices"]), m["material"], np.int32) for m in self._meshes]),
+            "prim": np.concatenate([np.full(len(m["vertices"]), m["prim"], np.int32) for m in self._meshes]),
+        }
+        fallbacks = {
+            "normals": lambda m: np.repeat(ir.geometric_normals(m["vertices"])[0][:, None, :], 3, axis=1),
+            "st": lambda m: ir.barycentric_st(len(m["vertices"])),
+        }
+        for key, fallback in fallbacks.items():
+            if any(m[key] is not None for m in self._meshes):
+                columns[key] = np.concatenate([fallback(m) if m[key] is None else m[key] for m in self._meshes])
+            else:
+                columns[key] = np.zeros((0, 3, 3 if key == "normals" else 2))
+        return ir.make_table("triangles", **columns)
 
     def _material_table(self) -> ir.Materials:
         names = list(self._material_rows) or [DEFAULT_MATERIAL_NAME]  # the compiler's table is never empty
@@ -330,6 +398,30 @@ class SceneBuilder:
 
 def _table(name: str, columns: tuple[str, ...], rows: list[tuple]):
     return ir.make_table(name, **dict(zip(columns, zip(*rows)))) if rows else None
+
+
+def _array(value, what: str, shape: tuple) -> np.ndarray:
+    """A finite float64 array of ``shape`` (``None`` for any length)."""
+    try:
+        a = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise TypeError(f"{what} must be an array of numbers") from None
+    if a.ndim != len(shape) or any(want is not None and got != want for got, want in zip(a.shape, shape)):
+        expected = " x ".join("N" if want is None else str(want) for want in shape)
+        raise ValueError(f"{what} must have shape {expected}, got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{what} must be finite numbers")
+    return a
+
+
+def _indices(value, point_count: int) -> np.ndarray:
+    """``(T, 3)`` int64 point indices of triangles, each in ``0 .. point_count - 1``."""
+    a = np.asarray(value)
+    if a.ndim != 2 or a.shape[1] != 3 or len(a) == 0 or not np.issubdtype(a.dtype, np.integer):
+        raise ValueError(f"mesh triangles must be a T x 3 array of integer point indices (T >= 1), got shape {a.shape} of {a.dtype}")
+    if a.min() < 0 or a.max() >= point_count:
+        raise ValueError(f"mesh triangles: indices must lie in 0 .. {point_count - 1}, got {a.min()} .. {a.max()}")
+    return a.astype(np.int64)
 
 
 def _vector(value, what: str) -> np.ndarray:

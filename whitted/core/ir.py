@@ -462,6 +462,25 @@ class Triangles:
     prim: np.ndarray = column(("T",), _I4, "the mesh prim it came from", refers_to=PRIM_PATHS)
 
 
+def geometric_normals(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(unit (K, 3), has_area (T,))``: the unit geometric normals of the triangles ``vertices`` (``(T, 3, 3)``) that have an area.
+
+    The cross product is scaled by its largest component before it is
+    normalized, so triangles of any size (1e-150 as 1e150) get a unit normal;
+    ``has_area`` is false for the degenerate ones, which have none.
+    """
+    cross = np.cross(vertices[:, 1] - vertices[:, 0], vertices[:, 2] - vertices[:, 0])
+    largest = np.abs(cross).max(axis=1)
+    has_area = largest > 0
+    unit = cross[has_area] / largest[has_area, None]
+    return unit / np.linalg.norm(unit, axis=1, keepdims=True), has_area
+
+
+def barycentric_st(count: int) -> np.ndarray:
+    """``(count, 3, 2)`` st of triangles that have none: ``(0, 0), (1, 0), (0, 1)``, so st are the barycentric (b1, b2)."""
+    return np.broadcast_to(np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]), (count, 3, 2)).copy()
+
+
 PRIMITIVE_KINDS = ("spheres", "ellipsoids", "planes", "csg", "triangles")
 
 
