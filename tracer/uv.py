@@ -4,6 +4,10 @@
 * **Sphere and ellipsoid**: longitude and latitude of the point on the
   object-space unit sphere, poles on its Y axis (:mod:`.shapes.sphere`).
 * **CSG**: the parameterization of the operand that was hit.
+* **Triangle**: the mesh's st at the corners, interpolated with the hit's
+  barycentric coordinates (without st: the barycentric coordinates
+  themselves); ``uv_per_world`` is ``sqrt(st area / world area)`` of the
+  triangle (:mod:`.shapes.triangles`).
 
 Each also gives ``uv_per_world``, the rate of change of (u, v) per scene unit
 on the surface (an average over both directions), used to turn a ray's
