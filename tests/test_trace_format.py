@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import math
 import tempfile
 from pathlib import Path
@@ -167,3 +168,67 @@ def test_every_snapshot_whitted_writes_is_valid_and_reads_back_at_any_scale(case
             assert main(["validate-trace", str(folder / "scene.ray.tree.json"), str(folder / f"scene.px{pixel[0]}_{pixel[1]}.tree.json")]) == 0
             written = trace_format.load(folder / "scene.ray.tree.json")
             assert_reads_back(snapshot(scene, [probe])["probes"], written["probes"])
+
+
+def _one_hit_snapshot(**shadow) -> dict:
+    """A valid one-ray snapshot whose hit has one shadow ray, with ``shadow``'s fields overriding it."""
+    return {"format": "whitted-ray-tree", "version": 1, "probes": [{"label": "a", "color": [0, 0, 0], "samples": [{
+        "kind": "primary", "depth": 1, "origin": [0, 0, 0], "direction": [0, 0, -1], "weight": 1, "color": [0, 0, 0],
+        "hit": {"t": 1, "prim": "/a", "point": [0, 0, -1], "normal": [0, 0, 1], "entering": True, "local": [0, 0, 0],
+                "shadows": [dict({"light": "/L", "direction": [0, 1, 0], "length": 2.0, "transmittance": 1,
+                                  "blocked_by": None}, **shadow)]},
+        "children": []}]}]}
+
+
+@pytest.mark.parametrize("written, expected", [
+    ("NaN", r"\$\.probes\[0\]\.samples\[0\]\.hit\.shadows\[0\]\.length: NaN is not a number in JSON; JSON has no NaN"),
+    ("-Infinity", r"\.length: -Infinity is not a number in JSON; JSON has no NaN or infinity"),
+    ("nan", r'not JSON: nan at line \d+ column \d+ \(the value of "length"\); JSON has no NaN'),
+    ("inf", r'not JSON: inf at line \d+ column \d+ \(the value of "length"\)'),
+    ('"inf"', r"\.length: must be null or a number, got the string 'inf' \(JSON has no NaN or infinity"),
+])
+def test_nan_and_infinity_are_named_with_their_field(written, expected):
+    text = json.dumps(_one_hit_snapshot(length="@"), indent=1).replace('"@"', written)
+    with pytest.raises(trace_format.TraceFormatError) as caught:
+        trace_format.loads(text)
+    assert len(caught.value.problems) == 1
+    assert re.search(expected, caught.value.problems[0]), caught.value.problems[0]
+
+
+def test_a_nan_inside_a_vector_is_named_by_its_path():
+    text = json.dumps(_one_hit_snapshot(direction=[0, "@", 0])).replace('"@"', "NaN")
+    with pytest.raises(trace_format.TraceFormatError, match=r"hit\.shadows\[0\]\.direction\[1\]: NaN is not a number"):
+        trace_format.loads(text)
+
+
+@pytest.mark.parametrize("field, value", [("normal", [0, 2, 0]), ("shadow", [0, 0.5, 0])])
+def test_normals_and_shadow_directions_must_be_unit_vectors(field, value):
+    document = _one_hit_snapshot()
+    if field == "normal":
+        document["probes"][0]["samples"][0]["hit"]["normal"] = value
+    else:
+        document["probes"][0]["samples"][0]["hit"]["shadows"][0]["direction"] = value
+    problems = trace_format.validate(document)
+    where = "hit.normal" if field == "normal" else r"hit.shadows\[0\].direction"
+    assert len(problems) == 1 and re.search(where + r": must be a unit vector \(length", problems[0]), problems
+    assert trace_format.validate(_one_hit_snapshot()) == []
+
+
+def test_the_schema_knows_every_fresnel_mode_of_the_ir():
+    modes = trace_format.schema()["$defs"]["material"]["properties"]["fresnel"]["enum"]
+    assert tuple(modes) == ir.FRESNEL_MODES
+
+
+def test_a_dielectric_glass_sphere_traces_to_a_valid_snapshot():
+    import whitted
+
+    builder = whitted.SceneBuilder("dielectric")
+    builder.material("glass", diffuse_color=(1, 1, 1), ka=0, kd=0.05, ks=0.6, specular_exponent=120,
+                     kr=0.1, kt=0.9, ior=1.5, fresnel="dielectric")
+    builder.sphere((0, 0, 0), 1, material="glass", name="/Ball")
+    builder.point_light((2, 3, 4), color=(1, 1, 1), name="/Lamp")
+    builder.camera((0, 0, 5), (0, 0, 0))
+    builder.settings(width=32, height=24, depth=3)
+    tree = whitted.trace(builder.build(), pixel=(16, 12))
+    document = trace_format.loads(tree.to_json())
+    assert document["probes"][0]["samples"][0]["hit"]["material"]["fresnel"] == "dielectric"

@@ -96,8 +96,38 @@ def schema() -> dict:
     return json.loads(text)
 
 
-def _reject_constant(name: str):
-    raise ValueError(f"{name} is not a number in JSON")
+class _NonFinite:
+    """What ``NaN``, ``Infinity`` or ``-Infinity`` in a file parse to, so that the reader can name
+    the field that holds it before refusing the file (``json`` itself accepts these words)."""
+
+    def __init__(self, word: str):
+        self.word = word
+
+
+NON_FINITE_ADVICE = "JSON has no NaN or infinity: write a finite number (or null where the format allows it, as for a distant light's length)"
+_NON_FINITE_WORD = re.compile(r"[-+]?(?:nan|inf(?:inity)?)\b", re.IGNORECASE)
+_LAST_KEY = re.compile(r'"((?:[^"\\]|\\.){1,100})"\s*:\s*(?:\[[^\[\]{}]*)?$')
+
+
+def _non_finite_paths(value, path: str = "$") -> list[str]:
+    """The JSON paths of every :class:`_NonFinite` in parsed ``value``."""
+    if isinstance(value, _NonFinite):
+        return [f"{path}: {value.word} is not a number in JSON; {NON_FINITE_ADVICE}"]
+    if isinstance(value, dict):
+        return [p for k, v in value.items() for p in _non_finite_paths(v, f"{path}.{k}")]
+    if isinstance(value, list):
+        return [p for i, v in enumerate(value) for p in _non_finite_paths(v, f"{path}[{i}]")]
+    return []
+
+
+def _syntax_problem(text: str, exc: json.JSONDecodeError) -> str:
+    """A JSON syntax error in words; a bare ``nan`` or ``inf`` (as C's printf writes them) named as such, with its key."""
+    word = _NON_FINITE_WORD.match(text, exc.pos)
+    if word is None:
+        return f"not JSON: {exc}"
+    key = _LAST_KEY.search(text[max(0, exc.pos - 300) : exc.pos])
+    where = f' (the value of "{key.group(1)}")' if key else ""
+    return f"not JSON: {word.group(0)} at line {exc.lineno} column {exc.colno}{where}; {NON_FINITE_ADVICE}"
 
 
 def _finite_float(text: str) -> float:
@@ -160,9 +190,14 @@ def loads(text: str, source: str = "<string>") -> dict:
     if _nesting(text) > MAX_NESTING:
         raise TraceFormatError(source, [f"nested deeper than {MAX_NESTING} levels"])
     try:
-        data = json.loads(text, parse_constant=_reject_constant, parse_float=_finite_float, parse_int=_bounded_int)
+        data = json.loads(text, parse_constant=_NonFinite, parse_float=_finite_float, parse_int=_bounded_int)
+    except json.JSONDecodeError as exc:
+        raise TraceFormatError(source, [_syntax_problem(text, exc)]) from None
     except ValueError as exc:
         raise TraceFormatError(source, [f"not JSON: {exc}"]) from None
+    non_finite = _non_finite_paths(data)
+    if non_finite:
+        raise TraceFormatError(source, non_finite[:MAX_PROBLEMS])
     problems = validate(data)
     if problems:
         raise TraceFormatError(source, problems)
@@ -200,11 +235,35 @@ def validate(data) -> list[str]:
 
 
 def _most_relevant(error):
-    """For a failed choice (``null`` or a hit, say), the error inside the branch that nearly matched."""
+    """For a failed choice (``null`` or a hit, say), the error inside the branch that nearly matched.
+
+    When no branch got past the value's type (a string where a number or null belongs), the choice
+    itself is the error, and its message says what the value may be."""
     while error.context:
+        if all(e.validator == "type" and len(e.absolute_path) == len(error.absolute_path) for e in error.context):
+            return _TypeChoice(error)
         # The branch that got furthest into the instance is the one the author meant.
         error = max(error.context, key=lambda e: (len(e.absolute_path), e.validator != "type"))
     return error
+
+
+_TYPE_WORDS = {"null": "null", "number": "a number", "integer": "a whole number", "string": "a string",
+               "object": "an object", "array": "a list", "boolean": "true or false"}
+
+
+class _TypeChoice:
+    """A failed choice between types, worded as "must be a number or null, got the string 'inf'"."""
+
+    def __init__(self, error):
+        self.absolute_path = error.absolute_path
+        allowed = []
+        for branch in error.context:
+            types = branch.validator_value if isinstance(branch.validator_value, list) else [branch.validator_value]
+            allowed.extend(_TYPE_WORDS.get(t, t) for t in types if _TYPE_WORDS.get(t, t) not in allowed)
+        value = error.instance
+        got = f"the string {value!r}" if isinstance(value, str) else json.dumps(value)[:60]
+        advice = f" ({NON_FINITE_ADVICE})" if isinstance(value, str) and _NON_FINITE_WORD.fullmatch(value.strip()) else ""
+        self.message = f"must be {' or '.join(allowed)}, got {got}{advice}"
 
 
 def _json_path(parts) -> str:
@@ -226,6 +285,16 @@ def _check_object(obj: dict, where: str, problems: list[str]) -> None:
         problems.append(f"{where}.object_to_world: the last row must be [0, 0, 0, 1] (an affine map), got {obj['object_to_world'][3]}")
 
 
+UNIT_TOLERANCE = 1e-3
+"""How far from 1 the length of a direction or a normal may be (6 decimals written by hand stay far inside)."""
+
+
+def _check_unit(vector: list, where: str, problems: list[str]) -> None:
+    length = math.sqrt(sum(c * c for c in vector))
+    if abs(length - 1) > UNIT_TOLERANCE:
+        problems.append(f"{where}: must be a unit vector (length {length:.6g})")
+
+
 def _check_ray(ray: dict, where: str, parent: dict | None, problems: list[str]) -> None:
     if parent is None:
         if ray["kind"] != "primary" or ray["depth"] != 1:
@@ -235,9 +304,11 @@ def _check_ray(ray: dict, where: str, parent: dict | None, problems: list[str]) 
             problems.append(f"{where}: only a root can be a primary ray")
         if ray["depth"] != parent["depth"] + 1:
             problems.append(f"{where}: depth {ray['depth']} under a ray of depth {parent['depth']}")
-    length = math.sqrt(sum(c * c for c in ray["direction"]))
-    if abs(length - 1) > 1e-3:
-        problems.append(f"{where}.direction: must be a unit vector (length {length:.6g})")
+    _check_unit(ray["direction"], f"{where}.direction", problems)
+    if ray["hit"] is not None:
+        _check_unit(ray["hit"]["normal"], f"{where}.hit.normal", problems)
+        for i, shadow in enumerate(ray["hit"]["shadows"]):
+            _check_unit(shadow["direction"], f"{where}.hit.shadows[{i}].direction", problems)
     if ray["hit"] is None and ray["children"]:
         problems.append(f"{where}: an escaped ray (hit null) cannot have children")
     kinds = [child["kind"] for child in ray["children"]]
