@@ -78,7 +78,7 @@ def grade_case(submission: Submission, case: GoldenCase, rubric: Rubric, assets:
     concept_sums: dict[str, float] = {}
     concept_probes: dict[str, int] = {}  # how many probes judged each concept (a probe may reach no glass)
     diagnoses = [dict(d, case=case.name) for d in image_grade.diagnoses]
-    seen = {(d["concept"], d["code"]) for d in diagnoses}
+    by_code: dict[tuple[str, str], dict] = {}
     if case.probes:
         from whitted.grader.trees import grade_trees
 
@@ -91,19 +91,18 @@ def grade_case(submission: Submission, case: GoldenCase, rubric: Rubric, assets:
                 concept_sums[concept] = concept_sums.get(concept, 0.0) + float(credit)
                 concept_probes[concept] = concept_probes.get(concept, 0) + 1
             for diagnosis in result.diagnoses:
-                key = (diagnosis.concept, diagnosis.code)
-                if key in seen:
-                    continue
-                seen.add(key)
-                diagnoses.append({
-                    "case": case.name, "concept": diagnosis.concept, "code": diagnosis.code,
-                    "message": diagnosis.message, "evidence": dict(diagnosis.evidence, probe=list(probe)),
-                })
+                _merge_diagnosis(by_code, case.name, diagnosis, probe)
+    for merged in by_code.values():
+        if merged["code"] == "missing-tree" and len(merged["evidence"]["probes"]) > 1:
+            files = ", ".join(tree_name(case.name, tuple(p)) for p in merged["evidence"]["probes"])
+            merged["message"] = f"No ray tree was submitted for {len(merged['evidence']['probes'])} probes ({files}), so their tree credit is lost."
+        diagnoses.append(merged)
     tree_concepts = {c: s / concept_probes[c] for c, s in sorted(concept_sums.items())}
     image_share = rubric.image_weight if tree_concepts else 1.0
     tree_credit = sum(tree_concepts.values()) / len(tree_concepts) if tree_concepts else 0.0
     score = case.points * (image_share * image_grade.credit + (1 - image_share) * tree_credit)
-    concepts = dict(tree_concepts, encoding=image_grade.encoding_credit)
+    # Without an image the encoding is not judged: a missing image is not an encoding error.
+    concepts = dict(tree_concepts) if image_grade.encoding_credit is None else dict(tree_concepts, encoding=image_grade.encoding_credit)
     return {
         "case": case.name,
         "points": case.points,
@@ -113,6 +112,18 @@ def grade_case(submission: Submission, case: GoldenCase, rubric: Rubric, assets:
         "diagnoses": sorted(diagnoses, key=lambda d: (d["concept"], d["code"])),
         "lines": [str(p) for p in problems],
     }
+
+
+def _merge_diagnosis(by_code: dict, case: str, diagnosis, probe) -> None:
+    """One entry per (concept, code) in a case: the first probe's message, every probe that showed it in its evidence."""
+    key = (diagnosis.concept, diagnosis.code)
+    if key not in by_code:
+        by_code[key] = {
+            "case": case, "concept": diagnosis.concept, "code": diagnosis.code, "message": diagnosis.message,
+            "evidence": dict(diagnosis.evidence, probe=list(probe), probes=[list(probe)]),
+        }
+    elif list(probe) not in by_code[key]["evidence"]["probes"]:
+        by_code[key]["evidence"]["probes"].append(list(probe))
 
 
 def _grade_image(submission, case: GoldenCase, rubric: Rubric, problems: list, drawn: dict) -> tuple[ImageGrade, dict]:

@@ -106,7 +106,8 @@ def write_student_page(folder: Path, result: dict, assets: dict) -> Path:
         parts.append("<div class=\"images\">" + "".join(figures) + "</div>")
         image = case["image"]
         metrics = ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in image["metrics"].items() if v is not None)
-        parts.append(f"<p>image: <b>{esc(image['level'])}</b> credit. {esc(metrics)}</p>")
+        level = {"full": "full credit", "partial": "partial credit", "none": "no credit"}.get(image["level"], image["level"])
+        parts.append(f"<p>image: <b>{esc(level)}</b>. {esc(metrics)}</p>")
         if image["reasons"]:
             parts.append("<ul>" + "".join(f"<li>{esc(r)}</li>" for r in image["reasons"]) + "</ul>")
         rows = "".join(f"<tr><td>{esc(c)}</td><td>{v:.0%}</td></tr>" for c, v in case["concepts"].items())

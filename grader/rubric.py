@@ -119,19 +119,20 @@ class ImageGrade:
     """The image's verdict: ``credit`` in [0, 1] at ``level`` (``full``, ``partial``, ``none``), the reasons in words.
 
     ``encoding_credit`` is the credit of the ``encoding`` concept (1, or 0 with a
-    diagnosis); ``diagnoses`` are ``{"concept", "code", "message", "evidence"}``.
+    diagnosis; None when there was no image to judge it from); ``diagnoses`` are
+    ``{"concept", "code", "message", "evidence"}``.
     """
 
     credit: float
     level: str
     reasons: list[str] = field(default_factory=list)
-    encoding_credit: float = 0.0
+    encoding_credit: float | None = None
     diagnoses: list[dict] = field(default_factory=list)
 
 
 def no_image(reason: str) -> ImageGrade:
-    """No image credit (and no encoding credit: nothing to judge it from), for ``reason``."""
-    return ImageGrade(0.0, "none", [reason], 0.0, [])
+    """No image credit, for ``reason``; the encoding is not judged (nothing to judge it from)."""
+    return ImageGrade(0.0, "none", [reason], None, [])
 
 
 def judge_image(comparison: Comparison, rubric: Rubric) -> ImageGrade:

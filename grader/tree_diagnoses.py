@@ -1,17 +1,23 @@
-"""Diagnoses of a ray-tree diff: the student's bug in plain words, under a stable code.
+"""Diagnoses of a ray-tree diff: the student's bug in plain words, under a stable code, root causes first.
 
 Each rule reads the matched rays of a :class:`whitted.grader.tree_diff.TreeDiff`
-and the student's own numbers, and files a :class:`Diagnosis` when the
-pattern of its bug is there. The codes (documented in ``docs/grading.md``):
+and the student's own numbers, and returns :class:`Finding` records: the
+:class:`Diagnosis` and the rays whose differences the bug explains (a ray
+refracted the wrong way explains everything below it). A check that a
+finding explains but that belongs to another concept is a follow-on: it is
+not counted against that concept, and no diagnosis of its own is filed for it
+(:mod:`whitted.grader.trees`). The codes (documented in ``docs/grading.md``):
 
-* ``self-intersection`` (shadows, reflection, refraction): rays hit the surface they start on;
+* ``missing-tree``, ``missing-probe`` (tree): nothing to compare;
+* ``inverted-ratio`` (refraction): Snell's law with n2/n1 instead of n1/n2;
 * ``refraction-exit`` (refraction): rays leaving a material bend the wrong way;
 * ``no-total-internal-reflection`` (refraction): a ray beyond the critical angle is refracted;
+* ``self-intersection`` (shadows, reflection, refraction): rays hit the surface they start on;
 * ``reflection-unweighted`` (reflection): the reflected colour is added without kr;
 * ``depth-off-by-one`` (depth): recursion one generation too deep or too shallow;
-* ``missing-shadow-rays`` (shadows): a light's shadow rays are not traced;
 * ``light-direction`` (shadows): the direction to a light is reversed;
-* ``missing-tree``, ``missing-probe`` (tree): nothing to compare;
+* ``missing-shadow-rays`` (shadows): a light's shadow rays are not traced;
+* ``csg-operand-named`` (csg): hits on a CSG solid name the operand instead of the solid;
 * one code per concept for a loss that no specific rule explains:
   ``primary-hit``, ``local-color``, ``shadow-mismatch``, ``reflection-mismatch``,
   ``refraction-mismatch``, ``depth-mismatch``, ``csg-mismatch``, ``texture-color``.
@@ -23,12 +29,13 @@ a ray that failed a check or a student number that breaks the optics.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
 from .diagnosis import Diagnosis
 from .tree_diff import RayMatch, TreeDiff
-from .tree_geometry import angle_degrees, facing_normal, snell_direction, towards_light
+from .tree_geometry import angle_degrees, facing_normal, refract_direction, relative_index, towards_light
 
 EXAMPLES = 5
 """How many example paths a diagnosis's evidence lists."""
@@ -46,88 +53,137 @@ FALLBACK_CODES = {
 """The code of a concept's loss that no specific rule explains."""
 
 
+@dataclass(frozen=True)
+class Finding:
+    """A diagnosis and the rays whose differences it explains.
+
+    ``at``: ray paths whose own checks (any concept) it explains; ``below``:
+    ray paths whose subtrees (the ray, its hit, shadow rays and everything
+    under it) it explains.
+    """
+
+    diagnosis: Diagnosis
+    at: frozenset = frozenset()
+    below: frozenset = frozenset()
+
+    def explains(self, path: str) -> bool:
+        """Whether a check at ``path`` (a ray path, or a shadow ray's ``<ray>/shadow=<light>``) is explained."""
+        ray = path.split("/shadow=")[0]
+        if ray in self.at or ray in self.below:
+            return True
+        return any(ray.startswith(prefix + "/") for prefix in self.below)
+
+
 def _prim(match: RayMatch) -> str:
     hit = (match.golden or match.student)["hit"]
     return hit["prim"] if hit else "nothing"
 
 
-def _where(match: RayMatch) -> str:
-    return f"{match.path} (a {match.kind} ray of depth {match.depth})"
-
-
-def diagnose(diff: TreeDiff, tree_missing: bool, checks: list, credit: dict) -> list[Diagnosis]:
-    """Every diagnosis of ``diff``; ``checks`` and ``credit`` (from :mod:`whitted.grader.trees`) decide the fallbacks."""
+def root_causes(diff: TreeDiff, tree_missing: bool) -> list[Finding]:
+    """Every specific finding of ``diff``, the more fundamental first."""
     if tree_missing:
-        return [
-            Diagnosis("", "tree", "missing-tree", "No ray tree was submitted for this probe, so its tree credit is lost.",
-                      {"golden_rays": len(diff.golden_rays())})
-        ]
+        return [Finding(Diagnosis(
+            "", "tree", "missing-tree", "No ray tree was submitted for this probe, so its tree credit is lost.",
+            {"golden_rays": len(diff.golden_rays())},
+        ))]
     found = [
-        Diagnosis("", "tree", "missing-probe", f"The snapshot has {message}: its rays earn no credit.", {"probe": index})
+        Finding(Diagnosis("", "tree", "missing-probe", f"The snapshot has {message}: its rays earn no credit.", {"probe": index}))
         for index, message in diff.probe_problems
     ]
-    for rule in (self_intersection, refraction_exit, no_total_internal_reflection, reflection_unweighted, depth_off_by_one):
+    inverted = inverted_ratio(diff)
+    found.extend(inverted)
+    if not inverted:
+        found.extend(refraction_exit(diff))
+    for rule in (no_total_internal_reflection, self_intersection, reflection_unweighted, depth_off_by_one, csg_operand_named):
         found.extend(rule(diff))
     light_findings = light_direction(diff)
-    reversed_lights = {d.evidence["light"] for d in light_findings}
+    reversed_lights = {f.diagnosis.evidence["light"] for f in light_findings}
     found.extend(light_findings)
     found.extend(missing_shadow_rays(diff, reversed_lights))
-    explained = {d.concept for d in found}
-    absent = tuple(f"p{index}/" for index, _ in diff.probe_problems)  # already said: missing-probe
-    for concept, share in credit.items():
-        failed = [c for c in checks if c.concept == concept and not c.passed and not c.path.startswith(absent)]
-        if share < 1 and concept not in explained and failed:
-            found.append(fallback(concept, failed, diff))
     return found
 
 
-# ---------------------------------------------------------------- specific rules
+# ---------------------------------------------------------------- refraction
 
 
-def self_intersection(diff: TreeDiff) -> list[Diagnosis]:
-    """Shadow rays blocked by their own surface, and secondary rays hitting the surface they leave, at t ~ 0."""
-    out = []
-    shadows = [s for s in diff.shadows if "self_hit" in s.problems]
-    if shadows:
-        traced = sum(s.student is not None and s.ray.compared for s in diff.shadows)
-        first = shadows[0].problems["self_hit"]
-        out.append(Diagnosis(
-            "", "shadows", "self-intersection",
-            f"Shadow rays are blocked by the very surface they start on (surface acne): {len(shadows)} of your "
-            f"{traced} shadow rays hit their own surface, e.g. at {first['prim']} at t = {float(first['t']):.3g}. "
-            "Start shadow rays a small distance off the surface along the normal (scaled to the scene), "
-            "or ignore hits closer than such an epsilon.",
-            {"count": len(shadows), "shadow_rays": traced, "paths": [s.path for s in shadows[:EXAMPLES]],
-             "t": [s.problems["self_hit"]["t"] for s in shadows[:EXAMPLES]]},
-        ))
-    for kind, concept in (("reflected", "reflection"), ("refracted", "refraction")):
-        rays = [m for m in diff.rays if m.kind == kind and "self_hit" in m.problems]
-        if rays:
-            first = rays[0].problems["self_hit"]
-            out.append(Diagnosis(
-                "", concept, "self-intersection",
-                f"{kind.capitalize()} rays hit the surface they leave: {len(rays)} of them, e.g. at {first['prim']} "
-                f"at t = {float(first['t']):.3g}. Move a new ray's origin off the surface (outwards for a "
-                "reflected ray, inwards for a refracted one) before tracing it.",
-                {"count": len(rays), "paths": [m.path for m in rays[:EXAMPLES]], "t": [m.problems["self_hit"]["t"] for m in rays[:EXAMPLES]]},
-            ))
-    return out
-
-
-def _refraction_angles(match: RayMatch) -> tuple[float, float]:
-    """(incidence, transmission) angles in degrees of the student's refracted ray ``match``, from the normal at its parent's hit."""
-    parent = match.parent.student
+def _bending(match: RayMatch, side: str) -> tuple[float | None, float, float]:
+    """``(relative index shown, incidence, transmission)`` in degrees of the ``side`` ("golden" or "student")
+    refracted ray ``match``, measured from the normal at its parent's hit."""
+    parent, child = getattr(match.parent, side), getattr(match, side)
     d = np.asarray(parent["direction"], dtype=np.float64)
     n = facing_normal(parent["hit"]["normal"], d)
-    return angle_degrees(-d, n), angle_degrees(match.student["direction"], -n)
+    eta = relative_index(parent["direction"], parent["hit"]["normal"], child["direction"])
+    return eta, angle_degrees(-d, n), angle_degrees(child["direction"], -n)
 
 
-def refraction_exit(diff: TreeDiff) -> list[Diagnosis]:
+def _indices(match: RayMatch, eta: float) -> tuple[float, float]:
+    """``(n1, n2)`` at the golden hit above refracted ray ``match`` with relative index ``eta = n1/n2``:
+    the material's index on its side of the surface, the other from ``eta``."""
+    hit = match.parent.golden["hit"]
+    ior = float((hit.get("material") or {}).get("ior", 1 / eta if hit["entering"] else eta))
+    return (ior * eta, ior) if hit["entering"] else (ior, ior / eta)
+
+
+def inverted_ratio(diff: TreeDiff) -> list[Finding]:
+    """Snell's law with the ratio n2/n1: where a ray enters a denser medium (the golden bending shows
+    n1/n2 < 1) the student's refracted ray shows the inverse, bending away from the normal, or its tree
+    reports total internal reflection, which cannot happen there."""
+    bent, reflected = [], []
+    for m in diff.rays:
+        if m.kind != "refracted" or m.golden is None or m.parent is None or not m.parent.followed:
+            continue
+        golden_eta, incidence, _ = _bending(m, "golden")
+        if golden_eta is None or abs(golden_eta - 1) < 0.05:
+            continue
+        if m.student is not None:
+            student_eta, student_incidence, student_angle = _bending(m, "student")
+            if student_eta is not None and abs(student_eta * golden_eta - 1) < 0.02:
+                bent.append((m, golden_eta, student_incidence, student_angle))
+        elif golden_eta < 1 and m.parent.student is not None:
+            # No refracted ray where the golden enters a denser medium: beyond asin(n1/n2) the inverted ratio reflects totally.
+            d = np.asarray(m.parent.student["direction"], dtype=np.float64)
+            cos_i = abs(float(np.dot(d, facing_normal(m.parent.student["hit"]["normal"], d))))
+            if math.sqrt(max(0.0, 1 - cos_i * cos_i)) / golden_eta > 1:
+                reflected.append((m, golden_eta, math.degrees(math.acos(min(cos_i, 1.0)))))
+    entering = [x for x in bent if x[1] < 1] + reflected
+    if not entering:
+        return []
+    parts = []
+    if any(x[1] < 1 for x in bent):
+        m, eta, incidence, angle = next(x for x in bent if x[1] < 1)
+        n1, n2 = _indices(m, eta)
+        snell = math.degrees(math.asin(min(1.0, eta * math.sin(math.radians(incidence)))))
+        parts.append(
+            f"at {_prim(m.parent)} ({m.path}) a ray entering it (n1 = {n1:.4g}, n2 = {n2:.4g}) meets the surface at "
+            f"{incidence:.1f} degrees from the normal and your refracted ray goes on at {angle:.1f} degrees, bending away "
+            f"from the normal, where Snell's law gives {snell:.1f} degrees"
+        )
+    if reflected:
+        m, eta, incidence = reflected[0]
+        n1, n2 = _indices(m, eta)
+        parts.append(
+            f"at {_prim(m.parent)} ({m.parent.path}) your tree totally reflects a ray entering it from a medium of index "
+            f"{n1:.4g} into one of {n2:.4g} at {incidence:.1f} degrees, which cannot happen (total internal reflection "
+            "needs n1 > n2)"
+        )
+    affected = frozenset(x[0].parent.path for x in bent + reflected)
+    diagnosis = Diagnosis(
+        "", "refraction", "inverted-ratio",
+        "Snell's law is applied with the inverted ratio: " + "; and ".join(parts) + ". Your tracer uses eta = n2/n1; "
+        "use eta = n1/n2, the index of the medium the ray comes from over the index of the one it enters "
+        "(1/ior entering glass from air, ior leaving it).",
+        {"bent_away": len(bent), "total_reflection_on_entry": len(reflected),
+         "paths": [x[0].path for x in (bent + reflected)[:EXAMPLES]]},
+    )
+    return [Finding(diagnosis, below=affected)]
+
+
+def refraction_exit(diff: TreeDiff) -> list[Finding]:
     """Refracted rays wrong where a ray leaves a material (n1 > n2), while rays entering are right
     or the student's exit bends towards the normal."""
     exits, entries = [], []
     for m in diff.rays:
-        if m.kind != "refracted" or m.golden is None or m.student is None or m.status == "unmatched":
+        if m.kind != "refracted" or m.golden is None or m.student is None or m.status == "unmatched" or not m.parent.followed:
             continue
         (exits if not m.parent.golden["hit"]["entering"] else entries).append(m)
     wrong_exits = [m for m in exits if "direction" in m.problems]
@@ -135,16 +191,16 @@ def refraction_exit(diff: TreeDiff) -> list[Diagnosis]:
         return []
     wrong_way = []
     for m in wrong_exits:
-        incidence, transmission = _refraction_angles(m)
+        _, incidence, transmission = _bending(m, "student")
         if transmission < incidence:
             wrong_way.append((m, incidence, transmission))
     entries_right = entries and not any("direction" in m.problems for m in entries)
     if not wrong_way and not entries_right:
         return []
-    m, incidence, transmission = wrong_way[0] if wrong_way else (wrong_exits[0], *_refraction_angles(wrong_exits[0]))
-    ior = m.parent.golden["hit"].get("material", {}).get("ior")
+    m, incidence, transmission = wrong_way[0] if wrong_way else (wrong_exits[0], *_bending(wrong_exits[0], "student")[1:])
+    ior = (m.parent.golden["hit"].get("material") or {}).get("ior")
     expected = "" if ior is None else _expected_exit(m, float(ior))
-    return [Diagnosis(
+    diagnosis = Diagnosis(
         "", "refraction", "refraction-exit",
         f"Refracted rays leaving a material bend the wrong way: at {_prim(m.parent)} ({m.path}) a ray leaving it at "
         f"{incidence:.1f} degrees from the normal goes on at {transmission:.1f} degrees{expected}. Leaving a denser "
@@ -153,14 +209,16 @@ def refraction_exit(diff: TreeDiff) -> list[Diagnosis]:
         {"wrong_exits": len(wrong_exits), "exits": len(exits), "bending_towards_normal": len(wrong_way),
          "entries_right": bool(entries_right), "paths": [x.path for x in wrong_exits[:EXAMPLES]],
          "incidence_degrees": incidence, "student_degrees": transmission},
-    )]
+    )
+    return [Finding(diagnosis, below=frozenset(x.parent.path for x in wrong_exits))]
 
 
 def _expected_exit(match: RayMatch, ior: float) -> str:
+    eta = _bending(match, "golden")[0] or ior  # n1/n2 leaving: the golden bending's, else ior into vacuum
     parent = match.parent.student
     d = np.asarray(parent["direction"], dtype=np.float64)
     n = facing_normal(parent["hit"]["normal"], d)
-    t = snell_direction(d, -n, ior)  # leaving: the outward normal is the one away from the ray
+    t = refract_direction(d, n, eta)
     if t is None:
         return " where it should be totally reflected"
     return f" where Snell's law gives {angle_degrees(t, -n):.1f} degrees"
@@ -169,22 +227,23 @@ def _expected_exit(match: RayMatch, ior: float) -> str:
 def _golden_tir(match: RayMatch, max_depth: int | None) -> bool:
     """The golden hit of ``match`` reflects totally: its flag, or a transmissive exit with no refracted child."""
     hit = match.golden["hit"]
-    if hit is None:
+    if hit is None or (max_depth is not None and match.depth >= max_depth):
         return False
     if "total_internal_reflection" in hit:
         return bool(hit["total_internal_reflection"])
     kinds = {c["kind"] for c in match.golden["children"]}
-    kt = float(hit.get("material", {}).get("kt", 0))
-    below_limit = max_depth is None or match.depth < max_depth
-    return kt > 0 and not hit["entering"] and below_limit and "reflected" in kinds and "refracted" not in kinds
+    kt = float((hit.get("material") or {}).get("kt", 0))
+    return kt > 0 and not hit["entering"] and "reflected" in kinds and "refracted" not in kinds
 
 
-def no_total_internal_reflection(diff: TreeDiff) -> list[Diagnosis]:
+def no_total_internal_reflection(diff: TreeDiff) -> list[Finding]:
     """Golden hits under total internal reflection where the student refracts anyway or loses the kt share."""
     found = []
     for m in diff.rays:
         if not m.compared or m.golden is None or not _golden_tir(m, diff.max_depth):
             continue
+        if not m.student["children"]:
+            continue  # the student's tree stops here (its depth): nothing says how it would reflect
         student_kinds = {c["kind"]: c for c in m.student["children"]}
         golden_reflected = next((c for c in m.golden["children"] if c["kind"] == "reflected"), None)
         refracts = "refracted" in student_kinds
@@ -200,11 +259,11 @@ def no_total_internal_reflection(diff: TreeDiff) -> list[Diagnosis]:
     m, refracts, lost = found[0]
     d = np.asarray(m.student["direction"], dtype=np.float64)
     incidence = angle_degrees(-d, facing_normal(m.student["hit"]["normal"], d))
-    material = m.golden["hit"].get("material", {})
+    material = m.golden["hit"].get("material") or {}
     ior = material.get("ior")
     critical = "" if not ior or ior <= 1 else f", beyond the critical angle of {math.degrees(math.asin(1 / float(ior))):.1f} degrees"
     what = "refracts it out of the material" if refracts else "drops the share that should be reflected"
-    return [Diagnosis(
+    diagnosis = Diagnosis(
         "", "refraction", "no-total-internal-reflection",
         f"Total internal reflection is missing: at {_prim(m)} ({m.path}) a ray inside the material meets the surface "
         f"at {incidence:.1f} degrees from the normal{critical}, so all of it is reflected (the reflected ray takes "
@@ -212,10 +271,47 @@ def no_total_internal_reflection(diff: TreeDiff) -> list[Diagnosis]:
         "weight to the reflected one.",
         {"count": len(found), "paths": [x.path for x, _, _ in found[:EXAMPLES]], "refracted": sum(r for _, r, _ in found),
          "weight_lost": sum(w for _, _, w in found), "incidence_degrees": incidence},
-    )]
+    )
+    return [Finding(diagnosis, below=frozenset(x.path for x, _, _ in found))]
 
 
-def reflection_unweighted(diff: TreeDiff) -> list[Diagnosis]:
+# ---------------------------------------------------------------- rays that meet their own surface
+
+
+def self_intersection(diff: TreeDiff) -> list[Finding]:
+    """Shadow rays blocked by their own surface, and secondary rays hitting the surface they leave, at t ~ 0."""
+    out = []
+    shadows = [s for s in diff.shadows if "self_hit" in s.problems]
+    if shadows:
+        traced = sum(s.student is not None and s.ray.compared for s in diff.shadows)
+        first = shadows[0].problems["self_hit"]
+        out.append(Finding(Diagnosis(
+            "", "shadows", "self-intersection",
+            f"Shadow rays are blocked by the very surface they start on (surface acne): {len(shadows)} of your "
+            f"{traced} shadow rays hit their own surface, e.g. at {first['prim']} at t = {float(first['t']):.3g}. "
+            "Start shadow rays a small distance off the surface along the normal (scaled to the scene), "
+            "or ignore hits closer than such an epsilon.",
+            {"count": len(shadows), "shadow_rays": traced, "paths": [s.path for s in shadows[:EXAMPLES]],
+             "t": [s.problems["self_hit"]["t"] for s in shadows[:EXAMPLES]]},
+        ), at=frozenset(s.ray.path for s in shadows)))
+    for kind, concept in (("reflected", "reflection"), ("refracted", "refraction")):
+        rays = [m for m in diff.rays if m.kind == kind and "self_hit" in m.problems]
+        if rays:
+            first = rays[0].problems["self_hit"]
+            out.append(Finding(Diagnosis(
+                "", concept, "self-intersection",
+                f"{kind.capitalize()} rays hit the surface they leave: {len(rays)} of them, e.g. at {first['prim']} "
+                f"at t = {float(first['t']):.3g}. Move a new ray's origin off the surface (outwards for a "
+                "reflected ray, inwards for a refracted one) before tracing it.",
+                {"count": len(rays), "paths": [m.path for m in rays[:EXAMPLES]], "t": [m.problems["self_hit"]["t"] for m in rays[:EXAMPLES]]},
+            ), below=frozenset(m.path for m in rays)))
+    return out
+
+
+# ---------------------------------------------------------------- reflection and depth
+
+
+def reflection_unweighted(diff: TreeDiff) -> list[Finding]:
     """Reflected rays of weight 1 where the golden has kr < 1, or colours that sum the children without weights."""
     tol = diff.tolerances
     found = []
@@ -234,28 +330,29 @@ def reflection_unweighted(diff: TreeDiff) -> list[Diagnosis]:
         return []
     if found:
         m, golden_w, student_w = found[0]
-        material = m.parent.golden["hit"].get("material", {})
+        material = m.parent.golden["hit"].get("material") or {}
         detail = f"the reflected ray at {_prim(m.parent)} ({m.path}) has weight {student_w:g} where it should be {golden_w:g}"
         if "kr" in material:
-            fresnel = " plus kt F, with Fresnel," if material.get("fresnel") == "schlick" and float(material.get("kt", 0)) > 0 else ""
+            fresnel = " plus kt F, with Fresnel," if material.get("fresnel") in ("schlick", "dielectric") and float(material.get("kt", 0)) > 0 else ""
             detail += f" (kr = {float(material['kr']):g}{fresnel} at that hit)".replace(",,", ",")
     else:
         detail = f"at {_prim(summed[0])} ({summed[0].path}) your colour is the local term plus the children's colours unweighted"
-    return [Diagnosis(
+    diagnosis = Diagnosis(
         "", "reflection", "reflection-unweighted",
         f"Reflected light is not weighted by kr: {detail}. Multiply the colour a reflected ray returns by kr "
         "(kr + kt F with Fresnel) before adding it.",
         {"count": len(found) + len(summed), "paths": [x.path for x, _, _ in found[:EXAMPLES]] + [x.path for x in summed[:EXAMPLES]]},
-    )]
+    )
+    return [Finding(diagnosis, at=frozenset(x.parent.path for x, _, _ in found) | frozenset(x.path for x in summed))]
 
 
-def depth_off_by_one(diff: TreeDiff) -> list[Diagnosis]:
+def depth_off_by_one(diff: TreeDiff) -> list[Finding]:
     """Rays one generation beyond the depth limit, or the last generation missing everywhere it should be."""
     limit = diff.max_depth
     if limit is None:
         return []
-    too_deep = [m for m in diff.extra_rays() if m.depth > limit and m.parent is not None and m.parent.compared]
-    last_generation = [m for m in diff.golden_rays() if m.depth == limit and m.status != "unmatched"]
+    too_deep = [m for m in diff.extra_rays() if m.depth == limit + 1 and m.parent is not None and m.parent.followed]
+    last_generation = [m for m in diff.golden_rays() if m.depth == limit and m.status not in ("unmatched", "negligible")]
     too_shallow = [m for m in last_generation if m.status == "missing" and m.parent is not None and not m.parent.student["children"]]
     student_depths = [m.depth for m in diff.rays if m.student is not None]
     deepest = max(student_depths, default=0)
@@ -263,25 +360,46 @@ def depth_off_by_one(diff: TreeDiff) -> list[Diagnosis]:
         beyond = deepest - limit
         code = "depth-off-by-one" if beyond == 1 else "depth-mismatch"
         words = "one level too deep" if beyond == 1 else f"{beyond} levels too deep"
-        return [Diagnosis(
+        diagnosis = Diagnosis(
             "", "depth", code,
             f"Recursion goes {words}: the depth limit is {limit} (a primary ray and {limit - 1} bounces), but your "
             f"tracer spawns rays of depth {limit + 1} at {len(too_deep)} hits, e.g. {too_deep[0].path}. "
             "Spawn reflected and refracted rays only while the depth is below the limit.",
             {"max_depth": limit, "student_depth": deepest, "count": len(too_deep), "paths": [m.path for m in too_deep[:EXAMPLES]]},
-        )]
+        )
+        return [Finding(diagnosis, at=frozenset(m.parent.path for m in too_deep))]
     if too_shallow and len(too_shallow) == len(last_generation) and deepest == limit - 1:
-        return [Diagnosis(
+        diagnosis = Diagnosis(
             "", "depth", "depth-off-by-one",
             f"Recursion stops one level too early: the depth limit is {limit} (a primary ray and {limit - 1} bounces), "
             f"but your deepest rays have depth {deepest}, so {len(too_shallow)} rays of depth {limit} are missing, "
             f"e.g. {too_shallow[0].path}. The primary ray has depth 1; spawn rays while the depth is below the limit.",
             {"max_depth": limit, "student_depth": deepest, "count": len(too_shallow), "paths": [m.path for m in too_shallow[:EXAMPLES]]},
-        )]
+        )
+        return [Finding(diagnosis, at=frozenset(m.parent.path for m in too_shallow), below=frozenset(m.path for m in too_shallow))]
     return []
 
 
-def light_direction(diff: TreeDiff) -> list[Diagnosis]:
+def csg_operand_named(diff: TreeDiff) -> list[Finding]:
+    """Hits on a CSG solid that name the operand sphere hit instead of the solid."""
+    named = [m for m in diff.rays if "csg_prim" in m.problems]
+    if not named:
+        return []
+    p = named[0].problems["csg_prim"]
+    diagnosis = Diagnosis(
+        "", "csg", "csg-operand-named",
+        f"CSG hits name {p['student']} where the golden names {p['golden']} ({named[0].path}): a hit on a CSG "
+        "solid is a hit on the solid, so its prim is the solid's path; the operand it lies on goes in the hit's "
+        "csg record (\"operand\").",
+        {"count": len(named), "paths": [m.path for m in named[:EXAMPLES]], "golden": p["golden"], "student": p["student"]},
+    )
+    return [Finding(diagnosis, at=frozenset(m.path for m in named))]
+
+
+# ---------------------------------------------------------------- lights
+
+
+def light_direction(diff: TreeDiff) -> list[Finding]:
     """Per light: the student's shadow rays pointing away from it (by the golden header, or the golden shadow ray)."""
     per_light: dict[str, list] = {}
     for s in diff.shadows:
@@ -299,7 +417,7 @@ def light_direction(diff: TreeDiff) -> list[Diagnosis]:
         away = [(s, a) for s, a in records if a > 90]
         if away and 2 * len(away) >= len(records):
             s, angle = away[0]
-            out.append(Diagnosis(
+            out.append(Finding(Diagnosis(
                 "", "shadows", "light-direction",
                 f"The direction to the light {light} is reversed: {len(away)} of your {len(records)} shadow rays towards "
                 f"it point away from it (e.g. at {s.ray.student['hit']['prim']}, {angle:.0f} degrees from the direction "
@@ -307,11 +425,11 @@ def light_direction(diff: TreeDiff) -> list[Diagnosis]:
                 "light: L = normalize(light position - P).",
                 {"light": light, "count": len(away), "shadow_rays": len(records), "paths": [x.path for x, _ in away[:EXAMPLES]],
                  "degrees": [a for _, a in away[:EXAMPLES]]},
-            ))
+            ), at=frozenset(s.ray.path for s, _ in records)))
     return out
 
 
-def missing_shadow_rays(diff: TreeDiff, reversed_lights: set) -> list[Diagnosis]:
+def missing_shadow_rays(diff: TreeDiff, reversed_lights: set) -> list[Finding]:
     """Per light (not already diagnosed as reversed): at least half of its golden shadow rays at matched hits missing."""
     per_light: dict[str, list] = {}
     for s in diff.shadows:
@@ -324,46 +442,54 @@ def missing_shadow_rays(diff: TreeDiff, reversed_lights: set) -> list[Diagnosis]
             continue
         traced_anywhere = any(s.student is not None for s in diff.shadows if s.light == light)
         words = "none at all" if not traced_anywhere else f"none at {len(missing)} of the {len(records)} hits it lights"
-        out.append(Diagnosis(
+        out.append(Finding(Diagnosis(
             "", "shadows", "missing-shadow-rays",
             f"Shadow rays towards the light {light} are missing: your tree has {words}, e.g. at "
             f"{missing[0].ray.golden['hit']['prim']} ({missing[0].ray.path}), so that light's diffuse and specular "
             "terms cannot be right. Trace a shadow ray to every light on the lit side of the surface (N.L > 0).",
             {"light": light, "missing": len(missing), "golden": len(records), "paths": [s.path for s in missing[:EXAMPLES]]},
-        ))
+        ), at=frozenset(s.ray.path for s in missing)))
     return out
 
 
 # ---------------------------------------------------------------- fallbacks
 
+_NAMES = {
+    "primary": "Eye rays hit other surfaces or points than the golden ones",
+    "local": "The local illumination (ambient, diffuse, specular) differs",
+    "shadows": "Shadow rays differ from the golden ones",
+    "reflection": "Reflected rays differ from the golden ones",
+    "refraction": "Refracted rays differ from the golden ones",
+    "depth": "The tree ends at another depth than the golden one",
+    "csg": "Hits on CSG solids differ from the golden ones",
+    "textures": "Colours on textured surfaces differ: check the texture lookup (the (s, t) of the hit, the tiling and the filter)",
+}
 
-def fallback(concept: str, failed: list, diff: TreeDiff) -> Diagnosis:
-    """A concept's loss that no specific rule explains, with its first failed checks as evidence."""
+
+def fallback(concept: str, failed: list, diff: TreeDiff, knock_on: dict[str, int] | None = None) -> Diagnosis:
+    """A concept's loss that no specific rule explains, with its first failed checks as evidence.
+
+    ``knock_on``: concept -> how many checks below this concept's failed rays could not be compared (they
+    count against their own concepts, and are said here rather than in diagnoses of their own)."""
     by_path = {m.path: m for m in diff.rays if m.golden is not None}
     first = failed[0] if failed else None
     detail = ""
     if first is not None:
         match = by_path.get(first.path.split("/shadow=")[0])
         detail = f" First at {first.path}: {first.reason}"
-        if match is not None and "prim" in match.problems:
+        if match is not None and "prim" in match.problems and "hits" not in first.reason:
             p = match.problems["prim"]
             detail += f" (it hits {p['student'] or 'nothing'} where the golden ray hits {p['golden'] or 'nothing'})"
         elif match is not None and concept in ("local", "textures") and "local" in match.problems:
             p = match.problems["local"]
             detail += f" (colour {p['student']} where the golden is {p['golden']}, a CIEDE2000 difference of {p['delta_e']:.1f})"
         detail += "."
-    names = {
-        "primary": "Eye rays hit other surfaces or points than the golden ones",
-        "local": "The local illumination (ambient, diffuse, specular) differs",
-        "shadows": "Shadow rays differ from the golden ones",
-        "reflection": "Reflected rays differ from the golden ones",
-        "refraction": "Refracted rays differ from the golden ones",
-        "depth": "The tree ends at another depth than the golden one",
-        "csg": "Hits on CSG solids differ from the golden ones",
-        "textures": "Colours on textured surfaces differ",
-    }
+    if knock_on:
+        listed = ", ".join(f"{n} under {c}" for c, n in sorted(knock_on.items()))
+        detail += f" The rays below could not be compared and count as wrong in their own concepts ({listed})."
     return Diagnosis(
         "", concept, FALLBACK_CODES[concept],
-        f"{names[concept]}: {len(failed)} checks failed.{detail}",
-        {"failed": len(failed), "paths": [c.path for c in failed[:EXAMPLES]], "reasons": [c.reason for c in failed[:EXAMPLES]]},
+        f"{_NAMES[concept]}: {len(failed)} checks failed.{detail}",
+        {"failed": len(failed), "paths": [c.path for c in failed[:EXAMPLES]], "reasons": [c.reason for c in failed[:EXAMPLES]],
+         **({"knock_on": knock_on} if knock_on else {})},
     )

@@ -110,3 +110,28 @@ def towards_light(lights: dict, light: str, point) -> np.ndarray | None:
         v = vector(record["direction"])
         return v / np.linalg.norm(v)
     return None
+
+
+def refract_direction(direction, normal, eta: float) -> np.ndarray | None:
+    """Snell's law with relative index ``eta = n1/n2`` at a surface of ``normal`` (either orientation: it is
+    turned to face the ray), or None under total internal reflection."""
+    d = vector(direction) / max(np.linalg.norm(direction), np.finfo(float).tiny)
+    n = facing_normal(normal, d)
+    cos_i = min(max(-np.dot(d, n), 0.0), 1.0)
+    k = 1 - eta * eta * (1 - cos_i * cos_i)
+    if k < 0:
+        return None
+    t = eta * d + (eta * cos_i - math.sqrt(k)) * n
+    return t / np.linalg.norm(t)
+
+
+def relative_index(direction, normal, refracted, least_sine: float = 0.02) -> float | None:
+    """The relative index ``n1/n2`` a refracted ray's bending shows (``sin t / sin i``), or None near
+    normal incidence (sin i below ``least_sine``), where the bending says nothing about the index."""
+    d = vector(direction) / max(np.linalg.norm(direction), np.finfo(float).tiny)
+    n = facing_normal(normal, d)
+    t = vector(refracted) / max(np.linalg.norm(refracted), np.finfo(float).tiny)
+    sin_i = float(np.linalg.norm(np.cross(d, n)))
+    if sin_i < least_sine:
+        return None
+    return float(np.linalg.norm(np.cross(t, n))) / sin_i

@@ -1,11 +1,19 @@
 """Ray-tree credit: a student's snapshot against the golden one, concept by concept.
 
-:func:`grade_trees` diffs the two documents (:mod:`whitted.grader.tree_diff`),
-turns the matched rays into *checks*, one per golden fact a concept is
-judged on, and gives each concept the share of its checks that pass; the
-diagnoses (:mod:`whitted.grader.tree_diagnoses`) say in words why checks
-failed. The rules are documented in ``docs/grading.md`` ("Ray-tree credit
-and diagnoses").
+:func:`grade_trees` runs the pipeline of ``docs/grading.md`` ("Ray-tree credit
+and diagnoses"):
+
+1. the diff (:mod:`whitted.grader.tree_diff`) matches the student's rays to
+   the golden ones and records what differs;
+2. the checks (:mod:`whitted.grader.tree_checks`), one per golden fact a
+   concept is judged on, pass or fail;
+3. the root causes (:mod:`whitted.grader.tree_diagnoses`) name the bugs, and
+   each says which rays its bug explains; a failed check it explains in
+   another concept is a follow-on, not counted there;
+4. each concept's credit is the share of its remaining checks that pass, and
+   a concept that lost credit with no root cause of its own gets the
+   concept's fallback diagnosis, unless its losses are all knock-ons of
+   another concept's unexplained failure (that concept's diagnosis names them).
 """
 
 from __future__ import annotations
@@ -13,27 +21,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from .diagnosis import Diagnosis
-from .tree_diagnoses import diagnose
-from .tree_diff import SHADOW_MARK, RayMatch, Tolerances, TreeDiff, diff_trees, ray_at
-
-TREE_CONCEPTS = ("primary", "local", "shadows", "reflection", "refraction", "depth", "csg", "textures")
-"""The concepts a ray tree is graded on, in report order."""
-
-GEOMETRY_PROBLEMS = frozenset({"direction", "point", "normal", "entering", "self_hit"})
-"""Problems that make a ray wrong where it goes or what it hits."""
-SECONDARY_PROBLEMS = GEOMETRY_PROBLEMS | {"weight"}
-"""Problems that make a reflected or refracted ray wrong."""
-CSG_PROBLEMS = frozenset({"point", "normal", "entering"})
-
-
-@dataclass(frozen=True)
-class Check:
-    """One golden fact a concept is judged on, and whether the student's tree has it."""
-
-    concept: str
-    path: str
-    passed: bool
-    reason: str = ""  # why it failed: a status or the problems found
+from .tree_checks import RAY_CONCEPT, TREE_CONCEPTS, Check, concept_checks
+from .tree_diagnoses import Finding, fallback, root_causes
+from .tree_diff import SHADOW_MARK, Tolerances, TreeDiff, diff_trees, ray_at
 
 
 @dataclass
@@ -47,7 +37,8 @@ class TreeGrade:
     ``golden_rays`` (shadow rays not counted) are ``ok``; ``ray_status`` and
     ``shadow_status``: golden path -> status (see
     :class:`whitted.grader.tree_diff.RayMatch`); ``extra_rays``: paths of the
-    student's rays that the golden tree does not have.
+    student's rays that the golden tree does not have; ``follow_ons``: how
+    many failed checks a root cause explained away, by concept.
     """
 
     credit: dict
@@ -59,6 +50,8 @@ class TreeGrade:
     extra_rays: list
     checks: dict
     unjudged: tuple = ()
+    follow_ons: dict = field(default_factory=dict)
+    failed_checks: list = field(default_factory=list, repr=False)
     diff: TreeDiff | None = field(default=None, repr=False)
 
     def to_json(self) -> dict:
@@ -67,6 +60,7 @@ class TreeGrade:
             "credit": self.credit,
             "checks": {concept: list(counts) for concept, counts in self.checks.items()},
             "unjudged": list(self.unjudged),
+            "follow_ons": self.follow_ons,
             "matched_rays": self.matched_rays,
             "golden_rays": self.golden_rays,
             "ray_status": self.ray_status,
@@ -96,7 +90,15 @@ def grade_trees(
     """
     diff = diff_trees(golden, student, tolerances)
     exercised = exercised_concepts(golden, features)
-    checks = concept_checks(diff)
+    findings = root_causes(diff, student is None)
+    checks, follow_ons = [], {}
+    for check in concept_checks(diff):
+        if check.concept not in exercised:
+            continue
+        if _follow_on(check, findings):
+            follow_ons[check.concept] = follow_ons.get(check.concept, 0) + 1
+        else:
+            checks.append(check)
     counts, credit, unjudged = {}, {}, []
     for concept in TREE_CONCEPTS:
         if concept not in exercised:
@@ -108,7 +110,9 @@ def grade_trees(
         passed = sum(c.passed for c in own)
         counts[concept] = (passed, len(own))
         credit[concept] = passed / len(own)
-    diagnoses = diagnose(diff, student is None, checks, credit)
+    diagnoses = [f.diagnosis for f in findings]
+    if student is not None:
+        diagnoses += fallbacks(diff, checks, credit, findings)
     golden_rays = diff.golden_rays()
     return TreeGrade(
         credit=credit,
@@ -117,11 +121,48 @@ def grade_trees(
         golden_rays=len(golden_rays),
         ray_status={m.path: m.status for m in golden_rays},
         shadow_status={s.path: s.status for s in diff.shadows if s.golden is not None},
-        extra_rays=[m.path for m in diff.extra_rays()] + [s.path for s in diff.shadows if s.golden is None],
+        extra_rays=[m.path for m in diff.extra_rays()] + [s.path for s in diff.shadows if s.golden is None and s.status == "extra"],
         checks=counts,
         unjudged=tuple(unjudged),
+        follow_ons=follow_ons,
+        failed_checks=[c for c in checks if not c.passed],
         diff=diff,
     )
+
+
+def _follow_on(check: Check, findings: list[Finding]) -> bool:
+    """A failed check that a root cause of another concept explains."""
+    return not check.passed and any(f.diagnosis.concept not in (check.concept, "tree") and f.explains(check.path) for f in findings)
+
+
+def fallbacks(diff: TreeDiff, checks: list[Check], credit: dict, findings: list[Finding]) -> list[Diagnosis]:
+    """The fallback diagnosis of each concept that lost credit with no specific finding of its own.
+
+    A failed check that could not be compared because matching stopped at a ray of another concept is a
+    knock-on: that concept's diagnosis counts it, and it files none of its own."""
+    explained = {f.diagnosis.concept for f in findings}
+    absent = tuple(f"p{index}/" for index, _ in diff.probe_problems)  # already said: missing-probe
+    by_path = {m.path: m for m in diff.rays if m.golden is not None}
+    failed = [c for c in checks if not c.passed and not (c.path + "/").startswith(absent)]
+
+    def root_concept(check: Check) -> str:
+        source = by_path.get(check.source) if check.source else None
+        return check.concept if source is None else RAY_CONCEPT[source.kind]
+
+    knock_on: dict[str, dict[str, int]] = {}
+    for c in failed:
+        root = root_concept(c)
+        if root != c.concept:
+            knock_on.setdefault(root, {})
+            knock_on[root][c.concept] = knock_on[root].get(c.concept, 0) + 1
+    out = []
+    for concept in TREE_CONCEPTS:
+        if credit.get(concept, 1) >= 1 or concept in explained:
+            continue
+        own = [c for c in failed if c.concept == concept and root_concept(c) == concept]
+        if own:
+            out.append(fallback(concept, own, diff, knock_on.get(concept)))
+    return out
 
 
 def exercised_concepts(golden: dict, features: tuple[str, ...]) -> set[str]:
@@ -138,7 +179,7 @@ def exercised_concepts(golden: dict, features: tuple[str, ...]) -> set[str]:
 
 
 def inferred_features(golden: dict) -> tuple[str, ...]:
-    """The features a golden document shows: shadow rays, reflected and refracted rays, CSG hits."""
+    """The features a golden document shows: shadow rays, reflected and refracted rays, CSG hits, textured hits."""
     from whitted.core.trace_format import iter_rays
 
     found = set()
@@ -150,83 +191,9 @@ def inferred_features(golden: dict) -> tuple[str, ...]:
                     found.add("shadows")
                 if "csg" in ray["hit"]:
                     found.add("csg")
+                if (ray["hit"].get("material") or {}).get("textured"):
+                    found.add("textures")
     return tuple(sorted({"reflected": "reflection", "refracted": "refraction"}.get(k, k) for k in found))
-
-
-def _depth_limited(match: RayMatch, max_depth: int | None) -> bool:
-    """A golden ray of the last generation missing under a student ray that spawned nothing: the depth's doing."""
-    return (
-        max_depth is not None
-        and match.depth == max_depth
-        and match.status == "missing"
-        and match.parent is not None
-        and not match.parent.student["children"]
-    )
-
-
-def _reason(match) -> str:
-    return match.status if not match.problems else f"{match.status}: {', '.join(sorted(match.problems))}"
-
-
-def concept_checks(diff: TreeDiff) -> list[Check]:
-    """Every check of every concept (see ``docs/grading.md``), from the matched rays."""
-    checks: list[Check] = []
-    max_depth = diff.max_depth
-    for m in diff.rays:
-        g = m.golden
-        if g is None:
-            # An extra ray under a compared parent: the student spawned what the golden did not.
-            # Beyond the depth limit it is the depth check's (its parent's children).
-            if m.parent is not None and m.parent.compared and m.parent.golden is not None:
-                if max_depth is None or m.depth <= max_depth:
-                    checks.append(Check(m.kind.replace("reflected", "reflection").replace("refracted", "refraction"), m.path, False, "extra"))
-            continue
-        if m.status == "unmatched":
-            continue
-        # A CSG solid's normal and inside/outside are the csg concept's (a cavity's normal not
-        # flipped shows nowhere else); the ray that hit it is judged on the rest.
-        problems = m.problems.keys() - (CSG_PROBLEMS - {"point"} if g["hit"] is not None and "csg" in g["hit"] else set())
-        if m.kind == "primary":
-            ok = m.status == "edge" or m.compared and not (GEOMETRY_PROBLEMS & problems)
-            checks.append(Check("primary", m.path, ok, "" if ok else _reason(m)))
-        elif not _depth_limited(m, max_depth):
-            concept = "reflection" if m.kind == "reflected" else "refraction"
-            ok = m.status == "edge" or m.compared and not (SECONDARY_PROBLEMS & problems)
-            if ok and m.kind == "reflected" and "composition" in m.parent.problems:
-                ok = False
-            checks.append(Check(concept, m.path, ok, "" if ok else _reason(m) if not m.compared or m.problems else "composition"))
-        if max_depth is not None and m.depth == max_depth:
-            if m.compared:
-                spawned = bool(m.student["children"])
-                checks.append(Check("depth", m.path, not spawned, "spawned rays beyond the depth limit" if spawned else ""))
-            elif m.status == "missing" and m.parent is not None and m.parent.compared:
-                checks.append(Check("depth", m.path, False, "missing at the depth limit"))
-        if g["hit"] is None:
-            continue
-        if "csg" in g["hit"] and m.status in ("ok", "mismatch", "wrong-hit", "off-course"):
-            ok = m.compared and not (CSG_PROBLEMS & m.problems.keys())
-            checks.append(Check("csg", m.path, ok, "" if ok else _reason(m)))
-        if not m.compared:
-            continue
-        if g["hit"].get("total_internal_reflection"):
-            # Total internal reflection: no refracted ray, and the reflected one takes kr + kt.
-            # (A reflected weight above the golden one is the reflection's fault, not this.)
-            reflected = next((c for c in m.children if c.kind == "reflected"), None)
-            lost = reflected is not None and (
-                reflected.student is None
-                or float(reflected.golden["weight"]) - float(reflected.student["weight"]) > diff.tolerances.weight
-            )
-            ok = not any(c["kind"] == "refracted" for c in m.student["children"]) and not lost
-            checks.append(Check("refraction", m.path, ok, "" if ok else "no total internal reflection"))
-        shadows_agree = all(s.status == "ok" for s in m.shadows)
-        if shadows_agree:
-            ok = "local" not in m.problems
-            for concept in ("local", "textures"):
-                checks.append(Check(concept, m.path, ok, "" if ok else "local colour"))
-        for s in m.shadows:
-            ok = s.status in ("ok", "edge")
-            checks.append(Check("shadows", s.path, ok, "" if ok else s.status if not s.problems else f"{s.status}: {', '.join(sorted(s.problems))}"))
-    return checks
 
 
 def mismatched_paths(grade: TreeGrade) -> dict[str, str]:
@@ -235,7 +202,7 @@ def mismatched_paths(grade: TreeGrade) -> dict[str, str]:
     For drawing the diff over the golden tree: :func:`whitted.grader.tree_diff.ray_at`
     finds each path's ray in the golden document (extra rays are in the student's).
     """
-    found = {path: status for path, status in grade.ray_status.items() if status not in ("ok", "edge")}
+    found = {path: status for path, status in grade.ray_status.items() if status not in ("ok", "edge", "negligible")}
     found.update({path: status for path, status in grade.shadow_status.items() if status not in ("ok", "edge")})
     found.update({path: "extra" for path in grade.extra_rays})
     return found

@@ -163,10 +163,19 @@ def test_tolerances_are_checked_and_scale_with_the_scene(scenes):
     ir = scenes["whitted_1980"]
     golden = document(ir, [(18, 10)])
     moved = copy.deepcopy(golden)
-    hit = moved["probes"][0]["samples"][0]["hit"]
-    hit["point"] = [c + 0.05 for c in hit["point"]]  # 0.09 scene units: beyond 1e-3 of the scene's size
-    assert grade_trees(golden, moved, features=ir.features).credit["primary"] == 0
-    assert grade_trees(golden, moved, features=ir.features, tolerances={"point": 0.05}).credit["primary"] == 1
+    root = moved["probes"][0]["samples"][0]
+    hit = root["hit"]
+    # The hit 0.1 scene units further along the ray (beyond 1e-3 of the scene's size), with t, the new rays'
+    # and the shadow rays' origins moved with it: consistent numbers, at another point.
+    shift = [0.1 * c for c in root["direction"]]
+    hit["point"] = [p + d for p, d in zip(hit["point"], shift)]
+    hit["t"] += 0.1
+    for ray in root["children"] + hit["shadows"]:
+        ray["origin"] = [p + d for p, d in zip(ray["origin"], shift)]
+    grade = grade_trees(golden, moved, features=ir.features)
+    assert grade.ray_status["p0/s0"] == "off-course" and grade.credit["primary"] < 1
+    wide = grade_trees(golden, moved, features=ir.features, tolerances={"point": 0.05, "angle_degrees": 10})
+    assert wide.credit["primary"] == 1, wide.failed_checks
 
 
 def test_a_diagnosis_is_json_ready():
@@ -231,17 +240,17 @@ def test_the_grade_does_not_depend_on_the_scene_units(scenes, goldens, monkeypat
 
 
 def test_odd_but_valid_student_trees_are_graded_not_crashed_on(scenes, goldens):
-    """Student files are untrusted: a zero normal, a material without an index, thousands of samples."""
+    """Student files are untrusted: a reversed normal, a material without an index, thousands of samples."""
     ir = scenes["whitted_1980"]
     golden = document(ir, [(18, 10)])
     student = copy.deepcopy(golden)
     root = student["probes"][0]["samples"][0]
-    root["hit"]["normal"] = [0.0, 0.0, 0.0]
+    root["hit"]["normal"] = [-c for c in root["hit"]["normal"]]
     for ray in trace_format.iter_rays(student["probes"][0]):
         if ray["hit"] is not None:
             ray["hit"]["material"] = {"name": "mine"}
     grade = grade_trees(golden, trace_format.loads(trace_format.dumps(student)), features=ir.features)
-    assert grade.credit["primary"] == 0 and any(d.concept == "primary" for d in grade.diagnoses)
+    assert grade.credit["primary"] < 1 and any(d.concept == "primary" for d in grade.diagnoses)
     many = copy.deepcopy(golden)
     many["probes"][0]["samples"] = [golden["probes"][0]["samples"][0]] * 4096  # the schema's limit; valid as copied
     grade = grade_trees(golden, many, features=ir.features)

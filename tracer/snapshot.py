@@ -9,13 +9,17 @@ import numpy as np
 from whitted import __version__
 from whitted.core import trace_format
 from whitted.core.files import atomic_path
-from whitted.core.ir import FRESNEL_MODES, SceneIR
+from whitted.core.ir import FRESNEL_MODES, TEXTURE_SLOTS, SceneIR
 
 from .lights import light_kind
 from .probe import Probe
 from .rays import RAY_KINDS
 from .raytree import RayTree
 from .shapes import SHAPES
+
+
+TEXTURED_INPUTS = {"diffuse": "diffuse_color", "ks": "ks", "kr": "kr"}
+"""The name a snapshot's ``material.textured`` gives each texture slot of the IR: the material field it replaces."""
 
 
 def _vec(v) -> list[float]:
@@ -44,6 +48,7 @@ def scene_header(ir: SceneIR) -> dict:
         "max_depth": s.max_depth,
         "samples_per_pixel": s.samples_per_pixel,
         **({"adaptive_threshold": float(s.adaptive_threshold)} if s.adaptive_threshold > 0 else {}),
+        "min_weight": float(s.min_weight),
         "shadow_rule": s.shadow_rule,
         "background": _vec(s.background),
         "camera": {
@@ -76,6 +81,13 @@ class _TreeWriter:
             if table is not None:
                 prims.extend(ir.prim_paths[i] for i in table.prim)  # one prim per traced primitive, in id order
         self.primitive_paths = prims
+        self.textured: dict[int, list[str]] = {}  # material row -> the inputs textures feed, in TEXTURE_SLOTS order
+        bindings = ir.material_textures
+        if bindings is not None:
+            for material, slot in sorted(zip(bindings.material.tolist(), bindings.slot.tolist()), key=lambda pair: pair[1]):
+                name = TEXTURED_INPUTS[TEXTURE_SLOTS[slot]]
+                if name not in self.textured.setdefault(material, []):
+                    self.textured[material].append(name)
 
     def material(self, index: int) -> dict:
         m = self.ir.materials
@@ -90,6 +102,7 @@ class _TreeWriter:
             "kt": float(m.kt[index]),
             "ior": float(m.ior[index]),
             "fresnel": FRESNEL_MODES[m.fresnel[index]],
+            "textured": self.textured.get(index, []),
         }
 
     def shadow(self, row: int) -> dict:

@@ -1,0 +1,127 @@
+"""The golden scene's surfaces, from a snapshot's ``scene.objects``: is a point on a prim, and its normal there.
+
+A student who sampled a pixel elsewhere than the golden centre hits other
+points, so the grader cannot compare them with the golden ones; it can still
+check that each point lies on the surface of the prim the student names, and
+that the normal there is the surface's. The golden header describes every
+primitive as a quadric (the unit sphere under an affine map) or a polygon
+(``docs/trace-format.md``); a CSG solid is the union of its operands' surfaces.
+
+What the header cannot pin down is left unknown (``None``), never guessed: a
+mesh of more than 1024 triangles is only its bounding box, a smooth mesh's
+shading normal is interpolated, and a CSG operand's normal may be flipped (a
+cavity).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .tree_geometry import vector
+
+
+@dataclass(frozen=True)
+class _Quadric:
+    to_world: np.ndarray  # (4, 4)
+    to_object: np.ndarray  # (4, 4)
+
+    def nearest(self, point: np.ndarray) -> tuple[float, np.ndarray]:
+        """Distance from ``point`` to the surface (through its radial projection) and the outward normal there."""
+        q = (self.to_object @ np.append(point, 1.0))[:3]
+        length = float(np.linalg.norm(q))
+        if length == 0:
+            return float("inf"), np.zeros(3)
+        on_surface = (self.to_world @ np.append(q / length, 1.0))[:3]
+        normal = self.to_object[:3, :3].T @ (q / length)
+        return float(np.linalg.norm(point - on_surface)), normal / np.linalg.norm(normal)
+
+
+@dataclass(frozen=True)
+class _Polygon:
+    points: np.ndarray  # (K, 3), in one plane
+    normal: np.ndarray  # unit, by Newell's method (the winding's side)
+
+    def nearest(self, point: np.ndarray) -> tuple[float, np.ndarray]:
+        """Distance from ``point`` to the polygon (its plane and its inside) and the plane's normal."""
+        height = float(np.dot(point - self.points[0], self.normal))
+        projected = point - height * self.normal
+        if _inside_polygon(projected, self.points, self.normal):
+            outside = 0.0
+        else:
+            outside = min(_segment_distance(projected, a, b) for a, b in zip(self.points, np.roll(self.points, -1, axis=0)))
+        return float(np.hypot(height, outside)), self.normal
+
+
+def _inside_polygon(p: np.ndarray, corners: np.ndarray, normal: np.ndarray) -> bool:
+    """Whether ``p`` (in the polygon's plane) is inside it, by the winding number about ``normal``."""
+    winding = 0.0
+    for a, b in zip(corners, np.roll(corners, -1, axis=0)):
+        u, v = a - p, b - p
+        winding += np.arctan2(np.dot(np.cross(u, v), normal), np.dot(u, v))
+    return abs(winding) > np.pi
+
+
+def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    ab = b - a
+    s = 0.0 if not ab.any() else float(np.clip(np.dot(p - a, ab) / np.dot(ab, ab), 0.0, 1.0))
+    return float(np.linalg.norm(p - (a + s * ab)))
+
+
+class Surfaces:
+    """The primitives of a golden snapshot's header, by prim path."""
+
+    def __init__(self, header: dict):
+        self._solid: dict[str, list] = {}
+        self._operand: dict[str, list] = {}
+        for record in header.get("objects", []):
+            try:
+                shape = _shape(record)
+            except (ValueError, np.linalg.LinAlgError):
+                continue  # a degenerate drawing: that prim stays unknown
+            table = self._operand if record.get("role") == "operand" else self._solid
+            table.setdefault(record["prim"], []).append(shape)
+
+    def known(self, prim: str) -> bool:
+        """Whether the header draws ``prim`` (as an object or as a CSG operand)."""
+        return prim in self._solid or prim in self._operand
+
+    def distance(self, prim: str, point, operands: tuple[str, ...] = ()) -> float | None:
+        """How far ``point`` is from the surface of ``prim`` (scene units), or None if the header cannot say.
+
+        ``operands``: for a CSG solid, its operands' prims (from the golden hit's ``csg`` record).
+        """
+        shapes = self._shapes(prim, operands)
+        if not shapes:
+            return None
+        p = vector(point)
+        return min(shape.nearest(p)[0] for shape in shapes)
+
+    def normal(self, prim: str, point) -> np.ndarray | None:
+        """The exact outward normal of ``prim`` at ``point``, where the header determines it: a quadric
+        object, or a single polygon (a bounded plane, up to the side its winding gives); else None."""
+        shapes = self._solid.get(prim, [])
+        if len(shapes) != 1:
+            return None  # unknown, a CSG solid (operands may be flipped) or a mesh (smooth normals)
+        return shapes[0].nearest(vector(point))[1]
+
+    def _shapes(self, prim: str, operands: tuple[str, ...]) -> list:
+        if prim in self._solid:
+            return self._solid[prim]
+        found = [shape for name in operands for shape in self._operand.get(name, [])]
+        return [s for s in found if isinstance(s, _Quadric)]
+
+
+def _shape(record: dict):
+    if record["shape"] == "quadric":
+        matrix = vector(record["object_to_world"])
+        return _Quadric(matrix, np.linalg.inv(matrix))
+    points = vector(record["points"])
+    normal = np.zeros(3)
+    for a, b in zip(points, np.roll(points, -1, axis=0)):  # Newell's method
+        normal += np.cross(a, b)
+    length = np.linalg.norm(normal)
+    if length == 0:
+        raise ValueError("a polygon of zero area")
+    return _Polygon(points, normal / length)
