@@ -95,10 +95,10 @@ class Geometry:
         """t (N, P) of each ray against each bounded plane; NaN outside or parallel."""
         denom = d @ self.p_normal.T
         num = np.sum(self.p_center * self.p_normal, axis=-1)[None, :] - o @ self.p_normal.T
-        with np.errstate(invalid="ignore", divide="ignore"):
+        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
             t = num / denom
-        a = o @ self.p_du.T - np.sum(self.p_center * self.p_du, axis=-1) + t * (d @ self.p_du.T)
-        b = o @ self.p_dv.T - np.sum(self.p_center * self.p_dv, axis=-1) + t * (d @ self.p_dv.T)
+            a = o @ self.p_du.T - np.sum(self.p_center * self.p_du, axis=-1) + t * (d @ self.p_du.T)
+            b = o @ self.p_dv.T - np.sum(self.p_center * self.p_dv, axis=-1) + t * (d @ self.p_dv.T)
         inside = (np.abs(a) <= 1) & (np.abs(b) <= 1) & (denom != 0)
         return np.where(inside, t, np.nan)
 

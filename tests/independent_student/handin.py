@@ -83,9 +83,12 @@ def read_assignment(assignment_dir) -> list[Case]:
     return cases
 
 
-def hand_in(assignment_dir, out_dir, variant: str = "correct", cases=None, log=None) -> list[Path]:
-    """Write one student's submission folder; returns the files written."""
-    opts = VARIANTS[variant]
+def hand_in(assignment_dir, out_dir, variant: str = "correct", cases=None, log=None,
+            options: Options | None = None) -> list[Path]:
+    """Write one student's submission folder; returns the files written.
+
+    `options` replaces the variant's switches (for experiments)."""
+    opts = options or VARIANTS[variant]
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written = []

@@ -21,6 +21,7 @@ from .textures import lookup
 class Options:
     """One student's tracer: the conventions and the deliberate mistakes."""
     offset: str = "normal"        # normal | ray | tmin | none
+    epsilon: float | None = None  # normal offset / scene size (None: 1e-6, or 1e-5 in float32)
     textbook_quadratic: bool = False
     precision: str | None = None  # None: the assignment's
     spp: int | None = None        # None: the assignment's
@@ -77,7 +78,8 @@ class Tracer:
         self.ambient = np.array(s.ambient, dtype=self.dtype)
         self.max_depth = max(1, s.max_depth + opts.depth_delta)
         self.size = scene.size()
-        self.eps = self.size * (1e-6 if self.dtype == np.float64 else 1e-4)
+        relative = opts.epsilon or (1e-6 if self.dtype == np.float64 else 1e-5)
+        self.eps = self.size * relative
         self.tmin = 1e-6 if opts.offset == "tmin" else 0.0
         self.lights = scene.lights[:1] if opts.first_light_only else scene.lights
         self.shadow_end = 1 - 2.0 ** (-26 if self.dtype == np.float64 else -12)
