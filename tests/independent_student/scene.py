@@ -224,7 +224,11 @@ def read_st_matrix(shader_prim) -> np.ndarray:
     return m
 
 
-def read_image(path: str, color_space: str) -> np.ndarray:
+FILE_WRAPS = {"periodic": "repeat", "mirror": "mirror", "clamp": "clamp", "black": "black"}
+
+
+def read_image(path: str, color_space: str):
+    """Linear RGBA texels (rows from the top) and the file's own wrap modes."""
     import OpenImageIO as oiio
     buf = oiio.ImageBuf(path)
     spec = buf.spec()
@@ -244,7 +248,9 @@ def read_image(path: str, color_space: str) -> np.ndarray:
             rgba[..., 3] = pixels[..., 3]
     if color_space == "sRGB" or (color_space == "auto" and integer):
         rgba[..., :3] = srgb_to_linear(rgba[..., :3])
-    return rgba
+    modes = str(spec.getattribute("wrapmodes") or "black,black").split(",")
+    modes = [FILE_WRAPS.get(m, "black") for m in (modes + modes)[:2]]
+    return rgba, modes
 
 
 def read_texture(shader_prim, scene: Scene) -> int:
@@ -259,10 +265,10 @@ def read_texture(shader_prim, scene: Scene) -> int:
         path = asset.resolvedPath if asset is not None else ""
         if not path:
             raise ValueError(f"{name}.inputs:file: missing or unresolved texture file")
-        texels = read_image(path, str(get(shader_prim, "inputs:sourceColorSpace", "auto")))
+        texels, file_wraps = read_image(path, str(get(shader_prim, "inputs:sourceColorSpace", "auto")))
         wrap = tuple(str(get(shader_prim, f"inputs:wrap{axis}", "useMetadata")) for axis in "ST")
-        # useMetadata: the file's wrap modes, else black; PNG files carry none
-        wrap = tuple("black" if w == "useMetadata" else w for w in wrap)
+        # useMetadata: the file's wrap modes, else black (PNG files carry none)
+        wrap = tuple(fw if w == "useMetadata" else w for w, fw in zip(wrap, file_wraps))
         sat = np.zeros((texels.shape[0] + 1, texels.shape[1] + 1, 4))
         sat[1:, 1:] = texels.cumsum(axis=0).cumsum(axis=1)
         tex = Texture(name, "image", st_matrix, wrap, str(get(shader_prim, "inputs:filter", "area")),
@@ -302,7 +308,7 @@ def read_material(mat_prim, scene: Scene, cache: dict, display_color=None) -> in
         m = Material("<default>")
         if display_color is not None:
             m.diffuse = tuple(max(0.0, c) for c in display_color)
-    elif any(name.startswith("whitted:") for name in mat_prim.GetPropertyNames()):
+    elif has_api(mat_prim, "WhittedMaterialAPI"):
         fb = MATERIAL_FALLBACK
         m = Material(key)
         m.diffuse = vec(get(mat_prim, "whitted:diffuseColor", fb["diffuse"]))
@@ -348,6 +354,11 @@ def preview_surface_material(mat_prim, scene: Scene, key: str) -> Material:
     if tex is not None:
         m.textures["diffuse"] = tex
     return m
+
+
+def has_api(prim, name) -> bool:
+    """Whether an API schema is applied (also when USD does not know the schema)."""
+    return name in prim.GetPrimTypeInfo().GetAppliedAPISchemas()
 
 
 def bound_material(prim):
@@ -514,12 +525,14 @@ def read_settings(stage) -> tuple[Settings, object]:
             s.width, s.height = int(res[0]), int(res[1])
         s.pixel_aspect = float(get(rs, "pixelAspectRatio", 1.0))
         s.conform = str(get(rs, "aspectRatioConformPolicy", "expandAperture"))
+    if rs and has_api(rs, "WhittedRenderSettingsAPI"):
         s.max_depth = int(get(rs, "whitted:maxDepth", 5))
         s.spp = int(get(rs, "whitted:samplesPerPixel", 1))
         s.seed = int(get(rs, "whitted:seed", 0))
         s.background = vec(get(rs, "whitted:backgroundColor", (0, 0, 0)))
         s.ambient = vec(get(rs, "whitted:ambientLight", (1, 1, 1)))
         s.shadow_rule = str(get(rs, "whitted:shadowRule", "opaque"))
+    if rs:
         rel = rs.GetRelationship("camera")
         if rel and rel.GetTargets():
             camera_prim = stage.GetPrimAtPath(rel.GetTargets()[0])
