@@ -236,3 +236,13 @@ def test_options_are_frozen():
     assert VARIANTS["correct"] == Options()
     with pytest.raises(Exception):
         VARIANTS["correct"].offset = "none"
+
+
+def test_probe_tree_is_what_the_image_computed():
+    scene = load_scene(A3 / "scenes" / "refraction.usda", {}, dict(width=160, height=120))
+    for opts in (Options(), Options(spp=4)):
+        tracer = Tracer(scene, opts)
+        image = tracer.render()
+        for x, y in ((30, 42), (124, 40), (5, 5)):
+            color, _ = tracer.probe(x, y, Recorder())
+            assert color == pytest.approx(image[y, x], abs=1e-12)
