@@ -387,7 +387,7 @@ class Tracer:
         width = cone_w[hi] + cone_s[hi] * h.t.astype(float)
         side = width / np.maximum(np.abs(cos_i.astype(float)), 1 / 20)
         od, ks, kr = self.textured(mat, uv, side[:, None] * uv_scale, q, p.astype(float))
-        shadow_rec = [] if rec is not None else None
+        shadow_rec = None
         local = np.zeros((m, 3), dtype=dt)
         shade = ~same
         if shade.any():
