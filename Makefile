@@ -27,6 +27,14 @@ tools:
 	  else \
 	    echo "note: the explorer's and the HTML report's tests need Chromium and will be skipped: sudo apt-get install chromium" >&2; \
 	  fi; }
+# A second renderer hands in images to the grader in its tests (and is the benchmarks' peer): Debian's povray.
+	@command -v povray >/dev/null 2>&1 || { \
+	  if [ "$$(id -u)" = 0 ]; then \
+	    echo "installing POV-Ray (povray) for the grader's second-renderer test and the POV-Ray benchmarks"; \
+	    apt-get update -qq >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq povray >/dev/null; \
+	  else \
+	    echo "note: the grader's second-renderer test needs POV-Ray and will be skipped: sudo apt-get install povray" >&2; \
+	  fi; }
 
 $(STAMP): pyproject.toml
 	@echo "setting up $(VENV) with $(PYTHON) ($$($(PYTHON) --version 2>&1))"
@@ -47,15 +55,8 @@ demo: $(STAMP)
 test: $(STAMP) tools
 	$(BIN)/python -m pytest -q
 
-# The start-up and POV-Ray comparison benchmarks run POV-Ray beside whitted: Debian's povray package.
-bench: $(STAMP)
-	@command -v povray >/dev/null 2>&1 || { \
-	  if [ "$$(id -u)" = 0 ]; then \
-	    echo "installing POV-Ray (Debian package povray) for the start-up and POV-Ray comparison benchmarks"; \
-	    apt-get update -qq >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq povray >/dev/null; \
-	  else \
-	    echo "note: the start-up and POV-Ray comparison benchmarks compare with POV-Ray and will measure whitted alone: sudo apt-get install povray" >&2; \
-	  fi; }
+# The start-up and POV-Ray comparison benchmarks run POV-Ray beside whitted (installed by tools).
+bench: $(STAMP) tools
 	$(BIN)/python benchmarks/bench_render.py --output benchmarks/results.md
 	$(BIN)/python benchmarks/bench_textures.py --output benchmarks/texture_filters.md
 	$(BIN)/python benchmarks/bench_startup.py --output benchmarks/startup.md

@@ -13,8 +13,10 @@ lights, finish). What it translates:
   inverse transpose) when there are any;
 * ``UsdGeomPlane`` -> a ``polygon`` (whitted's bounded plane: ``width`` by
   ``length`` about the origin, normal along ``axis``), ``UsdGeomSphere`` ->
-  ``sphere`` (under a similarity transform);
-* ``SphereLight`` -> a point light at its centre, colour ``color * intensity *
+  ``sphere`` (under a similarity transform; under any other affine transform,
+  an ellipsoid, the unit sphere with POV-Ray's ``matrix``);
+* ``SphereLight`` -> a point light at its centre, ``DistantLight`` -> a
+  ``parallel`` light from its world +Z, colour ``color * intensity *
   2**exposure``, no falloff (whitted's model);
 * the primary camera of the render settings (its ``Gf.Camera`` frustum: eye,
   view direction, up, window at the focal distance);
@@ -30,7 +32,10 @@ which keeps the image the same way round. Triangles keep their vertex order
 the side the ray sees).
 
 What it does not translate raises :class:`NotTranslated` naming the prim:
-other light and geometry types, textures, Fresnel weighting, aperture offsets.
+other light and geometry types, CSG solids, textures, Fresnel weighting,
+aperture offsets, transparent materials under the opaque shadow rule (POV-Ray's
+shadow rays pass through them). ``variants`` selects USD variants as ``whitted render
+--variant`` does.
 """
 
 from __future__ import annotations
@@ -153,10 +158,15 @@ def _sphere(prim, material: int, time) -> str:
     matrix = _world(prim, time)
     linear = matrix[:3, :3]
     scale = abs(np.linalg.det(linear)) ** (1 / 3)
-    if not np.allclose(linear.T @ linear, scale**2 * np.eye(3), rtol=1e-9, atol=1e-12):
-        raise NotTranslated(f"{prim.GetPath()}: a sphere under a non-uniform transform (an ellipsoid) is not translated")
-    radius = float(UsdGeom.Sphere(prim).GetRadiusAttr().Get(time) * scale)
-    return f"sphere {{ {_vector(matrix[:3, 3] * FLIP)}, {radius!r} Whitted_Texture({material}) }}  // {prim.GetPath()}"
+    radius = float(UsdGeom.Sphere(prim).GetRadiusAttr().Get(time))
+    if np.allclose(linear.T @ linear, scale**2 * np.eye(3), rtol=1e-9, atol=1e-12):
+        return f"sphere {{ {_vector(matrix[:3, 3] * FLIP)}, {float(radius * scale)!r} Whitted_Texture({material}) }}  // {prim.GetPath()}"
+    # An ellipsoid: the unit sphere under F M S (F the z flip, M the world transform, S the radius), in POV-Ray's
+    # row-vector matrix (its rows are the columns of the linear part, then the translation).
+    linear = (np.diag(FLIP) @ linear) * radius
+    offset = matrix[:3, 3] * FLIP
+    cells = [repr(float(v)) for v in (*linear[:, 0], *linear[:, 1], *linear[:, 2], *offset)]
+    return f"sphere {{ <0, 0, 0>, 1 Whitted_Texture({material}) matrix <{', '.join(cells)}> }}  // {prim.GetPath()}"
 
 
 def _camera(stage, settings, time) -> list[str]:
@@ -200,7 +210,7 @@ def _settings(stage):
     return found[0] if found else None
 
 
-def export_stage(usd_path: str | Path, include_path: str | Path, *, max_depth: int | None = None) -> dict:
+def export_stage(usd_path: str | Path, include_path: str | Path, *, max_depth: int | None = None, variants: dict | None = None) -> dict:
     """Write ``include_path`` for ``benchmarks/povray/usd_scene.pov``; counts of what was written.
 
     ``max_depth`` replaces the scene's ``whitted:maxDepth`` (as ``whitted
@@ -212,8 +222,9 @@ def export_stage(usd_path: str | Path, include_path: str | Path, *, max_depth: i
 
     from whitted.compiler.diagnostics import Collector
     from whitted.compiler.materials import MaterialTable
+    from whitted.compiler.stage import open_stage
 
-    stage = Usd.Stage.Open(str(usd_path))  # after importing whitted.compiler, which registers whitted's schemas
+    stage = open_stage(usd_path, variants)  # whitted's own opening (its schemas registered, variants selected)
     time = Usd.TimeCode.Default()
     settings = _settings(stage)
 
@@ -235,6 +246,8 @@ def export_stage(usd_path: str | Path, include_path: str | Path, *, max_depth: i
     counts = dict(triangles=0, meshes=0, planes=0, spheres=0, lights=0)
     lights: list[str] = []
     for prim in stage.Traverse():
+        if prim.GetTypeName() == "CsgBoolean":
+            raise NotTranslated(f"{prim.GetPath()}: CSG solids are not translated")
         if not UsdGeom.Imageable(prim) or UsdGeom.Imageable(prim).ComputeVisibility(time) == UsdGeom.Tokens.invisible:
             continue
         if prim.IsA(UsdLux.SphereLight):
@@ -243,8 +256,16 @@ def export_stage(usd_path: str | Path, include_path: str | Path, *, max_depth: i
             lights.append(f"light_source {{ {_vector(_world(prim, time)[:3, 3] * FLIP)} color rgb {_vector(colour)} }}  // {prim.GetPath()}")
             counts["lights"] += 1
             continue
+        if prim.IsA(UsdLux.DistantLight):
+            light = UsdLux.DistantLight(prim)
+            colour = np.array(light.GetColorAttr().Get(time), float) * light.GetIntensityAttr().Get(time) * 2.0 ** light.GetExposureAttr().Get(time)
+            towards = _world(prim, time)[:3, 2]
+            towards = towards / np.linalg.norm(towards) * 1e6  # far along the light's +Z: a parallel light comes from there
+            lights.append(f"light_source {{ {_vector(towards * FLIP)} color rgb {_vector(colour)} parallel point_at <0, 0, 0> }}  // {prim.GetPath()}")
+            counts["lights"] += 1
+            continue
         if prim.HasAPI(UsdLux.LightAPI) or prim.IsA(UsdLux.BoundableLightBase) or prim.IsA(UsdLux.NonboundableLightBase):
-            raise NotTranslated(f"{prim.GetPath()}: only SphereLight is translated")
+            raise NotTranslated(f"{prim.GetPath()}: only SphereLight and DistantLight are translated")
         writers = {UsdGeom.Mesh: (mesh2, "meshes"), UsdGeom.Plane: (_plane, "planes"), UsdGeom.Sphere: (_sphere, "spheres")}
         kind = next((k for k in writers if prim.IsA(k)), None)
         if kind is None:
@@ -260,12 +281,17 @@ def export_stage(usd_path: str | Path, include_path: str | Path, *, max_depth: i
         if kind is UsdGeom.Mesh:
             counts["triangles"] += int(np.maximum(np.array(UsdGeom.Mesh(prim).GetFaceVertexCountsAttr().Get(time)) - 2, 0).sum())
     if not lights:
-        raise NotTranslated("the stage has no SphereLight")
+        raise NotTranslated("the stage has no SphereLight or DistantLight")
     if collector.errors:
         raise NotTranslated("; ".join(f"{d.prim}: {d.message}" for d in collector.errors))
     materials = table.build()
     if materials.fresnel.any():
         raise NotTranslated(f"Fresnel weighting is not translated (materials {', '.join(materials.names)})")
+    if setting("shadowRule", "opaque") == "opaque" and materials.kt.any():
+        # POV-Ray's shadow rays are attenuated by a transparent surface's transmit; whitted's opaque rule blocks them.
+        glass = ", ".join(n for n, kt in zip(materials.names, materials.kt) if kt > 0)
+        raise NotTranslated(f"the opaque shadow rule (transparent {glass} casting black shadows) is not translated: "
+                            "POV-Ray's shadow rays pass through transparent surfaces")
     lines.append(f"#declare Material_Count = {len(materials.names)};")
     lines.append(f"// Materials: {', '.join(materials.names)}")
     for name, column in (("Colour", materials.diffuse_color), ("Ka", materials.ka), ("Kd", materials.kd), ("Ks", materials.ks),

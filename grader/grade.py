@@ -25,6 +25,10 @@ from .rubric import ImageGrade, Rubric, judge_image, no_image
 from .submission import Problem, Submission, case_image, case_tree, extra_files, read_submission, tree_name
 
 
+SPECKLE_CAUSES = frozenset({"self-intersection", "inverted-ratio", "refraction-exit", "no-total-internal-reflection"})
+"""Tree diagnoses that explain dark speckles in an image: where the trees file one, the image's ``surface-acne`` is not filed."""
+
+
 def fingerprint(submission: Submission, golden: Golden, rubric: Rubric) -> str:
     """A digest of everything a grade depends on: the files handed in, the goldens, the rubric, the grader."""
     digest = hashlib.sha256()
@@ -92,6 +96,10 @@ def grade_case(submission: Submission, case: GoldenCase, rubric: Rubric, assets:
                 concept_probes[concept] = concept_probes.get(concept, 0) + 1
             for diagnosis in result.diagnoses:
                 _merge_diagnosis(by_code, case.name, diagnosis, probe)
+    _case_root_causes(by_code)
+    if {code for _, code in by_code} & SPECKLE_CAUSES:
+        # The trees name what speckles the image (rays meeting their own surface, a wrong refraction): that diagnosis says it.
+        diagnoses = [d for d in diagnoses if d["code"] != "surface-acne"]
     for merged in by_code.values():
         if merged["code"] == "missing-tree" and len(merged["evidence"]["probes"]) > 1:
             files = ", ".join(tree_name(case.name, tuple(p)) for p in merged["evidence"]["probes"])
@@ -112,6 +120,21 @@ def grade_case(submission: Submission, case: GoldenCase, rubric: Rubric, assets:
         "diagnoses": sorted(diagnoses, key=lambda d: (d["concept"], d["code"])),
         "lines": [str(p) for p in problems],
     }
+
+
+def _case_root_causes(by_code: dict) -> None:
+    """Root causes first across a case's probes: a concept's fallback is dropped where another probe names its bug,
+    and a light's missing shadow rays where another probe shows the direction to the lights reversed (a tracer
+    that reverses it traces no shadow ray on the surfaces that face the light)."""
+    from .tree_diagnoses import FALLBACK_CODES
+
+    specific = {concept for concept, code in by_code if code not in FALLBACK_CODES.values() and concept != "tree"}
+    for concept, code in list(by_code):
+        if code == FALLBACK_CODES.get(concept) and concept in specific:
+            del by_code[(concept, code)]
+    if ("shadows", "light-direction") in by_code and ("shadows", "missing-shadow-rays") in by_code:
+        if not by_code[("shadows", "missing-shadow-rays")]["evidence"].get("traced_anywhere", True):
+            del by_code[("shadows", "missing-shadow-rays")]
 
 
 def _merge_diagnosis(by_code: dict, case: str, diagnosis, probe) -> None:

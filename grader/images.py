@@ -173,6 +173,68 @@ def smoothed(srgb: np.ndarray, radius: int = SMOOTHING_RADIUS) -> np.ndarray:
     return srgb_encode(box_filter(srgb_decode(np.asarray(srgb, np.float64)), radius))
 
 
+def _high_pass(lightness: np.ndarray) -> np.ndarray:
+    """``L - mean of its 3 x 3 neighbourhood``: what a pixel adds to its neighbours (0 on any linear gradient)."""
+    return lightness - box_filter(lightness[..., None], 1)[..., 0]
+
+
+def _max_filter(values: np.ndarray, radius: int) -> np.ndarray:
+    """The largest value within ``radius`` pixels (a square), edges repeated; separable, ``(H, W)``."""
+    out = np.asarray(values, np.float64)
+    for axis in (0, 1):
+        padded = np.pad(out, [(radius, radius) if a == axis else (0, 0) for a in (0, 1)], mode="edge")
+        out = np.max([np.take(padded, range(k, k + out.shape[axis]), axis=axis) for k in range(2 * radius + 1)], axis=0)
+    return out
+
+
+SPECKLE_DARKER = 4.0
+"""L* (0-100) by which a pixel must be darker than its neighbours, beyond what the golden's are, to be a speckle."""
+SMOOTH_HIGH_PASS = 3.0
+"""L*: the golden is smooth around a pixel when no pixel within 2 of it differs from its own neighbours by more."""
+SPECKLE_MATCHING_NEIGHBOURS = 3
+"""A speckle is acne when at least this many pixels of its 3 x 3 neighbourhood match the golden (within 1 L*):
+acne darkens some pixels of a surface that is otherwise right, where a wrong refraction scrambles a whole region."""
+SPECKLE_SHARE_OF_DARKER = 0.2
+"""Speckles are acne only when they are at least this share of the pixels darker than the golden on smooth
+surfaces: a missing or reversed light darkens whole regions, whose edges alone look like speckles."""
+DETAIL_CONTRAST = 6.0
+"""L*: the local contrast (standard deviation over 3 x 3 pixels) above which the golden shows detail."""
+
+
+def structure(reference_lightness: np.ndarray, test_lightness: np.ndarray) -> dict:
+    """What the test image's structure adds to or takes from the golden's, from L* ``(H, W)`` (0-100) of each.
+
+    Returns ``speckle_share``: the share of pixels that are dark speckles (darker than their neighbours by
+    :data:`SPECKLE_DARKER` L* more than the golden's pixel is, and darker than the golden) where the golden is
+    smooth (no high-pass value over :data:`SMOOTH_HIGH_PASS` within 2 pixels), among neighbours that match the
+    golden (:data:`SPECKLE_MATCHING_NEIGHBOURS`), counted only when they are at
+    least :data:`SPECKLE_SHARE_OF_DARKER` of the darker pixels there: the pattern of surface acne, which
+    anti-aliasing, another precision, another sampling or another self-intersection strategy never shows (a
+    texture's edges are not smooth, so another texture filter does not count either); ``speckle_pixel``: the
+    (x, y) of the median speckle, or None; ``lost_detail``: the share of pixels where the golden shows detail
+    (local contrast over :data:`DETAIL_CONTRAST` L*) and the test image less than a quarter of it: a missing
+    texture, a missing shadow's edge.
+    """
+    reference_lightness, test_lightness = np.asarray(reference_lightness, np.float64), np.asarray(test_lightness, np.float64)
+    golden_pass, test_pass = _high_pass(reference_lightness), _high_pass(test_lightness)
+    smooth = _max_filter(np.abs(golden_pass), 2) < SMOOTH_HIGH_PASS
+    darker = smooth & (test_lightness - reference_lightness < -SPECKLE_DARKER / 2)
+    matching = box_filter((np.abs(test_lightness - reference_lightness) < 1.0).astype(np.float64)[..., None], 1)[..., 0] * 9
+    speckles = darker & (test_pass - golden_pass < -SPECKLE_DARKER) & (matching >= SPECKLE_MATCHING_NEIGHBOURS - 0.5)
+    count = int(speckles.sum())
+    acne = count > 0 and count >= SPECKLE_SHARE_OF_DARKER * int(darker.sum())
+    rows, cols = np.nonzero(speckles)
+    middle = len(rows) // 2
+    contrast = [np.sqrt(np.maximum(box_filter((x * x)[..., None], 1)[..., 0] - box_filter(x[..., None], 1)[..., 0] ** 2, 0))
+                for x in (reference_lightness, test_lightness)]
+    lost = (contrast[0] > DETAIL_CONTRAST) & (contrast[1] < 0.25 * contrast[0])
+    return {
+        "speckle_share": count / speckles.size if acne else 0.0,
+        "speckle_pixel": (int(cols[middle]), int(rows[middle])) if acne else None,
+        "lost_detail": float(lost.mean()),
+    }
+
+
 def psnr(reference: np.ndarray, test: np.ndarray) -> float:
     """Peak signal-to-noise ratio in dB of sRGB-encoded values in [0, 1] (peak 1); ``inf`` for identical images."""
     _same_shape(reference, test)
@@ -224,6 +286,9 @@ class Comparison:
     psnr: float | None = None
     share_over: float | None = None
     mean_levels: float | None = None
+    speckle_share: float | None = None
+    lost_detail: float | None = None
+    speckle_pixel: tuple[int, int] | None = None
     alpha_max_error: float = 0.0
     nonfinite: int = 0
     encoding: str = "as-written"
@@ -242,6 +307,8 @@ class Comparison:
             "psnr": self.psnr if self.psnr is None or np.isfinite(self.psnr) else None,
             "share_over": self.share_over,
             "mean_levels": self.mean_levels,
+            "speckle_share": self.speckle_share,
+            "lost_detail": self.lost_detail,
             "alpha_max_error": self.alpha_max_error,
             "nonfinite_pixels": self.nonfinite,
         }
@@ -303,7 +370,9 @@ def compare(golden: Normalised | Reference, submitted: Normalised, *, pixel_thre
         return Comparison(size_mismatch=((gw, gh), (sw, sh)), nonfinite=submitted.nonfinite, notes=submitted.notes)
     golden = golden if isinstance(golden, Reference) else reference(golden)
     ref, test = golden.srgb, submitted.srgb
-    delta = delta_e2000(golden.lab, srgb_to_lab(test))
+    test_lab = srgb_to_lab(test)
+    delta = delta_e2000(golden.lab, test_lab)
+    shape = structure(golden.lab[..., 0], test_lab[..., 0])
     flip_mean, _ = flip(ref, test)
     alpha_error = 0.0 if submitted.alpha is None else float(np.max(np.abs(1.0 - submitted.alpha)))
     mean_delta = float(delta.mean())
@@ -316,6 +385,9 @@ def compare(golden: Normalised | Reference, submitted: Normalised, *, pixel_thre
         psnr=psnr(ref, test),
         share_over=share_over(ref, test, pixel_threshold),
         mean_levels=mean_levels(ref, test),
+        speckle_share=shape["speckle_share"],
+        lost_detail=shape["lost_detail"],
+        speckle_pixel=shape["speckle_pixel"],
         alpha_max_error=alpha_error,
         nonfinite=submitted.nonfinite,
         encoding=min(scores, key=lambda name: (scores[name], name != "as-written")),

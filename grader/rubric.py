@@ -19,7 +19,7 @@ from pathlib import Path
 from .images import Comparison
 
 HIGHER_IS_BETTER = frozenset({"psnr"})
-METRICS = ("ciede2000_mean", "ciede2000_p99", "smoothed_p99", "flip_mean", "psnr", "share_over", "mean_levels")
+METRICS = ("ciede2000_mean", "ciede2000_p99", "smoothed_p99", "flip_mean", "psnr", "share_over", "mean_levels", "speckle_share", "lost_detail")
 
 DEFAULTS: dict = {
     "pixel_threshold": 0.02,
@@ -27,7 +27,8 @@ DEFAULTS: dict = {
     "image_weight": 0.5,
     "alpha_tolerance": 1 / 255,
     "encoding_ratio": 0.5,
-    "full": {"ciede2000_mean": 2.5, "smoothed_p99": 7.0, "flip_mean": 0.1, "psnr": 24.0, "share_over": 0.4},
+    "full": {"ciede2000_mean": 2.5, "smoothed_p99": 7.0, "flip_mean": 0.1, "psnr": 24.0, "share_over": 0.4,
+             "speckle_share": 0.0005, "lost_detail": 0.005},
     "partial": {"ciede2000_mean": 6.0, "flip_mean": 0.3, "psnr": 20.0},
 }
 """The default rubric (docs/grading.md, "Image credit", says why each number)."""
@@ -161,8 +162,26 @@ def judge_image(comparison: Comparison, rubric: Rubric) -> ImageGrade:
         reasons.append(f"the alpha channel is not opaque (off by up to {comparison.alpha_max_error:.3g}; at most partial credit)")
     reasons.extend(comparison.notes)
     credit = {"full": 1.0, "partial": rubric.partial_credit, "none": 0.0}[level]
-    diagnoses = _encoding_diagnoses(comparison, rubric)
+    diagnoses = _encoding_diagnoses(comparison, rubric) + _acne_diagnoses(comparison, rubric)
     return ImageGrade(credit, level, reasons, 0.0 if diagnoses else 1.0, diagnoses)
+
+
+def _acne_diagnoses(comparison: Comparison, rubric: Rubric) -> list[dict]:
+    """A ``surface-acne`` diagnosis when the image's dark speckles on smooth surfaces pass the full-credit bound."""
+    bound = rubric.full.get("speckle_share")
+    share = comparison.speckle_share
+    if bound is None or share is None or share <= bound:
+        return []
+    x, y = comparison.speckle_pixel
+    return [{
+        "concept": "image",
+        "code": "surface-acne",
+        "message": f"Your image has dark speckles on surfaces that the golden image shows smooth ({share:.2%} of its pixels, "
+        f"e.g. around pixel ({x}, {y})): surface acne. A shadow ray (or a reflected or refracted one) meets the very surface "
+        "it starts from because of rounding; start new rays a small distance off the surface (along the normal, scaled to "
+        "the scene) or skip the surface they leave.",
+        "evidence": {"speckle_share": round(share, 6), "pixel": [x, y]},
+    }]
 
 
 def _failure(metric: str, value, bound: float) -> str | None:

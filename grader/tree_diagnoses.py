@@ -90,11 +90,10 @@ def root_causes(diff: TreeDiff, tree_missing: bool) -> list[Finding]:
         Finding(Diagnosis("", "tree", "missing-probe", f"The snapshot has {message}: its rays earn no credit.", {"probe": index}))
         for index, message in diff.probe_problems
     ]
-    inverted = inverted_ratio(diff)
-    found.extend(inverted)
-    if not inverted:
-        found.extend(refraction_exit(diff))
-    for rule in (no_total_internal_reflection, self_intersection, reflection_unweighted, depth_off_by_one, csg_operand_named):
+    ratio = inverted_ratio(diff) or refraction_exit(diff)
+    found.extend(ratio)
+    found.extend(no_total_internal_reflection(diff, wrong_ratio=bool(ratio)))
+    for rule in (self_intersection, reflection_unweighted, depth_off_by_one, csg_operand_named):
         found.extend(rule(diff))
     light_findings = light_direction(diff)
     reversed_lights = {f.diagnosis.evidence["light"] for f in light_findings}
@@ -114,6 +113,12 @@ def _bending(match: RayMatch, side: str) -> tuple[float | None, float, float]:
     n = facing_normal(parent["hit"]["normal"], d)
     eta = relative_index(parent["direction"], parent["hit"]["normal"], child["direction"])
     return eta, angle_degrees(-d, n), angle_degrees(child["direction"], -n)
+
+
+def _reflects_only(ray: dict) -> bool:
+    """A student ray whose hit spawns a reflected ray and no refracted one, or says it reflects totally."""
+    kinds = {c["kind"] for c in ray["children"]}
+    return bool(ray["hit"] and ray["hit"].get("total_internal_reflection")) or kinds == {"reflected"}
 
 
 def _indices(match: RayMatch, eta: float) -> tuple[float, float]:
@@ -139,8 +144,9 @@ def inverted_ratio(diff: TreeDiff) -> list[Finding]:
             student_eta, student_incidence, student_angle = _bending(m, "student")
             if student_eta is not None and abs(student_eta * golden_eta - 1) < 0.02:
                 bent.append((m, golden_eta, student_incidence, student_angle))
-        elif golden_eta < 1 and m.parent.student is not None:
-            # No refracted ray where the golden enters a denser medium: beyond asin(n1/n2) the inverted ratio reflects totally.
+        elif golden_eta < 1 and m.parent.student is not None and _reflects_only(m.parent.student):
+            # No refracted ray, only a reflected one, where the golden enters a denser medium: beyond asin(n1/n2)
+            # the inverted ratio reflects totally (a tree that stops there, at its depth, says nothing of it).
             d = np.asarray(m.parent.student["direction"], dtype=np.float64)
             cos_i = abs(float(np.dot(d, facing_normal(m.parent.student["hit"]["normal"], d))))
             if math.sqrt(max(0.0, 1 - cos_i * cos_i)) / golden_eta > 1:
@@ -161,10 +167,11 @@ def inverted_ratio(diff: TreeDiff) -> list[Finding]:
     if reflected:
         m, eta, incidence = reflected[0]
         n1, n2 = _indices(m, eta)
+        snell = math.degrees(math.asin(min(1.0, eta * math.sin(math.radians(incidence)))))
         parts.append(
             f"at {_prim(m.parent)} ({m.parent.path}) your tree totally reflects a ray entering it from a medium of index "
-            f"{n1:.4g} into one of {n2:.4g} at {incidence:.1f} degrees, which cannot happen (total internal reflection "
-            "needs n1 > n2)"
+            f"{n1:.4g} into one of {n2:.4g} at {incidence:.1f} degrees from the normal, which cannot happen (total internal "
+            f"reflection needs n1 > n2): Snell's law refracts it at {snell:.1f} degrees"
         )
     affected = frozenset(x[0].parent.path for x in bent + reflected)
     diagnosis = Diagnosis(
@@ -186,7 +193,8 @@ def refraction_exit(diff: TreeDiff) -> list[Finding]:
         if m.kind != "refracted" or m.golden is None or m.student is None or m.status == "unmatched" or not m.parent.followed:
             continue
         (exits if not m.parent.golden["hit"]["entering"] else entries).append(m)
-    wrong_exits = [m for m in exits if "direction" in m.problems]
+    # Wrong by the optics of the student's own hit (not merely another way than the golden ray).
+    wrong_exits = [m for m in exits if "direction" in m.problems and "expected" in m.problems["direction"]]
     if not wrong_exits:
         return []
     wrong_way = []
@@ -194,7 +202,7 @@ def refraction_exit(diff: TreeDiff) -> list[Finding]:
         _, incidence, transmission = _bending(m, "student")
         if transmission < incidence:
             wrong_way.append((m, incidence, transmission))
-    entries_right = entries and not any("direction" in m.problems for m in entries)
+    entries_right = entries and not any("direction" in m.problems and "expected" in m.problems["direction"] for m in entries)
     if not wrong_way and not entries_right:
         return []
     m, incidence, transmission = wrong_way[0] if wrong_way else (wrong_exits[0], *_bending(wrong_exits[0], "student")[1:])
@@ -224,6 +232,13 @@ def _expected_exit(match: RayMatch, ior: float) -> str:
     return f" where Snell's law gives {angle_degrees(t, -n):.1f} degrees"
 
 
+def _bends_by_inverse(match: RayMatch, refracted: dict) -> bool:
+    """Whether the student's refracted ray at ``match``'s hit bends by the inverse of the exit's index (1/ior)."""
+    ior = float((match.golden["hit"].get("material") or {}).get("ior", 0) or 0)
+    eta = relative_index(match.student["direction"], match.student["hit"]["normal"], refracted["direction"])
+    return ior > 0 and eta is not None and abs(eta * ior - 1) < 0.02
+
+
 def _golden_tir(match: RayMatch, max_depth: int | None) -> bool:
     """The golden hit of ``match`` reflects totally: its flag, or a transmissive exit with no refracted child."""
     hit = match.golden["hit"]
@@ -236,8 +251,11 @@ def _golden_tir(match: RayMatch, max_depth: int | None) -> bool:
     return kt > 0 and not hit["entering"] and "reflected" in kinds and "refracted" not in kinds
 
 
-def no_total_internal_reflection(diff: TreeDiff) -> list[Finding]:
-    """Golden hits under total internal reflection where the student refracts anyway or loses the kt share."""
+def no_total_internal_reflection(diff: TreeDiff, wrong_ratio: bool = False) -> list[Finding]:
+    """Golden hits under total internal reflection where the student refracts anyway or loses the kt share.
+
+    ``wrong_ratio``: a wrong relative index is already diagnosed; a refracted ray whose bending shows the
+    inverse of the exit's index (what a wrong ratio gives beyond the critical angle) is its consequence."""
     found = []
     for m in diff.rays:
         if not m.compared or m.golden is None or not _golden_tir(m, diff.max_depth):
@@ -252,6 +270,8 @@ def no_total_internal_reflection(diff: TreeDiff) -> list[Finding]:
             and "reflected" in student_kinds
             and float(golden_reflected["weight"]) - float(student_kinds["reflected"]["weight"]) > diff.tolerances.weight
         )
+        if refracts and wrong_ratio and _bends_by_inverse(m, student_kinds["refracted"]):
+            continue  # the wrong ratio's doing
         if refracts or lost:
             found.append((m, refracts, lost))
     if not found:
@@ -442,12 +462,18 @@ def missing_shadow_rays(diff: TreeDiff, reversed_lights: set) -> list[Finding]:
             continue
         traced_anywhere = any(s.student is not None for s in diff.shadows if s.light == light)
         words = "none at all" if not traced_anywhere else f"none at {len(missing)} of the {len(records)} hits it lights"
+        reversed_hint = (
+            " If your tracer does trace them, check the direction to the light: reversed (from the light to the "
+            "surface), it makes every lit surface seem to face away from the light, so no shadow ray is traced there."
+            if not traced_anywhere else ""
+        )
         out.append(Finding(Diagnosis(
             "", "shadows", "missing-shadow-rays",
             f"Shadow rays towards the light {light} are missing: your tree has {words}, e.g. at "
             f"{missing[0].ray.golden['hit']['prim']} ({missing[0].ray.path}), so that light's diffuse and specular "
-            "terms cannot be right. Trace a shadow ray to every light on the lit side of the surface (N.L > 0).",
-            {"light": light, "missing": len(missing), "golden": len(records), "paths": [s.path for s in missing[:EXAMPLES]]},
+            f"terms cannot be right. Trace a shadow ray to every light on the lit side of the surface (N.L > 0).{reversed_hint}",
+            {"light": light, "missing": len(missing), "golden": len(records), "traced_anywhere": traced_anywhere,
+             "paths": [s.path for s in missing[:EXAMPLES]]},
         ), at=frozenset(s.ray.path for s in missing)))
     return out
 

@@ -54,8 +54,10 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from .tree_colours import composed_colour, delta_e_2000
-from .tree_geometry import angle_degrees, facing_normal, mirror_direction, refract_direction, relative_index, scene_size, towards_light, vector
-from .tree_surfaces import Surfaces
+from .tree_geometry import (
+    angle_degrees, cross, facing_normal, fresnel_reflectance, mirror_direction, refract_direction, relative_index, scene_size, towards_light, vector,
+)
+from .tree_surfaces import surfaces_of
 
 RAY_KINDS = ("primary", "reflected", "refracted")
 MAX_CANDIDATES = 16
@@ -102,6 +104,7 @@ class Tolerances:
     loose_delta_e: float = 5.0
     loose_weight: float = 0.05  # Fresnel weights change with the angle
     loose_colour_margin: float = 0.01  # linear RGB, around the range of a pixel's samples
+    texture_delta_e: float = 4.0  # a textured hit below the primary ray: its footprint, which the filter averages, is the tracer's choice
     min_weight: float | None = None  # path weights below this are negligible; None: the golden header's, else 1e-5
 
     @classmethod
@@ -199,7 +202,7 @@ class TreeDiff:
     max_depth: int | None  # the golden scene's depth limit, if its header gives it
     lights: dict  # light prim -> the golden header's light record
     probe_problems: list = field(default_factory=list)  # (golden probe index, message) of probes not found
-    probe_colours: list = field(default_factory=list)  # (golden probe index, problem or None) for each matched probe
+    probe_colours: list = field(default_factory=list)  # (golden probe index, problem or None) for each matched probe (after compare_colours)
     tolerances: Tolerances = field(default_factory=Tolerances)
     min_weight: float = DEFAULT_MIN_WEIGHT
 
@@ -320,7 +323,7 @@ class _Matcher:
         header = golden.get("scene", {})
         self.header = header
         self.lights = {light["prim"]: light for light in header.get("lights", [])}
-        self.surfaces = Surfaces(header)
+        self.surfaces = surfaces_of(header)
         self.hit_prims = {ray["hit"]["prim"] for probe in golden["probes"] for sample in probe["samples"]
                           for ray in _walk(sample) if ray["hit"] is not None}
         self.pixel = None
@@ -444,7 +447,10 @@ class _Matcher:
         """Origin, direction and weight of a ray present in both trees."""
         g, s, problems = match.golden, match.student, match.problems
         tol = self.tol
-        if match.strict:
+        optics = None if match.parent is None else self.expected_direction(match)
+        if match.strict and optics is None:
+            # A secondary ray is judged by the optics of the student's own hit, which a self-intersection offset
+            # does not bend; where they are unknown (a refracted ray without an index), against the golden ray.
             angle = angle_degrees(g["direction"], s["direction"])
             if angle > tol.grown(tol.angle_degrees, match.depth):
                 problems["direction"] = {"golden": g["direction"], "student": s["direction"], "degrees": angle}
@@ -459,16 +465,20 @@ class _Matcher:
         if distance > self.offset_distance:
             problems["origin"] = {"expected": parent_hit["point"], "student": s["origin"], "distance": distance}
         if "direction" not in problems:
-            expected = self.expected_direction(match)
-            if expected is not None:
-                angle = angle_degrees(expected, s["direction"])
+            if optics is not None:
+                angle = angle_degrees(optics, s["direction"])
                 if angle > tol.angle_degrees:
-                    problems["direction"] = {"expected": expected.tolist(), "student": s["direction"], "degrees": angle}
+                    problems["direction"] = {"expected": optics.tolist(), "student": s["direction"], "degrees": angle}
             elif match.kind == "refracted" and self.eta_of(match) is not None:
                 problems["direction"] = {"expected": None, "student": s["direction"], "degrees": None}
-        limit = tol.weight if match.strict else tol.loose_weight
-        if abs(float(g["weight"]) - float(s["weight"])) > limit:
-            problems["weight"] = {"golden": g["weight"], "student": s["weight"]}
+        expected = self.expected_weight(match)
+        if expected is not None:
+            if abs(expected - float(s["weight"])) > tol.weight:
+                problems["weight"] = {"golden": g["weight"], "expected": expected, "student": s["weight"]}
+        else:
+            limit = tol.grown(tol.weight, match.depth) if match.strict else tol.loose_weight
+            if abs(float(g["weight"]) - float(s["weight"])) > limit:
+                problems["weight"] = {"golden": g["weight"], "student": s["weight"]}
 
     def check_pixel(self, match: RayMatch, pixel) -> None:
         """Consistent mode: the student's primary ray starts where the camera's rays start and passes through the probed pixel."""
@@ -484,7 +494,7 @@ class _Matcher:
         if not orthographic and np.linalg.norm(origin - vector(camera["eye"])) > self.point_tolerance:
             match.problems["origin"] = {"expected": camera["eye"], "student": s["origin"]}
             return
-        normal = np.cross(u, v)
+        normal = cross(u, v)
         denominator = float(np.dot(direction, normal))
         if denominator == 0:
             position = None
@@ -560,9 +570,13 @@ class _Matcher:
             if bool(gh["total_internal_reflection"]) != bool(sh["total_internal_reflection"]):
                 problems["total_internal_reflection"] = {"golden": gh["total_internal_reflection"], "student": sh["total_internal_reflection"]}
         if below_limit and "fresnel" in gh and "fresnel" in sh:
-            limit = tol.weight if match.strict else tol.loose_weight
-            if abs(float(gh["fresnel"]) - float(sh["fresnel"])) > limit:
-                problems["fresnel"] = {"golden": gh["fresnel"], "student": sh["fresnel"]}
+            interface = self.interface(match)
+            if interface is not None:
+                expected, limit = interface[4], tol.weight
+            else:
+                expected, limit = float(gh["fresnel"]), (tol.grown(tol.weight, match.depth) if match.strict else tol.loose_weight)
+            if abs(expected - float(sh["fresnel"])) > limit:
+                problems["fresnel"] = {"golden": gh["fresnel"], "expected": expected, "student": sh["fresnel"]}
         if "csg" in gh and "csg" in sh:
             self.compare_csg(match, gh["csg"], sh["csg"])
         self.compare_shadows(match)
@@ -631,6 +645,39 @@ class _Matcher:
         if eta is None:
             return None
         return refract_direction(parent["direction"], hit["normal"], eta)
+
+    def interface(self, hit_match: RayMatch):
+        """``(kr, kt, mode, eta, F)`` of the golden material at ``hit_match``'s hit, with F at the student's own
+        incidence angle, where they determine the weights: the material is given, kr is not textured, and the
+        relative index is known (the golden refracted ray's bending) or not needed (kt = 0). Else None."""
+        golden, student = hit_match.golden, hit_match.student
+        if golden is None or student is None or golden["hit"] is None or student["hit"] is None:
+            return None
+        material = golden["hit"].get("material") or {}
+        if not {"kr", "kt", "fresnel"} <= set(material) or "kr" in material.get("textured", ()):
+            return None
+        kr, kt, mode = float(material["kr"]), float(material["kt"]), material["fresnel"]
+        if kt == 0:
+            return kr, kt, mode, None, 0.0
+        children = {c["kind"]: c for c in golden["children"]}
+        if "refracted" not in children or "reflected" not in children and float(children["refracted"]["weight"]) >= kt + 1e-6:
+            return None  # total internal reflection, no surface (same medium both sides), or a cut-off: the golden weights stand
+        eta = relative_index(golden["direction"], golden["hit"]["normal"], children["refracted"]["direction"])
+        if eta is None:
+            return None
+        d = vector(student["direction"])
+        cos_i = abs(float(np.dot(d / max(np.linalg.norm(d), 1e-300), facing_normal(student["hit"]["normal"], d))))
+        return kr, kt, mode, eta, fresnel_reflectance(mode, eta, 1.0, min(cos_i, 1.0))
+
+    def expected_weight(self, match: RayMatch) -> float | None:
+        """The weight the golden material gives this ray at the student's own angle (None where it cannot say)."""
+        interface = self.interface(match.parent)
+        if interface is None:
+            return None
+        kr, kt, _, _, f = interface
+        if f >= 1:
+            return None  # the student's angle is beyond the critical one: the total internal reflection check's
+        return kr + kt * f if match.kind == "reflected" else kt * (1 - f)
 
     @staticmethod
     def eta_of(match: RayMatch) -> float | None:
@@ -711,8 +758,12 @@ class _Matcher:
             off = self.surfaces.distance(g_block, start + s_t * vector(s["direction"]))
             if off is not None and off > self.point_tolerance:
                 problems["blocker_t"] = {"student": s_t, "distance": off}
-            elif ray.strict and abs(s_t - float(g["blocked_by"]["t"])) > grown_point:
-                problems["blocker_t"] = {"golden": g["blocked_by"]["t"], "student": s_t}
+            elif ray.strict:
+                golden_start = vector(g.get("origin", ray.golden["hit"]["point"]))
+                golden_point = golden_start + float(g["blocked_by"]["t"]) * vector(g["direction"])
+                distance = float(np.linalg.norm(golden_point - (start + s_t * vector(s["direction"]))))
+                if distance > grown_point:  # the blocker's point: t is measured from an origin a student may offset
+                    problems["blocker_t"] = {"golden": g["blocked_by"]["t"], "student": s_t, "distance": distance}
         expected = self.light_direction(shadow.light, start)
         if ray.strict:
             angle = angle_degrees(g["direction"], s["direction"])
@@ -788,7 +839,7 @@ def diff_trees(golden: dict, student: dict | None, tolerances: Tolerances | dict
             paired = [(None, frozenset(), {})] * len(samples)
         else:
             paired = _pair_samples(matcher, samples, match["samples"], pixel)
-            probe_colours.append((index, _probe_colour_problem(match)))
+            probe_colours.append((index, match))
         for number, (g, (s, right, local_colours)) in enumerate(zip(samples, paired)):
             first_ray, first_shadow = len(matcher.rays), len(matcher.shadows)
             prefix = f"p{index}/s{number}"
@@ -815,19 +866,16 @@ def diff_trees(golden: dict, student: dict | None, tolerances: Tolerances | dict
     return diff
 
 
-def _probe_colour_problem(probe: dict) -> dict | None:
-    """The student's probe colour against the mean of its samples (the share-weighted sum with ``sample_points``)."""
+def _samples_mean(probe: dict) -> np.ndarray:
+    """The mean of a probe's sample colours (the share-weighted sum with ``sample_points``); black without samples."""
     samples = probe["samples"]
     if not samples:
-        return None
+        return np.zeros(3)
     colours = np.array([s["color"] for s in samples], dtype=np.float64)
     points = probe.get("sample_points")
     if points is not None and len(points) == len(samples):
-        expected = np.sum(colours * np.array([float(p["share"]) for p in points])[:, None], axis=0)
-    else:
-        expected = colours.mean(axis=0)
-    difference = float(delta_e_2000([probe["color"]], [expected])[0])
-    return None if difference <= 1.0 else {"student": probe["color"], "mean_of_samples": expected.tolist(), "delta_e": difference}
+        return np.sum(colours * np.array([float(p["share"]) for p in points])[:, None], axis=0)
+    return colours.mean(axis=0)
 
 
 # ---------------------------------------------------------------- colours
@@ -861,12 +909,25 @@ def compare_colours(diff: TreeDiff, background=None) -> None:
     unweighted = [composed_colour(m.student, weighted=False) for m in composed]
     escaped_expected = [m.golden["color"] if background is None else background for m in escaped]
     escaped_student = [m.student["color"] for m in escaped]
+    probes = [student for _, student in diff.probe_colours]
+    means = [_samples_mean(student) for student in probes]
     n, k, e = len(hits), len(composed), len(escaped)
-    if not n + k + e:
+    if not n + k + e + len(probes):
         return
-    differences = delta_e_2000(golden_local + returned + returned + escaped_expected, student_local + weighted + unweighted + escaped_student)
+    differences = delta_e_2000(
+        golden_local + returned + returned + escaped_expected + [p["color"] for p in probes],
+        student_local + weighted + unweighted + escaped_student + means,
+    )
+    probe_differences = differences[n + 2 * k + e :]
+    diff.probe_colours = [
+        (index, None if de <= tol.delta_e else {"student": student["color"], "mean_of_samples": mean.tolist(), "delta_e": float(de)})
+        for (index, student), mean, de in zip(diff.probe_colours, means, probe_differences)
+    ]
     for match, de in zip(hits, differences[:n]):
-        if de > (tol.delta_e if match.strict else tol.loose_delta_e) and not _between_samples(match, tol):
+        limit = tol.delta_e if match.strict else tol.loose_delta_e
+        if match.depth > 1 and (match.golden["hit"].get("material") or {}).get("textured"):
+            limit = max(limit, tol.texture_delta_e)  # how wide a reflected or refracted ray's footprint grows is not specified
+        if de > limit and not _between_samples(match, tol):
             match.problems["local"] = {"golden": match.golden["hit"]["local"], "student": match.student["hit"]["local"], "delta_e": float(de)}
     for match, de, de_unweighted in zip(composed, differences[n : n + k], differences[n + k : n + 2 * k]):
         if de > tol.delta_e:
@@ -876,6 +937,6 @@ def compare_colours(diff: TreeDiff, background=None) -> None:
                 "delta_e": float(de),
                 "unweighted_delta_e": float(de_unweighted),
             }
-    for match, de, expected in zip(escaped, differences[n + 2 * k :], escaped_expected):
+    for match, de, expected in zip(escaped, differences[n + 2 * k : n + 2 * k + e], escaped_expected):
         if de > tol.delta_e:
             match.problems["color"] = {"golden": list(expected), "student": match.student["color"], "delta_e": float(de)}

@@ -11,6 +11,11 @@ import math
 import numpy as np
 
 
+def cross(a, b) -> np.ndarray:
+    """The cross product of two 3-vectors (NumPy's ``cross`` costs microseconds per call in its generality)."""
+    return np.array((a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]), dtype=np.float64)
+
+
 def vector(value) -> np.ndarray:
     """A snapshot's number list as a float64 array."""
     return np.asarray(value, dtype=np.float64)
@@ -131,7 +136,27 @@ def relative_index(direction, normal, refracted, least_sine: float = 0.02) -> fl
     d = vector(direction) / max(np.linalg.norm(direction), np.finfo(float).tiny)
     n = facing_normal(normal, d)
     t = vector(refracted) / max(np.linalg.norm(refracted), np.finfo(float).tiny)
-    sin_i = float(np.linalg.norm(np.cross(d, n)))
+    sin_i = float(np.linalg.norm(cross(d, n)))
     if sin_i < least_sine:
         return None
-    return float(np.linalg.norm(np.cross(t, n))) / sin_i
+    return float(np.linalg.norm(cross(t, n))) / sin_i
+
+
+def fresnel_reflectance(mode: str, n1: float, n2: float, cos_i: float) -> float:
+    """F of ``docs/illumination.md`` for a ray meeting an interface from index ``n1`` into ``n2`` at ``cos_i``
+    (the cosine of the incidence angle, >= 0): 0 for ``none`` or where ``n1 == n2``, 1 under total internal
+    reflection, Schlick's approximation or the exact unpolarized reflectance otherwise."""
+    if mode == "none" or n1 == n2:
+        return 0.0
+    eta = n1 / n2
+    sin_t2 = eta * eta * (1 - cos_i * cos_i)
+    if sin_t2 >= 1:
+        return 1.0
+    cos_t = math.sqrt(1 - sin_t2)
+    if mode == "schlick":
+        r0 = ((n1 - n2) / (n1 + n2)) ** 2
+        cos = cos_i if n1 <= n2 else cos_t  # the cosine on the side of the lower index
+        return r0 + (1 - r0) * (1 - cos) ** 5
+    r_s = (n1 * cos_i - n2 * cos_t) / (n1 * cos_i + n2 * cos_t)
+    r_p = (n2 * cos_i - n1 * cos_t) / (n2 * cos_i + n1 * cos_t)
+    return (r_s * r_s + r_p * r_p) / 2

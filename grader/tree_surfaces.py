@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .tree_geometry import vector
+from .tree_geometry import cross, vector
 
 
 @dataclass(frozen=True)
@@ -59,7 +59,7 @@ def _inside_polygon(p: np.ndarray, corners: np.ndarray, normal: np.ndarray) -> b
     winding = 0.0
     for a, b in zip(corners, np.roll(corners, -1, axis=0)):
         u, v = a - p, b - p
-        winding += np.arctan2(np.dot(np.cross(u, v), normal), np.dot(u, v))
+        winding += np.arctan2(np.dot(cross(u, v), normal), np.dot(u, v))
     return abs(winding) > np.pi
 
 
@@ -73,15 +73,24 @@ class Surfaces:
     """The primitives of a golden snapshot's header, by prim path."""
 
     def __init__(self, header: dict):
-        self._solid: dict[str, list] = {}
-        self._operand: dict[str, list] = {}
+        self._records: dict[tuple[str, bool], list] = {}  # (prim, operand?) -> its records, turned into shapes when first asked
+        self._shapes_of: dict[tuple[str, bool], list] = {}
         for record in header.get("objects", []):
-            try:
-                shape = _shape(record)
-            except (ValueError, np.linalg.LinAlgError):
-                continue  # a degenerate drawing: that prim stays unknown
-            table = self._operand if record.get("role") == "operand" else self._solid
-            table.setdefault(record["prim"], []).append(shape)
+            self._records.setdefault((record["prim"], record.get("role") == "operand"), []).append(record)
+        self._solid = _LazyShapes(self, False)
+        self._operand = _LazyShapes(self, True)
+
+    def shapes(self, prim: str, operand: bool) -> list:
+        key = (prim, operand)
+        if key not in self._shapes_of:
+            shapes = []
+            for record in self._records.get(key, ()):
+                try:
+                    shapes.append(_shape(record))
+                except (ValueError, np.linalg.LinAlgError):
+                    continue  # a degenerate drawing: that part stays unknown
+            self._shapes_of[key] = shapes
+        return self._shapes_of[key]
 
     def known(self, prim: str) -> bool:
         """Whether the header draws ``prim`` (as an object or as a CSG operand)."""
@@ -113,6 +122,22 @@ class Surfaces:
         return [s for s in found if isinstance(s, _Quadric)]
 
 
+class _LazyShapes:
+    """``prim -> shapes`` of one role, built on first use (a golden scene may draw a thousand tiles)."""
+
+    def __init__(self, surfaces: "Surfaces", operand: bool):
+        self.surfaces, self.operand = surfaces, operand
+
+    def __contains__(self, prim: str) -> bool:
+        return (prim, self.operand) in self.surfaces._records
+
+    def get(self, prim: str, default=()):
+        return self.surfaces.shapes(prim, self.operand) if prim in self else default
+
+    def __getitem__(self, prim: str):
+        return self.surfaces.shapes(prim, self.operand)
+
+
 def _shape(record: dict):
     if record["shape"] == "quadric":
         matrix = vector(record["object_to_world"])
@@ -120,8 +145,24 @@ def _shape(record: dict):
     points = vector(record["points"])
     normal = np.zeros(3)
     for a, b in zip(points, np.roll(points, -1, axis=0)):  # Newell's method
-        normal += np.cross(a, b)
+        normal += cross(a, b)
     length = np.linalg.norm(normal)
     if length == 0:
         raise ValueError("a polygon of zero area")
     return _Polygon(points, normal / length)
+
+
+_CACHE: dict[int, tuple[dict, Surfaces]] = {}
+_CACHE_SIZE = 64
+
+
+def surfaces_of(header: dict) -> Surfaces:
+    """The :class:`Surfaces` of a golden header, kept for the next student graded against the same golden."""
+    found = _CACHE.get(id(header))
+    if found is not None and found[0] is header:
+        return found[1]
+    if len(_CACHE) >= _CACHE_SIZE:
+        _CACHE.pop(next(iter(_CACHE)))
+    surfaces = Surfaces(header)
+    _CACHE[id(header)] = (header, surfaces)  # the header is held, so its id cannot be reused while cached
+    return surfaces

@@ -87,3 +87,24 @@ def require_tool(name: str, debian_package: str) -> str:
     if os.environ.get("CI", "").lower() == "true":
         pytest.fail(reason)
     pytest.skip(reason)
+
+
+def a3_subset(folder, cases):
+    """A copy of Assignment 3 in ``folder`` holding only ``cases`` (names after expansion), with their settings and probes."""
+    import json
+
+    from whitted.batch.assignment import expand_variants, load_assignment
+
+    a3 = SCENES / "assignments" / "a3"
+    shutil.copytree(a3, folder)
+    chosen = {case.name: case for case in expand_variants(load_assignment(a3)).cases}
+    lines = ['title = "Assignment 3, a few cases"']
+    for name in cases:
+        case = chosen[name]
+        lines += ["", "[[cases]]", f"name = {json.dumps(case.name)}", f"scene = {json.dumps(case.scene)}",
+                  f"probes = {json.dumps([list(p) for p in case.probes])}", f"points = {json.dumps(case.points)}"]
+        lines += [f"{key} = {json.dumps(value)}" for key, value in case.settings.items()]
+        if case.variants:
+            lines.append("variants = { " + ", ".join(f"{k} = {json.dumps(v)}" for k, v in case.variants.items()) + " }")
+    (folder / "assignment.toml").write_text("\n".join(lines) + "\n")
+    return folder

@@ -15,14 +15,14 @@ import sys
 
 import pytest
 
-from whitted.batch.assignment import expand_variants, load_assignment
 from whitted.cli import main
 
-from conftest import ROOT
+from conftest import ROOT, a3_subset
 
 A3 = ROOT / "scenes" / "assignments" / "a3"
 CASES = ["one-level", "showcase-one", "depth-2"]  # shadows, glass and mirror, a depth: every bug below shows
-STUDENTS = ["correct", "spp4", "refraction-exit", "reflection-unweighted", "srgb-twice"]
+STUDENTS = ["correct", "spp4", "refraction-exit", "reflection-unweighted", "srgb-twice",
+            "independent-correct", "independent-inverted-ratio", "independent-acne"]  # the last three: the tracer written from the docs
 
 
 def _load_generator():
@@ -34,22 +34,6 @@ def _load_generator():
 
 
 demo = _load_generator()
-
-
-def a3_subset(folder, cases):
-    """A copy of Assignment 3 in ``folder`` holding only ``cases`` (names after expansion), with their settings and probes."""
-    shutil.copytree(A3, folder)
-    chosen = {case.name: case for case in expand_variants(load_assignment(A3)).cases}
-    lines = ['title = "Assignment 3, a few cases"']
-    for name in cases:
-        case = chosen[name]
-        lines += ["", "[[cases]]", f"name = {json.dumps(case.name)}", f"scene = {json.dumps(case.scene)}",
-                  f"probes = {json.dumps([list(p) for p in case.probes])}", f"points = {json.dumps(case.points)}"]
-        lines += [f"{key} = {json.dumps(value)}" for key, value in case.settings.items()]
-        if case.variants:
-            lines.append("variants = { " + ", ".join(f"{k} = {json.dumps(v)}" for k, v in case.variants.items()) + " }")
-    (folder / "assignment.toml").write_text("\n".join(lines) + "\n")
-    return folder
 
 
 def graded_class(folder, cases, students):
@@ -76,8 +60,11 @@ def test_right_students_get_full_credit_and_buggy_ones_lose_it_under_their_conce
     assert demo.check_report(report, STUDENTS) == []
     feedback = {name: json.loads((report / name / "feedback.json").read_text()) for name in STUDENTS}
     assert feedback["correct"]["total"] == feedback["correct"]["max"] == 4 + 10 + 10
-    for name in STUDENTS[2:]:
+    assert feedback["independent-correct"]["total"] == feedback["independent-correct"]["max"]
+    for name in ("refraction-exit", "reflection-unweighted", "srgb-twice", "independent-inverted-ratio", "independent-acne"):
         assert feedback[name]["total"] < feedback[name]["max"], name
+    codes = {case["case"]: {d["code"] for d in case["diagnoses"]} for case in feedback["independent-acne"]["cases"]}
+    assert "surface-acne" in codes["one-level"] or "self-intersection" in codes["one-level"], codes
 
 
 def test_the_check_names_a_student_graded_otherwise_than_expected(report, tmp_path):
@@ -92,8 +79,10 @@ def test_the_check_names_a_student_graded_otherwise_than_expected(report, tmp_pa
 
 
 def test_every_student_has_an_expectation_and_unknown_names_are_refused(tmp_path):
-    assert set(demo.EXPECTED) == {s.name for s in demo.STUDENTS} and len(demo.STUDENTS) == 3 + 9 + 2 + 1
-    assert [name for name, expected in demo.EXPECTED.items() if expected is None] == ["correct", "float32", "spp4"]
+    independent_correct = [f"independent-{v}" for v in demo.CORRECT_VARIANTS]
+    assert set(demo.EXPECTED) == {s.name for s in demo.STUDENTS}
+    assert len(demo.STUDENTS) == 3 + 9 + 2 + 1 + len(independent_correct) + len(demo.INDEPENDENT_BUGS)
+    assert [name for name, expected in demo.EXPECTED.items() if expected is None] == ["correct", "float32", "spp4", *independent_correct]
     with pytest.raises(ValueError, match="no demo student 'nobody'"):
         demo.make_submissions(A3, tmp_path, ["nobody"])
     with pytest.raises(ValueError, match="no case 'nothing'"):

@@ -1,5 +1,6 @@
 """Unit tests of the independent student tracer (tests/independent_student/)."""
 import json
+import tomllib
 import math
 import subprocess
 import sys
@@ -224,9 +225,10 @@ def test_variants_change_what_they_should():
 
 def test_hand_in_writes_the_files(tmp_path):
     files = hand_in(A3, tmp_path, "spp4", cases=["depth-2"])
-    assert sorted(f.name for f in files) == ["depth-2.png", "depth-2.px4_4.tree.json",
-                                             "depth-2.px64_76.tree.json"]
-    doc = json.loads((tmp_path / "depth-2.px4_4.tree.json").read_text())
+    probes = tomllib.loads((A3 / "assignment.toml").read_text())["cases"][4]["probes"]  # depth-2's, as the assignment lists them
+    assert sorted(f.name for f in files) == sorted(["depth-2.png"] + [f"depth-2.px{x}_{y}.tree.json" for x, y in probes])
+    x, y = probes[0]
+    doc = json.loads((tmp_path / f"depth-2.px{x}_{y}.tree.json").read_text())
     assert len(doc["probes"][0]["samples"]) == 4 and doc["scene"]["samples_per_pixel"] == 4
     mean = np.mean([s["color"] for s in doc["probes"][0]["samples"]], axis=0)
     assert doc["probes"][0]["color"] == pytest.approx(mean, abs=2e-6)

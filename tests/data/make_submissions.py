@@ -14,7 +14,11 @@ probe, as docs/submitting.md asks of a student's tracer:
   renders that differ in ways that are not errors (full credit, no diagnosis);
 * one student per deliberately wrong tracer of ``tests/wrong_tracers.py``
   (the same patches the grader's tests use), expected to lose credit under
-  :data:`EXPECTED`'s concept with its diagnosis code.
+  :data:`EXPECTED`'s concept with its diagnosis code;
+* ``independent-<variant>``: the independent tracer of
+  ``tests/independent_student/``, written from the student documents only,
+  handing in each of its variants: its correct ones (other conventions: epsilon
+  offsets, minimal or rounded trees, float32, its own 4-spp jitter) and its bugs.
 
 The generated files are not kept in the repository (they are megabytes):
 the repository holds this generator.
@@ -38,6 +42,7 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path[:0] = [str(ROOT / "tests"), str(Path(__file__).resolve().parent)]
 
 import wrong_tracers  # noqa: E402
+from independent_student.handin import CORRECT_VARIANTS, hand_in  # noqa: E402
 
 DEFAULT_ASSIGNMENT = ROOT / "scenes" / "assignments" / "a3"
 DEFAULT_OUTPUT = Path("out") / "a3-submissions"
@@ -56,6 +61,8 @@ class Student:
     settings: dict = field(default_factory=dict)
     bug: tuple | None = None
     expected: tuple[str, str] | None = None
+    independent: str | None = None  # a variant of tests/independent_student instead of whitted's own tracer
+    also: tuple[str, ...] = ()  # other codes that name the same bug (where only the image can show it)
 
 
 # A student per wrong tracer, named for the mistake (the tree bugs in wrong_tracers.BUGS order).
@@ -70,7 +77,7 @@ STUDENTS: tuple[Student, ...] = (
     Student("float32", {"precision": "float32"}),
     Student("spp4", {"spp": 4}),
     *(
-        Student(name, bug=(target, wrong), expected=(concept, code))
+        Student(name, bug=(target, wrong), expected=(concept, code), also=("surface-acne",) if code == "self-intersection" else ())
         for name, (_, target, wrong, concept, code) in zip(BUG_STUDENT_NAMES, wrong_tracers.BUGS, strict=True)
     ),
     *(
@@ -78,6 +85,27 @@ STUDENTS: tuple[Student, ...] = (
         for name, (target, wrong, concept, code) in zip(IMAGE_BUG_STUDENT_NAMES, wrong_tracers.IMAGE_BUGS, strict=True)
     ),
     Student("no-shadows", bug=("whitted.tracer.shading.transmittance", wrong_tracers.no_shadows), expected=("shadows", "shadow-mismatch")),
+)
+# The independent tracer's bugs: the concept and code each must be named by.
+INDEPENDENT_BUGS = {
+    "inverted-ratio": ("refraction", "inverted-ratio"),
+    "acne": ("shadows", "self-intersection", ("surface-acne",)),
+    "depth-short": ("depth", "depth-off-by-one"),
+    "depth-deep": ("depth", "depth-off-by-one"),
+    "csg-operand-prim": ("csg", "csg-operand-named"),
+    "no-texture": ("textures", "texture-color", ("texture-missing",)),
+    "no-area-filter": ("textures", "texture-color", ("texture-missing",)),
+    "unweighted-reflection": ("reflection", "reflection-unweighted"),
+    "no-shadows": ("shadows", "shadow-mismatch"),
+    "light-reversed": ("shadows", "light-direction"),
+    "srgb-twice": ("encoding", "encoding"),
+    "no-tir": ("refraction", "no-total-internal-reflection"),
+    "first-light-only": ("shadows", "missing-shadow-rays"),
+}
+STUDENTS += (
+    *(Student(f"independent-{variant}", independent=variant) for variant in CORRECT_VARIANTS),
+    *(Student(f"independent-{variant}", independent=variant, expected=bug[:2], also=bug[2] if len(bug) > 2 else ())
+      for variant, bug in INDEPENDENT_BUGS.items()),
 )
 BY_NAME = {student.name: student for student in STUDENTS}
 EXPECTED = {student.name: student.expected for student in STUDENTS}
@@ -125,6 +153,9 @@ def _write_student(assignment, cases, name: str, folder: Path) -> Path:
     if folder.exists():
         shutil.rmtree(folder)
     folder.mkdir(parents=True)
+    if student.independent is not None:
+        hand_in(assignment.folder, folder, student.independent, [case.name for case in cases])
+        return folder
     with wrong_tracers.applied(*student.bug) if student.bug else contextlib.nullcontext():
         for case in cases:
             for name, data in _case_files(assignment, case, student).items():
@@ -138,7 +169,10 @@ def check_report(report: str | Path, students: list[str] | None = None) -> list[
     ``report`` is the folder of ``whitted grade -o``; ``students`` the names
     graded (default: every one of :data:`STUDENTS`). A student expected to be
     right must get every point of every case and no diagnosis; a buggy one
-    must, in at least one case, lose credit under its concept with its code.
+    must, in at least one case, lose credit under its concept with its code
+    (or lose points with its code under another concept, or with a code that
+    names the same bug from the image), and every case it loses points in
+    must name its bug.
     """
     problems = []
     for student in [_student(name) for name in students] if students is not None else STUDENTS:
@@ -158,11 +192,20 @@ def check_report(report: str | Path, students: list[str] | None = None) -> list[
                     )
             continue
         concept, code = student.expected
+        accepted = {code, *student.also}
         if not any(
             case["concepts"].get(concept, 1) < 1 and (concept, code) in {(d["concept"], d["code"]) for d in case["diagnoses"]}
+            or case["score"] < case["points"] and accepted & {d["code"] for d in case["diagnoses"]}
             for case in cases
         ):
             problems.append(f"{student.name}: no case loses {concept} credit with the diagnosis {code}")
+        for case in cases:
+            codes = {d["code"] for d in case["diagnoses"]}
+            if case["score"] < case["points"] and not codes & accepted:
+                problems.append(
+                    f"{student.name}: {case['case']} loses {case['points'] - case['score']:.3g} points without naming the bug "
+                    f"({code}; diagnoses: {', '.join(sorted(codes)) or 'none'})"
+                )
     return problems
 
 

@@ -26,8 +26,9 @@ from independent_student.tracer import Options, Tracer  # noqa: E402
 
 SETTING_KEYS = ("width", "height", "spp", "depth", "seed", "precision", "shadow_rule", "texture_filter")
 
-# Each variant is one student.  The first seven are correct tracers with
-# conventions of their own; the others each make the one mistake named.
+# Each variant is one student.  The first eight are correct tracers with
+# conventions of their own (offset-1e-4: a normal offset of 1e-4 of the scene's
+# size, a common choice); the others each make the one mistake named.
 VARIANTS = {
     "correct": Options(),
     "tmin": Options(offset="tmin"),
@@ -36,6 +37,7 @@ VARIANTS = {
     "rounded": Options(rounded=True),
     "float32": Options(precision="float32"),
     "spp4": Options(spp=4),
+    "offset-1e-4": Options(epsilon=1e-4),
     "inverted-ratio": Options(inverted_ratio=True),
     "acne": Options(offset="none"),
     "depth-short": Options(depth_delta=-1),
@@ -50,7 +52,7 @@ VARIANTS = {
     "no-tir": Options(no_tir=True),
     "first-light-only": Options(first_light_only=True),
 }
-CORRECT_VARIANTS = ("correct", "tmin", "offset-along-ray", "minimal", "rounded", "float32", "spp4")
+CORRECT_VARIANTS = ("correct", "tmin", "offset-along-ray", "minimal", "rounded", "float32", "spp4", "offset-1e-4")
 
 
 @dataclass

@@ -12,6 +12,11 @@ def case_problems(assignment: Assignment, case: Case) -> list[str]:
     validators (each error names its validator), read no file outside the
     assignment folder, and every probe must be a pixel of the image.
     """
+    return case_scene(assignment, case)[0]
+
+
+def case_scene(assignment: Assignment, case: Case):
+    """``(problems, scene)``: :func:`case_problems`, and the compiled scene at the case's settings (None if it failed)."""
     from whitted.compiler.validation import usd_validation_errors
     from whitted.compiler.stage import open_stage
     from whitted.core.diagnostics import CompileError
@@ -28,9 +33,9 @@ def case_problems(assignment: Assignment, case: Case) -> list[str]:
         asked = {k: v for k, v in case.settings.items() if k != "precision"}
         scene = scene.with_settings(**settings_changes(**asked))
     except CompileError as exc:
-        return [f"{where}.scene: {case.scene!r}: {d}" for d in exc.diagnostics]
+        return [f"{where}.scene: {case.scene!r}: {d}" for d in exc.diagnostics], None
     except IRError as exc:
-        return [f"{where}: {exc}"]
+        return [f"{where}: {exc}"], None
     problems = [f"{where}.scene: {case.scene!r}: {d}" for d in usd_validation_errors(open_stage(path, case.variants or None))]
     try:
         case_inputs(assignment, case)
@@ -40,4 +45,11 @@ def case_problems(assignment: Assignment, case: Case) -> list[str]:
     for x, y in case.probes:
         if not (x < s.width and y < s.height):
             problems.append(f"{where}.probes: [{x}, {y}] is outside the {s.width}x{s.height} image")
-    return problems
+    return problems, scene
+
+
+def case_coverage(scene, case: Case):
+    """What the probes of ``case`` judge and whether they are robust (:func:`whitted.batch.probes.case_probe_report`)."""
+    from .probes import case_probe_report
+
+    return case_probe_report(scene, [tuple(p) for p in case.probes], scene.features)

@@ -16,7 +16,7 @@ def add_parser(sub) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from whitted.batch.assignment import AssignmentError, expand_variants, load_assignment
-    from whitted.batch.check import case_problems
+    from whitted.batch.check import case_coverage, case_scene
 
     try:
         assignment = expand_variants(load_assignment(args.assignment))
@@ -24,14 +24,22 @@ def run(args: argparse.Namespace) -> int:
         for problem in exc.problems:
             print(f"error: {problem}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    problems = []
+    problems, warnings = [], []
     for case in assignment.cases:
-        found = case_problems(assignment, case)
+        found, scene = case_scene(assignment, case)
         problems.extend(found)
-        print(f"{case.name}: {'ok' if not found else f'{len(found)} problem(s)'}")
+        if found:
+            print(f"{case.name}: {len(found)} problem(s)")
+            continue
+        report = case_coverage(scene, case)
+        print(f"{case.name}: ok; {report.summary}")
+        warnings.extend(f"{case.name}: {w}" for w in report.warnings)
+    for warning in warnings:
+        print(f"warning: {warning}", file=sys.stderr)
     for problem in problems:
         print(f"error: {problem}", file=sys.stderr)
     if problems:
         return EXIT_BAD_INPUT
-    print(f"{args.assignment}: {len(assignment.cases)} cases, every scene compiles and passes USD's validators")
+    print(f"{args.assignment}: {len(assignment.cases)} cases, every scene compiles and passes USD's validators"
+          + (f"; {len(warnings)} warning(s)" if warnings else ""))
     return EXIT_OK

@@ -39,9 +39,31 @@ def run(args: argparse.Namespace) -> int:
     for name in report.removed:
         print(f"removed {name} (no longer a case's output)")
     print(summary_table(report))
+    if not args.quiet:
+        _print_coverage(Path(args.output))
     for outcome in report.failed:
         print(f"error: case {outcome.name} failed: {outcome.error}", file=sys.stderr)
     if report.failed:
         print(f"error: {len(report.failed)} case(s) failed: {', '.join(o.name for o in report.failed)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     return EXIT_OK
+
+
+def _print_coverage(folder) -> None:
+    """What each case's probes judge, from the golden trees just written (robustness is ``whitted check``'s)."""
+    from whitted.grader.coverage import coverage_warnings, describe, probe_coverage
+    from whitted.grader.golden import GoldenError, load_golden
+
+    try:
+        golden = load_golden(folder)
+    except GoldenError:
+        return  # the failures are reported below
+    for case in golden.cases:
+        documents = [case.trees[p] for p in case.probes]
+        coverage = [c for document in documents for c in probe_coverage(document, case.features)]
+        depth = documents[0].get("scene", {}).get("max_depth") if documents else None
+        summary = describe(coverage, depth) if documents else "no probes: the case is graded on its image alone"
+        print(f"{case.name}: {summary}")
+        merged = dict(documents[0], probes=[p for d in documents for p in d["probes"]]) if documents else None
+        for warning in coverage_warnings(merged, coverage, case.features) if merged else ():
+            print(f"warning: {case.name}: {warning}", file=sys.stderr)
