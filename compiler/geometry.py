@@ -159,9 +159,9 @@ def _similarity_scale(linear: np.ndarray) -> float | None:
 def add_sphere(prim: Usd.Prim, tables: PrimitiveTables, materials: MaterialTable, collector: Collector) -> None:
     radius = _positive_length(prim, "radius", collector)
     matrix = world_matrix(prim, collector)
+    material = materials.index_for(prim)  # read even when the sphere is wrong: every problem of the prim in one run
     if radius is None or matrix is None:
         return
-    material = materials.index_for(prim)
     scale = _similarity_scale(matrix[:3, :3])
     # A textured sphere keeps its full transform: its (u, v) turn with it.
     if scale is not None and not materials.is_textured(material):
@@ -178,9 +178,9 @@ def add_plane(prim: Usd.Prim, tables: PrimitiveTables, materials: MaterialTable,
     axis = get(prim, "axis", collector)
     if axis not in PLANE_AXES:
         collector.error_at(prim, "unknown token (allowed: X, Y, Z)", "axis", axis)
-        return
     matrix = world_matrix(prim, collector)
-    if width is None or length is None or matrix is None:
+    material = materials.index_for(prim)  # read even when the plane is wrong: every problem of the prim in one run
+    if width is None or length is None or matrix is None or axis not in PLANE_AXES:
         return
     u_axis, v_axis, n_axis = PLANE_AXES[axis]
     if get(prim, "orientation", collector) == UsdGeom.Tokens.leftHanded:
@@ -192,7 +192,7 @@ def add_plane(prim: Usd.Prim, tables: PrimitiveTables, materials: MaterialTable,
         half_u=linear @ (0.5 * width * u_axis),
         half_v=linear @ (0.5 * length * v_axis),
         normal=transform_normal(matrix, n_axis),
-        material=materials.index_for(prim),
+        material=material,
         prim=tables.prim_index(prim),
     )
 

@@ -55,4 +55,61 @@ def variant_names(path: str | Path, set_name: str) -> list[str]:
     return names
 
 
-__all__ = ["composed_files", "variant_names"]
+def ineffective_variants(path: str | Path, set_names: tuple[str, ...]) -> list[tuple[str, str]]:
+    """``(variant set, sentence)`` for each attribute that the variants of a set author differently but that
+    composes to the same value whichever variant is selected: a stronger opinion (one authored on the prim
+    itself, outside the variant set) overrides every variant's, so selecting a variant changes nothing there.
+    """
+    stage = open_stage(path)
+    found: list[tuple[str, str]] = []
+    for set_name in set_names:
+        authored: dict[str, dict[str, object]] = {}  # attribute path -> variant -> value authored in that variant
+        for prim in stage.Traverse():
+            if not prim.GetVariantSets().HasVariantSet(set_name):
+                continue
+            for spec in prim.GetPrimStack():
+                variant_set = spec.variantSets.get(set_name)
+                if variant_set is None:
+                    continue
+                for variant_name, variant in variant_set.variants.items():
+                    for attribute_path, value in _authored_attributes(variant.primSpec):
+                        authored.setdefault(attribute_path, {}).setdefault(variant_name, value)
+        if not authored:
+            continue
+        names = sorted({v for values in authored.values() for v in values})
+        composed: dict[str, dict[str, object]] = {}
+        for variant_name in names:
+            selected = open_stage(path, {set_name: variant_name})
+            for attribute_path in authored:
+                attribute = selected.GetAttributeAtPath(Sdf.Path(attribute_path))
+                composed.setdefault(attribute_path, {})[variant_name] = attribute.Get(TIME) if attribute else None
+        for attribute_path, values in sorted(authored.items()):
+            differing = len({repr(v) for v in values.values()}) > 1
+            results = composed[attribute_path]
+            if differing and len({repr(v) for v in results.values()}) == 1:
+                found.append((set_name, (
+                    f"its variants author {attribute_path} differently, but every variant composes to "
+                    f"{_shown(next(iter(results.values())))}: a stronger opinion (authored on the prim outside the variant "
+                    "set, in this layer or a stronger one) overrides them; author it inside the variants only"
+                )))
+    return found
+
+
+def _authored_attributes(spec, prefix=None):
+    """``(stage path, value)`` of every attribute with a default value authored under prim spec ``spec``."""
+    for attribute in spec.attributes:
+        if attribute.HasDefaultValue():
+            yield str(attribute.path.StripAllVariantSelections()), attribute.default
+    for child in spec.nameChildren:
+        yield from _authored_attributes(child)
+
+
+__all__ = ["composed_files", "ineffective_variants", "variant_names"]
+
+
+def _shown(value) -> str:
+    """A composed value as a message shows it: a vector as ``(x, y, z)``."""
+    try:
+        return "(" + ", ".join(f"{float(c):g}" for c in value) + ")"
+    except TypeError:
+        return repr(value)

@@ -60,6 +60,7 @@ def add_mesh(prim: Usd.Prim, tables, materials: MaterialTable, collector: Collec
         face_materials = _face_materials(prim, len(mesh["counts"]), materials, collector)
     except MeshProblem as problem:
         collector.error_at(prim, problem.message, problem.attribute, problem.value)
+        materials.index_for(prim)  # its material is read all the same: every problem of the prim in one run
         return
     _warn_subdivision(prim, collector)
     if matrix is None:

@@ -112,7 +112,7 @@ def grade_batch(
     finally:
         bar.close()
     batch.results.sort(key=lambda r: r["student"])
-    batch.grades_csv = write_grades(report, batch.results, [case.name for case in golden.cases])
+    batch.grades_csv = write_grades(report, batch.results, list(golden.order) or [case.name for case in golden.cases])
     batch.html = write_class_page(report, batch.results)
     return batch
 

@@ -3,7 +3,9 @@
 The layout is the contract of docs/grading.md ("The golden folder"):
 ``manifest.json`` (format ``whitted-golden``, version 1) lists the cases, each
 with its points, features, probes and output file names (plain names inside
-the folder). A case whose status is not ``ok`` is skipped with a line.
+the folder). A case whose status is not ``ok`` (its golden failed) cannot be
+graded: it keeps its points in the maximum, scores 0 for everyone and is shown
+as failed, with the reason, so that a broken golden is never silently dropped.
 """
 
 from __future__ import annotations
@@ -45,17 +47,20 @@ class GoldenCase:
 
 @dataclass(frozen=True)
 class Golden:
-    """A golden folder: its cases that can be graded, the skipped ones with the reason, the manifest's rubric table."""
+    """A golden folder: its cases that can be graded, the failed ones (``(name, reason, points)``), the manifest's
+    rubric table, and ``order``, every case's name in the manifest's order."""
 
     folder: Path
     cases: tuple[GoldenCase, ...]
-    skipped: tuple[tuple[str, str], ...]
+    skipped: tuple[tuple[str, str, float], ...]
     rubric: dict
     fingerprint: str = field(default="")
+    order: tuple[str, ...] = ()
 
     @property
     def max_points(self) -> float:
-        return float(sum(case.points for case in self.cases))
+        """Every case's points, failed ones included: a failed golden does not shrink the maximum."""
+        return float(sum(case.points for case in self.cases) + sum(points for _, _, points in self.skipped))
 
 
 def read_manifest(folder: str | Path) -> dict:
@@ -97,14 +102,20 @@ def _load_golden(folder: Path) -> Golden:
     from whitted.core.image_io import read_image
 
     manifest = read_manifest(folder)
-    cases, skipped = [], []
+    cases, skipped, order = [], [], []
     for index, entry in enumerate(manifest["cases"]):
         where = f"{folder / 'manifest.json'}: cases[{index}]"
         name = entry.get("name") if isinstance(entry, dict) else None
         if not isinstance(name, str) or not CASE_NAME.match(name):
             raise GoldenError(f"{where}: a case name must match [a-z0-9_-]+, got {name!r}")
+        order.append(name)
+        points = entry.get("points", 1)
+        if isinstance(points, bool) or not isinstance(points, (int, float)) or not points >= 0:
+            raise GoldenError(f"{where}: points must be a number >= 0, got {points!r}")
         if entry.get("status", "ok") != "ok":
-            skipped.append((name, f"the golden of case {name} failed: {entry.get('error', 'no reason given')}"))
+            reason = (f"the golden of case {name} failed ({entry.get('error', 'no reason given')}): it cannot be graded and "
+                      f"scores 0 of {float(points):g} until the goldens are rebuilt")
+            skipped.append((name, reason, float(points)))
             continue
         outputs = entry.get("outputs") or {}
         exr = _plain(outputs.get("exr"), where)
@@ -126,15 +137,12 @@ def _load_golden(folder: Path) -> Golden:
                 trees[(x, y)] = trace_format.load(folder / tree_file)
             except trace_format.TraceFormatError as exc:
                 raise GoldenError(f"{where}: the golden tree of probe ({x}, {y}): {exc}") from None
-        points = entry.get("points", 1)
-        if isinstance(points, bool) or not isinstance(points, (int, float)) or not points >= 0:
-            raise GoldenError(f"{where}: points must be a number >= 0, got {points!r}")
         image = pixels[:, :, :3]
         golden_reference = reference(normalise(image, linear=True))
         cases.append(GoldenCase(name, float(points), tuple(entry.get("features", ())), probes, image, trees, golden_reference))
     rubric = manifest.get("rubric") or {}
     fingerprint = hashlib.sha256((folder / "manifest.json").read_bytes()).hexdigest()
-    return Golden(folder, tuple(cases), tuple(skipped), rubric, fingerprint)
+    return Golden(folder, tuple(cases), tuple(skipped), rubric, fingerprint, tuple(order))
 
 
 def _plain(name, where: str) -> str:

@@ -54,12 +54,16 @@ def grade_read_submission(submission: Submission, golden: Golden, rubric: Rubric
     lines = [str(p) for p in submission.problems]
     if submission.error:
         lines.insert(0, f"the submission: {submission.error}")
-    lines.extend(reason for _, reason in golden.skipped)
+    lines.extend(reason for _, reason, _ in golden.skipped)
     expected = set()
-    cases = []
+    graded = {}
     for case in golden.cases:
         expected |= {f"{case.name}.png", f"{case.name}.exr"} | {tree_name(case.name, p) for p in case.probes}
-        cases.append(grade_case(submission, case, rubric, assets))
+        graded[case.name] = grade_case(submission, case, rubric, assets)
+    for name, reason, points in golden.skipped:
+        expected |= {f"{name}.png", f"{name}.exr"} | {n for n in submission.files if n.startswith(f"{name}.px")}
+        graded[name] = failed_case(name, reason, points)
+    cases = [graded[name] for name in (golden.order or list(graded)) if name in graded]
     lines.extend(str(p) for p in extra_files(submission, expected))
     total = round(sum(c["score"] for c in cases), 6)
     return {
@@ -69,6 +73,15 @@ def grade_read_submission(submission: Submission, golden: Golden, rubric: Rubric
         "max": golden.max_points,
         "lines": lines,
         "cases": cases,
+    }
+
+
+def failed_case(name: str, reason: str, points: float) -> dict:
+    """The record of a case whose golden failed: 0 of its points, shown as failed, with the reason."""
+    return {
+        "case": name, "points": points, "score": 0.0, "status": "failed",
+        "image": {"level": "none", "credit": 0.0, "metrics": {}, "reasons": [reason]},
+        "concepts": {}, "diagnoses": [], "lines": [reason],
     }
 
 

@@ -90,6 +90,9 @@ def write_student_page(folder: Path, result: dict, assets: dict) -> Path:
         name = case["case"]
         drawn = assets.get(name, {})
         parts.append(f"<h2 id=\"case-{esc(name)}\">case {esc(name)}: {case['score']:g} / {case['points']:g}</h2>")
+        if case.get("status") == "failed":  # its golden failed: nothing to show but why
+            parts.append("<ul class=\"lines\">" + "".join(f"<li>{esc(line)}</li>" for line in case["lines"]) + "</ul>")
+            continue
         figures = [f"<figure><img alt=\"golden {esc(name)}\" src=\"../golden/{quote(name)}.png\"><figcaption>golden</figcaption></figure>"]
         submitted = drawn.get("submitted")
         if submitted is not None:

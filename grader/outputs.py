@@ -90,6 +90,8 @@ def grades_table(results: list[dict], case_names: list[str]) -> str:
         scores = {case["case"]: case["score"] for case in result["cases"]}
         credits: dict[str, list[float]] = {}
         for case in result["cases"]:
+            if case.get("status") == "failed":
+                continue  # its golden failed: it counts 0 in the total, and judges no concept
             credits.setdefault("image", []).append(case["image"]["credit"])
             for concept, credit in case["concepts"].items():
                 credits.setdefault(concept, []).append(credit)

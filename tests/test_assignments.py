@@ -60,19 +60,19 @@ def test_the_documented_example_loads_expands_and_checks(tmp_path, capsys):
     "change, message",
     [
         (("title = \"T\"", "title = \"T\"\ncolour = 1"), "assignment.toml: unknown key 'colour'"),
-        (("name = \"a\"", "name = \"a\"\ndepht = 2"), "cases[0]: unknown key 'depht'"),
-        (("scene = \"scenes/shadows.usda\"", "scene = \"scenes/none.usda\""), "cases[0].scene: 'scenes/none.usda': no such scene"),
-        (("scene = \"scenes/shadows.usda\"", "scene = \"../shadows.usda\""), "cases[0].scene: '../shadows.usda' leaves the assignment folder"),
-        (("scene = \"scenes/shadows.usda\"", "scene = \"/etc/passwd\""), "cases[0].scene: '/etc/passwd' leaves the assignment folder"),
-        (("scene = \"scenes/shadows.usda\"", "scene = \"assignment.toml\""), "cases[0].scene: 'assignment.toml' is not a USD file"),
-        (("name = \"a\"", "name = \"Big Case\""), "cases[0].name: 'Big Case' must be made of a-z, 0-9, _ and - only"),
-        (("width = 32", "width = 0"), "defaults.width: 0 must be a whole number from 1 to 16384"),
-        (("width = 32", "width = 32\nprecision = \"float16\""), "defaults.precision: 'float16' must be one of float64, float32"),
-        (("probes = [[1, 2]]", "probes = [[1, 2]]\ndepth = 1.5"), "cases[0].depth: 1.5 must be a whole number from 1 to 64"),
-        (("probes = [[1, 2]]", "probes = [[1, -2]]"), "cases[0].probes: [[1, -2]] must be a list of [x, y] pixels"),
-        (("probes = [[1, 2]]", "probes = [[1, 2], [1, 2]]"), "cases[0].probes: pixel [1, 2] is listed twice"),
-        (("probes = [[1, 2]]", "probes = [[1, 2]]\npoints = -1"), "cases[0].points: -1 must be a number >= 0"),
-        (("width = 32", "width = 32\ncolour = 1"), "defaults: unknown setting 'colour'"),
+        (("name = \"a\"", "name = \"a\"\ndepht = 2"), "case 'a' (cases[0]): unknown key 'depht' (did you mean 'depth'?)"),
+        (("scene = \"scenes/shadows.usda\"", "scene = \"scenes/none.usda\""), "case 'a' (cases[0]), scene: 'scenes/none.usda': no such scene"),
+        (("scene = \"scenes/shadows.usda\"", "scene = \"../shadows.usda\""), "case 'a' (cases[0]), scene: '../shadows.usda' leaves the assignment folder"),
+        (("scene = \"scenes/shadows.usda\"", "scene = \"/etc/passwd\""), "case 'a' (cases[0]), scene: '/etc/passwd' leaves the assignment folder"),
+        (("scene = \"scenes/shadows.usda\"", "scene = \"assignment.toml\""), "case 'a' (cases[0]), scene: 'assignment.toml' is not a USD file"),
+        (("name = \"a\"", "name = \"Big Case\""), "case 'Big Case' (cases[0]), name: 'Big Case' must be made of a-z, 0-9, _ and - only"),
+        (("width = 32", "width = 0"), "defaults, width: 0 must be a whole number from 1 to 16384"),
+        (("width = 32", "width = 32\nprecision = \"float16\""), "defaults, precision: 'float16' must be one of float64, float32"),
+        (("probes = [[1, 2]]", "probes = [[1, 2]]\ndepth = 1.5"), "case 'a' (cases[0]), depth: 1.5 must be a whole number from 1 to 64"),
+        (("probes = [[1, 2]]", "probes = [[1, -2]]"), "case 'a' (cases[0]), probes: [[1, -2]] must be a list of [x, y] pixels"),
+        (("probes = [[1, 2]]", "probes = [[1, 2], [1, 2]]"), "case 'a' (cases[0]), probes: pixel [1, 2] is listed twice"),
+        (("probes = [[1, 2]]", "probes = [[1, 2]]\npoints = -1"), "case 'a' (cases[0]), points: -1 must be a number >= 0"),
+        (("width = 32", "width = 32\ncolour = 1"), "defaults: unknown setting 'colour' (the settings are width"),
     ],
 )
 def test_a_bad_assignment_names_the_key_and_the_value_and_exits_2(tmp_path, capsys, change, message):
@@ -89,8 +89,8 @@ def test_every_problem_is_reported_at_once_and_duplicate_names_are_refused(tmp_p
     with pytest.raises(AssignmentError) as caught:
         load_assignment(folder)
     problems = caught.value.problems
-    assert any("cases[1].scene: 'scenes/x.usda': no such scene" in p for p in problems)
-    assert any("cases[2].name: 'a' is already the name of cases[0]" in p for p in problems)
+    assert any("case 'a' (cases[1]), scene: 'scenes/x.usda': no such scene" in p for p in problems)
+    assert any("case 'a' (cases[2]), name: 'a' is already the name of case 'a' (cases[0])" in p for p in problems)
 
 
 def test_a_folder_without_assignment_toml_or_with_broken_toml(tmp_path):
@@ -104,10 +104,10 @@ def test_a_folder_without_assignment_toml_or_with_broken_toml(tmp_path):
 def test_check_compiles_each_scene_and_finds_probes_outside_the_image(tmp_path, capsys):
     folder = assignment(tmp_path, GOOD.replace("probes = [[1, 2]]", "probes = [[31, 23], [32, 5]]"))
     assert main(["check", str(folder)]) == 2
-    assert "assignment.toml: cases[0].probes: [32, 5] is outside the 32x24 image" in capsys.readouterr().err
+    assert "assignment.toml: case 'a' (cases[0]), probes: [32, 5] is outside the 32x24 image" in capsys.readouterr().err
     (folder / "scenes" / "shadows.usda").write_text("#usda 1.0\ndef Sphere \"Ball\" {\n    double radius = -1\n}\n")
     assert main(["check", str(folder)]) == 2
-    assert "cases[0].scene: 'scenes/shadows.usda'" in capsys.readouterr().err
+    assert "case 'a' (cases[0]), scene: 'scenes/shadows.usda'" in capsys.readouterr().err
 
 
 def test_check_reports_usds_validators_by_name(tmp_path, capsys):
@@ -133,7 +133,7 @@ def test_check_refuses_a_scene_that_reads_a_file_outside_the_folder(tmp_path, ca
 
 def test_expand_names_a_missing_variant_set(tmp_path):
     folder = assignment(tmp_path, GOOD + '    expand = "lighting"\n')
-    with pytest.raises(AssignmentError, match=r"cases\[0\].expand: 'lighting': .*no prim .* variant set named 'lighting'"):
+    with pytest.raises(AssignmentError, match=r"case 'a' \(cases\[0\]\), expand: 'lighting': .*no prim .* variant set named 'lighting'"):
         expand_variants(load_assignment(folder))
 
 
@@ -165,4 +165,4 @@ def test_check_names_a_variant_the_scene_does_not_have(tmp_path, capsys):
     )
     assert main(["check", str(tmp_path)]) == 2
     err = capsys.readouterr().err
-    assert "cases[0].scene: 'showcase.usda'" in err and "variant set 'lighting' has no variant 'three'" in err
+    assert "case 's' (cases[0]), scene: 'showcase.usda'" in err and "variant set 'lighting' has no variant 'three'" in err

@@ -139,25 +139,33 @@ def test_a_rerun_renders_only_what_changed_and_says_why(tmp_path, capsys):
 def test_a_failed_case_has_its_row_and_the_others_are_written_on_a_cluster_given_by_address(tmp_path, capsys):
     from whitted.batch.scheduler import dask_client
 
+    from whitted.batch.check import check_assignment
+
     folder = tiny_assignment(tmp_path / "a", cases=3)
-    toml = folder / "assignment.toml"
-    toml.write_text(toml.read_text().replace("probes = [[1, 3], [5, 5]]", "probes = [[1, 3], [500, 5]]"))
+    # Checked while right, then broken before it renders (a file edited during a run): only rendering finds it.
+    checked = check_assignment(folder, coverage=False)
+    assert checked.all_problems() == []
+    (folder / "scenes" / "shadows.usda").write_text("#usda 1.0\ndef Sphere \"Ball\" {\n    double radius = -1\n}\n")
     out = tmp_path / "g"
     with dask_client(workers=2) as client:  # an existing cluster, as dask-jobqueue would start
         info = client.scheduler_info()  # and a local cluster listens on 127.0.0.1 only, one thread a worker
         assert client.scheduler.address.startswith("tcp://127.0.0.1:")
         assert len(info["workers"]) == 2 and all(address.startswith("tcp://127.0.0.1:") for address in info["workers"])
         assert all(worker["nthreads"] == 1 for worker in info["workers"].values())
-        assert main(["golden", str(folder), "-o", str(out), "--scheduler", client.scheduler.address, "--quiet"]) == 2
-        assert len(client.scheduler_info()["workers"]) == 2  # still running: the command only joined it
-    captured = capsys.readouterr()
-    assert "error: case c1 failed: probe pixel (500, 5) is outside the 32x24 image" in captured.err
-    assert "1 case(s) failed: c1" in captured.err
+        report = build_goldens(folder, out, scheduler=client.scheduler.address, progress=False, say=lambda line: None, checked=checked)
+        assert len(client.scheduler_info()["workers"]) == 2  # still running: the batch only joined it
+    assert [(o.name, o.status) for o in report.outcomes] == [("c0", "rendered"), ("c1", "failed"), ("c2", "rendered")]
+    assert "radius must be a finite number > 0" in report.failed[0].error
     manifest = json.loads((out / MANIFEST).read_text())
     c0, c1, c2 = manifest["cases"]
     assert c0["status"] == c2["status"] == "ok" and (out / "c0.exr").is_file() and (out / "c2.png").is_file()
-    assert c1["status"] == "failed" and "outside" in c1["error"] and "outputs" not in c1 and "sha256" not in c1
+    assert c1["status"] == "failed" and "radius" in c1["error"] and "outputs" not in c1 and "sha256" not in c1
     assert not any(name.startswith("c1.") for name in os.listdir(out))
+    # The command checks every case first: the broken scene stops it before anything is rendered, in one line.
+    assert main(["golden", str(folder), "-o", str(tmp_path / "g2"), "--quiet"]) == 2
+    captured = capsys.readouterr()
+    assert "case 'c1' (cases[1]), scene: 'scenes/shadows.usda'" in captured.err and "radius must be" in captured.err
+    assert "Traceback" not in captured.err and not (tmp_path / "g2").exists()
 
 
 def test_golden_refuses_workers_with_a_scheduler(tmp_path, capsys):

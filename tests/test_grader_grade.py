@@ -160,18 +160,20 @@ def test_a_class_is_graded_with_credit_where_it_is_due(golden, submissions, tmp_
     results = _by_student(batch)
     assert sorted(results) == ["alice", "bob", "carol", "dave", "erin", "frank", "gina", "hank", "ivy"]
     for name in ("alice", "bob"):
-        (case,) = results[name]["cases"]
-        assert results[name]["total"] == 10 and results[name]["max"] == 10 and case["diagnoses"] == [], name
+        case, failed = results[name]["cases"]
+        assert results[name]["total"] == 10 and results[name]["max"] == 15 and case["diagnoses"] == [], name
         assert case["concepts"] == {"encoding": 1.0, "local": 1.0, "primary": 1.0, "shadows": 1.0}
+        # A failed golden keeps its points in the maximum: shown as failed, 0 for everyone, never dropped.
+        assert failed["case"] == "c2" and failed["status"] == "failed" and failed["score"] == 0 and failed["points"] == 5
     assert "the golden of case c2 failed" in " ".join(results["alice"]["lines"])
-    (carol,) = results["carol"]["cases"]
+    carol, _ = results["carol"]["cases"]
     assert carol["image"]["level"] == "none" and carol["concepts"]["encoding"] == 0.0
     assert [(d["case"], d["concept"], d["code"]) for d in carol["diagnoses"]] == [("c1", "encoding", "encoding")]
     assert results["carol"]["total"] == 5  # the trees are right
-    (dave,) = results["dave"]["cases"]
+    dave, _ = results["dave"]["cases"]
     assert results["dave"]["total"] == 5 and dave["image"]["level"] == "full"
     assert sum("no ray tree for this probe" in line for line in dave["lines"]) == 2
-    (erin,) = results["erin"]["cases"]
+    erin, _ = results["erin"]["cases"]
     assert [d["code"] for d in erin["diagnoses"]] == ["depth-off-by-one"] and erin["diagnoses"][0]["evidence"]["probe"] == [12, 9]
     frank = results["frank"]
     text = "\n".join(frank["lines"] + frank["cases"][0]["lines"])
@@ -179,7 +181,7 @@ def test_a_class_is_graded_with_credit_where_it_is_due(golden, submissions, tmp_
     assert "../c1.png: refused" in text and "not a PNG file" in text and "format version 2" in text
     assert results["gina"]["total"] == 0 and "missing" in " ".join(results["gina"]["cases"][0]["lines"])
     assert "symbolic link" in " ".join(results["hank"]["lines"])
-    (ivy,) = results["ivy"]["cases"]
+    ivy, _ = results["ivy"]["cases"]
     assert ivy["image"]["level"] == "none" and ivy["image"]["reasons"] == [
         "the image is 24 x 16 pixels; the golden is 24 x 18 (never cropped or resized)"
     ]
@@ -212,7 +214,8 @@ def test_the_outputs_feedback_results_and_grades_csv(golden, submissions, tmp_pa
         rows = list(csv.DictReader(stream))
     assert [r["student"] for r in rows] == ["alice", "bob", "carol", "dave", "erin", "frank", "gina", "hank", "ivy"]
     alice = rows[0]
-    assert (alice["total"], alice["max"], alice["case:c1"], alice["concept:image"], alice["concept:shadows"]) == ("10", "10", "10", "1", "1")
+    assert (alice["total"], alice["max"], alice["case:c1"], alice["case:c2"], alice["concept:image"], alice["concept:shadows"]) == (
+        "10", "15", "10", "0", "1", "1")
     assert rows[2]["concept:encoding"] == "0"
     assert not [p for p in report.rglob(".*")]  # no temporary file left
 
@@ -287,7 +290,7 @@ def test_the_command_prints_the_class_table_and_refuses_bad_options(golden, subm
     assert main(["grade", "--golden", str(golden), "--submissions", str(submissions), "-o", str(tmp_path / "r"), "--workers", "0"]) == 0
     out = capsys.readouterr().out
     lines = out.splitlines()
-    assert lines[1].startswith("alice") and "10.00 / 10" in lines[1]
+    assert lines[1].startswith("alice") and "10.00 / 15" in lines[1]  # the failed case c2 keeps its 5 points
     assert any(line.startswith("carol") and "encoding" in line for line in lines)
     assert "the golden of case c2 failed" in out
     assert main(["grade", "--golden", str(golden), "-o", str(tmp_path / "r")]) == 2
@@ -321,9 +324,9 @@ def test_gradescope_mode_reads_and_writes_under_the_autograder_root(golden, rend
     _student(root, "submission", rendered, trees="none")
     assert main(["grade", "--gradescope", "--autograder-root", str(root)]) == 0
     results = json.loads((root / "results" / "results.json").read_text())
-    assert results["score"] == 5 and [t["name"] for t in results["tests"]] == ["case c1"]
+    assert results["score"] == 5 and [t["name"] for t in results["tests"]] == ["case c1", "case c2"]
     assert results["tests"][0]["visibility"] == "visible" and "no ray tree" in results["tests"][0]["output"]
-    assert "score 5 / 10" in capsys.readouterr().out
+    assert "score 5 / 15" in capsys.readouterr().out
     assert main(["grade", "--gradescope", "--autograder-root", str(root), "-o", str(tmp_path)]) == 2
 
 

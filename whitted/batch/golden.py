@@ -25,7 +25,7 @@ from pathlib import Path
 
 from whitted import __version__
 
-from .assignment import Assignment, Case, expand_variants, load_assignment
+from .assignment import Assignment, AssignmentError, Case
 from .worker import finish_case, import_worker_modules, output_names, prepare_case, render_tile, tile_count
 
 MANIFEST = "manifest.json"
@@ -89,7 +89,8 @@ def case_inputs(assignment: Assignment, case: Case) -> dict[str, str]:
     inputs = {}
     for path in composed_files(assignment.scene_path(case), case.variants or None):
         if not path.is_relative_to(root):
-            raise ValueError(f"{case.scene} uses {path.name}, which is outside the assignment folder; copy it in")
+            raise ValueError(f"{case.scene} uses {path}, which is outside the assignment folder {root}; copy it into the "
+                             "folder (students receive only what is inside it)")
         inputs[path.relative_to(root).as_posix()] = sha256_file(path)
     return inputs
 
@@ -192,19 +193,56 @@ def _error_text(exc: BaseException) -> str:
 
 def build_goldens(
     assignment_folder: str | Path, golden_folder: str | Path, *, workers: int | None = None,
-    scheduler: str | None = None, progress: bool = True, say=print,
+    scheduler: str | None = None, progress: bool = True, say=print, strict: bool = False,
+    inside_assignment: bool = False, checked=None,
 ) -> GoldenReport:
     """Render every case of the assignment into ``golden_folder``; see the module's docstring.
 
-    ``workers`` processes of a LocalCluster on 127.0.0.1 (default: the usable
-    cores), or the cluster of the Dask ``scheduler`` at ``tcp://HOST:PORT``.
-    ``say`` receives one line per case rendered again and why. Raises
-    :class:`whitted.batch.assignment.AssignmentError` for a bad assignment; a
-    case that fails is recorded as failed and the others go on.
+    The assignment is checked first, every case (:func:`whitted.batch.check.check_assignment`;
+    ``checked`` is that check when the caller has made it): nothing is rendered while it
+    finds a problem, or with ``strict`` a warning. ``workers`` processes of a LocalCluster
+    on 127.0.0.1 (default: the usable cores), or the cluster of the Dask ``scheduler`` at
+    ``tcp://HOST:PORT``. ``say`` receives one line per case rendered again and why.
+    ``golden_folder`` inside the assignment folder (which students receive) is refused
+    unless ``inside_assignment``. Raises :class:`whitted.batch.assignment.AssignmentError`
+    for a bad assignment, before any file is written; a case that fails while rendering is
+    recorded as failed and the others go on. A run that fails before writing anything
+    leaves no folder behind.
     """
+    from .check import check_assignment
+
     started = time.perf_counter()
-    assignment = expand_variants(load_assignment(assignment_folder))
+    checked = checked if checked is not None else check_assignment(assignment_folder, coverage=False)
+    problems = checked.all_problems(strict)
+    assignment = checked.assignment
     folder = Path(golden_folder)
+    if assignment is not None and folder.resolve().is_relative_to(assignment.folder.resolve()) and not inside_assignment:
+        problems.append(
+            f"{folder}: the golden folder would be inside the assignment folder {assignment.folder}, which students "
+            "receive: the goldens are the answers. Give -o a folder outside it (or --inside-assignment if you mean it)"
+        )
+    if problems:
+        raise AssignmentError(problems)
+    created = not folder.exists()
+    try:
+        return _build(assignment, folder, workers, scheduler, progress, say, started)
+    except BaseException:
+        _remove_if_empty(folder, created)
+        raise
+
+
+def _remove_if_empty(folder: Path, created: bool) -> None:
+    """A golden folder this run created and wrote nothing into (a failure before the first case) is removed."""
+    if not created or not folder.is_dir():
+        return
+    partial = folder / PARTIAL
+    if partial.is_dir() and not any(partial.iterdir()):
+        partial.rmdir()
+    if not any(folder.iterdir()):
+        folder.rmdir()
+
+
+def _build(assignment: Assignment, folder: Path, workers, scheduler, progress, say, started: float) -> GoldenReport:
     folder.mkdir(parents=True, exist_ok=True)
     for leftover in folder.iterdir():  # the temporary files of a batch that was killed
         if leftover.is_file() and _TEMPORARY.match(leftover.name):

@@ -36,7 +36,9 @@ def dask_client(workers: int | None = None, address: str | None = None):
         return
     with LocalCluster(
         n_workers=workers or usable_cores(), threads_per_worker=1, processes=True, host="127.0.0.1",
-        dashboard_address=None, silence_logs=logging.ERROR,
+        # A task that fails reports its error to the batch, which says it in one line; the worker's own
+        # "Compute Failed" log with its traceback would only repeat it.
+        dashboard_address=None, silence_logs=logging.CRITICAL,
     ) as cluster, Client(cluster) as client:
         yield client
 

@@ -120,8 +120,21 @@ def tune_this_process() -> None:
     tune()
 
 
-def writable_folder(folder: Path) -> Path:
-    """Make ``folder`` (and parents) or say why not, before any long work starts."""
+def writable_folder(folder: Path, create: bool = True) -> Path:
+    """Make ``folder`` (and parents) or say why not, before any long work starts.
+
+    With ``create`` False the folder is only checked: that it could be made (its nearest
+    existing ancestor is a writable folder), so that a run that fails early leaves nothing behind.
+    """
+    if not create:
+        existing = folder
+        while not existing.exists() and existing != existing.parent:
+            existing = existing.parent
+        if not existing.is_dir():
+            raise BadInput(f"cannot write into {folder}: {existing} is not a folder")
+        if not os.access(existing, os.W_OK):
+            raise BadInput(f"cannot write into {folder}: permission denied")
+        return folder
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

@@ -15,6 +15,9 @@ def add_parser(sub) -> None:
     p.add_argument("--workers", type=positive_int, help="worker processes of the local Dask cluster (default: the usable cores)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="use the existing Dask cluster of this scheduler (tcp://HOST:PORT)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--strict", action="store_true", help="warnings are errors: nothing is rendered while the check finds one")
+    p.add_argument("--inside-assignment", action="store_true",
+                   help="allow a golden folder inside the assignment folder (which students receive; refused otherwise)")
     p.set_defaults(run=run)
 
 
@@ -22,19 +25,27 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from whitted.batch.assignment import AssignmentError
+    from whitted.batch.check import check_assignment
     from whitted.batch.golden import build_goldens, summary_table
 
     if args.scheduler and args.workers:
         from .common import refuse
 
         refuse("--workers", "--scheduler", "the workers are those of the scheduler's cluster")
-    writable_folder(Path(args.output))
+    writable_folder(Path(args.output), create=False)  # made only once the check passes
+    # Every case is checked before anything is rendered: its warnings are shown, its problems stop the run.
+    checked = check_assignment(args.assignment, coverage=False)
+    for warning in checked.all_warnings():
+        print(f"warning: {warning}", file=sys.stderr)
     try:
         report = build_goldens(args.assignment, args.output, workers=args.workers, scheduler=args.scheduler,
-                               progress=not args.quiet)
+                               progress=not args.quiet, strict=args.strict, inside_assignment=args.inside_assignment,
+                               checked=checked)
     except AssignmentError as exc:
         for problem in exc.problems:
             print(f"error: {problem}", file=sys.stderr)
+        if args.strict and checked.all_warnings():
+            print(f"error: --strict: the {len(checked.all_warnings())} warning(s) above are errors; nothing was rendered", file=sys.stderr)
         return EXIT_BAD_INPUT
     for name in report.removed:
         print(f"removed {name} (no longer a case's output)")
