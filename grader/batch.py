@@ -15,6 +15,7 @@ workers must see the same file system (the submissions, the goldens, the report)
 
 from __future__ import annotations
 
+import os
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -69,16 +70,18 @@ def grade_batch(
     report: str | Path,
     *,
     rubric_file: str | Path | None = None,
-    workers: int = 1,
+    workers: int | None = None,
     scheduler: str | None = None,
     progress: bool = True,
 ) -> BatchResult:
     """Grade every submission in ``submissions`` into ``report``.
 
-    ``workers`` Dask worker processes on a local cluster (127.0.0.1); 0 grades
-    in this process without Dask. ``scheduler`` is the address of a running
-    Dask scheduler to use instead. A progress bar over students goes to stderr.
+    ``workers`` Dask worker processes on a local cluster (127.0.0.1; default:
+    the usable cores); 0 grades in this process without Dask. ``scheduler`` is
+    the address of a running Dask scheduler to use instead. A progress bar
+    over students goes to stderr.
     """
+    workers = usable_cores() if workers is None else workers
     from tqdm import tqdm
 
     golden = load_golden(golden_dir)
@@ -115,6 +118,14 @@ def grade_batch(
     batch.grades_csv = write_grades(report, batch.results, list(golden.order) or [case.name for case in golden.cases])
     batch.html = write_class_page(report, batch.results)
     return batch
+
+
+def usable_cores() -> int:
+    """The cores this process may run on (its CPU affinity), at least 1: the default number of workers."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
 
 
 def _run(entries: list[str], golden_dir: str, rubric: Rubric, report: str, workers: int, scheduler: str | None):

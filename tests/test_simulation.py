@@ -188,3 +188,11 @@ def test_a_snapshot_without_a_scene_header_has_no_scene_to_draw(drawing, tmp_pat
     doc = {key: value for key, value in drawing["doc"].items() if key != "scene"}
     with pytest.raises(ValueError, match="no scene header"):
         write_scene_ply(tmp_path / "none.ply", doc)
+
+
+def test_the_unprintable_character_class_is_exactly_the_unicode_categories_it_stands_for():
+    import sys
+
+    from whitted.simulation.text import _UNPRINTABLE, _unprintable
+
+    assert [c for c in range(sys.maxunicode + 1) if (_UNPRINTABLE.match(chr(c)) is not None) != _unprintable(chr(c))] == []

@@ -232,3 +232,34 @@ def test_a_dielectric_glass_sphere_traces_to_a_valid_snapshot():
     tree = whitted.trace(builder.build(), pixel=(16, 12))
     document = trace_format.loads(tree.to_json())
     assert document["probes"][0]["samples"][0]["hit"]["material"]["fresnel"] == "dielectric"
+
+
+def test_the_fast_validator_and_jsonschema_agree_on_valid_and_broken_snapshots():
+    """jsonschema-rs decides validity, jsonschema words the problems: they must never disagree."""
+    import jsonschema
+
+    slow = jsonschema.Draft202012Validator(trace_format.schema())
+    fast = trace_format._fast_validator()
+    good = _one_hit_snapshot()
+    broken = []
+    for path, value in [
+        (("format",), "other"), (("version",), 2), (("probes",), {}), (("probes", 0, "label"), 3),
+        (("probes", 0, "color"), [1, 2]), (("probes", 0, "color"), [-1, 0, 0]), (("probes", 0, "samples", 0, "kind"), "bounced"),
+        (("probes", 0, "samples", 0, "depth"), 0), (("probes", 0, "samples", 0, "weight"), -1),
+        (("probes", 0, "samples", 0, "hit", "t"), -1), (("probes", 0, "samples", 0, "hit", "prim"), None),
+        (("probes", 0, "samples", 0, "hit", "entering"), "yes"), (("probes", 0, "samples", 0, "hit", "extra"), 1),
+        (("probes", 0, "samples", 0, "hit", "shadows", 0, "transmittance"), 2),
+        (("probes", 0, "samples", 0, "hit", "shadows", 0, "length"), "inf"),
+        (("probes", 0, "samples", 0, "hit", "shadows", 0, "blocked_by"), {"prim": "/a"}),
+        (("probes", 0, "samples", 0, "hit", "material"), {"name": "m", "fresnel": "fast"}),
+        (("probes", 0, "samples", 0, "children"), [{}]),
+    ]:
+        document = json.loads(json.dumps(good))
+        node = document
+        for key in path[:-1]:
+            node = node[key]
+        node[path[-1]] = value
+        broken.append(document)
+    for document in [good] + broken:
+        assert fast.is_valid(document) == slow.is_valid(document), json.dumps(document)[:300]
+    assert not any(fast.is_valid(d) for d in broken) and fast.is_valid(good)

@@ -17,7 +17,8 @@ def add_parser(sub) -> None:
     p.add_argument("--submissions", type=Path, metavar="DIR", help="one folder or .zip per student")
     p.add_argument("-o", "--output", type=Path, metavar="REPORT", help="report folder: grades.csv, <student>/feedback.json, results.json")
     p.add_argument("--rubric", type=Path, metavar="FILE", help="a TOML rubric overriding the golden manifest's")
-    p.add_argument("--workers", type=non_negative_int, default=1, help="Dask worker processes on 127.0.0.1 (default 1; 0 grades in this process)")
+    p.add_argument("--workers", type=non_negative_int, default=None,
+                   help="Dask worker processes on 127.0.0.1 (default: the usable cores; 0 grades in this process)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler to use instead (tcp://host:port)")
     p.add_argument("--gradescope", action="store_true", help="grade ROOT/submission against ROOT/source into ROOT/results/results.json")
     p.add_argument("--autograder-root", type=Path, default=AUTOGRADER, metavar="ROOT", help=f"Gradescope's folder (default {AUTOGRADER})")
@@ -41,7 +42,7 @@ def _class(args: argparse.Namespace) -> int:
     for option, value in (("--golden", args.golden), ("--submissions", args.submissions), ("-o", args.output)):
         if value is None:
             raise BadInput(f"whitted grade needs {option} (or --gradescope)")
-    if args.scheduler and args.workers != 1:
+    if args.scheduler and args.workers is not None:
         refuse("--workers", "--scheduler", "the scheduler's cluster decides the workers")
     if not args.submissions.is_dir():
         raise BadInput(f"{args.submissions}: not a folder of submissions")

@@ -31,8 +31,8 @@ refraction, the specular exponent) scales with the scene or is exact input, and 
 exactly: the shortest decimal that reads back as the same binary64 float (Python's ``repr``,
 at most 17 significant digits), so a hit at ``t = 1e-16`` stays ``1e-16``."""
 MAX_BYTES = 8 * 1024 * 1024
-"""The largest snapshot read. JSON Schema validation (pure Python) takes about a second a MiB, so a file
-at the limit validates in seconds; at the former 64 MiB a file took minutes to be accepted or refused."""
+"""The largest snapshot read. Wording the problems of an invalid file (jsonschema, pure Python) takes about
+a second a MiB, so a broken file at the limit is refused in seconds; a valid one is checked by jsonschema-rs."""
 MAX_PROBLEMS = 1000
 """Validation stops after this many problems: a broken file is reported without being explored to its end."""
 MAX_NESTING = 400  # 64 levels of rays, each a few JSON levels deep
@@ -143,23 +143,18 @@ def _bounded_int(text: str) -> int:
     return int(text)
 
 
+_STRING_OR_BRACKET = re.compile(r'"(?:[^"\\]|\\.)*"?|[\[\]{}]')
+
+
 def _nesting(text: str) -> int:
+    """The deepest nesting of ``[`` and ``{`` outside strings (computed before parsing, which recurses)."""
     depth = deepest = 0
-    in_string = escaped = False
-    for ch in text:
-        if in_string:
-            if escaped:
-                escaped = False
-            elif ch == "\\":
-                escaped = True
-            elif ch == '"':
-                in_string = False
-        elif ch == '"':
-            in_string = True
-        elif ch in "[{":
+    for match in _STRING_OR_BRACKET.finditer(text):
+        token = match.group()
+        if token in "[{":
             depth += 1
             deepest = max(deepest, depth)
-        elif ch in "]}":
+        elif token in "]}":
             depth -= 1
     return deepest
 
@@ -195,7 +190,7 @@ def loads(text: str, source: str = "<string>") -> dict:
         raise TraceFormatError(source, [_syntax_problem(text, exc)]) from None
     except ValueError as exc:
         raise TraceFormatError(source, [f"not JSON: {exc}"]) from None
-    non_finite = _non_finite_paths(data)
+    non_finite = _non_finite_paths(data) if ("NaN" in text or "Infinity" in text) else []  # the words json accepts
     if non_finite:
         raise TraceFormatError(source, non_finite[:MAX_PROBLEMS])
     problems = validate(data)
@@ -204,23 +199,39 @@ def loads(text: str, source: str = "<string>") -> dict:
     return data
 
 
-def validate(data) -> list[str]:
-    """Every problem of a parsed snapshot, as ``"$.probes[0].samples[0]...: message"`` strings."""
+@lru_cache(maxsize=1)
+def _fast_validator():
+    """The schema compiled by jsonschema-rs (Rust): about 500 times faster than jsonschema's Python on the
+    snapshots of a class, so it decides whether a file is valid; jsonschema words the problems of one that is not."""
+    import jsonschema_rs
+
+    return jsonschema_rs.validator_for(schema())
+
+
+@lru_cache(maxsize=1)
+def _wording_validator():
     import jsonschema
 
-    validator = jsonschema.Draft202012Validator(schema())
+    return jsonschema.Draft202012Validator(schema())
+
+
+def validate(data) -> list[str]:
+    """Every problem of a parsed snapshot, as ``"$.probes[0].samples[0]...: message"`` strings."""
     problems = []
-    errors = []
-    for error in validator.iter_errors(data):  # lazily: a file with a million errors is not walked to its end
-        errors.append(error)
+    if not _fast_validator().is_valid(data):
+        errors = []
+        for error in _wording_validator().iter_errors(data):  # lazily: a file with a million errors is not walked to its end
+            errors.append(error)
+            if len(errors) > MAX_PROBLEMS:
+                break
+        for error in sorted(errors[:MAX_PROBLEMS], key=lambda e: list(map(str, e.absolute_path))):
+            error = _most_relevant(error)
+            message = error.message if len(error.message) <= 300 else error.message[:300] + " ..."
+            problems.append(f"{_json_path(error.absolute_path)}: {message}")
         if len(errors) > MAX_PROBLEMS:
-            break
-    for error in sorted(errors[:MAX_PROBLEMS], key=lambda e: list(map(str, e.absolute_path))):
-        error = _most_relevant(error)
-        message = error.message if len(error.message) <= 300 else error.message[:300] + " ..."
-        problems.append(f"{_json_path(error.absolute_path)}: {message}")
-    if len(errors) > MAX_PROBLEMS:
-        problems.append(f"... (stopped after {MAX_PROBLEMS} problems)")
+            problems.append(f"... (stopped after {MAX_PROBLEMS} problems)")
+        if not problems:  # the two validators disagree: say so rather than accept the file
+            problems.append("$: not valid by the snapshot schema")
     if problems:
         return problems
     for i, obj in enumerate(data.get("scene", {}).get("objects", [])):

@@ -12,6 +12,7 @@ of a line is DejaVu Sans's ascent and descent (``hhea``).
 
 from __future__ import annotations
 
+import re
 import unicodedata
 from dataclasses import dataclass
 
@@ -96,13 +97,22 @@ def _unprintable(ch: str) -> bool:
     return unicodedata.category(ch) in ("Cc", "Cs") or (ord(ch) & 0xFFFE) == 0xFFFE
 
 
+# What _unprintable finds, as one character class: controls (Cc: U+0000-U+001F, U+007F-U+009F), surrogates
+# (Cs: U+D800-U+DFFF) and the non-characters U+xxFFFE and U+xxFFFF of every plane. A test checks it against
+# _unprintable over all of Unicode. Most text has none, and one regular-expression search says so.
+_UNPRINTABLE = re.compile(
+    "[\x00-\x1f\x7f-\x9f\ud800-\udfff" + "".join(f"{chr(p * 0x10000 + 0xFFFE)}{chr(p * 0x10000 + 0xFFFF)}" for p in range(17)) + "]"
+)
+
+
 def printable(text: str) -> str:
     """``text`` with every control character, surrogate and non-character written as ``\\xNN``/``\\uNNNN``.
 
     For names read from a snapshot (prim paths, light paths, scene names),
     which are untrusted: the result is one line and is legal XML text.
     """
-    return "".join(_escape(ch) if _unprintable(ch) else ch for ch in str(text))
+    text = str(text)
+    return text if _UNPRINTABLE.search(text) is None else _UNPRINTABLE.sub(lambda m: _escape(m.group()), text)
 
 
 def xml_safe(text: str) -> str:
@@ -110,4 +120,7 @@ def xml_safe(text: str) -> str:
 
     The last line of defence of every text and attribute the drawings write.
     """
-    return "".join(_escape(ch) if _unprintable(ch) and ch not in "\t\n" else ch for ch in str(text))
+    text = str(text)
+    if _UNPRINTABLE.search(text) is None:
+        return text
+    return _UNPRINTABLE.sub(lambda m: m.group() if m.group() in "\t\n" else _escape(m.group()), text)
