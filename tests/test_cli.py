@@ -204,7 +204,7 @@ def test_validating_a_snapshot_loads_no_tracer_and_no_usd(tmp_path):
     snapshot = tmp_path / "one.tree.json"
     snapshot.write_text(json.dumps({"format": "whitted-ray-tree", "version": 1, "probes": []}))
     loaded = _modules_loaded_by(["validate-trace", str(snapshot)])
-    assert "jsonschema" in loaded
+    assert "jsonschema_rs" in loaded and "jsonschema" not in loaded  # a valid file never needs the slow wording validator
     assert not [m for m in loaded if m.split(".")[0] == "pxr" or m.startswith(("whitted.tracer", "whitted.compiler"))]
 
 
