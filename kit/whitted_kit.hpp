@@ -535,12 +535,13 @@ inline void write_png(const std::string& path, int width, int height, const std:
     }
     std::vector<unsigned char> z{0x78, 0x01};  // zlib header: deflate, no compression
     uint32_t a = 1, b = 0;
-    for (size_t at = 0; at < raw.size() || at == 0; at += 65535) {
-        size_t n = std::min<size_t>(65535, raw.size() - at);
+    for (size_t at = 0; at < raw.size(); at += 65535) {  // raw holds at least one row's filter byte
+        auto n = static_cast<uint16_t>(std::min<size_t>(65535, raw.size() - at));
+        auto complement = static_cast<uint16_t>(~n);
         z.push_back(at + n >= raw.size() ? 1 : 0);  // BFINAL on the last block; BTYPE 00 (stored)
-        z.push_back(n & 0xFF); z.push_back(n >> 8); z.push_back(~n & 0xFF); z.push_back((~n >> 8) & 0xFF);
+        z.insert(z.end(), {static_cast<unsigned char>(n & 0xFF), static_cast<unsigned char>(n >> 8),
+                           static_cast<unsigned char>(complement & 0xFF), static_cast<unsigned char>(complement >> 8)});
         for (size_t i = at; i < at + n; ++i) { z.push_back(raw[i]); a = (a + raw[i]) % 65521; b = (b + a) % 65521; }
-        if (n == 0) break;
     }
     uint32_t adler = (b << 16) | a;
     for (int shift = 24; shift >= 0; shift -= 8) z.push_back((adler >> shift) & 0xFF);
@@ -716,7 +717,7 @@ public:
         Rgb mean{};
         for (int r : roots) {
             if (!rays_[r].color) throw Error(path(r) + ": has no colour; call color() for every ray");
-            for (size_t k = 0; k < 3; ++k) mean[k] += (*rays_[r].color)[k] / roots.size();
+            for (size_t k = 0; k < 3; ++k) mean[k] += (*rays_[r].color)[k] / static_cast<double>(roots.size());
         }
         std::string pad(indent, ' '), out = pad + "{\"label\": " + json_string(label);
         if (has_pixel) out += ", \"pixel\": [" + std::to_string(x) + ", " + std::to_string(y) + "]";

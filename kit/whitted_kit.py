@@ -29,6 +29,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import struct
 import zlib
 
@@ -36,6 +37,7 @@ SCENE_FORMAT, SCENE_VERSION = "whitted-scene", 1
 TREE_FORMAT, TREE_VERSION = "whitted-ray-tree", 1
 RAY_KINDS = ("primary", "reflected", "refracted")
 UNIT_TOLERANCE = 1e-3  # how far from 1 the length of a direction or normal may be (whitted validate-trace's)
+_NUMBER_LIST = re.compile(r"\[\s*((?:-?[\d.eE+-]+,?\s*)+)\]")  # a list of numbers only, as json.dumps spreads it
 
 
 class KitError(ValueError):
@@ -303,11 +305,12 @@ class Probe:
         (None when nothing is in the way), whatever it lets through."""
         hit = self._hit(ray, "a shadow ray")
         where = f"{self._path(ray)}: shadow ray to {light!r}"
-        record = {"light": _name(light, f"{where}: light"), "direction": _vector(direction, f"{where}: direction", unit=True),
-                  "length": None if length is None else _in_range(length, f"{where}: length", 0.0),
-                  "transmittance": _in_range(transmittance, f"{where}: transmittance", 0.0, 1.0), "blocked_by": None}
+        record = {"light": _name(light, f"{where}: light")}
         if origin is not None:
             record["origin"] = _vector(origin, f"{where}: origin")
+        record.update(direction=_vector(direction, f"{where}: direction", unit=True),
+                      length=None if length is None else _in_range(length, f"{where}: length", 0.0),
+                      transmittance=_in_range(transmittance, f"{where}: transmittance", 0.0, 1.0), blocked_by=None)
         if blocked_by is not None:
             record["blocked_by"] = {"prim": _name(blocked_by, f"{where}: blocked_by"),
                                     "t": _in_range(blocked_t, f"{where}: blocked_t", 0.0)}
@@ -369,9 +372,10 @@ class Probe:
             raise KitError(f"probe {self.label}: no rays recorded")
         samples = [self._tree(i) for i in roots]
         color = self._pixel_color or [sum(s["color"][c] for s in samples) / len(samples) for c in range(3)]
-        out = {"label": self.label, "color": color, "samples": samples}
+        out = {"label": self.label}
         if self.pixel is not None:
             out["pixel"] = list(self.pixel)
+        out.update(color=color, samples=samples)
         return out
 
 
@@ -405,8 +409,9 @@ class Snapshot:
         return document
 
     def dumps(self):
-        """The snapshot as JSON text (exact numbers; NaN and infinity were refused when recorded)."""
-        return json.dumps(self.to_json(), indent=1, allow_nan=False, ensure_ascii=False) + "\n"
+        """The snapshot as JSON text (exact numbers; NaN and infinity were refused when recorded), vectors on one line."""
+        text = json.dumps(self.to_json(), indent=1, allow_nan=False, ensure_ascii=False)
+        return _NUMBER_LIST.sub(lambda m: "[" + ", ".join(m.group(1).replace(",", " ").split()) + "]", text) + "\n"
 
     def write(self, path):
         text = self.dumps()
