@@ -143,8 +143,8 @@ def _hint(name: str, expected: set, handin: dict) -> str:
         variant_set = next(c["expanded_from"]["variant_set"] for c in handin["cases"] if c["name"] == expanded[0])
         return (f" (case {stem} of assignment.toml is handed in as one case per variant of {variant_set}: "
                 f"{' and '.join(names)})")
-    close = difflib.get_close_matches(name, sorted(expected), n=2, cutoff=0.8)
-    return f" (did you mean {' or '.join(close)}?)" if close else ""
+    close = difflib.get_close_matches(name, sorted(expected), n=1, cutoff=0.8)
+    return f" (did you mean {close[0]}?)" if close else ""
 
 
 def report(result: SelfCheck) -> list[str]:
