@@ -10,7 +10,7 @@ STAMP := $(VENV)/.installed
 setup: $(STAMP)
 
 # The SVG tests rasterize drawings with a real renderer: rsvg-convert (Debian's librsvg2-bin);
-# the explorer's test opens its page in headless Chromium (Debian's chromium).
+# the explorer's test opens its page in headless Chromium (Debian's chromium); the C++ kit's, g++.
 tools:
 	@command -v rsvg-convert >/dev/null 2>&1 || { \
 	  if [ "$$(id -u)" = 0 ]; then \
@@ -26,6 +26,14 @@ tools:
 	    apt-get update -qq >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends chromium >/dev/null; \
 	  else \
 	    echo "note: the explorer's and the HTML report's tests need Chromium and will be skipped: sudo apt-get install chromium" >&2; \
+	  fi; }
+# The student kit's C++ example and header are compiled by their tests (and the tutorial): Debian's g++.
+	@command -v g++ >/dev/null 2>&1 || { \
+	  if [ "$$(id -u)" = 0 ]; then \
+	    echo "installing g++ for the C++ kit's tests"; \
+	    apt-get update -qq >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends g++ >/dev/null; \
+	  else \
+	    echo "note: the C++ kit's tests need g++ and will be skipped: sudo apt-get install g++" >&2; \
 	  fi; }
 # A second renderer hands in images to the grader in its tests (and is the benchmarks' peer): Debian's povray.
 	@command -v povray >/dev/null 2>&1 || { \
