@@ -175,3 +175,26 @@ def test_the_cpp_kit_writes_exact_numbers_escapes_names_refuses_nan_and_reads_th
     assert results["materials"] == len(scene["materials"])
     png, _ = read_image(f"{out}.png")  # two stored deflate blocks
     assert png.shape == (150, 200, 3) and png[0, 0, 0] == 0 and png[149, 199, 1] == 1
+
+
+def test_the_cpp_reader_reads_csg_trees_ellipsoids_and_exact_texels(cpp_programs, tmp_path):
+    from whitted.handout.scene_json import write_scene
+    from whitted.scene_files import load_scene
+
+    from conftest import SCENES
+
+    _, checks = cpp_programs
+    kit = load_kit()
+    for name in ("csg_lens", "textured_room"):
+        scene = load_scene(SCENES / f"{name}.usda")
+        path = write_scene(tmp_path / f"{name}.json", scene, case=name)[-1]
+        proc = subprocess.run([str(checks), str(tmp_path / f"{name}.tree.json"), str(path)], capture_output=True, text=True, check=True)
+        results = {k: v for line in proc.stdout.splitlines() for k, v in json.loads(line).items()}
+        assert results["eye"] == scene.camera.eye.tolist() and results["materials"] == len(scene.materials.names)
+        assert results["ellipsoids"] == (0 if scene.ellipsoids is None else len(scene.ellipsoids.material))
+        if scene.csg is not None:
+            assert results["csg_nodes"] == int(scene.csg.root[0] - scene.csg.first_node[0] + 1)
+        texture = next((t for t in kit.load_scene(path)["textures"] if t["kind"] == "image"), None)
+        if texture is not None:
+            image = kit.read_pfm(texture["files"]["pfm"])
+            assert results["texel"] == list(image.texel(image.width - 1, 0)) and results["size"] == [image.width, image.height]
