@@ -209,3 +209,5 @@ def test_selfcheck_names_the_expanded_cases_of_a_name_from_assignment_toml(a3_ha
             "is handed in as one case per variant of lighting: showcase-one.png and showcase-two.png)") in out
     assert main(["selfcheck", str(tmp_path), str(tmp_path / "sub")]) == 2
     assert "handin.json: cannot read the handout's list of files" in capsys.readouterr().err
+    assert main(["selfcheck", str(a3_handout), str(tmp_path / "absent")]) == 2
+    assert "absent: no such folder or .zip file" in capsys.readouterr().err

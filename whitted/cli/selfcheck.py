@@ -16,7 +16,7 @@ def add_parser(sub) -> None:
         description="Read SUBMISSION (a folder or a .zip) as the grader reads it and check it against the handout's "
         "handin.json: every case's image (present, decodable, of the case's size), every probe's tree (present, a valid "
         "snapshot, holding that pixel's probe) and the files the grader would ignore. Exit 0 when every file is there "
-        "and readable, 1 when the grader would refuse or miss something, 2 for a bad handout.",
+        "and readable, 1 when the grader would refuse or miss something, 2 for a bad handout or no submission at that path.",
     )
     p.add_argument("handout", help="the handout folder (holding handin.json)")
     p.add_argument("submission", help="your submission: a folder or a .zip file")
@@ -29,6 +29,10 @@ def run(args: argparse.Namespace) -> int:
 
     from .common import printable
 
+    from pathlib import Path
+
+    if not Path(args.submission).exists() and not Path(args.submission).is_symlink():
+        raise BadInput(f"{args.submission}: no such folder or .zip file")
     try:
         result = selfcheck(args.handout, args.submission)
     except HandoutError as exc:
