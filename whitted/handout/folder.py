@@ -117,7 +117,8 @@ def write_handout(assignment_folder: str | Path, output: str | Path) -> Handout:
         json_name = f"scenes/{case.name}.json"
         handout.files += write_scene(out / json_name, scene, case=case.name, source=case.scene, variants=case.variants)
         trees = [f"{case.name}.px{x}_{y}.tree.json" for x, y in case.probes]
-        parent = as_written.get(case.key.split(" (")[0])
+        # An expanded case's key is its parent's with " (SET=VARIANT)" added.
+        parent = next((p for key, p in as_written.items() if case.key == key or case.key.startswith(key + " (")), None)
         entry = {
             "name": case.name,
             "points": case.points,
