@@ -11,7 +11,7 @@ from whitted.tracer.rays import RAY_KINDS
 from whitted.tracer.raytree import RayTreeRecorder
 from whitted.tracer.scene import build_render_scene
 from whitted.tracer.stats import RenderStats
-from whitted.tracer.wavefront import trace
+from whitted.tracer.wavefront import radiance as trace
 
 from conftest import make_ir
 

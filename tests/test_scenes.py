@@ -111,7 +111,7 @@ def test_csg_lens_refracts_in_and_out_through_its_spans():
     tree = probe_pixels(scene, [(int(centre % s.width), int(centre // s.width))])[0].tree
     inside = tree.children(0)[-1]
     assert tree.entering[0] and tree.kind[inside] == 2 and not tree.entering[inside]  # in, then out
-    assert 0 in tree.csg and inside in tree.csg
+    assert 0 in tree.hit_records and inside in tree.hit_records
 
 
 def test_csg_showcase_has_every_operation_and_a_nested_solid():

@@ -9,7 +9,7 @@ import pytest
 from whitted.tracer import render
 from whitted.tracer.camera import sample_offsets, strata
 from whitted.tracer.scene import build_render_scene
-from whitted.tracer.wavefront import trace
+from whitted.tracer.wavefront import radiance as trace
 from whitted.core import ir as irmod
 
 from conftest import ROOT, make_ir

@@ -10,7 +10,7 @@ from whitted.tracer import render
 from whitted.tracer.camera import row_samples
 from whitted.tracer.observers import TraceObserver
 from whitted.tracer.scene import build_render_scene
-from whitted.tracer.wavefront import trace
+from whitted.tracer.wavefront import radiance as trace
 
 from conftest import SCENES
 

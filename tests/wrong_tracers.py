@@ -26,7 +26,7 @@ _nearest_hits = wavefront.nearest_hits
 _first_blockers = raytree.first_blockers
 _refract = wavefront.refract
 _secondary_weights = wavefront.secondary_weights
-_trace = probe.trace
+_trace = probe.radiance
 _local_illumination = wavefront.local_illumination
 _towards = point.PointLight.towards
 _srgb_encode = colours.srgb_encode
@@ -83,18 +83,18 @@ def reflection_weight_one(*args, **kwargs):
 
 
 def depth_shifted(by):
-    """The depth test off by ``by`` generations (a wrong ``probe.trace``), never below 1.
+    """The depth test off by ``by`` generations (a wrong ``probe.radiance``), never below 1.
 
     Even a tracer that stops one level short still casts its eye rays: at
     depth 1 the shallow one is right by accident.
     """
 
-    def trace(scene, *args, **kwargs):
+    def radiance(scene, *args, **kwargs):
         settings = scene.settings.replace(max_depth=max(1, scene.settings.max_depth + by))
         return _trace(dataclasses.replace(scene, settings=settings), *args, **kwargs)
 
-    trace.__name__ = f"depth_shifted_by_{by:+d}"
-    return trace
+    radiance.__name__ = f"depth_shifted_by_{by:+d}"
+    return radiance
 
 
 def first_light_only(scene, *args, **kwargs):
@@ -137,8 +137,8 @@ BUGS = [
     ("whitted_1980", "whitted.tracer.wavefront.refract", exit_with_entry_ratio, "refraction", "refraction-exit"),
     ("refraction", "whitted.tracer.wavefront.secondary_weights", refracts_beyond_critical, "refraction", "no-total-internal-reflection"),
     ("whitted_1980", "whitted.tracer.wavefront.secondary_weights", reflection_weight_one, "reflection", "reflection-unweighted"),
-    ("whitted_1980", "whitted.tracer.probe.trace", depth_shifted(+1), "depth", "depth-off-by-one"),
-    ("refraction", "whitted.tracer.probe.trace", depth_shifted(-1), "depth", "depth-off-by-one"),
+    ("whitted_1980", "whitted.tracer.probe.radiance", depth_shifted(+1), "depth", "depth-off-by-one"),
+    ("refraction", "whitted.tracer.probe.radiance", depth_shifted(-1), "depth", "depth-off-by-one"),
     ("whitted_1980", "whitted.tracer.wavefront.local_illumination", first_light_only, "shadows", "missing-shadow-rays"),
     ("whitted_1980", "whitted.tracer.lights.point.PointLight.towards", away_from_light, "shadows", "light-direction"),
 ]

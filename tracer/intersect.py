@@ -28,7 +28,7 @@ from .shapes.base import Crossings, Hits, Leaving, Nearest
 
 __all__ = [
     "Hits", "Leaving", "nearest_hits", "hit_materials", "first_blockers", "segment_crossings", "surface_geometry",
-    "point_errors", "csg_span_records",
+    "point_errors", "hit_records",
 ]
 
 
@@ -286,7 +286,7 @@ def nearest_hits(scene: RenderScene, origins: np.ndarray, directions: np.ndarray
     return Hits(best_t, best, leaf, flip)
 
 
-def csg_span_records(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, hits: Hits) -> dict[int, dict]:
+def hit_records(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, hits: Hits) -> dict[int, dict]:
     """Extra facts about hits, for ray trees: ``{row: record}`` from each kind's ``hit_records``.
 
     Today only CSG solids record anything: each operand's span and the

@@ -1,6 +1,6 @@
 """What the wavefront reports while it traces: the observer interface.
 
-:func:`whitted.tracer.wavefront.trace` calls an observer at fixed points of
+:func:`whitted.tracer.wavefront.radiance` calls an observer at fixed points of
 every generation, unconditionally; the default :class:`TraceObserver` does
 nothing, so the physics has no branches for instrumentation. Render
 statistics (:class:`whitted.tracer.stats.RenderStats`) and ray-tree recording

@@ -1,7 +1,7 @@
 """Probing: the ray tree of a pixel, or of any ray, traced by the render's own code.
 
 A pixel probe traces exactly the samples the renderer traced for that pixel
-(same sub-pixel offsets, same seed) through :func:`whitted.tracer.wavefront.trace`
+(same sub-pixel offsets, same seed) through :func:`whitted.tracer.wavefront.radiance`
 with a recorder observing it, so the tree's returned colour is the pixel's colour.
 Under adaptive supersampling (``settings.adaptive_threshold`` > 0) the samples
 are the points the adaptive render traced for that pixel, its corners and the
@@ -22,7 +22,7 @@ from .adaptive import PixelPoints, pixel_points
 from .camera import rays_through, sample_offsets
 from .raytree import RayTree, RayTreeRecorder
 from .scene import RenderScene, build_render_scene
-from .wavefront import trace
+from .wavefront import radiance
 
 
 @dataclass(frozen=True)
@@ -38,7 +38,7 @@ class Probe:
 
 def _probe(scene: RenderScene, label: str, pixel, origins: np.ndarray, directions: np.ndarray, points: PixelPoints | None = None) -> Probe:
     recorder = RayTreeRecorder(scene)
-    trace(scene, origins, directions, recorder)  # as a render does: NumPy's warnings go to the caller
+    radiance(scene, origins, directions, recorder)  # as a render does: NumPy's warnings go to the caller
     tree = recorder.build()
     color = tree.color[tree.roots()].mean(axis=0) if points is None else points.value
     return Probe(label, pixel, tree, color, points)
@@ -47,7 +47,7 @@ def _probe(scene: RenderScene, label: str, pixel, origins: np.ndarray, direction
 def adaptive_points(scene: RenderScene, x: int, y: int) -> PixelPoints:
     """The points the adaptive render traced for pixel ``(x, y)`` (traced here for their radiance, without trees)."""
     s = scene.settings
-    return pixel_points(x, y, s.adaptive_threshold, lambda px, py: trace(scene, *rays_through(scene, px, py)))
+    return pixel_points(x, y, s.adaptive_threshold, lambda px, py: radiance(scene, *rays_through(scene, px, py)))
 
 
 def probe_pixels(ir: SceneIR, pixels, precision: str = "float64", scene: RenderScene | None = None) -> list[Probe]:

@@ -1,6 +1,6 @@
 """Ray trees recorded by the wavefront itself: the process simulation's data.
 
-:class:`RayTreeRecorder` observes :func:`whitted.tracer.wavefront.trace` and
+:class:`RayTreeRecorder` observes :func:`whitted.tracer.wavefront.radiance` and
 keeps the very arrays it renders with, so a recorded tree always shows what
 the image did. The result is a :class:`RayTree`: one row per ray, flat
 arrays, parents before children. The JSON, SVG and PLY writers all read it.
@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .intersect import Hits, csg_span_records, first_blockers
+from .intersect import Hits, hit_records, first_blockers
 from .observers import Shading, ShadowRays, TraceObserver
 from .rays import Rays
 from .scene import RenderScene
@@ -40,8 +40,9 @@ class RayTree:
     ``shadow_blocker`` (first primitive in the way, -1 if none) and
     ``shadow_blocker_t``.
 
-    ``csg`` maps the rows of rays that hit a CSG solid to the spans of each
-    operand and of the solid along that ray (the Boolean operation, visible).
+    ``hit_records`` maps the rows of rays whose hit a kind records more about
+    (today only CSG solids: the spans of each
+    operand and of the solid along that ray: the Boolean operation, visible).
 
     Positions (``origin``, ``point``, ``shadow_origin``) are world coordinates
     in float64: the tracer works camera-relative and the recorder adds the
@@ -73,7 +74,7 @@ class RayTree:
     shadow_transmittance: np.ndarray
     shadow_blocker: np.ndarray
     shadow_blocker_t: np.ndarray
-    csg: dict  # ray row -> spans of a CSG hit (see tracer.intersect.csg_span_records)
+    hit_records: dict  # ray row -> what the hit's kind records about it (see tracer.intersect.hit_records)
 
     def __len__(self) -> int:
         return len(self.parent)
@@ -105,7 +106,7 @@ class RayTreeRecorder(TraceObserver):
         self._hits: list[dict] = []
         self._shadows: list[dict] = []
         self._pending_shadows: list[ShadowRays] = []  # of the current generation, until its hits arrive
-        self._csg: dict[int, dict] = {}
+        self._hit_records: dict[int, dict] = {}
 
     def intersected(self, depth: int, rays: Rays, hits: Hits, seconds: float) -> None:
         self._count += rays.size
@@ -139,8 +140,8 @@ class RayTreeRecorder(TraceObserver):
                 )
             )
         self._pending_shadows = []
-        for row, record in csg_span_records(self.scene, rays.origin, rays.direction, hits).items():
-            self._csg[int(rays.id[row])] = record
+        for row, record in hit_records(self.scene, rays.origin, rays.direction, hits).items():
+            self._hit_records[int(rays.id[row])] = record
 
     def build(self, background: np.ndarray | None = None) -> RayTree:
         """The tree of every ray observed; escaped rays return ``background`` (default: the scene's)."""
@@ -180,7 +181,7 @@ class RayTreeRecorder(TraceObserver):
             point=point, normal=normal, entering=entering, material=material, local=local,
             fresnel=fresnel, total_internal=total_internal, color=color,
             **{f"shadow_{key}": value[order] for key, value in shadow.items()},
-            csg=dict(self._csg),
+            hit_records=dict(self._hit_records),
         )
 
 

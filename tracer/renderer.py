@@ -25,7 +25,7 @@ from .precision import precision_warnings
 from .scene import RenderScene, build_render_scene
 from .stats import RenderStats, merge_stats
 from .tuning import one_blas_thread, tune_this_process, tuned_process
-from .wavefront import RayBudgetExceeded, trace
+from .wavefront import RayBudgetExceeded, radiance
 
 TILE_SAMPLES = 4096
 """About this many primary samples go through the wavefront together (bounds memory).
@@ -99,7 +99,7 @@ def _traced(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, sta
     """The wavefront's radiance ``(N, 3)`` for primary rays of ``rows``; running out of memory is a settings error."""
     s = scene.settings
     try:
-        return trace(scene, origins, directions, stats)
+        return radiance(scene, origins, directions, stats)
     except MemoryError:
         raise RayBudgetExceeded(
             f"settings: the ray trees of rows {rows.start} to {rows.stop - 1} ran out of memory "

@@ -145,8 +145,8 @@ class _TreeWriter:
                 "material": self.material(int(t.material[row])),
                 "shadows": [self.shadow(s) for s in t.shadows_of(row)],
             }
-            if row in t.csg:  # the extra facts a kind records about its hits (CSG spans)
-                record = t.csg[row]
+            if row in t.hit_records:  # the extra facts a kind records about its hits (CSG spans)
+                record = t.hit_records[row]
                 node["hit"].update(SHAPES[record["kind"]].describe_record(getattr(self.ir, record["kind"]), self.ir.prim_paths, record))
         return node
 

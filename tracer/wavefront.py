@@ -122,7 +122,7 @@ def secondary_weights(
     return Secondary(w_r, w_t, reflected, refracted, fresnel, total & (kt > 0))
 
 
-def trace(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, observer: TraceObserver = NO_OBSERVER) -> np.ndarray:
+def radiance(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, observer: TraceObserver = NO_OBSERVER) -> np.ndarray:
     """Radiance ``(N, 3)`` (linear RGB) carried back along N primary rays ``origins``/``directions`` ``(N, 3)``.
 
     ``observer`` is told every generation's rays, hits, shadow rays and

@@ -467,7 +467,7 @@ def record(scene) -> Recorder:
     s = scene.settings
     with np.errstate(all="ignore"):
         for rows, columns in tiles(s.width, s.height, s.samples_per_pixel):
-            wavefront.trace(scene, *row_samples(scene, rows, columns), recorder)
+            wavefront.radiance(scene, *row_samples(scene, rows, columns), recorder)
     return recorder
 
 
@@ -574,7 +574,7 @@ def whole_render_seconds(scene) -> tuple[float, float]:
     wall, cpu = time.perf_counter(), _cpu()
     with np.errstate(all="ignore"):
         for rows, columns in tiles(s.width, s.height, s.samples_per_pixel):
-            wavefront.trace(scene, *row_samples(scene, rows, columns))
+            wavefront.radiance(scene, *row_samples(scene, rows, columns))
     return time.perf_counter() - wall, _cpu() - cpu
 
 
