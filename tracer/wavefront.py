@@ -73,15 +73,20 @@ class RayBudgetExceeded(IRError):
     """The ray trees of a trace grew past ``settings.ray_budget`` rays per primary sample."""
 
 
+def budget_error(budget: int, max_depth: int, traced: int, samples: int, depth: int) -> RayBudgetExceeded:
+    """The error of a trace whose ray trees reached ``traced`` rays for ``samples`` samples by ``depth``."""
+    return RayBudgetExceeded(
+        f"settings: the ray trees need more than the ray budget of {budget:,} rays per sample "
+        f"({traced:,} rays for {samples:,} samples by depth {depth} of {max_depth}); "
+        "raise the cut-off (--min-weight, whitted:minWeight), lower the depth (--depth) "
+        "or raise the budget (--ray-budget, whitted:rayBudget; 0 = no limit)"
+    )
+
+
 def _check_budget(scene: RenderScene, traced: int, samples: int, depth: int) -> None:
     budget = scene.settings.ray_budget
     if budget and traced > budget * samples:
-        raise RayBudgetExceeded(
-            f"settings: the ray trees need more than the ray budget of {budget:,} rays per sample "
-            f"({traced:,} rays for {samples:,} samples by depth {depth} of {scene.settings.max_depth}); "
-            "raise the cut-off (--min-weight, whitted:minWeight), lower the depth (--depth) "
-            "or raise the budget (--ray-budget, whitted:rayBudget; 0 = no limit)"
-        )
+        raise budget_error(budget, scene.settings.max_depth, traced, samples, depth)
 
 
 FRESNEL = {1: schlick, 2: dielectric}

@@ -1,0 +1,240 @@
+"""The compiled engine: the wavefront's whole per-ray path in C++ (``engine.cpp``), the same bytes as NumPy's.
+
+:func:`radiance` computes what :func:`whitted.tracer.wavefront.radiance`
+computes for a batch of primary rays (nearest hits through the scene's BVH
+or every primitive, surfaces, local illumination with shadow rays under
+either rule, reflection, refraction with medium stacks and the Fresnel modes,
+the weight cut-off and the ray budget), with the same IEEE operations in the
+same order, so an image is the same bytes with either engine
+(``tests/test_engines.py`` renders every shipped scene both ways).
+It runs without the GIL, so a renderer can run tiles on several threads.
+
+The library is built by the package's install (``setup.py``: C++17,
+``-O2 -ffp-contract=off``, no fast-math) and loaded with :mod:`ctypes` on
+first use, so a probe or a NumPy render never imports it. Where it was not
+built (no C++ compiler) or where the running NumPy orders its sums
+differently from the engine (:func:`self_check`), :func:`unavailable` says
+why and the renderer keeps the NumPy engine.
+
+The engine traces spheres, bounded planes and triangle meshes, point and
+distant lights, without textures; :func:`unsupported` names what else a
+scene holds, and such a scene renders with the NumPy engine.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import importlib.machinery
+import functools
+from pathlib import Path
+
+import numpy as np
+
+from ..bvh import PAD_ULPS
+from ..lights.point import SHADOW_END
+from ..shapes.triangles import gamma
+
+SUPPORTED_KINDS = ("spheres", "planes", "triangles")
+"""The primitive kinds the engine traces (tables of :data:`whitted.core.ir.PRIMITIVE_KINDS`)."""
+
+_p = ctypes.c_void_p
+_i = ctypes.c_int64
+
+
+class SceneDesc(ctypes.Structure):
+    """The scene as ``engine.cpp`` reads it (``struct SceneDesc`` there: the same fields in the same order)."""
+
+    _fields_ = [
+        ("is_float32", _i),
+        ("n_spheres", _i), ("sphere_first", _i), ("sphere_center", _p), ("sphere_radius", _p), ("sphere_material", _p),
+        ("n_planes", _i), ("plane_first", _i), ("plane_center", _p), ("plane_normal", _p), ("plane_dual_u", _p),
+        ("plane_dual_v", _p), ("plane_offset", _p), ("plane_center_u", _p), ("plane_center_v", _p), ("plane_material", _p),
+        ("n_triangles", _i), ("triangle_first", _i), ("tri_vertices", _p), ("tri_normal", _p), ("tri_dual1", _p),
+        ("tri_dual2", _p), ("tri_corner_normals", _p), ("tri_smooth", _p), ("tri_material", _p),
+        ("n_materials", _i), ("diffuse", _p), ("ka", _p), ("kd", _p), ("ks", _p), ("exponent", _p), ("kr", _p), ("kt", _p),
+        ("ior", _p), ("fresnel", _p),
+        ("n_lights", _i), ("light_kind", _p), ("light_position", _p), ("light_direction", _p), ("light_color", _p),
+        ("ambient", _p), ("background", _p),
+        ("max_depth", _i), ("min_weight", ctypes.c_double), ("ray_budget", _i), ("transmissive", _i),
+        ("any_reflection", _i), ("any_refraction", _i),
+        ("n_nodes", _i), ("node_lo", _p), ("node_hi", _p), ("node_first", _p), ("node_count", _p), ("node_axis", _p),
+        ("bvh_primitives", _p),
+        ("shadow_keep", ctypes.c_double), ("gamma2", ctypes.c_double), ("gamma3", ctypes.c_double),
+        ("gamma5", ctypes.c_double), ("gamma7", ctypes.c_double), ("pad_eps", ctypes.c_double),
+    ]
+
+
+class TraceOut(ctypes.Structure):
+    """What one call returns besides the radiance (``struct TraceOut`` in ``engine.cpp``)."""
+
+    _fields_ = [(name, _i) for name in (
+        "primary", "reflected", "refracted", "shadow", "total_internal", "status", "budget_traced", "budget_depth",
+    )]
+
+
+def _library_path() -> Path | None:
+    here = Path(__file__).resolve().parent
+    for suffix in importlib.machinery.EXTENSION_SUFFIXES:
+        candidate = here / f"_engine{suffix}"
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+@functools.cache
+def _library():
+    """``(library, None)`` or ``(None, why not)``; loaded once per process."""
+    path = _library_path()
+    if path is None:
+        return None, "the compiled engine was not built (the package's install builds it with a C++ compiler)"
+    try:
+        library = ctypes.CDLL(str(path))
+    except OSError as exc:
+        return None, f"the compiled engine could not be loaded: {exc}"
+    library.whitted_trace.argtypes = [ctypes.POINTER(SceneDesc), _i, _p, _p, _p, ctypes.POINTER(TraceOut)]
+    library.whitted_trace.restype = ctypes.c_int
+    library.whitted_check.argtypes = [_i, _i, _p, _p, _p, _p, _p]
+    library.whitted_check.restype = None
+    library.whitted_scene_size.restype = _i
+    if library.whitted_scene_size() != ctypes.sizeof(SceneDesc):
+        return None, "the compiled engine's scene layout differs from this module's (rebuild the package)"
+    problem = self_check(library)
+    if problem:
+        return None, f"the compiled engine would not give NumPy's bits here: {problem}"
+    return library, None
+
+
+def self_check(library) -> str | None:
+    """Compare the engine's sums and powers with the running NumPy's on random values; what differs, or None.
+
+    The engine follows NumPy's own orders (``np.einsum`` sums its products in
+    lanes, ``np.linalg.norm`` in order) and calls the C library's ``pow``, as
+    NumPy's power does without SVML; a NumPy built or dispatched otherwise
+    (another CPU, another version) is caught here, and the engine is not used.
+    """
+    rng = np.random.default_rng(20261223)
+    for dtype in (np.float64, np.float32):
+        a = np.ascontiguousarray(rng.normal(size=(4096, 3)) * rng.uniform(0.01, 100, size=(4096, 1)), dtype=dtype)
+        b = np.ascontiguousarray(rng.normal(size=(4096, 3)), dtype=dtype)
+        dot, norm, power = (np.empty(4096, dtype=dtype) for _ in range(3))
+        library.whitted_check(int(dtype == np.float32), 4096, a.ctypes.data, b.ctypes.data, dot.ctypes.data, norm.ctypes.data,
+                              power.ctypes.data)  # fmt: skip
+        expected = {
+            "np.einsum('nk,nk->n')": np.einsum("nk,nk->n", a, b),
+            "np.linalg.norm(axis=1)": np.linalg.norm(a, axis=1),
+            "np.power": np.abs(a[:, 0]) ** (np.abs(b[:, 0]) * dtype(100)),
+        }
+        for (name, want), got in zip(expected.items(), (dot, norm, power)):
+            if not np.array_equal(want, got):
+                return f"{name} in {np.dtype(dtype).name} ({int(np.sum(want != got))} of 4096 values differ)"
+    return None
+
+
+def unavailable() -> str | None:
+    """Why the compiled engine cannot run in this process, or None when it can (loads it)."""
+    return _library()[1]
+
+
+def unsupported(scene) -> list[str]:
+    """What the render scene ``scene`` holds that the engine does not trace (empty: it traces the scene)."""
+    reasons = [f"{kind} (primitive kind)" for kind in scene.primitives if kind not in SUPPORTED_KINDS]
+    if scene.textures is not None:
+        reasons.append("textures")
+    return reasons
+
+
+class CompiledScene:
+    """A render scene packed for the engine once: the arrays it reads (kept alive here) and their :class:`SceneDesc`."""
+
+    def __init__(self, scene):
+        problems = unsupported(scene)
+        if problems:
+            raise ValueError(f"the compiled engine does not trace {', '.join(problems)}")
+        dtype = np.dtype(scene.dtype)
+        self.dtype = dtype
+        self._keep: list[np.ndarray] = []
+        d = SceneDesc()
+        d.is_float32 = int(dtype == np.float32)
+
+        def ptr(array, kind=None) -> int:
+            array = np.ascontiguousarray(array, dtype=kind or dtype)
+            self._keep.append(array)
+            return array.ctypes.data
+
+        offsets, primitives = scene.kind_offsets, scene.primitives
+        if "spheres" in primitives:
+            s = primitives["spheres"]
+            d.n_spheres, d.sphere_first = len(s.radius), offsets["spheres"]
+            d.sphere_center, d.sphere_radius, d.sphere_material = ptr(s.center), ptr(s.radius), ptr(s.material, np.int32)
+        if "planes" in primitives:
+            p = primitives["planes"]
+            d.n_planes, d.plane_first = len(p.material), offsets["planes"]
+            d.plane_center, d.plane_normal = ptr(p.center), ptr(p.normal)
+            d.plane_dual_u, d.plane_dual_v = ptr(p.dual_u), ptr(p.dual_v)
+            d.plane_offset, d.plane_center_u, d.plane_center_v = ptr(p.offset), ptr(p.center_u), ptr(p.center_v)
+            d.plane_material = ptr(p.material, np.int32)
+        if "triangles" in primitives:
+            t = primitives["triangles"]
+            d.n_triangles, d.triangle_first = len(t.material), offsets["triangles"]
+            d.tri_vertices, d.tri_normal, d.tri_dual1, d.tri_dual2 = ptr(t.vertices), ptr(t.normal), ptr(t.dual1), ptr(t.dual2)
+            if t.corner_normals is not None:
+                d.tri_corner_normals, d.tri_smooth = ptr(t.corner_normals), ptr(t.smooth, np.uint8)
+            d.tri_material = ptr(t.material, np.int32)
+        m = scene.materials
+        d.n_materials = len(m.ka)
+        d.diffuse, d.ka, d.kd, d.ks = ptr(m.diffuse_color), ptr(m.ka), ptr(m.kd), ptr(m.ks)
+        d.exponent, d.kr, d.kt, d.ior = ptr(m.specular_exponent), ptr(m.kr), ptr(m.kt), ptr(m.ior)
+        d.fresnel = ptr(m.fresnel, np.int32)
+        if scene.lights is not None:
+            lights = scene.lights
+            d.n_lights = len(lights.kind)
+            d.light_kind, d.light_position = ptr(lights.kind, np.int32), ptr(lights.position)
+            d.light_direction, d.light_color = ptr(lights.direction), ptr(lights.color)
+        d.ambient, d.background = ptr(scene.ambient), ptr(scene.background)
+        settings = scene.settings
+        d.max_depth, d.min_weight, d.ray_budget = settings.max_depth, float(settings.min_weight), settings.ray_budget
+        d.transmissive, d.any_reflection, d.any_refraction = scene.transmissive_shadows, scene.any_reflection, scene.any_refraction
+        if scene.bvh is not None:
+            bvh = scene.bvh
+            d.n_nodes = len(bvh.count)
+            d.node_lo, d.node_hi = ptr(bvh.lo), ptr(bvh.hi)
+            d.node_first, d.node_count = ptr(bvh.first, np.int64), ptr(bvh.count, np.int64)
+            d.node_axis, d.bvh_primitives = ptr(bvh.axis, np.int8), ptr(bvh.primitives, np.int64)
+        d.shadow_keep = 1 - SHADOW_END[dtype]
+        d.gamma2, d.gamma3, d.gamma5, d.gamma7 = (gamma(k, dtype) for k in (2, 3, 5, 7))
+        d.pad_eps = PAD_ULPS * float(np.finfo(dtype).eps)
+        self.desc = d
+
+
+def radiance(compiled: CompiledScene, origins: np.ndarray, directions: np.ndarray, stats: dict | None = None) -> np.ndarray:
+    """Radiance ``(N, 3)`` of N primary rays, the bits :func:`whitted.tracer.wavefront.radiance` gives.
+
+    ``stats`` (a dict) gets the ray counts :class:`whitted.tracer.stats.RenderStats`
+    keeps (primary, reflected, refracted, shadow, total internal reflections).
+    Raises :class:`whitted.tracer.wavefront.RayBudgetExceeded` as the wavefront
+    does, and ``MemoryError`` when the ray trees do not fit.
+    """
+    library, why = _library()
+    if library is None:
+        raise RuntimeError(why)
+    dtype = compiled.dtype
+    origins = np.ascontiguousarray(origins, dtype=dtype)
+    directions = np.ascontiguousarray(directions, dtype=dtype)
+    n = origins.shape[0]
+    out = np.empty((n, 3), dtype=dtype)
+    result = TraceOut()
+    library.whitted_trace(ctypes.byref(compiled.desc), n, origins.ctypes.data, directions.ctypes.data, out.ctypes.data,
+                          ctypes.byref(result))  # fmt: skip
+    if result.status == 1:
+        from ..wavefront import budget_error
+
+        raise budget_error(compiled.desc.ray_budget, compiled.desc.max_depth, result.budget_traced, n, result.budget_depth)
+    if result.status == 2:
+        raise MemoryError("the compiled engine ran out of memory")
+    if stats is not None:
+        for name in ("primary", "reflected", "refracted", "shadow"):
+            if getattr(result, name):
+                stats[name] = stats.get(name, 0) + getattr(result, name)
+        if result.total_internal:
+            stats["total_internal_reflections"] = stats.get("total_internal_reflections", 0) + result.total_internal
+    return out
