@@ -10,7 +10,7 @@ import threading
 import time
 import warnings
 from collections import deque
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, ThreadPoolExecutor, wait
 from dataclasses import dataclass, field
 import multiprocessing
 
@@ -21,6 +21,7 @@ from whitted.core.ir import SceneIR
 
 from .adaptive import adaptive_pixels
 from .camera import rays_through, row_samples
+from .engines import choose_engine
 from .precision import precision_warnings
 from .scene import RenderScene, build_render_scene
 from .stats import RenderStats, merge_stats
@@ -76,29 +77,33 @@ def tiles(width: int, height: int, spp: int) -> list[tuple[range, range]]:
     return [(range(row, row + 1), range(start, min(start + run, width))) for row in range(height) for start in range(0, width, run)]
 
 
-def render_rows(scene: RenderScene, rows: range, columns: range | None = None) -> tuple[np.ndarray, dict]:
+def render_rows(scene: RenderScene, rows: range, columns: range | None = None, compiled=None) -> tuple[np.ndarray, dict]:
     """Linear RGB of pixels ``columns`` (default: all) of ``rows``: ``(len(rows), len(columns), 3)``, averaged over the samples.
 
     With ``settings.adaptive_threshold`` > 0 the pixels are supersampled
     adaptively (:mod:`whitted.tracer.adaptive`) instead of at ``spp`` samples.
+    ``compiled`` (a :class:`whitted.tracer.compiled.CompiledScene` of ``scene``)
+    traces with the compiled engine instead of the NumPy wavefront: the same pixels.
     """
     s = scene.settings
     columns = range(s.width) if columns is None else columns
     stats = RenderStats()
     if s.adaptive_threshold > 0:
         pixels = adaptive_pixels(
-            rows, columns, s.adaptive_threshold, lambda x, y: _traced(scene, *rays_through(scene, x, y), stats, rows)
+            rows, columns, s.adaptive_threshold, lambda x, y: _traced(scene, *rays_through(scene, x, y), stats, rows, compiled)
         )
         return pixels.astype(scene.dtype, copy=False), stats.values
-    radiance = _traced(scene, *row_samples(scene, rows, columns), stats, rows)
+    radiance = _traced(scene, *row_samples(scene, rows, columns), stats, rows, compiled)
     pixels = radiance.reshape(len(rows), len(columns), s.samples_per_pixel, 3).mean(axis=2)
     return pixels.astype(scene.dtype, copy=False), stats.values
 
 
-def _traced(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, stats: RenderStats, rows: range) -> np.ndarray:
+def _traced(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, stats: RenderStats, rows: range, compiled=None) -> np.ndarray:
     """The wavefront's radiance ``(N, 3)`` for primary rays of ``rows``; running out of memory is a settings error."""
     s = scene.settings
     try:
+        if compiled is not None:
+            return compiled.radiance(origins, directions, stats.values)
         return radiance(scene, origins, directions, stats)
     except MemoryError:
         raise RayBudgetExceeded(
@@ -109,9 +114,10 @@ def _traced(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, sta
 
 
 _WORKER_SCENE: RenderScene | None = None
+_WORKER_COMPILED = None
 
 
-def _init_worker(scene: RenderScene, parent: int) -> None:
+def _init_worker(scene: RenderScene, parent: int, engine: str = "numpy") -> None:
     """Set up a worker process of :func:`render`: the scene, process tuning (the process is render's own), and its end.
 
     A worker dies with its parent (Linux ``PR_SET_PDEATHSIG``, checked once
@@ -119,10 +125,14 @@ def _init_worker(scene: RenderScene, parent: int) -> None:
     with SIGKILL, leaves no worker running; Ctrl-C is the parent's to
     handle (it stops the workers), so a worker ignores SIGINT.
     """
-    global _WORKER_SCENE
+    global _WORKER_SCENE, _WORKER_COMPILED
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     _die_with_parent(parent)
     _WORKER_SCENE = scene
+    if engine == "compiled":
+        from .compiled import CompiledScene
+
+        _WORKER_COMPILED = CompiledScene(scene)
     tune_this_process()
 
 
@@ -138,10 +148,10 @@ def _die_with_parent(parent: int) -> None:
 
 def _render_tile_in_worker(tile: tuple[range, range]):
     """One tile in a worker process (:func:`_render_tile_counting_warnings` with the worker's scene)."""
-    return _render_tile_counting_warnings(_WORKER_SCENE, tile)
+    return _render_tile_counting_warnings(_WORKER_SCENE, tile, _WORKER_COMPILED)
 
 
-def _render_tile_counting_warnings(scene: RenderScene, tile: tuple[range, range]):
+def _render_tile_counting_warnings(scene: RenderScene, tile: tuple[range, range], compiled=None):
     """One tile; NumPy's RuntimeWarnings come back counted in the stats, for :func:`render` to raise once each.
 
     (A worker's own stderr would show them raw, once per source line; the
@@ -150,7 +160,7 @@ def _render_tile_counting_warnings(scene: RenderScene, tile: tuple[range, range]
     """
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", RuntimeWarning)
-        pixels, stats = render_rows(scene, *tile)
+        pixels, stats = render_rows(scene, *tile, compiled)
     numerical: dict[str, int] = {}
     for warning in caught:
         if issubclass(warning.category, RuntimeWarning):
@@ -197,7 +207,7 @@ TILES_QUEUED_PER_WORKER = 2
 """Tiles sent ahead to each worker process, so it has the next one when it finishes one."""
 
 
-def _render_shared(scene: RenderScene, work: list[tuple[range, range]], processes: int, place) -> None:
+def _render_shared(scene: RenderScene, work: list[tuple[range, range]], processes: int, place, compiled=None) -> None:
     """Render ``work`` in this process and ``processes`` worker processes; ``place(tile, pixels, stats)`` each result.
 
     This process is one of the renderers: whenever it is not collecting
@@ -211,7 +221,8 @@ def _render_shared(scene: RenderScene, work: list[tuple[range, range]], processe
     held: memory does not grow with the frame.
     """
     context = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(processes, mp_context=context, initializer=_init_worker, initargs=(scene, os.getpid()))
+    engine = "numpy" if compiled is None else "compiled"
+    pool = ProcessPoolExecutor(processes, mp_context=context, initializer=_init_worker, initargs=(scene, os.getpid(), engine))
     queue = deque(work)
     sent: dict = {}  # future -> tile
 
@@ -229,13 +240,39 @@ def _render_shared(scene: RenderScene, work: list[tuple[range, range]], processe
             send()
             if queue:
                 tile = queue.popleft()
-                place(tile, *_render_tile_counting_warnings(scene, tile))
+                place(tile, *_render_tile_counting_warnings(scene, tile, compiled))
             elif sent:
                 wait(sent, return_when=FIRST_COMPLETED)
     except BaseException:
         _stop_workers(pool)  # Ctrl-C or an error: the remaining tiles are not rendered
         raise
     pool.shutdown()
+
+
+def _render_threads(compiled, scene: RenderScene, work: list[tuple[range, range]], threads: int, place) -> None:
+    """Render ``work`` with the compiled engine on ``threads`` threads of this process; ``place`` each result here.
+
+    The engine runs without the GIL, so the threads trace at once; only the
+    primary rays and the pixel means are NumPy's, under the GIL. Each tile is
+    traced alone, as in any process, so the image does not depend on the
+    threads; at most :data:`TILES_QUEUED_PER_WORKER` tiles per thread are out
+    at once, so memory does not grow with the frame.
+    """
+    queue = deque(work)
+    running: dict = {}  # future -> tile
+    with ThreadPoolExecutor(threads, thread_name_prefix="whitted-render") as pool:
+        try:
+            while queue or running:
+                while queue and len(running) < TILES_QUEUED_PER_WORKER * threads:
+                    tile = queue.popleft()
+                    running[pool.submit(render_rows, scene, *tile, compiled)] = tile
+                done, _ = wait(running, return_when=FIRST_COMPLETED)
+                for future in done:
+                    place(running.pop(future), *future.result())
+        except BaseException:
+            for future in running:
+                future.cancel()
+            raise
 
 
 def render(
@@ -246,6 +283,7 @@ def render(
     progress: bool = True,
     tune_process: bool = False,
     accelerate: bool | None = None,
+    engine: str = "auto",
 ) -> RenderResult:
     """Render ``ir`` with its settings; the image is linear RGB in ``precision``.
 
@@ -268,6 +306,11 @@ def render(
     ``accelerate`` forces the BVH on (``True``) or off (``False``); ``None``
     uses it from :data:`whitted.tracer.scene.BVH_MIN_PRIMITIVES` primitives up.
     The image is the same bytes either way (``tests/test_bvh.py``).
+    ``engine`` is ``"auto"``, ``"numpy"`` or ``"compiled"``
+    (:func:`whitted.tracer.engines.choose_engine`): the NumPy wavefront or the
+    compiled engine, the same bytes (``tests/test_engines.py``). The compiled
+    engine renders with ``workers`` threads of this process instead of
+    worker processes; ``stats["engine"]`` says which rendered.
     """
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
@@ -277,6 +320,12 @@ def render(
     work = tiles(s.width, s.height, ADAPTIVE_TILE_SPP if s.adaptive_threshold > 0 else s.samples_per_pixel)
     image = np.zeros((s.height, s.width, 3), dtype=scene.dtype)
     stats: dict = {}
+    choice = choose_engine(scene, engine, s.width * s.height * s.samples_per_pixel)
+    compiled = None
+    if choice.name == "compiled":
+        from .compiled import CompiledScene
+
+        compiled = CompiledScene(scene)
     bar = tqdm(total=len(work), desc="render", unit="tile", delay=1.0, disable=None if progress else True, file=sys.stderr)
 
     not_finite = 0
@@ -296,7 +345,9 @@ def render(
         with tuned_process() if tune_process else one_blas_thread():
             if workers == 1 or len(work) == 1:
                 for tile in work:
-                    place(tile, *render_rows(scene, *tile))
+                    place(tile, *render_rows(scene, *tile, compiled))
+            elif compiled is not None:
+                _render_threads(compiled, scene, work, min(workers, len(work)), place)
             else:
                 _render_shared(scene, work, min(workers, len(work)) - 1, place)
     finally:
@@ -306,5 +357,5 @@ def render(
     problems = precision_warnings(ir, precision)
     if not_finite:
         problems.append(f"{not_finite} pixels were not finite and were set to 0")
-    stats.update(depth=s.max_depth, spp=s.samples_per_pixel, precision=precision, workers=workers)
+    stats.update(depth=s.max_depth, spp=s.samples_per_pixel, precision=precision, workers=workers, engine=choice.name)
     return RenderResult(image, stats, time.perf_counter() - started, problems)

@@ -68,6 +68,7 @@ def render(
     workers: int = 1,
     progress: bool = False,
     bvh: bool | None = None,
+    engine: str = "auto",
 ) -> Image:
     """Render ``scene`` (a SceneIR, or a file for :func:`load`) with its settings, overridden by the options.
 
@@ -80,7 +81,11 @@ def render(
     or ``"float32"``; ``workers`` processes (the image is the same for any
     number); ``progress`` shows a progress bar on stderr; ``bvh`` ``True`` or
     ``False`` forces the BVH on or off (default: on from 16 primitives; the
-    image is the same either way). Non-finite pixels
+    image is the same either way); ``engine`` ``"auto"``, ``"numpy"`` or
+    ``"compiled"`` renders with the NumPy wavefront or the compiled engine
+    (default: the compiled one where it traces the scene and the image has
+    at least 4,096 samples; the image is the same bytes, ``stats["engine"]``
+    says which; ``"compiled"`` raises ``ValueError`` where it cannot run). Non-finite pixels
     (never expected) are set to 0 with a ``RuntimeWarning``.
     """
     from whitted.tracer import render as render_scene
@@ -94,7 +99,9 @@ def render(
         raise TypeError(f"workers must be an integer, got {workers!r}")
     if bvh is not None and not isinstance(bvh, bool):
         raise TypeError(f"bvh must be True, False or None, got {bvh!r}")
-    result = render_scene(scene, precision=precision, workers=workers, progress=bool(progress), accelerate=bvh)
+    if engine not in ("auto", "numpy", "compiled"):
+        raise ValueError(f"engine must be 'auto', 'numpy' or 'compiled', got {engine!r}")
+    result = render_scene(scene, precision=precision, workers=workers, progress=bool(progress), accelerate=bvh, engine=engine)
     for message in result.warnings:
         warnings.warn(message, RuntimeWarning, stacklevel=2)
     return Image(result.image, result.stats, result.seconds, result.warnings, scene, precision)

@@ -112,6 +112,11 @@ def self_check(library) -> str | None:
     NumPy's power does without SVML; a NumPy built or dispatched otherwise
     (another CPU, another version) is caught here, and the engine is not used.
     """
+    with np.errstate(all="ignore"):  # large powers overflow to inf on both sides
+        return _check(library)
+
+
+def _check(library) -> str | None:
     rng = np.random.default_rng(20261223)
     for dtype in (np.float64, np.float32):
         a = np.ascontiguousarray(rng.normal(size=(4096, 3)) * rng.uniform(0.01, 100, size=(4096, 1)), dtype=dtype)
@@ -204,6 +209,10 @@ class CompiledScene:
         d.gamma2, d.gamma3, d.gamma5, d.gamma7 = (gamma(k, dtype) for k in (2, 3, 5, 7))
         d.pad_eps = PAD_ULPS * float(np.finfo(dtype).eps)
         self.desc = d
+
+    def radiance(self, origins: np.ndarray, directions: np.ndarray, stats: dict | None = None) -> np.ndarray:
+        """:func:`radiance` of this scene."""
+        return radiance(self, origins, directions, stats)
 
 
 def radiance(compiled: CompiledScene, origins: np.ndarray, directions: np.ndarray, stats: dict | None = None) -> np.ndarray:

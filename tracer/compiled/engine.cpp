@@ -281,8 +281,22 @@ template <class T> inline int primitive_crossings(const Scene<T> &S, i64 id, con
 }
 
 // The ray's slab test of a BVH node (tracer/bvh.py, slab_entries): whether the pair is kept.
-template <class T> inline bool node_kept(const Scene<T> &S, i64 node, const T *o, const T *inverse, T pad, T limit) {
+// A NaN (0 * inf: an origin on a slab's plane, parallel to it) needs a zero direction component; rays
+// without one take the first branch, where NaN cannot arise and min, max, fmin and fmax are plain.
+template <class T> inline bool node_kept(const Scene<T> &S, i64 node, const T *o, const T *inverse, T pad, T limit, bool plain) {
     const T *lo = S.lo + 3 * node, *hi = S.hi + 3 * node;
+    if (plain) {
+        T a0 = ((lo[0] - pad) - o[0]) * inverse[0], b0 = ((hi[0] + pad) - o[0]) * inverse[0];
+        T a1 = ((lo[1] - pad) - o[1]) * inverse[1], b1 = ((hi[1] + pad) - o[1]) * inverse[1];
+        T a2 = ((lo[2] - pad) - o[2]) * inverse[2], b2 = ((hi[2] + pad) - o[2]) * inverse[2];
+        T n0 = a0 < b0 ? a0 : b0, n1 = a1 < b1 ? a1 : b1, n2 = a2 < b2 ? a2 : b2;
+        T f0 = a0 > b0 ? a0 : b0, f1 = a1 > b1 ? a1 : b1, f2 = a2 > b2 ? a2 : b2;
+        T enter = n0 > n1 ? n0 : n1;
+        enter = enter > n2 ? enter : n2;
+        T exit_ = f0 < f1 ? f0 : f1;
+        exit_ = exit_ < f2 ? exit_ : f2;
+        return !((enter > exit_) || (exit_ < 0) || (enter > limit));
+    }
     T near[3], far[3];
     for (int c = 0; c < 3; ++c) {
         T t0 = ((lo[c] - pad) - o[c]) * inverse[c];
@@ -299,15 +313,19 @@ template <class T> struct Walk {
     T inverse[3];
     T pad;
     bool negative[3];
+    bool plain;  // no zero direction component and a finite origin: no NaN in the slab tests
     i64 stack[128];
     Walk(const Scene<T> &S, const T *o, const T *d) {
         T m = 0;  // np.abs(origins).max(axis=1, initial=0)
+        plain = true;
         for (int c = 0; c < 3; ++c) {
             inverse[c] = T(1) / d[c];
             negative[c] = d[c] < 0;
             m = np_maximum(m, std::fabs(o[c]));
+            plain = plain && d[c] != 0 && std::isfinite(inverse[c]) && std::isfinite(o[c]);
         }
         pad = m * S.pad_eps;
+        plain = plain && std::isfinite(pad);
     }
 };
 
@@ -332,7 +350,7 @@ template <class T> inline void nearest(const Scene<T> &S, const T *o, const T *d
     w.stack[top++] = 0;
     while (top) {
         i64 node = w.stack[--top];
-        if (!node_kept(S, node, o, w.inverse, w.pad, best_t)) continue;
+        if (!node_kept(S, node, o, w.inverse, w.pad, best_t, w.plain)) continue;
         i64 count = S.s.node_count[node], first = S.s.node_first[node];
         if (count > 0) {
             for (i64 j = 0; j < count; ++j) consider(S.s.bvh_primitives[first + j]);
@@ -370,7 +388,7 @@ template <class T> inline T transmittance(const Scene<T> &S, const T *o, const T
         w.stack[top++] = 0;
         while (top && !blocked) {
             i64 node = w.stack[--top];
-            if (!node_kept(S, node, o, w.inverse, w.pad, t_max)) continue;
+            if (!node_kept(S, node, o, w.inverse, w.pad, t_max, w.plain)) continue;
             i64 count = S.s.node_count[node], first = S.s.node_first[node];
             if (count > 0) {
                 for (i64 j = 0; j < count && !blocked; ++j) consider(S.s.bvh_primitives[first + j]);
@@ -480,21 +498,35 @@ template <class T> inline void surface(const Scene<T> &S, i64 id, T *point, T *n
 // ----------------------------------------------------------------------------------------------------
 // Media stacks (tracer/media.py): the materials a ray is inside, innermost last.
 
+// A few entries inline (rays are seldom inside more than a few solids), more on the heap.
 struct Stack {
-    std::vector<i32> entries;
-    i32 innermost() const { return entries.empty() ? -1 : entries.back(); }
+    static constexpr int INLINE = 6;
+    i32 count = 0;
+    i32 inline_entries[INLINE];
+    std::vector<i32> more;  // entries past INLINE
+    i32 at(int i) const { return i < INLINE ? inline_entries[i] : more[i - INLINE]; }
+    void push(i32 material) {
+        if (count < INLINE) inline_entries[count] = material;
+        else more.push_back(material);
+        ++count;
+    }
+    i32 innermost() const { return count ? at(count - 1) : -1; }
     Stack left(i32 material) const {  // without the innermost entry equal to material
-        Stack out = *this;
-        for (size_t i = out.entries.size(); i-- > 0;)
-            if (out.entries[i] == material) {
-                out.entries.erase(out.entries.begin() + i);
+        int found = -1;
+        for (int i = count; i-- > 0;)
+            if (at(i) == material) {
+                found = i;
                 break;
             }
+        if (found < 0) return *this;
+        Stack out;
+        for (int i = 0; i < count; ++i)
+            if (i != found) out.push(at(i));
         return out;
     }
     Stack entered(i32 material) const {
         Stack out = *this;
-        out.entries.push_back(material);
+        out.push(material);
         return out;
     }
 };
@@ -513,9 +545,11 @@ template <class T> struct Generation {
         sample.reserve(n); leaving.reserve(n); inward.reserve(n); media.reserve(n);
     }
     void add(const T *origin, const T *direction, const T *weight, i64 s, i64 from, bool in, Stack &&stack) {
-        o.insert(o.end(), origin, origin + 3);
-        d.insert(d.end(), direction, direction + 3);
-        w.insert(w.end(), weight, weight + 3);
+        for (int c = 0; c < 3; ++c) {
+            o.push_back(origin[c]);
+            d.push_back(direction[c]);
+            w.push_back(weight[c]);
+        }
         sample.push_back(s);
         leaving.push_back(from);
         inward.push_back(in);
@@ -553,10 +587,11 @@ template <class T> void trace(const SceneDesc &desc, i64 n, const T *origins, co
         std::vector<i32> materials;
         std::vector<i64> hit_ids;
         std::vector<uint8_t> enterings;
-        std::vector<Stack> refracted_stacks;
         if (!last) {
             secondary.reserve(count);
             hit_rows.reserve(count);
+            points.reserve(3 * count); facings.reserve(3 * count); outwards.reserve(3 * count);
+            errors.reserve(count); materials.reserve(count); hit_ids.reserve(count); enterings.reserve(count);
         }
         touched_missed.clear();
         touched_hit.clear();
@@ -627,7 +662,8 @@ template <class T> void trace(const SceneDesc &desc, i64 n, const T *origins, co
                 T mirrored[3];
                 for (int c = 0; c < 3; ++c) mirrored[c] = (T(2) * nl) * facing[c] - direction[c];
                 T r_dot_v = np_maximum(dot_einsum(mirrored, view), T(0));
-                T highlight = S.ks[material] * np_power(r_dot_v, S.exponent[material]);
+                // ks * r_dot_v ** n; where ks is 0 the product is +0 for any finite power (r_dot_v <= 1 + rounding).
+                T highlight = (S.ks[material] == 0 && !std::isnan(r_dot_v)) ? T(0) : S.ks[material] * np_power(r_dot_v, S.exponent[material]);
                 const T *arriving = S.lcol + 3 * l;
                 for (int c = 0; c < 3; ++c) {
                     T contribution = (S.kd[material] * od[c]) * nl + highlight;
@@ -688,9 +724,11 @@ template <class T> void trace(const SceneDesc &desc, i64 n, const T *origins, co
             out.total_internal += sec.total_internal;
             secondary.push_back(sec);
             hit_rows.push_back(r);
-            points.insert(points.end(), point, point + 3);
-            facings.insert(facings.end(), facing, facing + 3);
-            outwards.insert(outwards.end(), outward, outward + 3);
+            for (int c = 0; c < 3; ++c) {
+                points.push_back(point[c]);
+                facings.push_back(facing[c]);
+                outwards.push_back(outward[c]);
+            }
             errors.push_back(error);
             materials.push_back(material);
             hit_ids.push_back(id);
@@ -712,6 +750,7 @@ template <class T> void trace(const SceneDesc &desc, i64 n, const T *origins, co
         if (last || hit_rows.empty()) break;
         // Spawn: the reflected rays of every hit in order, then the refracted ones (wavefront.radiance).
         Generation<T> next;
+        next.reserve(2 * hit_rows.size());
         for (int kind = 0; kind < 2; ++kind) {
             T side = kind == 0 ? T(1) : T(-1);
             for (size_t h = 0; h < hit_rows.size(); ++h) {

@@ -26,6 +26,9 @@ def add_parser(sub) -> None:
     p.add_argument("--bits", type=int, choices=(8, 16), help="PNG bit depth (default 8; not for EXR)")
     p.add_argument("--bvh", choices=("auto", "on", "off"), default="auto", help="one scene: the bounding volume "
                    "hierarchy, on from 16 primitives (auto, the default), always or never; the image is the same")
+    p.add_argument("--engine", choices=("auto", "numpy", "compiled"), default="auto", help="one scene: the NumPy "
+                   "wavefront or the compiled engine, the same image; auto (the default) takes the compiled one where it "
+                   "traces the scene and the image is not tiny")
     p.add_argument("--target-error", type=finite_float, metavar="E", help="one scene: render with the cheapest setting "
                    "measured by `whitted bench trade` whose mean FLIP is at most E, and say which")
     p.add_argument("--measurements", type=Path, default=Path("docs/images/trade.csv"),
@@ -39,6 +42,8 @@ def run(args: argparse.Namespace) -> int:
     if len(args.scene) > 1 or (Path(args.scene[0]) / ASSIGNMENT_FILE).is_file():
         if args.bvh != "auto":
             refuse(f"--bvh {args.bvh}", "a batch", "a batch renders with the BVH where it pays (auto)")
+        if args.engine != "auto":
+            refuse(f"--engine {args.engine}", "a batch", "a batch renders with the engine its workers choose (auto)")
         return run_batch(args)
     if args.scheduler:
         refuse("--scheduler", "one scene", "a single image renders in this process; give several scenes or a folder")
@@ -62,7 +67,13 @@ def run(args: argparse.Namespace) -> int:
     from whitted.tracer import render
 
     accelerate = {"auto": None, "on": True, "off": False}[args.bvh]
-    result = render(scene, precision=precision, workers=args.workers or 1, progress=not args.quiet, accelerate=accelerate)
+    from whitted.tracer.engines import EngineUnavailable
+
+    try:
+        result = render(scene, precision=precision, workers=args.workers or 1, progress=not args.quiet, accelerate=accelerate,
+                        engine=args.engine)  # fmt: skip
+    except EngineUnavailable as exc:
+        raise BadInput(str(exc)) from None
     warn(result.warnings)
     metadata = {
         "ImageDescription": scene.source,

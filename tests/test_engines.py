@@ -1,0 +1,174 @@
+"""The compiled engine gives the NumPy wavefront's bytes: every shipped scene, both precisions, any workers.
+
+Images are compared bit for bit as floats (a single differing pixel fails) and
+as PNG files. Renders are small (64x48 and the like) and the library is
+loaded once for the module, so these tests stay a few seconds of the suite.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from whitted.compiler import compile_file
+from whitted.core.image_io import write_image
+from whitted.tracer import compiled, render, renderer
+from whitted.tracer.engines import AUTO_MIN_SAMPLES, EngineUnavailable, choose_engine
+from whitted.tracer.scene import build_render_scene
+from whitted.tracer.wavefront import RayBudgetExceeded
+
+from conftest import ROOT, SCENES, make_ir
+
+SHIPPED = sorted(SCENES.glob("*.usda"))
+
+if compiled.unavailable():
+    pytest.skip(f"no compiled engine here: {compiled.unavailable()}", allow_module_level=True)
+
+
+@pytest.fixture(scope="module")
+def scenes():
+    return {path.stem: compile_file(path) for path in SHIPPED}
+
+
+def same_bytes(a, b, tmp_path=None) -> bool:
+    """Bit for bit as floats, and, with ``tmp_path``, as 8-bit PNG files."""
+    if a.dtype != b.dtype or a.shape != b.shape or a.tobytes() != b.tobytes():
+        return False
+    if tmp_path is None:
+        return True
+    write_image(tmp_path / "a.png", a)
+    write_image(tmp_path / "b.png", b)
+    return (tmp_path / "a.png").read_bytes() == (tmp_path / "b.png").read_bytes()
+
+
+def both(ir, precision="float64", **options):
+    return (render(ir, precision=precision, progress=False, engine="numpy", **options),
+            render(ir, precision=precision, progress=False, engine="compiled", **options))  # fmt: skip
+
+
+@pytest.mark.parametrize("precision", ["float64", "float32"])
+@pytest.mark.parametrize("name", [path.stem for path in SHIPPED])
+def test_every_shipped_scene_renders_the_same_bytes(scenes, name, precision, tmp_path):
+    ir = scenes[name].with_settings(width=64, height=48)  # each scene's own depth, lights, rules and features
+    scene = build_render_scene(ir, precision)
+    problems = compiled.unsupported(scene)
+    if problems:  # the NumPy engine renders it, whatever is asked for automatically
+        assert choose_engine(scene, "auto", 10**9).name == "numpy"
+        with pytest.raises(EngineUnavailable, match="does not trace"):
+            render(ir, precision=precision, progress=False, engine="compiled")
+        return
+    numpy_image, compiled_image = both(ir, precision)
+    assert compiled_image.stats["engine"] == "compiled" and numpy_image.stats["engine"] == "numpy"
+    assert same_bytes(numpy_image.image, compiled_image.image, tmp_path)
+    for kind in ("primary", "reflected", "refracted", "shadow"):
+        assert numpy_image.stats.get(kind) == compiled_image.stats.get(kind), kind
+
+
+def test_the_compiled_engine_traces_the_plain_scenes(scenes):
+    """Which shipped scenes the compiled engine traces (the others hold ellipsoids, CSG or textures)."""
+    traced = {name for name, ir in scenes.items() if not compiled.unsupported(build_render_scene(ir.with_settings(width=8, height=6)))}
+    assert {"whitted_1980", "cornell_room", "depth_ladder", "refraction", "shadows", "mesh_teapot", "mesh_icosphere"} <= traced
+
+
+@pytest.mark.parametrize("precision", ["float64", "float32"])
+def test_shadow_rules_sampling_cut_off_and_the_bvh_give_the_same_bytes(scenes, precision):
+    showcase = scenes["whitted_1980"].with_settings(width=40, height=30)
+    variants = [
+        showcase.with_settings(shadow_rule="transmissive"),
+        showcase.with_settings(shadow_rule="opaque", samples_per_pixel=4, seed=7),
+        showcase.with_settings(min_weight=0.2, max_depth=8),
+        showcase.with_settings(adaptive_threshold=0.05),
+        scenes["refraction"].with_settings(width=40, height=30, shadow_rule="transmissive", max_depth=9, min_weight=0),
+    ]
+    for ir in variants:
+        assert same_bytes(*(r.image for r in both(ir, precision)))
+    for bvh in (True, False):
+        assert same_bytes(*(r.image for r in both(showcase, precision, accelerate=bvh)))
+
+
+def test_many_spheres_through_the_bvh_give_the_same_bytes(tmp_path):
+    import sys
+
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    import sphere_scenes
+
+    layout = sphere_scenes.sphere_layout(1000)
+    ir = compile_file(sphere_scenes.write_usd(layout, tmp_path / "spheres.usdc", width=48, height=36, max_depth=1))
+    for precision in ("float64", "float32"):
+        assert same_bytes(*(r.image for r in both(ir, precision)))
+
+
+def test_distant_lights_and_fresnel_modes_give_the_same_bytes():
+    glass = dict(kd=0.1, ks=0.5, kr=0.2, kt=0.7, ior=1.5)
+    ir = make_ir(
+        spheres=[((0, 0, 0), 1.0, 1), ((1.2, 0.3, -1), 0.6, 2), ((-1, -0.4, 0.5), 0.5, 3)],
+        planes=[((0, -1, 0), (3, 0, 0), (0, 0, 3), (0, 1, 0), 0)],
+        lights=[("distant", (0.3, 1, 0.5), (0.8, 0.8, 0.8)), ("point", (2, 3, 4), (0.5, 0.6, 0.7))],
+        materials=[dict(kr=0.3), dict(glass, fresnel=1), dict(glass, fresnel=2), dict(glass, ior=1.0)],
+        max_depth=6, shadow_rule="transmissive",
+    )
+    for precision in ("float64", "float32"):
+        assert same_bytes(*(r.image for r in both(ir, precision)))
+
+
+def test_any_number_of_workers_gives_the_same_bytes(scenes, monkeypatch):
+    monkeypatch.setattr(renderer, "TILE_SAMPLES", 512)  # several tiles for every thread
+    for name in ("whitted_1980", "refraction"):
+        ir = scenes[name].with_settings(width=64, height=48)
+        reference = render(ir, progress=False, engine="numpy").image
+        for workers in (1, 2, 3):
+            assert same_bytes(reference, render(ir, workers=workers, progress=False, engine="compiled").image)
+
+
+def test_worker_processes_can_run_the_compiled_engine(scenes):
+    """The renderer's worker processes build the engine's scene themselves (render() uses threads instead)."""
+    scene = build_render_scene(scenes["refraction"].with_settings(width=32, height=256))
+    work = renderer.tiles(32, 256, 1)
+    image = np.zeros((256, 32, 3))
+
+    def place(tile, pixels, stats):
+        image[tile[0].start : tile[0].stop] = pixels
+
+    renderer._render_shared(scene, work, 1, place, compiled.CompiledScene(scene))
+    assert same_bytes(image, render(scenes["refraction"].with_settings(width=32, height=256), progress=False, engine="numpy").image)
+
+
+def test_the_ray_budget_stops_both_engines_alike(scenes):
+    ir = scenes["refraction"].with_settings(width=16, height=12, max_depth=30, min_weight=0, ray_budget=3)
+    messages = []
+    for engine in ("numpy", "compiled"):
+        with pytest.raises(RayBudgetExceeded) as caught:
+            render(ir, progress=False, engine=engine)
+        messages.append(str(caught.value))
+    assert messages[0] == messages[1] and "ray budget of 3 rays per sample" in messages[0]
+
+
+def test_auto_takes_the_compiled_engine_only_where_it_pays(scenes):
+    scene = build_render_scene(scenes["whitted_1980"].with_settings(width=8, height=6))
+    assert choose_engine(scene, "auto", 48).name == "numpy"  # a tiny image loads nothing
+    assert choose_engine(scene, "auto", AUTO_MIN_SAMPLES).name == "compiled"
+    assert choose_engine(scene, "numpy", 10**9).name == "numpy"
+    assert render(scenes["whitted_1980"].with_settings(width=8, height=6), progress=False).stats["engine"] == "numpy"
+    assert render(scenes["whitted_1980"].with_settings(width=80, height=60), progress=False).stats["engine"] == "compiled"
+    with pytest.raises(ValueError, match="engine must be"):
+        choose_engine(scene, "fast", 10)
+
+
+def test_a_small_render_does_not_load_the_compiled_engine():
+    """A process that renders a tiny image (or probes a pixel) never loads the library nor ctypes."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; from whitted.compiler import compile_file; from whitted.tracer import render;"
+        f"render(compile_file({str(SCENES / 'whitted_1980.usda')!r}).with_settings(width=8, height=6), progress=False);"
+        "import whitted.tracer.probe;"
+        "print('whitted.tracer.compiled' in sys.modules, 'ctypes' in sys.modules and 'whitted.tracer.compiled' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out == ["False", "False"]
+
+
+def test_the_self_check_compares_with_this_numpy():
+    library = compiled._library()[0]
+    assert compiled.self_check(library) is None
