@@ -172,3 +172,25 @@ def test_a_small_render_does_not_load_the_compiled_engine():
 def test_the_self_check_compares_with_this_numpy():
     library = compiled._library()[0]
     assert compiled.self_check(library) is None
+
+
+def test_the_compiled_bvh_build_gives_the_same_tree(scenes, monkeypatch):
+    from whitted.tracer import bvh
+    from whitted.tracer.scene import bvh_of
+
+    rng = np.random.default_rng(11)
+    boxes = []
+    for count in (1, 2, 3, 5, 9, 17, 100, 2000):
+        centre, radius = rng.uniform(-50, 50, (count, 3)), rng.uniform(0.1, 2, (count, 1))
+        boxes.append((centre - radius, centre + radius))
+        boxes.append((np.round(centre / 20) * 20 - radius, np.round(centre / 20) * 20 + radius))  # coinciding centroids
+    teapot = build_render_scene(scenes["mesh_teapot"].with_settings(width=8, height=6), accelerate=False)
+    built = {}
+    for name, minimum in (("numpy", 10**12), ("compiled", 1)):
+        monkeypatch.setattr(bvh, "COMPILED_BUILD_MIN_PRIMITIVES", minimum)
+        built[name] = [bvh.build_bvh(lo, hi) for lo, hi in boxes] + [bvh_of(teapot.primitives, dtype) for dtype in (np.float64, np.float32)]
+    for numpy_tree, compiled_tree in zip(built["numpy"], built["compiled"]):
+        assert numpy_tree.depth == compiled_tree.depth
+        for field in ("lo", "hi", "first", "count", "axis", "primitives"):
+            a, b = getattr(numpy_tree, field), getattr(compiled_tree, field)
+            assert a.dtype == b.dtype and np.array_equal(a, b), field

@@ -15,6 +15,7 @@
 
 #include <Python.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -786,6 +787,152 @@ template <class T> void trace(const SceneDesc &desc, i64 n, const T *origins, co
     }
 }
 
+// ----------------------------------------------------------------------------------------------------
+// The BVH build (tracer/bvh.py, build_bvh): the same tree, node for node, a level at a time as NumPy
+// builds it (the bins of a node depend on the largest node of its size class in the level), in float64.
+
+constexpr int BINS = 12, MAX_LEAF = 4;
+constexpr double TRAVERSAL_COST = 0.5;
+
+inline double surface_area(const double *lo, const double *hi) {
+    double size[3];
+    for (int c = 0; c < 3; ++c) size[c] = np_maximum(hi[c] - lo[c], 0.0);
+    return 2 * ((size[0] * size[1] + size[1] * size[2]) + size[2] * size[0]);
+}
+
+struct Open { i64 id, start, count; };
+
+struct BuildOut { i64 used, depth; };
+
+// Boxes lo, hi (p, 3) float64; writes node_lo, node_hi (2p - 1, 3), first, count, axis (2p - 1), order (p).
+void build_bvh(i64 p, const double *box_lo, const double *box_hi, double *node_lo, double *node_hi, i64 *first, i64 *count,
+               int8_t *split_axis, i64 *order, BuildOut &out) {
+    std::vector<double> centroid(3 * p);
+    for (i64 i = 0; i < 3 * p; ++i) centroid[i] = (box_lo[i] + box_hi[i]) / 2;
+    for (i64 i = 0; i < p; ++i) order[i] = i;
+    std::vector<Open> open = {{0, 0, p}};
+    std::vector<i64> members, placed;
+    std::vector<int> bins;  // (member, axis)
+    std::vector<i64> bin_count;
+    std::vector<double> bin_lo, bin_hi, left_lo, left_hi, right_lo, right_hi;
+    i64 used = 1, depth = 0;
+    while (!open.empty()) {
+        ++depth;
+        i64 largest_in_class[4] = {0, 0, 0, 0};  // bvh.SIZE_CLASSES: nodes of (1, 2], (2, 4], (4, 8] and more
+        for (const Open &node : open)
+            if (node.count > 1) {
+                int g = node.count <= 2 ? 0 : node.count <= 4 ? 1 : node.count <= 8 ? 2 : 3;
+                largest_in_class[g] = std::max(largest_in_class[g], node.count);
+            }
+        std::vector<Open> next;
+        for (const Open &node : open) {
+            i64 n = node.count;
+            members.assign(order + node.start, order + node.start + n);
+            double lo[3], hi[3], cmin[3], cmax[3], extent[3];
+            for (int c = 0; c < 3; ++c) {
+                lo[c] = cmin[c] = inf<double>();
+                hi[c] = cmax[c] = -inf<double>();
+            }
+            for (i64 m : members)
+                for (int c = 0; c < 3; ++c) {
+                    lo[c] = std::min(lo[c], box_lo[3 * m + c]);
+                    hi[c] = std::max(hi[c], box_hi[3 * m + c]);
+                    cmin[c] = std::min(cmin[c], centroid[3 * m + c]);
+                    cmax[c] = std::max(cmax[c], centroid[3 * m + c]);
+                }
+            for (int c = 0; c < 3; ++c) {
+                node_lo[3 * node.id + c] = lo[c];
+                node_hi[3 * node.id + c] = hi[c];
+                extent[c] = cmax[c] - cmin[c];
+            }
+            // The cheapest split by the binned surface area heuristic (bvh._split_costs).
+            double cost = inf<double>();
+            int axis = 0, split = 0, n_bins = 2;
+            if (n > 1) {
+                int g = n <= 2 ? 0 : n <= 4 ? 1 : n <= 8 ? 2 : 3;
+                n_bins = (int)std::min<i64>(std::max<i64>(largest_in_class[g], 2), BINS);
+                bins.assign(3 * n, 0);
+                for (i64 j = 0; j < n; ++j)
+                    for (int a = 0; a < 3; ++a) {
+                        double scaled = (centroid[3 * members[j] + a] - cmin[a]) / extent[a] * n_bins;
+                        double value = np_clip(extent[a] > 0 ? scaled : 0.0, 0.0, double(n_bins - 1));
+                        bins[3 * j + a] = (int)(i64)value;
+                    }
+                double node_area = np_maximum(surface_area(lo, hi), std::numeric_limits<double>::min());
+                bin_count.assign(n_bins, 0);
+                bin_lo.assign(3 * n_bins, 0); bin_hi.assign(3 * n_bins, 0);
+                left_lo.assign(3 * n_bins, 0); left_hi.assign(3 * n_bins, 0);
+                right_lo.assign(3 * n_bins, 0); right_hi.assign(3 * n_bins, 0);
+                for (int a = 0; a < 3; ++a) {
+                    std::fill(bin_count.begin(), bin_count.end(), 0);
+                    std::fill(bin_lo.begin(), bin_lo.end(), inf<double>());
+                    std::fill(bin_hi.begin(), bin_hi.end(), -inf<double>());
+                    for (i64 j = 0; j < n; ++j) {
+                        int b = bins[3 * j + a];
+                        ++bin_count[b];
+                        for (int c = 0; c < 3; ++c) {
+                            bin_lo[3 * b + c] = std::min(bin_lo[3 * b + c], box_lo[3 * members[j] + c]);
+                            bin_hi[3 * b + c] = std::max(bin_hi[3 * b + c], box_hi[3 * members[j] + c]);
+                        }
+                    }
+                    for (int b = 0; b < n_bins; ++b)
+                        for (int c = 0; c < 3; ++c) {
+                            left_lo[3 * b + c] = b ? np_minimum(left_lo[3 * (b - 1) + c], bin_lo[3 * b + c]) : bin_lo[c];
+                            left_hi[3 * b + c] = b ? np_maximum(left_hi[3 * (b - 1) + c], bin_hi[3 * b + c]) : bin_hi[c];
+                        }
+                    for (int b = n_bins - 1; b >= 0; --b)
+                        for (int c = 0; c < 3; ++c) {
+                            bool last = b == n_bins - 1;
+                            right_lo[3 * b + c] = last ? bin_lo[3 * b + c] : np_minimum(right_lo[3 * (b + 1) + c], bin_lo[3 * b + c]);
+                            right_hi[3 * b + c] = last ? bin_hi[3 * b + c] : np_maximum(right_hi[3 * (b + 1) + c], bin_hi[3 * b + c]);
+                        }
+                    i64 left_count = 0;
+                    for (int sp = 0; sp < n_bins - 1; ++sp) {
+                        left_count += bin_count[sp];
+                        i64 right_count = n - left_count;
+                        if (left_count <= 0 || right_count <= 0) continue;
+                        double left_area = surface_area(&left_lo[3 * sp], &left_hi[3 * sp]);
+                        double right_area = surface_area(&right_lo[3 * (sp + 1)], &right_hi[3 * (sp + 1)]);
+                        double c = TRAVERSAL_COST + ((double)left_count * left_area + (double)right_count * right_area) / node_area;
+                        if (c < cost) {  // argmin: the first of equal costs, axis by axis, split by split
+                            cost = c;
+                            axis = a;
+                            split = sp;
+                        }
+                    }
+                }
+            }
+            bool coincide = !std::isfinite(cost);
+            bool leaf = n == 1 || (n <= MAX_LEAF && (coincide || (double)n <= cost));
+            if (leaf) {
+                count[node.id] = n;
+                first[node.id] = node.start;
+                continue;
+            }
+            // Each primitive goes left or right, keeping its order within the side.
+            placed.clear();
+            i64 n_left = 0;
+            for (i64 j = 0; j < n; ++j) {
+                bool right = coincide ? j >= n / 2 : bins[3 * j + axis] > split;
+                if (!right) order[node.start + n_left++] = members[j];
+            }
+            i64 r = n_left;
+            for (i64 j = 0; j < n; ++j) {
+                bool right = coincide ? j >= n / 2 : bins[3 * j + axis] > split;
+                if (right) order[node.start + r++] = members[j];
+            }
+            first[node.id] = used;
+            split_axis[node.id] = (int8_t)axis;
+            next.push_back({used, node.start, n_left});
+            next.push_back({used + 1, node.start + n_left, n - n_left});
+            used += 2;
+        }
+        open.swap(next);
+    }
+    out.used = used;
+    out.depth = depth;
+}
+
 }  // namespace
 
 extern "C" {
@@ -820,6 +967,19 @@ void whitted_check(int64_t is_float32, int64_t n, const void *a, const void *b, 
             ((double *)power)[i] = np_power(std::fabs(x[3 * i]), std::fabs(y[3 * i]) * 100.0);
         }
     }
+}
+
+int whitted_build_bvh(int64_t p, const double *lo, const double *hi, double *node_lo, double *node_hi, int64_t *first,
+                      int64_t *count, int8_t *axis, int64_t *order, int64_t *used_depth) {
+    try {
+        BuildOut out;
+        build_bvh(p, lo, hi, node_lo, node_hi, first, count, axis, order, out);
+        used_depth[0] = out.used;
+        used_depth[1] = out.depth;
+    } catch (const std::bad_alloc &) {
+        return 2;
+    }
+    return 0;
 }
 
 int64_t whitted_scene_size() { return (int64_t)sizeof(SceneDesc); }
