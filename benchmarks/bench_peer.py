@@ -4,22 +4,27 @@ Run from the repository root with ``make bench``, or::
 
     python benchmarks/bench_peer.py [--rounds N] [--timeout S] [--quick] [--output benchmarks/peer.md]
 
-Every workload is rendered by a fresh ``whitted render`` process (the scene
-file as its argument, 1 sample per pixel, the same depth) and by a fresh
-``povray`` process with 1 and with 2 render threads (``+WT1``, ``+WT2``, no
-anti-aliasing). The workloads:
+Every workload is rendered by fresh ``whitted render`` processes (1 sample
+per pixel, the same depth), with each of whitted's engines (``--engine numpy``,
+the NumPy wavefront, and ``--engine compiled``, the same bytes in C++), and by
+a fresh ``povray`` process with 1 and with 2 render threads (``+WT1``,
+``+WT2``, no anti-aliasing). The workloads:
 
 * the showcase ``scenes/whitted_1980.usda`` against its hand translation
-  ``benchmarks/povray/whitted_1980.pov``: 640x480 in float64 and float32, and
-  1280x960 (depth 5) with ``--workers 1`` and ``--workers 2``. whitted renders
+  ``benchmarks/povray/whitted_1980.pov``: 640x480 with one worker (float64
+  with both engines, float32 compiled), and 1280x960 (depth 5) with
+  ``--workers 2`` (both engines) and ``--workers 1`` (compiled). whitted renders
   it with the ``transmissive`` shadow rule, POV-Ray's, so that both compute
   the same picture;
 * the sphere-count series (``benchmarks/sphere_scenes.py``): 10 to 100,000
   diffuse spheres at 320x240, depth 1, the same seeded layout written as USD
-  for whitted and as an include file of ``benchmarks/povray/spheres.pov``;
+  for whitted and as an include file of ``benchmarks/povray/spheres.pov``.
+  whitted renders the USD file (compiled in the process) and the IR file
+  compiled from it beforehand (``whitted compile``; the render alone);
 * the mesh scene ``scenes/mesh_teapot.usda`` at 640x480, depth 3, exported for
-  POV-Ray by ``benchmarks/povray_export.py`` (mesh2). When the scene is not in
-  the tree its rows are skipped, and the output says so.
+  POV-Ray by ``benchmarks/povray_export.py`` (mesh2), as the USD file and as
+  its IR file. When the scene is not in the tree its rows are skipped, and the
+  output says so.
 
 Generated scenes and images go to a temporary folder. Rounds are
 interleaved: each round runs every command of every workload once, so the two
@@ -88,11 +93,17 @@ PLOT_PATH = "docs/images/peer_scaling.png"
 SECTION = "peer"
 
 GOALS = {
-    "showcase": "showcase 1280x960: whitted (`--workers 2`) at or below POV-Ray with 2 threads",
-    "growth": "10 -> 10,000 spheres: whitted's wall time grows at most 3x (POV-Ray: 1.3x)",
-    "spheres_1000": "1,000 spheres: whitted within 2x of POV-Ray (1 thread)",
-    "mesh": "mesh (about 100k triangles): whitted within 3x of POV-Ray (1 thread)",
+    "showcase_large": ("showcase 1280x960, depth 5: whitted `--workers 2` at or below POV-Ray with 2 threads (stretch: half)",
+                       "showcase_large", "workers_2", "povray_2", 1.0),
+    "showcase_small": ("showcase 640x480, depth 5: whitted with one worker at or below POV-Ray with 1 thread",
+                       "showcase_small", "", "povray_1", 1.0),
+    "spheres_10000": ("10,000 spheres, the render (IR file): at or below POV-Ray with 1 thread", "spheres_10000", "ir", "povray_1", 1.0),
+    "spheres_100000": ("100,000 spheres, the render (IR file): at or below POV-Ray with 1 thread", "spheres_100000", "ir", "povray_1", 1.0),
+    "mesh": ("mesh (102,080 triangles), the render (IR file): at or below POV-Ray with 1 thread", "mesh", "ir", "povray_1", 1.0),
 }
+"""Goal -> (what, workload, the whitted command's key after its engine, POV-Ray's command, the largest ratio)."""
+
+ENGINES = ("numpy", "compiled")
 
 
 @dataclasses.dataclass
@@ -136,11 +147,24 @@ def _log(message: str) -> None:
 # ---------------------------------------------------------------------------
 
 
-def whitted_command(key, label, scene, size, depth, image, *extra, threads=1) -> Command:
+def whitted_command(key, label, scene, size, depth, image, *extra, threads=1, engine="compiled") -> Command:
     width, height = size
     argv = [whitted_script(), "render", str(scene), "--width", str(width), "--height", str(height),
-            "--depth", str(depth), "--spp", "1", "--workers", str(threads), "--quiet", "-o", str(image), *extra]  # fmt: skip
-    return Command(key, label, argv, image, "whitted", threads)
+            "--depth", str(depth), "--spp", "1", "--workers", str(threads), "--engine", engine, "--quiet", "-o", str(image), *extra]  # fmt: skip
+    return Command(f"whitted_{engine}" + (f"_{key}" if key else ""), f"whitted {ENGINE_LABELS[engine]}" + (f", {label}" if label else ""),
+                   argv, image, "whitted", threads)  # fmt: skip
+
+
+ENGINE_LABELS = {"numpy": "NumPy", "compiled": "compiled"}
+
+
+def compiled_ir(scene, folder: Path) -> Path:
+    """The IR file of ``scene`` (``whitted compile``, before any measurement): the render alone, without USD."""
+    import subprocess
+
+    path = folder / (Path(scene).stem + ".npz")
+    subprocess.run([whitted_script(), "compile", str(scene), "-o", str(path)], check=True, cwd=ROOT, capture_output=True)
+    return path
 
 
 def povray_command(key, label, template, size, image, threads, library: Path | None = None) -> Command | None:
@@ -169,14 +193,17 @@ def showcase_workloads(workdir: Path, quick: bool) -> list[Workload]:
              " differ (`benchmarks/startup.md`)")
     workloads = []
     for key, size, variants in (
-        ("showcase_small", small, [("whitted_float64", "whitted, float64", ()), ("whitted_float32", "whitted, float32", ("--precision", "float32"))]),
-        ("showcase_large", large, [("whitted_workers_1", "whitted, `--workers 1`", ()), ("whitted_workers_2", "whitted, `--workers 2`", ())]),
+        ("showcase_small", small, [("numpy", "", "", ()), ("compiled", "", "", ()),
+                                   ("compiled", "float32", "float32", ("--precision", "float32"))]),
+        ("showcase_large", large, [("numpy", "workers_2", "`--workers 2`", ()), ("compiled", "workers_1", "`--workers 1`", ()),
+                                   ("compiled", "workers_2", "`--workers 2`", ())]),
     ):  # fmt: skip
         folder = workdir / key
         folder.mkdir()
         commands = [
-            whitted_command(k, label, SHOWCASE, size, 5, folder / f"{k}.png", *rule, *extra, threads=2 if k.endswith("_2") else 1)
-            for k, label, extra in variants
+            whitted_command(k, label, SHOWCASE, size, 5, folder / f"{engine}_{k or 'one'}.png", *rule, *extra,
+                            threads=2 if k.endswith("_2") else 1, engine=engine)  # fmt: skip
+            for engine, k, label, extra in variants
         ]
         commands += povray_pair(SHOWCASE_POV, size, folder)
         workloads.append(Workload(key, "showcase", *size, 5, "2 spheres, 64 tiles, 2 lights", commands,
@@ -192,7 +219,9 @@ def sphere_workloads(workdir: Path, counts, size) -> list[Workload]:
         layout = sphere_scenes.sphere_layout(count)
         scene = sphere_scenes.write_usd(layout, folder / "spheres.usdc", width=size[0], height=size[1], max_depth=1)
         sphere_scenes.write_povray_data(layout, folder / "spheres_data.inc", max_depth=1)
-        commands = [whitted_command("whitted", "whitted", scene, size, 1, folder / "whitted.png")]
+        ir = compiled_ir(scene, folder)
+        commands = [whitted_command(key, label, path, size, 1, folder / f"whitted_{engine}_{key or 'usd'}.png", engine=engine)
+                    for key, label, path in (("", "USD file", scene), ("ir", "IR file", ir)) for engine in ENGINES]  # fmt: skip
         commands += povray_pair(SPHERES_POV, size, folder, library=folder)
         workloads.append(Workload(f"spheres_{count}", f"{count:,} spheres", *size, 1, f"{count:,} spheres, 1 light", commands,
                                   spheres=count, known_differences="none: the same model (diffuse, one point light, no falloff)"))  # fmt: skip
@@ -205,7 +234,9 @@ def mesh_workload(workdir: Path, size) -> Workload | None:
     folder = workdir / "mesh"
     folder.mkdir()
     counts = povray_export.export_stage(ROOT / MESH_SCENE, folder / "usd_scene_data.inc", max_depth=3)
-    commands = [whitted_command("whitted", "whitted", MESH_SCENE, size, 3, folder / "whitted.png")]
+    ir = compiled_ir(ROOT / MESH_SCENE, folder)
+    commands = [whitted_command(key, label, path, size, 3, folder / f"whitted_{engine}_{key or 'usd'}.png", engine=engine)
+                for key, label, path in (("", "USD file", MESH_SCENE), ("ir", "IR file", ir)) for engine in ENGINES]  # fmt: skip
     commands += povray_pair(USD_SCENE_POV, size, folder, library=folder)
     what = f"{counts['triangles']:,} triangles in {counts['meshes']} mesh(es), {counts['planes'] + counts['spheres']} other, {counts['lights']} light(s)"
     known = "none expected: POV-Ray's mesh2 interpolates the authored normals across each triangle, as whitted does"
@@ -219,7 +250,7 @@ def mesh_workload(workdir: Path, size) -> Workload | None:
 
 def warm_up(workdir: Path, env: dict) -> None:
     """One tiny untimed render by each program: bytecode caches, the page cache, POV-Ray's first start."""
-    commands = [whitted_command("warm", "", SHOWCASE, (8, 6), 5, workdir / "warm.png")]
+    commands = [whitted_command("warm", "", SHOWCASE, (8, 6), 5, workdir / f"warm_{engine}.png", engine=engine) for engine in ENGINES]
     commands += povray_pair(SHOWCASE_POV, (8, 6), workdir)
     for command in commands:
         run_process(command.argv, env)
@@ -343,32 +374,24 @@ def time_cell(workload: Workload, key: str, field: str = "wall") -> str:
     return f"{median_of(runs, field):.2f}" if runs else "-"
 
 
-def goals(workloads: dict[str, Workload], quick: bool) -> list[tuple[str, str, str]]:
-    """(goal, measured, met) rows; a goal whose workloads did not run reads 'not measured'."""
+def goals(workloads: dict[str, Workload], quick: bool) -> list[tuple[str, str, str, str]]:
+    """(goal, compiled engine measured, met, NumPy engine measured) rows; a goal whose workload did not run reads 'not measured'."""
     rows = []
-    large = workloads.get("showcase_large")
-    r = ratio(large, "whitted_workers_2", "povray_2") if large else Ratio("not measured")
-    rows.append((GOALS["showcase"], f"whitted / POV-Ray {r.text}{_cpu_note(large, 'whitted_workers_2', 'povray_2', quick)}" if large else r.text, _met(r, 1.0)))
-    small, big = workloads.get("spheres_10"), workloads.get("spheres_10000")
-    if small and big and "whitted" in small.runs and ("whitted" in big.runs or "whitted" in big.timed_out):
-        if "whitted" in big.timed_out:
-            bound = big.timed_out["whitted"] / median_wall(small, "whitted")
-            growth = Ratio(f"> {bound:.0f}x (timed out)", bound, lower_bound=True)
-        else:
-            value = median_wall(big, "whitted") / median_wall(small, "whitted")
-            growth = Ratio(f"{value:.1f}x", value)
-        measured = growth.text
-        if "povray_1" in small.runs and "povray_1" in big.runs:
-            measured += f"; POV-Ray (1 thread) {median_wall(big, 'povray_1') / median_wall(small, 'povray_1'):.2f}x"
-        rows.append((GOALS["growth"], measured, _met(growth, 3.0)))
-    else:
-        rows.append((GOALS["growth"], "not measured" + (" (`--quick`)" if quick else ""), "-"))
-    thousand = workloads.get("spheres_1000")
-    r = ratio(thousand, "whitted", "povray_1") if thousand else Ratio("not measured")
-    rows.append((GOALS["spheres_1000"], f"whitted / POV-Ray {r.text}{_cpu_note(thousand, 'whitted', 'povray_1', quick)}" if thousand else r.text, _met(r, 2.0)))
-    mesh = workloads.get("mesh")
-    r = ratio(mesh, "whitted", "povray_1") if mesh else Ratio(f"not measured (`{MESH_SCENE}` is not in the tree)")
-    rows.append((GOALS["mesh"], f"whitted / POV-Ray {r.text}{_cpu_note(mesh, 'whitted', 'povray_1', quick)}" if mesh else r.text, _met(r, 3.0)))
+    for what, key, suffix, povray_key, limit in GOALS.values():
+        workload = workloads.get(key)
+        if workload is None:
+            rows.append((what, "not measured" + (" (`--quick`)" if quick else ""), "-", ""))
+            continue
+        measured = {}
+        for engine in ENGINES:
+            command = f"whitted_{engine}" + (f"_{suffix}" if suffix else "")
+            r = ratio(workload, command, povray_key)
+            measured[engine] = (r, f"{r.text}{_cpu_note(workload, command, povray_key, quick)}" if r.value is not None else r.text)
+        compiled, numpy = measured["compiled"], measured["numpy"]
+        met = _met(compiled[0], limit)
+        if key == "showcase_large" and compiled[0].value is not None and not compiled[0].lower_bound:
+            met += " (stretch, half: " + ("**met**" if compiled[0].value <= limit / 2 else "**not met**") + ")"
+        rows.append((what, compiled[1], met, numpy[1]))
     return rows
 
 
@@ -420,7 +443,9 @@ def write_plot(workloads: list[Workload], path: Path, timeout: float) -> None:
     series = [w for w in workloads if w.spheres]
     mesh = next((w for w in workloads if w.key == "mesh"), None)
     figure, (left, right) = plt.subplots(1, 2, figsize=(10, 4.2), gridspec_kw={"width_ratios": [2.2, 1]})
-    styles = {"whitted": ("whitted", "C0", "o"), "povray_1": ("POV-Ray, 1 thread", "C1", "s"), "povray_2": ("POV-Ray, 2 threads", "C2", "^")}
+    styles = {"whitted_numpy": ("whitted NumPy, USD file", "C0", "o"), "whitted_compiled": ("whitted compiled, USD file", "C3", "D"),
+              "whitted_compiled_ir": ("whitted compiled, IR file", "C4", "v"),
+              "povray_1": ("POV-Ray, 1 thread", "C1", "s"), "povray_2": ("POV-Ray, 2 threads", "C2", "^")}  # fmt: skip
     for key, (label, colour, marker) in styles.items():
         done = [(w.spheres, median_wall(w, key)) for w in series if key in w.runs]
         if done:
@@ -486,10 +511,10 @@ def report(workloads: list[Workload], checks: dict, env: dict, args, loads: tupl
     add("")
     add("Met or not by the wall time ratio (median of the rounds); the CPU time ratio is given beside it.")
     add("")
-    add("| goal | measured | |")
-    add("|---|---|---|")
-    for goal, measured, met in goals(by_key, args.quick):
-        add(f"| {goal} | {measured} | {met} |")
+    add("| goal | compiled engine: whitted / POV-Ray | | NumPy engine: whitted / POV-Ray |")
+    add("|---|---|---|---|")
+    for goal, measured, met, numpy in goals(by_key, args.quick):
+        add(f"| {goal} | {measured} | {met} | {numpy} |")
     add("")
     add("### Every workload")
     add("")
@@ -512,10 +537,11 @@ def report(workloads: list[Workload], checks: dict, env: dict, args, loads: tupl
         add("")
         add("Wall time against the number of spheres (whitted traces them through its BVH; the whole process includes compiling the USD file, which grows with the sphere count):")
         add("")
-        add("| spheres | whitted s | POV-Ray 1 thread s | POV-Ray 2 threads s | whitted / POV-Ray 1 thread |")
-        add("|---:|---:|---:|---:|---|")
+        add("| spheres | whitted NumPy, USD s | whitted compiled, USD s | whitted compiled, IR s | POV-Ray 1 thread s | POV-Ray 2 threads s | compiled, IR / POV-Ray 1 thread |")
+        add("|---:|---:|---:|---:|---:|---:|---|")
         for w in series:
-            add(f"| {w.spheres:,} | {time_cell(w, 'whitted')} | {time_cell(w, 'povray_1')} | {time_cell(w, 'povray_2')} | {ratio(w, 'whitted', 'povray_1').text} |")
+            add(f"| {w.spheres:,} | {time_cell(w, 'whitted_numpy')} | {time_cell(w, 'whitted_compiled')} | {time_cell(w, 'whitted_compiled_ir')} | "
+                f"{time_cell(w, 'povray_1')} | {time_cell(w, 'povray_2')} | {ratio(w, 'whitted_compiled_ir', 'povray_1').text} |")  # fmt: skip
         add("")
         add(f"![wall time against sphere count, whitted and POV-Ray]({os.path.relpath(ROOT / args.plot, (ROOT / args.page).parent) if not Path(args.plot).is_absolute() else args.plot})")
         add("")
@@ -541,6 +567,19 @@ def report(workloads: list[Workload], checks: dict, env: dict, args, loads: tupl
                     f"{w.width}x{w.height}, checked at {check['size'][0]}x{check['size'][1]} (the full size timed out)")  # fmt: skip
                 add(f"| {w.label}, {where} | {c.label} | {cells} | {w.known_differences} |")
     add("")
+    pairs = [(w, c, other) for w in workloads for c in w.commands if c.key.startswith("whitted_numpy")
+             for other in w.commands if other.key == c.key.replace("whitted_numpy", "whitted_compiled", 1)]  # fmt: skip
+    if pairs:
+        add("### The two engines: the same bytes?")
+        add("")
+        add("The last round's PNG files of whitted's two engines, byte for byte (`tests/test_engines.py` holds every shipped scene to this):")
+        add("")
+        add("| workload | commands | the same bytes |")
+        add("|---|---|---|")
+        for w, c, other in pairs:
+            same = "-" if not (c.image.is_file() and other.image.is_file()) else ("yes" if c.image.read_bytes() == other.image.read_bytes() else "**no**")
+            add(f"| {w.label}, {w.width}x{w.height} | {c.label} and {other.label} | {same} |")
+        add("")
     return "\n".join(lines)
 
 

@@ -180,7 +180,8 @@ def test_the_benchmark_measures_whitted_alone_without_povray(tmp_path):
     env = {**os.environ, "PATH": str(bin_dir)}
     proc, rows, page = _smoke(tmp_path, env)
     assert "POV-Ray is not installed" in proc.stderr and "POV-Ray is not installed" in page
-    assert {r["program"] for r in rows} == {"whitted"} and [r["workload"] for r in rows] == ["spheres_10"]
+    assert {r["program"] for r in rows} == {"whitted"} and {r["workload"] for r in rows} == {"spheres_10"}
+    assert sorted(r["command"] for r in rows) == ["whitted_compiled", "whitted_compiled_ir", "whitted_numpy", "whitted_numpy_ir"]
     assert float(rows[0]["wall_s"]) > 0
 
 
@@ -188,11 +189,13 @@ def test_the_benchmark_measures_whitted_alone_without_povray(tmp_path):
 @pytest.mark.skipif(shutil.which("povray") is None, reason="needs POV-Ray (Debian package povray)")
 def test_the_benchmark_runs_povray_beside_whitted_and_the_pictures_agree(tmp_path):
     proc, rows, page = _smoke(tmp_path, dict(os.environ))
-    assert sorted(r["command"] for r in rows) == ["povray_1", "povray_2", "whitted"]
+    assert sorted(r["command"] for r in rows) == ["povray_1", "povray_2", "whitted_compiled", "whitted_compiled_ir", "whitted_numpy", "whitted_numpy_ir"]
     assert "round 1/1: 10 spheres, POV-Ray, 2 threads" in proc.stderr
-    check = re.search(r"\| 10 spheres, 160x120 \| whitted \| (\d+) \| ([\de.+-]+) \| ([\d.]+)% \| ([\d.]+)% \|", page)
-    assert check is not None, page
-    assert int(check.group(1)) <= 1 and float(check.group(4)) == 0.0  # the translation is exact today (at most 1 code)
+    for command in ("whitted NumPy, USD file", "whitted compiled, IR file"):
+        check = re.search(rf"\| 10 spheres, 160x120 \| {command} \| (\d+) \| ([\de.+-]+) \| ([\d.]+)% \| ([\d.]+)% \|", page)
+        assert check is not None, page
+        assert int(check.group(1)) <= 1 and float(check.group(4)) == 0.0  # the translation is exact today (at most 1 code)
+    assert "| 10 spheres, 160x120 | whitted NumPy, IR file and whitted compiled, IR file | yes |" in page
 
 
 def _ball_stage(path, mesh_segments: int | None) -> None:
