@@ -194,3 +194,20 @@ def test_the_compiled_bvh_build_gives_the_same_tree(scenes, monkeypatch):
         for field in ("lo", "hi", "first", "count", "axis", "primitives"):
             a, b = getattr(numpy_tree, field), getattr(compiled_tree, field)
             assert a.dtype == b.dtype and np.array_equal(a, b), field
+
+
+@pytest.mark.parametrize("precision", ["float64", "float32"])
+def test_the_engine_makes_the_cameras_primary_rays(scenes, precision):
+    from whitted.tracer.camera import rays_through
+
+    import dataclasses
+
+    rng = np.random.default_rng(3)
+    showcase = scenes["whitted_1980"]
+    orthographic = dataclasses.replace(showcase, camera=dataclasses.replace(showcase.camera, projection="orthographic"))
+    assert same_bytes(*(r.image for r in both(orthographic.with_settings(width=40, height=30), precision)))
+    for ir in (showcase, scenes["depth_ladder"], orthographic):
+        scene = build_render_scene(ir.with_settings(width=97, height=61), precision)
+        x, y = rng.uniform(-1, 98, 5000), rng.uniform(-1, 62, 5000)
+        for want, got in zip(rays_through(scene, x, y), compiled.CompiledScene(scene).primary_rays(x, y)):
+            assert want.dtype == got.dtype and want.tobytes() == got.tobytes()

@@ -74,6 +74,11 @@ def row_samples(scene: RenderScene, rows: range, columns: range | None = None):
 
     Returns ``(origins, directions)`` of shape ``(len(rows) * len(columns) * spp, 3)``.
     """
+    return rays_through(scene, *sample_positions(scene, rows, columns))
+
+
+def sample_positions(scene: RenderScene, rows: range, columns: range | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """``(x, y)`` float64 image positions of :func:`row_samples`' rays, pixel-major."""
     s = scene.settings
     columns = range(s.width) if columns is None else columns
     xs, ys = [], []
@@ -81,4 +86,4 @@ def row_samples(scene: RenderScene, rows: range, columns: range | None = None):
         offsets = sample_offsets(s.seed, row, s.width, s.samples_per_pixel, columns)
         xs.append((np.arange(columns.start, columns.stop)[:, None] + offsets[..., 0]).ravel())
         ys.append((row + offsets[..., 1]).ravel())
-    return rays_through(scene, np.concatenate(xs), np.concatenate(ys))
+    return np.concatenate(xs), np.concatenate(ys)

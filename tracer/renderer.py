@@ -20,7 +20,7 @@ from tqdm import tqdm
 from whitted.core.ir import SceneIR
 
 from .adaptive import adaptive_pixels
-from .camera import rays_through, row_samples
+from .camera import rays_through, sample_positions
 from .engines import choose_engine
 from .precision import precision_warnings
 from .scene import RenderScene, build_render_scene
@@ -88,22 +88,30 @@ def render_rows(scene: RenderScene, rows: range, columns: range | None = None, c
     s = scene.settings
     columns = range(s.width) if columns is None else columns
     stats = RenderStats()
+    if compiled is not None:  # the engine makes the primary rays itself, as rays_through does
+        def radiance_at(x, y):
+            return _traced(scene, x, y, stats, rows, compiled)
+    else:
+        def radiance_at(x, y):
+            return _traced(scene, *rays_through(scene, x, y), stats, rows)
     if s.adaptive_threshold > 0:
-        pixels = adaptive_pixels(
-            rows, columns, s.adaptive_threshold, lambda x, y: _traced(scene, *rays_through(scene, x, y), stats, rows, compiled)
-        )
+        pixels = adaptive_pixels(rows, columns, s.adaptive_threshold, radiance_at)
         return pixels.astype(scene.dtype, copy=False), stats.values
-    radiance = _traced(scene, *row_samples(scene, rows, columns), stats, rows, compiled)
+    radiance = radiance_at(*sample_positions(scene, rows, columns))
     pixels = radiance.reshape(len(rows), len(columns), s.samples_per_pixel, 3).mean(axis=2)
     return pixels.astype(scene.dtype, copy=False), stats.values
 
 
 def _traced(scene: RenderScene, origins: np.ndarray, directions: np.ndarray, stats: RenderStats, rows: range, compiled=None) -> np.ndarray:
-    """The wavefront's radiance ``(N, 3)`` for primary rays of ``rows``; running out of memory is a settings error."""
+    """The wavefront's radiance ``(N, 3)`` for primary rays of ``rows``; running out of memory is a settings error.
+
+    With ``compiled`` the engine traces, and ``origins``, ``directions`` are the
+    rays' image positions ``x``, ``y`` (:meth:`whitted.tracer.compiled.CompiledScene.radiance_at`).
+    """
     s = scene.settings
     try:
         if compiled is not None:
-            return compiled.radiance(origins, directions, stats.values)
+            return compiled.radiance_at(origins, directions, stats.values)
         return radiance(scene, origins, directions, stats)
     except MemoryError:
         raise RayBudgetExceeded(

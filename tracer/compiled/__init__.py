@@ -61,6 +61,8 @@ class SceneDesc(ctypes.Structure):
         ("bvh_primitives", _p),
         ("shadow_keep", ctypes.c_double), ("gamma2", ctypes.c_double), ("gamma3", ctypes.c_double),
         ("gamma5", ctypes.c_double), ("gamma7", ctypes.c_double), ("pad_eps", ctypes.c_double),
+        ("window_origin", _p), ("window_u", _p), ("window_v", _p), ("camera_eye", _p), ("camera_forward", _p),
+        ("orthographic", _i), ("width", _i), ("height", _i),
     ]
 
 
@@ -93,6 +95,10 @@ def _library():
         return None, f"the compiled engine could not be loaded: {exc}"
     library.whitted_trace.argtypes = [ctypes.POINTER(SceneDesc), _i, _p, _p, _p, ctypes.POINTER(TraceOut)]
     library.whitted_trace.restype = ctypes.c_int
+    library.whitted_trace_at.argtypes = [ctypes.POINTER(SceneDesc), _i, _p, _p, _p, ctypes.POINTER(TraceOut)]
+    library.whitted_trace_at.restype = ctypes.c_int
+    library.whitted_primary_rays.argtypes = [ctypes.POINTER(SceneDesc), _i, _p, _p, _p, _p]
+    library.whitted_primary_rays.restype = None
     library.whitted_check.argtypes = [_i, _i, _p, _p, _p, _p, _p]
     library.whitted_check.restype = None
     library.whitted_scene_size.restype = _i
@@ -210,11 +216,32 @@ class CompiledScene:
         d.shadow_keep = 1 - SHADOW_END[dtype]
         d.gamma2, d.gamma3, d.gamma5, d.gamma7 = (gamma(k, dtype) for k in (2, 3, 5, 7))
         d.pad_eps = PAD_ULPS * float(np.finfo(dtype).eps)
+        d.window_origin, d.window_u, d.window_v = ptr(scene.window_origin), ptr(scene.window_u), ptr(scene.window_v)
+        d.camera_eye, d.camera_forward = ptr(scene.camera_eye), ptr(scene.camera_forward)
+        d.orthographic, d.width, d.height = int(scene.orthographic), settings.width, settings.height
         self.desc = d
 
     def radiance(self, origins: np.ndarray, directions: np.ndarray, stats: dict | None = None) -> np.ndarray:
         """:func:`radiance` of this scene."""
         return radiance(self, origins, directions, stats)
+
+    def radiance_at(self, x: np.ndarray, y: np.ndarray, stats: dict | None = None) -> np.ndarray:
+        """:func:`radiance` of the primary rays through image positions ``x``, ``y`` ``(N,)`` (pixels from the top-left
+        corner), made as :func:`whitted.tracer.camera.rays_through` makes them: the bits of ``radiance(*rays_through(...))``."""
+        x = np.ascontiguousarray(x, dtype=np.float64)
+        y = np.ascontiguousarray(y, dtype=np.float64)
+        return _run(self, "whitted_trace_at", x.shape[0], x.ctypes.data, y.ctypes.data, stats)
+
+    def primary_rays(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The engine's primary rays through ``x``, ``y``: ``(origins, directions)``, as :func:`whitted.tracer.camera.rays_through`'s."""
+        library, why = _library()
+        if library is None:
+            raise RuntimeError(why)
+        x = np.ascontiguousarray(x, dtype=np.float64)
+        y = np.ascontiguousarray(y, dtype=np.float64)
+        origins, directions = np.empty((x.shape[0], 3), self.dtype), np.empty((x.shape[0], 3), self.dtype)
+        library.whitted_primary_rays(ctypes.byref(self.desc), x.shape[0], x.ctypes.data, y.ctypes.data, origins.ctypes.data, directions.ctypes.data)
+        return origins, directions
 
 
 def radiance(compiled: CompiledScene, origins: np.ndarray, directions: np.ndarray, stats: dict | None = None) -> np.ndarray:
@@ -225,17 +252,20 @@ def radiance(compiled: CompiledScene, origins: np.ndarray, directions: np.ndarra
     Raises :class:`whitted.tracer.wavefront.RayBudgetExceeded` as the wavefront
     does, and ``MemoryError`` when the ray trees do not fit.
     """
-    library, why = _library()
-    if library is None:
-        raise RuntimeError(why)
     dtype = compiled.dtype
     origins = np.ascontiguousarray(origins, dtype=dtype)
     directions = np.ascontiguousarray(directions, dtype=dtype)
-    n = origins.shape[0]
-    out = np.empty((n, 3), dtype=dtype)
+    return _run(compiled, "whitted_trace", origins.shape[0], origins.ctypes.data, directions.ctypes.data, stats)
+
+
+def _run(compiled: CompiledScene, function: str, n: int, first: int, second: int, stats: dict | None) -> np.ndarray:
+    """Call the engine's ``function`` on n rays (two input arrays' addresses); the radiance, errors and counts."""
+    library, why = _library()
+    if library is None:
+        raise RuntimeError(why)
+    out = np.empty((n, 3), dtype=compiled.dtype)
     result = TraceOut()
-    library.whitted_trace(ctypes.byref(compiled.desc), n, origins.ctypes.data, directions.ctypes.data, out.ctypes.data,
-                          ctypes.byref(result))  # fmt: skip
+    getattr(library, function)(ctypes.byref(compiled.desc), n, first, second, out.ctypes.data, ctypes.byref(result))
     if result.status == 1:
         from ..wavefront import budget_error
 

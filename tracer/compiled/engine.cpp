@@ -64,6 +64,8 @@ struct SceneDesc {
     double shadow_keep;  // 1 - SHADOW_END[dtype] (tracer/lights/point.py)
     double gamma2, gamma3, gamma5, gamma7;  // pbrt's gamma(k) in the working precision (tracer/shapes/triangles.py)
     double pad_eps;  // PAD_ULPS * eps (tracer/bvh.py, ray_pads)
+    const void *window_origin, *window_u, *window_v, *camera_eye, *camera_forward;  // (3,) each (RenderScene)
+    i64 orthographic, width, height;
 };
 
 // What one call returns besides the radiance: the counts RenderStats keeps, and why it stopped.
@@ -933,9 +935,64 @@ void build_bvh(i64 p, const double *box_lo, const double *box_hi, double *node_l
     out.depth = depth;
 }
 
+// Primary rays through image positions x, y (pixels from the top-left corner): camera.rays_through.
+template <class T> void primary_rays(const SceneDesc &s, i64 n, const double *x, const double *y, T *origins, T *directions) {
+    const T *wo = (const T *)s.window_origin, *wu = (const T *)s.window_u, *wv = (const T *)s.window_v;
+    const T *eye = (const T *)s.camera_eye, *forward = (const T *)s.camera_forward;
+    T width = (T)s.width, height = (T)s.height;
+    for (i64 i = 0; i < n; ++i) {
+        T fx = (T)x[i] / width, fy = (T)y[i] / height;
+        T on[3];
+        for (int c = 0; c < 3; ++c) on[c] = (wo[c] + fx * wu[c]) + fy * wv[c];
+        T *o = origins + 3 * i, *d = directions + 3 * i;
+        if (s.orthographic) {
+            for (int c = 0; c < 3; ++c) {
+                o[c] = on[c];
+                d[c] = forward[c];
+            }
+            continue;
+        }
+        T v[3] = {on[0] - eye[0], on[1] - eye[1], on[2] - eye[2]};
+        T length = norm3(v);
+        T divisor = length == 0 ? T(1) : length;
+        for (int c = 0; c < 3; ++c) {
+            o[c] = eye[c];
+            d[c] = v[c] / divisor;
+        }
+    }
+}
+
+template <class T> void trace_at(const SceneDesc &s, i64 n, const double *x, const double *y, T *radiance, TraceOut &out) {
+    std::vector<T> origins(3 * n), directions(3 * n);
+    primary_rays(s, n, x, y, origins.data(), directions.data());
+    trace<T>(s, n, origins.data(), directions.data(), radiance, out);
+}
+
 }  // namespace
 
 extern "C" {
+
+// radiance of the n primary rays through image positions x, y (float64, pixels) into radiance (n, 3).
+int whitted_trace_at(const SceneDesc *scene, int64_t n, const double *x, const double *y, void *radiance, TraceOut *out) {
+    try {
+        if (scene->is_float32)
+            trace_at<float>(*scene, n, x, y, (float *)radiance, *out);
+        else
+            trace_at<double>(*scene, n, x, y, (double *)radiance, *out);
+    } catch (const std::bad_alloc &) {
+        out->status = 2;
+    }
+    return 0;
+}
+
+// The primary rays alone (for the test that holds them to camera.rays_through).
+void whitted_primary_rays(const SceneDesc *scene, int64_t n, const double *x, const double *y, void *origins, void *directions) {
+    if (scene->is_float32)
+        primary_rays<float>(*scene, n, x, y, (float *)origins, (float *)directions);
+    else
+        primary_rays<double>(*scene, n, x, y, (double *)origins, (double *)directions);
+}
+
 
 // radiance of n primary rays (origins, directions: (n, 3) in the scene's precision) into radiance (n, 3).
 int whitted_trace(const SceneDesc *scene, int64_t n, const void *origins, const void *directions, void *radiance, TraceOut *out) {
