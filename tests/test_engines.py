@@ -65,9 +65,11 @@ def test_every_shipped_scene_renders_the_same_bytes(scenes, name, precision, tmp
 
 
 def test_the_compiled_engine_traces_the_plain_scenes(scenes):
-    """Which shipped scenes the compiled engine traces (the others hold ellipsoids, CSG or textures)."""
+    """Which shipped scenes the compiled engine traces: all but those with textures."""
     traced = {name for name, ir in scenes.items() if not compiled.unsupported(build_render_scene(ir.with_settings(width=8, height=6)))}
-    assert {"whitted_1980", "cornell_room", "depth_ladder", "refraction", "shadows", "mesh_teapot", "mesh_icosphere"} <= traced
+    assert traced == {name for name, ir in scenes.items() if ir.textures is None}
+    assert {"whitted_1980", "cornell_room", "csg_lens", "csg_showcase", "depth_ladder", "ellipsoids", "refraction", "shadows",
+            "mesh_teapot", "mesh_icosphere"} <= traced
 
 
 @pytest.mark.parametrize("precision", ["float64", "float32"])
@@ -79,11 +81,14 @@ def test_shadow_rules_sampling_cut_off_and_the_bvh_give_the_same_bytes(scenes, p
         showcase.with_settings(min_weight=0.2, max_depth=8),
         showcase.with_settings(adaptive_threshold=0.05),
         scenes["refraction"].with_settings(width=40, height=30, shadow_rule="transmissive", max_depth=9, min_weight=0),
+        scenes["csg_lens"].with_settings(width=40, height=30, shadow_rule="transmissive"),
+        scenes["ellipsoids"].with_settings(width=40, height=30, shadow_rule="transmissive"),
     ]
     for ir in variants:
         assert same_bytes(*(r.image for r in both(ir, precision)))
     for bvh in (True, False):
-        assert same_bytes(*(r.image for r in both(showcase, precision, accelerate=bvh)))
+        for ir in (showcase, scenes["csg_showcase"].with_settings(width=40, height=30, shadow_rule="transmissive")):
+            assert same_bytes(*(r.image for r in both(ir, precision, accelerate=bvh)))
 
 
 def test_many_spheres_through_the_bvh_give_the_same_bytes(tmp_path):
@@ -171,7 +176,7 @@ def test_a_small_render_does_not_load_the_compiled_engine():
 
 def test_the_self_check_compares_with_this_numpy():
     library = compiled._library()[0]
-    assert compiled.self_check(library) is None
+    assert compiled.self_check(library) is None and compiled.check_ellipsoids(library) is None
 
 
 def test_the_compiled_bvh_build_gives_the_same_tree(scenes, monkeypatch):

@@ -16,9 +16,12 @@ built (no C++ compiler) or where the running NumPy orders its sums
 differently from the engine (:func:`self_check`), :func:`unavailable` says
 why and the renderer keeps the NumPy engine.
 
-The engine traces spheres, bounded planes and triangle meshes, point and
-distant lights, without textures; :func:`unsupported` names what else a
-scene holds, and such a scene renders with the NumPy engine.
+The engine traces every primitive kind (spheres, ellipsoids, bounded planes,
+CSG solids, triangle meshes) and both light kinds, but not textures:
+:func:`unsupported` names what a scene holds that it does not trace, and
+such a scene renders with the NumPy engine. Ellipsoid and CSG points go back
+to world space through ``np.linalg.solve``, so the engine calls the same
+LAPACK function NumPy calls (its bundled OpenBLAS's ``dgesv``).
 """
 
 from __future__ import annotations
@@ -34,7 +37,7 @@ from ..bvh import PAD_ULPS
 from ..lights.point import SHADOW_END
 from ..shapes.triangles import gamma
 
-SUPPORTED_KINDS = ("spheres", "planes", "triangles")
+SUPPORTED_KINDS = ("spheres", "ellipsoids", "planes", "csg", "triangles")
 """The primitive kinds the engine traces (tables of :data:`whitted.core.ir.PRIMITIVE_KINDS`)."""
 
 _p = ctypes.c_void_p
@@ -63,6 +66,12 @@ class SceneDesc(ctypes.Structure):
         ("gamma5", ctypes.c_double), ("gamma7", ctypes.c_double), ("pad_eps", ctypes.c_double),
         ("window_origin", _p), ("window_u", _p), ("window_v", _p), ("camera_eye", _p), ("camera_forward", _p),
         ("orthographic", _i), ("width", _i), ("height", _i),
+        ("n_ellipsoids", _i), ("ellipsoid_first", _i), ("ell_linear", _p), ("ell_translation", _p), ("ell_error", _p),
+        ("ell_material", _p),
+        ("n_csg", _i), ("csg_first", _i), ("n_leaves", _i), ("leaf_linear", _p), ("leaf_translation", _p), ("leaf_error", _p),
+        ("leaf_material", _p), ("csg_node_op", _p), ("csg_node_left", _p), ("csg_node_right", _p), ("csg_node_leaf", _p),
+        ("csg_first_node", _p), ("csg_root", _p),
+        ("dgesv", _p), ("sgesv", _p),
     ]
 
 
@@ -104,12 +113,20 @@ def _library():
     library.whitted_scene_size.restype = _i
     library.whitted_build_bvh.argtypes = [_i, _p, _p, _p, _p, _p, _p, _p, _p, _p]
     library.whitted_build_bvh.restype = ctypes.c_int
+    library.whitted_ellipsoid_geometry.argtypes = [ctypes.POINTER(SceneDesc), _i, _p, _p, _p, _p, _p]
+    library.whitted_ellipsoid_geometry.restype = None
     if library.whitted_scene_size() != ctypes.sizeof(SceneDesc):
         return None, "the compiled engine's scene layout differs from this module's (rebuild the package)"
     problem = self_check(library)
     if problem:
         return None, f"the compiled engine would not give NumPy's bits here: {problem}"
     return library, None
+
+
+@functools.cache
+def _ellipsoids_checked() -> str | None:
+    library, why = _library()
+    return why or check_ellipsoids(library)
 
 
 def self_check(library) -> str | None:
@@ -143,17 +160,71 @@ def _check(library) -> str | None:
     return None
 
 
+def check_ellipsoids(library) -> str | None:
+    """Ellipsoid points and normals of the engine against :func:`whitted.tracer.shapes.ellipsoid.geometry`; what differs, or None."""
+    from ..shapes.ellipsoid import EllipsoidArrays, geometry
+
+    dgesv, sgesv, why = _gesv()
+    if why:
+        return why
+    rng = np.random.default_rng(1980)
+    for dtype in (np.float64, np.float32):
+        linear = np.ascontiguousarray(rng.normal(size=(512, 3, 3)) + 3 * np.eye(3), dtype=dtype)
+        translation = np.ascontiguousarray(rng.normal(size=(512, 3)), dtype=dtype)
+        points = np.ascontiguousarray(rng.normal(size=(512, 3)) * 2, dtype=dtype)
+        want_points, want_normals = geometry(EllipsoidArrays(linear, translation, np.zeros(512, np.int32)), np.arange(512), points)
+        desc = SceneDesc()
+        desc.is_float32, desc.dgesv, desc.sgesv = int(dtype == np.float32), dgesv, sgesv
+        got_points, got_normals = np.empty_like(points), np.empty_like(points)
+        library.whitted_ellipsoid_geometry(ctypes.byref(desc), 512, linear.ctypes.data, translation.ctypes.data, points.ctypes.data,
+                                           got_points.ctypes.data, got_normals.ctypes.data)  # fmt: skip
+        if not (np.array_equal(want_points, got_points) and np.array_equal(want_normals, got_normals)):
+            return f"ellipsoid points or normals in {np.dtype(dtype).name} (np.linalg.solve, np.einsum)"
+    return None
+
+
 def unavailable() -> str | None:
     """Why the compiled engine cannot run in this process, or None when it can (loads it)."""
     return _library()[1]
 
 
 def unsupported(scene) -> list[str]:
-    """What the render scene ``scene`` holds that the engine does not trace (empty: it traces the scene)."""
+    """What the render scene ``scene`` holds that the engine does not trace (empty: it traces the scene).
+
+    Loads the library only for scenes with ellipsoids or CSG solids, whose
+    points go back to world space through NumPy's own LAPACK (:func:`_gesv`).
+    """
     reasons = [f"{kind} (primitive kind)" for kind in scene.primitives if kind not in SUPPORTED_KINDS]
     if scene.textures is not None:
         reasons.append("textures")
+    quadrics = [kind for kind in ("ellipsoids", "csg") if kind in scene.primitives]
+    if quadrics and not reasons:
+        why = _ellipsoids_checked()
+        if why:
+            reasons.append(f"{' and '.join(quadrics)} here ({why})")
     return reasons
+
+
+@functools.cache
+def _gesv():
+    """``(dgesv, sgesv, None)``: the addresses of the LAPACK solvers ``np.linalg.solve`` calls, or ``(0, 0, why not)``.
+
+    The engine projects ellipsoid points back to world space with the very
+    function NumPy uses (its bundled OpenBLAS's ``gesv``, 64-bit integers),
+    so the points are the same bits; :func:`self_check` compares them.
+    """
+    import glob
+
+    import numpy.linalg  # noqa: F401 - loads the library
+
+    folder = Path(np.__file__).resolve().parent.parent / "numpy.libs"
+    for path in sorted(glob.glob(str(folder / "libscipy_openblas64_*.so*"))):
+        try:
+            blas = ctypes.CDLL(path)
+            return ctypes.cast(blas.scipy_dgesv_64_, _p).value, ctypes.cast(blas.scipy_sgesv_64_, _p).value, None
+        except (OSError, AttributeError):
+            continue
+    return 0, 0, "NumPy's bundled OpenBLAS with scipy_dgesv_64_ was not found"
 
 
 class CompiledScene:
@@ -179,6 +250,22 @@ class CompiledScene:
             s = primitives["spheres"]
             d.n_spheres, d.sphere_first = len(s.radius), offsets["spheres"]
             d.sphere_center, d.sphere_radius, d.sphere_material = ptr(s.center), ptr(s.radius), ptr(s.material, np.int32)
+        if "ellipsoids" in primitives or "csg" in primitives:
+            d.dgesv, d.sgesv = _gesv()[:2]
+        if "ellipsoids" in primitives:
+            e = primitives["ellipsoids"]
+            d.n_ellipsoids, d.ellipsoid_first = len(e.material), offsets["ellipsoids"]
+            d.ell_linear, d.ell_translation, d.ell_material = ptr(e.linear), ptr(e.translation), ptr(e.material, np.int32)
+            d.ell_error = ptr(_point_errors(e, dtype))
+        if "csg" in primitives:
+            c = primitives["csg"]
+            table, leaves = c.table, c.leaves
+            d.n_csg, d.csg_first, d.n_leaves = len(table.root), offsets["csg"], len(leaves.material)
+            d.leaf_linear, d.leaf_translation, d.leaf_material = ptr(leaves.linear), ptr(leaves.translation), ptr(leaves.material, np.int32)
+            d.leaf_error = ptr(_point_errors(leaves, dtype))
+            d.csg_node_op, d.csg_node_left = ptr(table.node_op, np.int32), ptr(table.node_left, np.int32)
+            d.csg_node_right, d.csg_node_leaf = ptr(table.node_right, np.int32), ptr(table.node_leaf, np.int32)
+            d.csg_first_node, d.csg_root = ptr(table.first_node, np.int32), ptr(table.root, np.int32)
         if "planes" in primitives:
             p = primitives["planes"]
             d.n_planes, d.plane_first = len(p.material), offsets["planes"]
@@ -279,6 +366,14 @@ def _run(compiled: CompiledScene, function: str, n: int, first: int, second: int
         if result.total_internal:
             stats["total_internal_reflections"] = stats.get("total_internal_reflections", 0) + result.total_internal
     return out
+
+
+def _point_errors(arrays, dtype) -> np.ndarray:
+    """Each unit sphere's :func:`whitted.tracer.shapes.ellipsoid.point_error_bound` (it depends on the map alone), computed by NumPy."""
+    from ..shapes.ellipsoid import point_error_bound
+
+    count = len(arrays.material)
+    return point_error_bound(arrays, np.arange(count), np.zeros((count, 3), dtype=dtype))
 
 
 def build_bvh_arrays(lo: np.ndarray, hi: np.ndarray):

@@ -66,7 +66,19 @@ struct SceneDesc {
     double pad_eps;  // PAD_ULPS * eps (tracer/bvh.py, ray_pads)
     const void *window_origin, *window_u, *window_v, *camera_eye, *camera_forward;  // (3,) each (RenderScene)
     i64 orthographic, width, height;
+    // Ellipsoids and CSG operands: unit spheres under world-to-object maps (tracer/shapes/ellipsoid.py).
+    i64 n_ellipsoids, ellipsoid_first;
+    const void *ell_linear, *ell_translation, *ell_error;  // (P, 3, 3), (P, 3), (P,): point_error_bound per primitive
+    const i32 *ell_material;
+    i64 n_csg, csg_first, n_leaves;
+    const void *leaf_linear, *leaf_translation, *leaf_error;  // (L, 3, 3), (L, 3), (L,)
+    const i32 *leaf_material;
+    const i32 *csg_node_op, *csg_node_left, *csg_node_right, *csg_node_leaf, *csg_first_node, *csg_root;
+    const void *dgesv, *sgesv;  // NumPy's LAPACK gesv (np.linalg.solve calls dgesv, in float64 for float32 too), or null
 };
+
+// LAPACK's gesv with 64-bit integers, as NumPy's bundled OpenBLAS exports it.
+using dgesv_t = void (*)(const i64 *n, const i64 *nrhs, double *a, const i64 *lda, i64 *ipiv, double *b, const i64 *ldb, i64 *info);
 
 // What one call returns besides the radiance: the counts RenderStats keeps, and why it stopped.
 struct TraceOut {
@@ -119,6 +131,7 @@ template <class T> struct Scene {
     const T *diffuse, *ka, *kd, *ks, *exponent, *kr, *kt, *ior;
     const T *lpos, *ldir, *lcol, *ambient, *background;
     const T *lo, *hi;
+    const T *el, *et, *ee, *ll, *lt, *le;  // ellipsoids and CSG leaves: linear, translation, error
     T min_weight, shadow_keep, g2, g3, g5, g7, pad_eps;
     explicit Scene(const SceneDesc &d)
         : s(d), sc((const T *)d.sphere_center), sr((const T *)d.sphere_radius), pc((const T *)d.plane_center),
@@ -129,9 +142,15 @@ template <class T> struct Scene {
           ks((const T *)d.ks), exponent((const T *)d.exponent), kr((const T *)d.kr), kt((const T *)d.kt), ior((const T *)d.ior),
           lpos((const T *)d.light_position), ldir((const T *)d.light_direction), lcol((const T *)d.light_color),
           ambient((const T *)d.ambient), background((const T *)d.background), lo((const T *)d.node_lo), hi((const T *)d.node_hi),
+          el((const T *)d.ell_linear), et((const T *)d.ell_translation), ee((const T *)d.ell_error),
+          ll((const T *)d.leaf_linear), lt((const T *)d.leaf_translation), le((const T *)d.leaf_error),
           min_weight((T)d.min_weight), shadow_keep((T)d.shadow_keep), g2((T)d.gamma2), g3((T)d.gamma3), g5((T)d.gamma5),
           g7((T)d.gamma7), pad_eps((T)d.pad_eps) {}
-    i64 total() const { return s.n_spheres + s.n_planes + s.n_triangles; }
+    i64 total() const { return s.n_spheres + s.n_ellipsoids + s.n_planes + s.n_csg + s.n_triangles; }
+    bool is_sphere(i64 id) const { return id >= s.sphere_first && id < s.sphere_first + s.n_spheres; }
+    bool is_ellipsoid(i64 id) const { return id >= s.ellipsoid_first && id < s.ellipsoid_first + s.n_ellipsoids; }
+    bool is_plane(i64 id) const { return id >= s.plane_first && id < s.plane_first + s.n_planes; }
+    bool is_csg(i64 id) const { return id >= s.csg_first && id < s.csg_first + s.n_csg; }
 };
 
 // The surface a ray starts on (tracer/shapes/base.py, Leaving): a global id, -1 for none.
@@ -240,18 +259,174 @@ template <class T> inline T watertight_t(const Scene<T> &S, i64 k, const T *o, c
 }
 
 // ----------------------------------------------------------------------------------------------------
+// Ellipsoids (tracer/shapes/ellipsoid.py: unit_sphere_roots, geometry) and CSG solids (tracer/csg.py).
+
+// quadratic_roots for a general a (tracer/shapes/sphere.py).
+template <class T> inline void quadratic_roots(T a, T b, T c, T disc, T &near, T &far) {
+    bool miss = disc < 0;
+    T root = np_sqrt(miss ? T(0) : disc);
+    T q = -(b + std::copysign(root, b));
+    T t_a = q / a;
+    T t_b = (q == 0) ? t_a : c / q;
+    near = np_minimum(t_a, t_b);
+    far = np_maximum(t_a, t_b);
+    if (miss) near = far = inf<T>();
+}
+
+// unit_sphere_roots: the ray in the object space of world-to-object map (linear, translation), by components.
+template <class T> inline void unit_sphere_roots(const T *linear, const T *translation, const T *o, const T *d, T &near, T &far) {
+    T o_obj[3], d_obj[3];
+    for (int i = 0; i < 3; ++i) {
+        o_obj[i] = dot3(linear + 3 * i, o) + translation[i];
+        d_obj[i] = dot3(linear + 3 * i, d);
+    }
+    T a = dot3(d_obj, d_obj);
+    T b = dot3(o_obj, d_obj);
+    T c = dot3(o_obj, o_obj) - T(1);
+    T ratio = b / a;
+    T f[3] = {o_obj[0] - ratio * d_obj[0], o_obj[1] - ratio * d_obj[1], o_obj[2] - ratio * d_obj[2]};
+    T disc = a * (T(1) - dot3(f, f));
+    quadratic_roots(a, b, c, disc, near, far);
+}
+
+inline void gesv(const SceneDesc &s, double *a, double *b) {
+    i64 n = 3, nrhs = 1, lda = 3, ldb = 3, ipiv[3], info = 0;
+    ((dgesv_t)s.dgesv)(&n, &nrhs, a, &lda, ipiv, b, &ldb, &info);
+}
+// np.linalg.solve computes in float64 whatever the input (linalg._commonType) and rounds the result.
+inline void gesv(const SceneDesc &s, float *a, float *b) {
+    double wide_a[9], wide_b[3];
+    for (int i = 0; i < 9; ++i) wide_a[i] = a[i];
+    for (int i = 0; i < 3; ++i) wide_b[i] = b[i];
+    gesv(s, wide_a, wide_b);
+    for (int i = 0; i < 3; ++i) b[i] = (float)wide_b[i];
+}
+
+// ellipsoid.geometry: the point projected onto the unit sphere's image and the unit outward normal.
+// The point goes back to world space through np.linalg.solve, i.e. LAPACK's gesv on the map in column order.
+template <class T> inline void ellipsoid_geometry(const SceneDesc &s, const T *linear, const T *translation, T *point, T *normal) {
+    T q[3];
+    for (int i = 0; i < 3; ++i) q[i] = dot_einsum(linear + 3 * i, point) + translation[i];  // einsum("nij,nj->ni")
+    T length = norm3(q);
+    for (int i = 0; i < 3; ++i) q[i] = q[i] / length;
+    T a[9], b[3];
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) a[i + 3 * j] = linear[3 * i + j];
+    for (int i = 0; i < 3; ++i) b[i] = q[i] - translation[i];
+    gesv(s, a, b);
+    for (int i = 0; i < 3; ++i) point[i] = b[i];
+    for (int i = 0; i < 3; ++i) normal[i] = (linear[i] * q[0] + linear[3 + i] * q[1]) + linear[6 + i] * q[2];  // einsum("nji,nj->ni")
+    T n_length = norm3(normal);
+    for (int i = 0; i < 3; ++i) normal[i] = normal[i] / n_length;
+}
+
+// One boundary of a span list: where the ray enters (a span's start) or leaves (its end) a node's set.
+template <class T> struct Boundary { T t; i64 leaf; bool flip; };
+
+template <class T> struct Spans {
+    std::vector<Boundary<T>> start, end;  // span i is [start[i].t, end[i].t)
+};
+
+template <class T> inline bool sort_before(T a, T b) { return a < b || (std::isnan(b) && !std::isnan(a)); }  // NaN last
+
+// csg.combine for one ray: the spans of a op b, from the sorted boundaries where the Boolean changes.
+template <class T> void combine(int op, const Spans<T> &a, const Spans<T> &b, Spans<T> &out, std::vector<Boundary<T>> &all) {
+    bool flip_b = op == 3;  // CSG_DIFFERENCE: b's surfaces face into it
+    all.clear();
+    for (auto &x : a.start) all.push_back(x);
+    for (auto &x : a.end) all.push_back(x);
+    for (auto x : b.start) { x.flip = x.flip != flip_b; all.push_back(x); }
+    for (auto x : b.end) { x.flip = x.flip != flip_b; all.push_back(x); }
+    for (size_t i = 1; i < all.size(); ++i)  // stable, as np.argsort(kind="stable")
+        for (size_t j = i; j > 0 && sort_before(all[j].t, all[j - 1].t); --j) std::swap(all[j], all[j - 1]);
+    auto inside = [](const Spans<T> &spans, T t) {
+        for (size_t i = 0; i < spans.start.size(); ++i)
+            if (spans.start[i].t <= t && t < spans.end[i].t) return true;
+        return false;
+    };
+    out.start.clear();
+    out.end.clear();
+    bool before = false;
+    for (auto &boundary : all) {
+        bool in_a = inside(a, boundary.t), in_b = inside(b, boundary.t);
+        bool after = op == 1 ? (in_a || in_b) : op == 2 ? (in_a && in_b) : (in_a && !in_b);
+        if (after && !before) out.start.push_back(boundary);
+        if (before && !after) out.end.push_back(boundary);
+        before = after;
+    }
+    // A span opened and never closed (only at t = inf) has no end; the NumPy arrays pad it with inf.
+    while (out.end.size() < out.start.size()) out.end.push_back({inf<T>(), -1, false});
+}
+
+// csg.solid_spans: the spans of every node of solid k, bottom-up; the root's are left in spans[root].
+template <class T> struct CsgWork {
+    std::vector<Spans<T>> spans;
+    std::vector<Boundary<T>> all;
+};
+
+template <class T> const Spans<T> &solid_spans(const Scene<T> &S, i64 k, const T *o, const T *d, CsgWork<T> &work) {
+    const SceneDesc &s = S.s;
+    i64 first = s.csg_first_node[k], root = s.csg_root[k];
+    if ((i64)work.spans.size() < root - first + 1) work.spans.resize(root - first + 1);
+    for (i64 node = first; node <= root; ++node) {
+        Spans<T> &out = work.spans[node - first];
+        int op = s.csg_node_op[node];
+        if (op == 0) {
+            i64 leaf = s.csg_node_leaf[node];
+            T near, far;
+            unit_sphere_roots(S.ll + 9 * leaf, S.lt + 3 * leaf, o, d, near, far);
+            out.start.assign(1, {near, leaf, false});
+            out.end.assign(1, {far, leaf, false});
+        } else {
+            combine(op, work.spans[s.csg_node_left[node] - first], work.spans[s.csg_node_right[node] - first], out, work.all);
+        }
+    }
+    return work.spans[root - first];
+}
+
+// csg.first_boundary: the nearest boundary with t > 0 (starts before ends at equal t).
+template <class T> inline T first_boundary(const Spans<T> &spans, i64 &leaf, bool &flip) {
+    T best = inf<T>();
+    leaf = -1;
+    flip = false;
+    bool found = false;
+    for (const auto *list : {&spans.start, &spans.end})
+        for (const auto &b : *list) {
+            T t = b.t > 0 ? b.t : inf<T>();
+            if (!found || t < best) {
+                best = t;
+                leaf = b.leaf;
+                flip = b.flip;
+                found = true;
+            }
+        }
+    return best;
+}
+
+// ----------------------------------------------------------------------------------------------------
 // One ray against the scene: nearest hit, and the crossings of a shadow segment.
 
-// The nearest hit of the ray on global primitive id, t = inf for none (each kind's nearest / nearest_pairs).
-template <class T> inline T primitive_t(const Scene<T> &S, i64 id, const T *o, const T *d, int kz, const Leaving &leaving) {
+// The nearest hit of the ray on global primitive id, t = inf for none (each kind's nearest / nearest_pairs);
+// for a CSG solid also the operand hit and whether its normal is reversed.
+template <class T> inline T primitive_t(const Scene<T> &S, i64 id, const T *o, const T *d, int kz, const Leaving &leaving, i64 &leaf,
+                                        bool &flip, CsgWork<T> &work) {
     const SceneDesc &s = S.s;
-    if (id < s.sphere_first + s.n_spheres && id >= s.sphere_first && s.n_spheres) {
+    if (S.is_sphere(id)) {
         T near, far;
         sphere_roots(S, id - s.sphere_first, o, d, near, far);
         without_start(id, leaving, near, far);
         return first_positive(near, far);
     }
-    if (id >= s.plane_first && id < s.plane_first + s.n_planes) {
+    if (S.is_ellipsoid(id)) {
+        i64 k = id - s.ellipsoid_first;
+        T near, far;
+        unit_sphere_roots(S.el + 9 * k, S.et + 3 * k, o, d, near, far);
+        without_start(id, leaving, near, far);
+        return first_positive(near, far);
+    }
+    if (S.is_csg(id))  // not convex: its rays start off the surface instead of skipping it
+        return first_boundary(solid_spans(S, id - s.csg_first, o, d, work), leaf, flip);
+    if (S.is_plane(id)) {
         T t = plane_root(S, id - s.plane_first, o, d);
         if (leaving.primitive == id) t = -inf<T>();
         return t > 0 ? t : inf<T>();
@@ -260,18 +435,42 @@ template <class T> inline T primitive_t(const Scene<T> &S, i64 id, const T *o, c
     return leaving.primitive == id ? inf<T>() : t;
 }
 
-// How many surfaces of global primitive id the segment 0 < t < t_max crosses, and their material.
+struct Crossing { i64 id; i32 material; int count; };
+
+// How many surfaces of global primitive id the segment 0 < t < t_max crosses, and their material; a CSG
+// solid's span boundaries (starts, then ends: csg.boundaries_within) go to found one by one.
 template <class T> inline int primitive_crossings(const Scene<T> &S, i64 id, const T *o, const T *d, int kz, T t_max,
-                                                  const Leaving &leaving, i32 &material) {
+                                                  const Leaving &leaving, i32 &material, CsgWork<T> &work,
+                                                  std::vector<Crossing> &found) {
     const SceneDesc &s = S.s;
-    if (id < s.sphere_first + s.n_spheres && id >= s.sphere_first && s.n_spheres) {
+    if (S.is_sphere(id)) {
         T near, far;
         sphere_roots(S, id - s.sphere_first, o, d, near, far);
         without_start(id, leaving, near, far);
         material = s.sphere_material[id - s.sphere_first];
         return chord_crossings(near, far, t_max);
     }
-    if (id >= s.plane_first && id < s.plane_first + s.n_planes) {
+    if (S.is_ellipsoid(id)) {
+        i64 k = id - s.ellipsoid_first;
+        T near, far;
+        unit_sphere_roots(S.el + 9 * k, S.et + 3 * k, o, d, near, far);
+        without_start(id, leaving, near, far);
+        material = s.ell_material[k];
+        return chord_crossings(near, far, t_max);
+    }
+    if (S.is_csg(id)) {
+        const Spans<T> &spans = solid_spans(S, id - s.csg_first, o, d, work);
+        int crossed = 0;
+        for (const auto *list : {&spans.start, &spans.end})
+            for (const auto &b : *list)
+                if (b.t > 0 && b.t < t_max) {
+                    found.push_back({id, s.leaf_material[b.leaf], 1});
+                    ++crossed;
+                }
+        material = -1;  // the crossings are in found already
+        return crossed;
+    }
+    if (S.is_plane(id)) {
         T t = plane_root(S, id - s.plane_first, o, d);
         if (leaving.primitive == id) t = -inf<T>();
         material = s.plane_material[id - s.plane_first];
@@ -333,15 +532,22 @@ template <class T> struct Walk {
 };
 
 // Nearest hit over the scene (intersect.nearest_hits): the smallest t, ties to the lower global id.
-template <class T> inline void nearest(const Scene<T> &S, const T *o, const T *d, const Leaving &leaving, T &best_t, i64 &best) {
+template <class T> inline void nearest(const Scene<T> &S, const T *o, const T *d, const Leaving &leaving, T &best_t, i64 &best,
+                                        i64 &best_leaf, bool &best_flip, CsgWork<T> &work) {
     best_t = inf<T>();
     best = -1;
+    best_leaf = -1;
+    best_flip = false;
     int kz = S.s.n_triangles ? dominant_axis(d) : 2;
     auto consider = [&](i64 id) {
-        T t = primitive_t(S, id, o, d, kz, leaving);
+        i64 leaf = -1;
+        bool flip = false;
+        T t = primitive_t(S, id, o, d, kz, leaving, leaf, flip, work);
         if (t < best_t || (t == best_t && id < best)) {
             best_t = t;
             best = id;
+            best_leaf = leaf;
+            best_flip = flip;
         }
     };
     if (!S.s.n_nodes) {
@@ -365,22 +571,20 @@ template <class T> inline void nearest(const Scene<T> &S, const T *o, const T *d
     }
 }
 
-struct Crossing { i64 id; i32 material; int count; };
-
 // The light passing the segment 0 < t < t_max (shading.transmittance): the opaque rule's 0 or 1, or the
 // transmissive rule's product of kt ** count, per kind in registry order, each kind's factors in id order.
 template <class T> inline T transmittance(const Scene<T> &S, const T *o, const T *d, T t_max, const Leaving &leaving,
-                                          std::vector<Crossing> &found) {
+                                          std::vector<Crossing> &found, CsgWork<T> &work) {
     int kz = S.s.n_triangles ? dominant_axis(d) : 2;
     bool opaque = !S.s.transmissive;
     found.clear();
     bool blocked = false;
     auto consider = [&](i64 id) {
         i32 material;
-        int count = primitive_crossings(S, id, o, d, kz, t_max, leaving, material);
+        int count = primitive_crossings(S, id, o, d, kz, t_max, leaving, material, work, found);
         if (count) {
             if (opaque) blocked = true;
-            else found.push_back({id, material, count});
+            else if (material >= 0) found.push_back({id, material, count});
         }
     };
     if (!S.s.n_nodes) {
@@ -401,7 +605,8 @@ template <class T> inline T transmittance(const Scene<T> &S, const T *o, const T
                 w.stack[top++] = first + second;
             }
         }
-        // Factors multiply in id order (the brute force's column order, as intersect.packed_crossings sorts them).
+        // Factors multiply in id order (the brute force's column order, as intersect.packed_crossings sorts them;
+        // the sort is stable, so a CSG solid's boundaries keep their order).
         for (size_t a = 1; a < found.size(); ++a)
             for (size_t b = a; b > 0 && found[b - 1].id > found[b].id; --b) std::swap(found[b - 1], found[b]);
     }
@@ -409,9 +614,10 @@ template <class T> inline T transmittance(const Scene<T> &S, const T *o, const T
     T passed = 1;
     size_t i = 0;
     const SceneDesc &s = S.s;
-    i64 kind_end[3] = {s.sphere_first + s.n_spheres, s.plane_first + s.n_planes, s.triangle_first + s.n_triangles};
-    i64 kind_first[3] = {s.sphere_first, s.plane_first, s.triangle_first};
-    for (int kind = 0; kind < 3; ++kind) {  // kinds in id order: spheres, planes, triangles
+    i64 kind_first[5] = {s.sphere_first, s.ellipsoid_first, s.plane_first, s.csg_first, s.triangle_first};
+    i64 kind_end[5] = {s.sphere_first + s.n_spheres, s.ellipsoid_first + s.n_ellipsoids, s.plane_first + s.n_planes,
+                       s.csg_first + s.n_csg, s.triangle_first + s.n_triangles};
+    for (int kind = 0; kind < 5; ++kind) {  // kinds in id order (the registry's)
         bool any = false;
         T product = 1;
         for (; i < found.size() && found[i].id >= kind_first[kind] && found[i].id < kind_end[kind]; ++i) {
@@ -454,10 +660,20 @@ template <class T> inline void shading_normal(const Scene<T> &S, i64 k, const Ba
 }
 
 // The hit point projected onto the surface, its unit outward normal, its error bound and material.
-template <class T> inline void surface(const Scene<T> &S, i64 id, T *point, T *normal, T &error, i32 &material) {
+template <class T> inline void surface(const Scene<T> &S, i64 id, i64 leaf, bool flip, T *point, T *normal, T &error, i32 &material) {
     const SceneDesc &s = S.s;
     error = 0;
-    if (id >= s.sphere_first && id < s.sphere_first + s.n_spheres) {
+    if (S.is_ellipsoid(id)) {
+        i64 k = id - s.ellipsoid_first;
+        ellipsoid_geometry(s, S.el + 9 * k, S.et + 3 * k, point, normal);
+        material = s.ell_material[k];  // convex: rays skip it, error 0
+    } else if (S.is_csg(id)) {  // the operand's surface; reversed for subtracted operands
+        ellipsoid_geometry(s, S.ll + 9 * leaf, S.lt + 3 * leaf, point, normal);
+        if (flip)
+            for (int i = 0; i < 3; ++i) normal[i] = -normal[i];
+        error = S.le[leaf];
+        material = s.leaf_material[leaf];
+    } else if (S.is_sphere(id)) {
         i64 k = id - s.sphere_first;
         const T *c = S.sc + 3 * k;
         T radial[3] = {point[0] - c[0], point[1] - c[1], point[2] - c[2]};
@@ -465,7 +681,7 @@ template <class T> inline void surface(const Scene<T> &S, i64 id, T *point, T *n
         for (int i = 0; i < 3; ++i) normal[i] = radial[i] / length;
         for (int i = 0; i < 3; ++i) point[i] = c[i] + S.sr[k] * normal[i];
         material = s.sphere_material[k];
-    } else if (id >= s.plane_first && id < s.plane_first + s.n_planes) {
+    } else if (S.is_plane(id)) {
         i64 k = id - s.plane_first;
         const T *n = S.pn + 3 * k, *c = S.pc + 3 * k;
         T local[3] = {point[0] - c[0], point[1] - c[1], point[2] - c[2]};
@@ -574,6 +790,7 @@ template <class T> void trace(const SceneDesc &desc, i64 n, const T *origins, co
     std::vector<double> sum_missed(3 * n, 0.0), sum_hit(3 * n, 0.0);
     std::vector<i64> touched_missed, touched_hit;
     std::vector<Crossing> found;
+    CsgWork<T> work;
     Generation<T> rays;
     rays.reserve(n);
     T one[3] = {1, 1, 1};
@@ -602,8 +819,9 @@ template <class T> void trace(const SceneDesc &desc, i64 n, const T *origins, co
             const T *o = &rays.o[3 * r], *d = &rays.d[3 * r], *w = &rays.w[3 * r];
             i64 sample = rays.sample[r];
             T t;
-            i64 id;
-            nearest(S, o, d, Leaving{rays.leaving[r], rays.inward[r] != 0}, t, id);
+            i64 id, leaf;
+            bool flip;
+            nearest(S, o, d, Leaving{rays.leaving[r], rays.inward[r] != 0}, t, id, leaf, flip, work);
             if (id < 0) {  // escaped: weight * background, summed in float64 as np.bincount does
                 if (sum_missed[3 * sample] == 0.0 && sum_missed[3 * sample + 1] == 0.0 && sum_missed[3 * sample + 2] == 0.0)
                     touched_missed.push_back(sample);
@@ -613,7 +831,7 @@ template <class T> void trace(const SceneDesc &desc, i64 n, const T *origins, co
             T point[3] = {o[0] + t * d[0], o[1] + t * d[1], o[2] + t * d[2]};
             T outward[3], error;
             i32 material;
-            surface(S, id, point, outward, error, material);
+            surface(S, id, leaf, flip, point, outward, error, material);
             T cos_outward = dot_einsum(d, outward);
             bool entering = cos_outward <= 0;
             T facing[3];
@@ -661,7 +879,7 @@ template <class T> void trace(const SceneDesc &desc, i64 n, const T *origins, co
                     t_max = distance;
                 }
                 ++out.shadow;
-                T shadow = transmittance(S, start, direction, t_max, Leaving{id, !entering}, found);
+                T shadow = transmittance(S, start, direction, t_max, Leaving{id, !entering}, found, work);
                 T mirrored[3];
                 for (int c = 0; c < 3; ++c) mirrored[c] = (T(2) * nl) * facing[c] - direction[c];
                 T r_dot_v = np_maximum(dot_einsum(mirrored, view), T(0));
@@ -1037,6 +1255,22 @@ int whitted_build_bvh(int64_t p, const double *lo, const double *hi, double *nod
         return 2;
     }
     return 0;
+}
+
+// ellipsoid.geometry of n points on n unit spheres (the self-check holds it to NumPy's).
+void whitted_ellipsoid_geometry(const SceneDesc *scene, int64_t n, const void *linear, const void *translation, const void *points,
+                                void *out_points, void *out_normals) {
+    for (int64_t i = 0; i < n; ++i) {
+        if (scene->is_float32) {
+            float *p = (float *)out_points + 3 * i;
+            for (int c = 0; c < 3; ++c) p[c] = ((const float *)points)[3 * i + c];
+            ellipsoid_geometry(*scene, (const float *)linear + 9 * i, (const float *)translation + 3 * i, p, (float *)out_normals + 3 * i);
+        } else {
+            double *p = (double *)out_points + 3 * i;
+            for (int c = 0; c < 3; ++c) p[c] = ((const double *)points)[3 * i + c];
+            ellipsoid_geometry(*scene, (const double *)linear + 9 * i, (const double *)translation + 3 * i, p, (double *)out_normals + 3 * i);
+        }
+    }
 }
 
 int64_t whitted_scene_size() { return (int64_t)sizeof(SceneDesc); }
