@@ -10,7 +10,7 @@ same order, so an image is the same bytes with either engine
 It runs without the GIL, so a renderer can run tiles on several threads.
 
 The library is built by the package's install (``setup.py``: C++17,
-``-O2 -ffp-contract=off``, no fast-math) and loaded with :mod:`ctypes` on
+``-O3 -ffp-contract=off``, no fast-math) and loaded with :mod:`ctypes` on
 first use, so a probe or a NumPy render never imports it. Where it was not
 built (no C++ compiler) or where the running NumPy orders its sums
 differently from the engine (:func:`self_check`), :func:`unavailable` says

@@ -5,7 +5,7 @@
 // NumPy itself chooses (its einsum and reductions) are checked against the running NumPy when the engine
 // is loaded (tracer/compiled/__init__.py, self_check), and the engine refuses to run where they differ.
 //
-// Build flags (setup.py): -O2 -ffp-contract=off, no fast-math: no fused multiply-add, no reassociation.
+// Build flags (setup.py): -O3 -ffp-contract=off, no fast-math: no fused multiply-add, no reassociation.
 //
 // Rays of one generation are processed one after another, in the wavefront's order, and spawn the next
 // generation in its order (reflected rays first, then refracted ones, each by parent), so each sample's
