@@ -287,7 +287,7 @@ def test_the_command_prints_the_class_table_and_refuses_bad_options(golden, subm
     assert main(["grade", "--golden", str(golden), "--submissions", str(submissions), "-o", str(tmp_path / "r"), "--workers", "0"]) == 0
     out = capsys.readouterr().out
     lines = out.splitlines()
-    assert lines[1].startswith("alice") and "10.00 / 10" in lines[1]
+    assert lines[1].startswith("alice") and "10 / 10" in lines[1]  # scores as the report shows them
     assert any(line.startswith("carol") and "encoding" in line for line in lines)
     assert "the golden of case c2 failed" in out
     assert main(["grade", "--golden", str(golden), "-o", str(tmp_path / "r")]) == 2

@@ -61,12 +61,14 @@ def _class(args: argparse.Namespace) -> int:
 
 def class_table(results: list[dict]) -> str:
     """The class sorted by score (highest first): student, score, and the diagnosis codes."""
+    from whitted.grader.report_format import score_text
+
     rows = sorted(results, key=lambda r: (-r["total"], r["student"]))
     width = max([len("student")] + [len(r["student"]) for r in rows])
     lines = [f"{'student':<{width}}  {'score':>13}  diagnoses"]
     for r in rows:
         codes = sorted({d["code"] for case in r["cases"] for d in case["diagnoses"]})
-        lines.append(f"{r['student']:<{width}}  {r['total']:>6.2f} / {r['max']:<4g}  {', '.join(codes) or '-'}")
+        lines.append(f"{r['student']:<{width}}  {score_text(r['total']):>6} / {score_text(r['max']):<4}  {', '.join(codes) or '-'}")
     return "\n".join(lines)
 
 
