@@ -50,7 +50,8 @@ def grade_submission(path: str | Path, golden: Golden, rubric: Rubric, student: 
 def grade_read_submission(submission: Submission, golden: Golden, rubric: Rubric, assets: dict | None = None) -> dict:
     """Grade a read submission. ``assets``, when given, receives per case what the HTML page draws:
     ``{"golden": srgb, "submitted": srgb or None, "delta": per-pixel dE2000 or None,
-    "trees": {probe: (golden tree, student tree or None, ray status)}}``."""
+    "trees": {probe: (golden tree, student tree or None, ray status, tree grade)}}`` (the tree grade of
+    :func:`whitted.grader.trees.grade_trees`, from which the report marks what differs)."""
     lines = [str(p) for p in submission.problems]
     if submission.error:
         lines.insert(0, f"the submission: {submission.error}")
@@ -90,7 +91,7 @@ def grade_case(submission: Submission, case: GoldenCase, rubric: Rubric, assets:
             student_tree, tree_problems = case_tree(submission, case.name, probe)
             problems.extend(tree_problems)
             result = grade_trees(case.trees[probe], student_tree, features=case.features, tolerances=None)
-            drawn["trees"][probe] = (case.trees[probe], student_tree, dict(getattr(result, "ray_status", {}) or {}))
+            drawn["trees"][probe] = (case.trees[probe], student_tree, dict(getattr(result, "ray_status", {}) or {}), result)
             for concept, credit in result.credit.items():
                 concept_sums[concept] = concept_sums.get(concept, 0.0) + float(credit)
                 concept_probes[concept] = concept_probes.get(concept, 0) + 1

@@ -9,6 +9,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import re
 import sys
 import types
 import zipfile
@@ -359,16 +360,17 @@ def test_the_html_report_shows_the_class_table_and_each_students_images_in_a_bro
     report = tmp_path / "report"
     batch = grade_batch(golden, submissions, report, workers=0, progress=False)
     dom = _dom(batch.html)
-    students = [line for line in dom.splitlines() if 'class="student"' in line]
-    assert len(students) == 9 and students[0].count("alice") and "encoding" in dom
+    students = re.findall(r'<tr class="student">.*?</tr>', dom, re.S)
+    assert len(students) == 9 and ">alice<" in students[0] and "encoding" in dom
     assert dom.index(">alice<") < dom.index(">carol<") and dom.index(">bob<") < dom.index(">frank<")  # sorted by score
     shot = _screenshot(batch.html, tmp_path / "class.png")
-    blue = np.all(np.abs(shot - [31, 119, 180]) <= 3, axis=2)
-    assert blue.sum() > 500  # the histogram's bars are drawn
+    bars = np.all(np.abs(shot - [74, 123, 183]) <= 3, axis=2)
+    assert bars.sum() > 500  # the histogram's bars are drawn
 
     page = report / "carol" / "index.html"
     dom = _dom(page)
-    assert dom.count("<img") == 3 and "[encoding]" in dom and dom.count("<svg") == 4
+    assert dom.count("<img") == 3 and ">encoding<" in dom
+    assert dom.count('<g class="tree golden">') == dom.count('<g class="tree submitted">') == 2  # a golden and a submitted tree per probe
     shot = _screenshot(page, tmp_path / "carol.png")
     from matplotlib.image import imread
 
@@ -377,7 +379,7 @@ def test_the_html_report_shows_the_class_table_and_each_students_images_in_a_bro
         colours, counts = np.unique(pixels.reshape(-1, 3), axis=0, return_counts=True)
         common = colours[np.argmax(counts)]
         shown = np.all(np.abs(shot - common) <= 3, axis=2).sum()
-        assert shown > 0.5 * counts.max() * (320 / 24) ** 2, name  # drawn 320 pixels wide
+        assert shown > 0.5 * counts.max() * (312 / 24) ** 2, name  # drawn 13 times as wide
 
 
 def test_a_batch_killed_with_sigkill_and_run_again_gives_the_same_report(golden, rendered, tmp_path):
