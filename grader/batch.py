@@ -5,8 +5,10 @@ fingerprint (:func:`whitted.grader.grade.fingerprint`: the files handed in,
 the goldens, the rubric, the grader's version) and, when the report already
 holds a ``feedback.json`` with that fingerprint, hands it back without grading
 again; otherwise it grades and writes the student's outputs (atomically:
-the HTML page, ``results.json``, then ``feedback.json``). ``grades.csv`` and the class page (``index.html``) are
-written at the end from every student's result. So a batch killed mid-way and run again grades only the
+the HTML page, ``results.json``, then ``feedback.json``, which carries the submission's similarity
+signature too). At the end, from every student's result, the similar submissions are found
+(:mod:`whitted.grader.similarity`) and written into each student's ``feedback.json`` and page, then
+``grades.csv`` and the class page (``index.html``). So a batch killed mid-way and run again grades only the
 students it had not finished, and each student appears once.
 
 Workers write into the report folder themselves: with ``--scheduler`` the
@@ -20,8 +22,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .golden import Golden, load_golden
-from .html_report import write_class_page, write_goldens, write_student_page
-from .outputs import read_feedback, report_folder_name, write_grades, write_student
+from .html_report import write_class_page, write_goldens, write_similar_note, write_student_page
+from .outputs import FEEDBACK, read_feedback, report_folder_name, write_grades, write_json, write_student
 from .rubric import Rubric, load_rubric_file, make_rubric
 from .submission import read_submission, student_entries
 
@@ -53,11 +55,14 @@ def grade_one(entry: str, golden_dir: str, rubric: Rubric, report: str) -> tuple
 
     golden = load_golden(golden_dir)
     submission = read_submission(entry)
+    from .similarity import signature
+
     earlier = read_feedback(Path(report), submission.student)
-    if earlier is not None and earlier.get("fingerprint") == fingerprint(submission, golden, rubric):
+    if earlier is not None and earlier.get("fingerprint") == fingerprint(submission, golden, rubric) and "signature" in earlier:
         return earlier, False
     assets: dict = {}
     result = grade_read_submission(submission, golden, rubric, assets)
+    result["signature"] = signature(submission, golden, assets)
     write_student_page(Path(report) / report_folder_name(result["student"]), result, assets)
     write_student(Path(report), result)  # feedback.json last: the student is done
     return result, True
@@ -112,9 +117,25 @@ def grade_batch(
     finally:
         bar.close()
     batch.results.sort(key=lambda r: r["student"])
+    mark_similar(report, golden, batch.results)
     batch.grades_csv = write_grades(report, batch.results, [case.name for case in golden.cases])
     batch.html = write_class_page(report, batch.results)
     return batch
+
+
+def mark_similar(report: Path, golden: Golden, results: list[dict]) -> None:
+    """Find the similar submissions of the class and put them into each student's ``feedback.json`` (``similar``)
+    and page; a score never changes."""
+    from .similarity import find_similar, golden_digests
+
+    found = find_similar(results, golden_digests(golden))
+    for result in results:
+        similar = found.get(result["student"], [])
+        folder = Path(report) / report_folder_name(result["student"])
+        if result.get("similar") != similar or not (folder / FEEDBACK).is_file():
+            result["similar"] = similar
+            write_json(folder / FEEDBACK, result)
+        write_similar_note(folder, result)
 
 
 def _run(entries: list[str], golden_dir: str, rubric: Rubric, report: str, workers: int, scheduler: str | None):

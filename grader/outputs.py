@@ -3,7 +3,9 @@ and the class's ``grades.csv``.
 
 ``feedback.json`` is the student's full result (:func:`whitted.grader.grade.grade_read_submission`)
 and is written last: its presence, with a fingerprint that still matches, is what marks a
-student as done when a batch is run again.
+student as done when a batch is run again. A batch adds the submission's ``signature`` and, once
+the whole class is graded, the ``similar`` submissions (:mod:`whitted.grader.similarity`).
+``grades.csv`` keeps the scores to four decimals (the pages show two, cut).
 """
 
 from __future__ import annotations
@@ -80,9 +82,10 @@ def read_feedback(report: Path, student: str) -> dict | None:
 
 
 def grades_table(results: list[dict], case_names: list[str]) -> str:
-    """``grades.csv``: one row per student (sorted by name): total, max, each case's score, each concept's mean credit."""
+    """``grades.csv``: one row per student (sorted by name): total, max, each case's score, each concept's mean credit,
+    and ``similar``: the students whose submissions are flagged as similar (``;``-separated; for the instructor)."""
     concepts = sorted({c for r in results for case in r["cases"] for c in case["concepts"]} | {"image"})
-    header = ["student", "total", "max"] + [f"case:{name}" for name in case_names] + [f"concept:{c}" for c in concepts]
+    header = ["student", "total", "max"] + [f"case:{name}" for name in case_names] + [f"concept:{c}" for c in concepts] + ["similar"]
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
     writer.writerow(header)
@@ -96,6 +99,7 @@ def grades_table(results: list[dict], case_names: list[str]) -> str:
         row = [result["student"], _number(result["total"]), _number(result["max"])]
         row += [_number(scores[name]) if name in scores else "" for name in case_names]
         row += [_number(sum(credits[c]) / len(credits[c])) if c in credits else "" for c in concepts]
+        row.append("; ".join(f["student"] for f in result.get("similar") or []))
         writer.writerow(row)
     return out.getvalue()
 

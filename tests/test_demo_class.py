@@ -78,6 +78,21 @@ def test_the_check_names_a_student_graded_otherwise_than_expected(report, tmp_pa
     assert "diagnoses: encoding" in problems[0] and "with the diagnosis encoding" in problems[-2] and "no " in problems[-1]
 
 
+def test_independent_tracers_are_never_flagged_as_similar_submissions(report):
+    """whitted's own students and the independent tracer's are independent work: no pair of them is flagged, the two
+    right ones least of all (their images are the golden's). The independent tracer's variants are one program, and its
+    files say so: it is what a class of copies looks like (docs/grading.md, "Similar submissions")."""
+    similar = {name: {f["student"]: f for f in json.loads((report / name / "feedback.json").read_text())["similar"]}
+               for name in STUDENTS}
+    assert "independent-correct" not in similar["correct"] and "correct" not in similar["independent-correct"]
+    for name in STUDENTS:
+        own = name.startswith("independent-")
+        assert all(other.startswith("independent-") == own for other in similar[name]), (name, sorted(similar[name]))
+    for name in ("correct", "spp4", "refraction-exit", "reflection-unweighted", "srgb-twice"):
+        assert similar[name] == {}, name
+    assert similar["independent-correct"]["independent-inverted-ratio"]["identical_files"]  # the same trees where glass is not met
+
+
 def test_every_student_has_an_expectation_and_unknown_names_are_refused(tmp_path):
     independent_correct = [f"independent-{v}" for v in demo.CORRECT_VARIANTS]
     assert set(demo.EXPECTED) == {s.name for s in demo.STUDENTS}

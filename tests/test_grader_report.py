@@ -1,4 +1,4 @@
-"""The HTML report in a real browser, its tree marks and its score format.
+"""The HTML report in a real browser, its tree marks and score format, and the similar submissions.
 
 A tiny class is graded with the real tree grader (a 24 x 18 scene, two cases):
 a correct student, one whose trees stop a generation short (missing rays), one
@@ -260,3 +260,71 @@ def test_the_pages_show_scores_with_the_one_format(graded):
     with open(graded["report"] / "grades.csv", newline="") as stream:
         row = next(r for r in csv.DictReader(stream) if r["student"] == "shallow")
     assert float(row["total"]) == pytest.approx(shallow["total"], abs=1e-4)  # the CSV keeps four decimals
+
+
+# --------------------------------------------------------------------------- similar submissions
+
+
+def test_copies_are_flagged_and_independent_work_is_not(graded):
+    results = graded["results"]
+    flagged = {name: {f["student"]: f for f in r["similar"]} for name, r in results.items()}
+    assert set(flagged["dark"]) == {"copy", "resaved"} and set(flagged["copy"]) == {"dark", "resaved"}
+    byte_copy = flagged["dark"]["copy"]
+    assert byte_copy["identical_files"] == ["c1.png", "c2.png"] and byte_copy["identical_images"]
+    resaved = flagged["dark"]["resaved"]
+    assert resaved["identical_files"] == ["c2.png"]  # c1.png has other bytes ...
+    assert resaved["identical_images"] and [c["case"] for c in resaved["cases"]] == ["c1", "c2"]  # ... and the same pixels
+    off = [c["off_golden"] for c in resaved["cases"]]
+    assert off[0] == off[1] and 10 <= off[0] <= 24 * 5  # the darkened band, the same in both cases
+    # Trees with the same bytes (not the golden's own) are identical files; the golden's pixels are no evidence.
+    (tree_copy,) = flagged["shallow"].values()
+    assert tree_copy["student"] == HOSTILE and not tree_copy["identical_images"]
+    assert tree_copy["identical_files"] == sorted(f"{c}.px{x}_{y}.tree.json" for c in CASES for x, y in PROBES)
+    # Right images are the golden's: two right students are not copies of each other.
+    assert flagged["correct"] == {} and flagged["honest"] == {}
+
+
+def test_a_flag_changes_no_score_and_shows_on_both_pages_the_csv_and_the_class_page(graded):
+    results, report = graded["results"], graded["report"]
+    golden = load_golden(graded["golden"])
+    from whitted.grader.batch import rubric_for
+
+    rubric = rubric_for(golden, None)
+    for name in ("dark", "copy", "resaved"):
+        alone = grade_submission(graded["submissions"] / name, golden, rubric)
+        assert results[name]["total"] == alone["total"] and results[name]["cases"] == alone["cases"]
+        feedback = json.loads((report / name / "feedback.json").read_text())
+        assert [f["student"] for f in feedback["similar"]] == sorted({"dark", "copy", "resaved"} - {name})
+        assert "similar" not in json.loads((report / name / "results.json").read_text())  # not in what students see on Gradescope
+    page = (report / "resaved" / "index.html").read_text()
+    note = page[page.index('id="similar"'):page.index("<!-- similar:end -->")]
+    assert ">copy<" in note and ">dark<" in note and "never penalised" in note and "the same pixels" in note
+    assert '<!-- similar:begin --><!-- similar:end -->' in (report / "correct" / "index.html").read_text()
+    with open(report / "grades.csv", newline="") as stream:
+        rows = {r["student"]: r for r in csv.DictReader(stream)}
+    assert rows["dark"]["similar"] == "copy; resaved" and rows["correct"]["similar"] == ""
+    index = (report / "index.html").read_text()
+    row = next(line for line in index.split("<tr class=\"student\">") if "\">dark</a></td>" in line)
+    assert "copy" in row and "+1" in row
+
+
+def test_a_rerun_reuses_the_signatures_and_finds_the_same_pairs(graded, tmp_path):
+    report = tmp_path / "again"
+    shutil.copytree(graded["report"], report)
+    again = grade_batch(graded["golden"], graded["submissions"], report, workers=0, progress=False)
+    assert again.graded == [] and len(again.reused) == 7
+    assert {r["student"]: r["similar"] for r in again.results} == {n: r["similar"] for n, r in graded["results"].items()}
+    # The copy hands in images of its own: it is no longer a copy of anyone (its trees are the golden's own files).
+    own = graded["submissions"] / "copy"
+    try:
+        for case in CASES:
+            write_image(own / f"{case}.png", np.zeros((18, 24, 3)))
+        changed = grade_batch(graded["golden"], graded["submissions"], report, workers=0, progress=False)
+        by = {r["student"]: r for r in changed.results}
+        assert changed.graded == ["copy"] and by["copy"]["similar"] == []
+        assert [f["student"] for f in by["dark"]["similar"]] == ["resaved"]
+        assert json.loads((report / "dark" / "feedback.json").read_text())["similar"] == by["dark"]["similar"]
+        assert ">copy<" not in (report / "dark" / "index.html").read_text().split("<!-- similar:end -->")[0]
+    finally:
+        for case in CASES:
+            shutil.copy(graded["submissions"] / "dark" / f"{case}.png", own / f"{case}.png")

@@ -68,7 +68,10 @@ def class_table(results: list[dict]) -> str:
     lines = [f"{'student':<{width}}  {'score':>13}  diagnoses"]
     for r in rows:
         codes = sorted({d["code"] for case in r["cases"] for d in case["diagnoses"]})
-        lines.append(f"{r['student']:<{width}}  {score_text(r['total']):>6} / {score_text(r['max']):<4}  {', '.join(codes) or '-'}")
+        others = [f["student"] for f in r.get("similar") or []]
+        more = f" and {len(others) - 2} more" if len(others) > 2 else ""
+        similar = f"  (similar to {', '.join(others[:2])}{more})" if others else ""
+        lines.append(f"{r['student']:<{width}}  {score_text(r['total']):>6} / {score_text(r['max']):<4}  {', '.join(codes) or '-'}{similar}")
     return "\n".join(lines)
 
 
