@@ -251,15 +251,15 @@ def _overview(result: dict) -> str:
                 "<td></td><td></td><td></td></tr>")
     table = ("<table class=\"summary\"><thead><tr><th>case</th><th class=\"num\">score</th><th>image</th>"
              "<th>concepts short of full credit</th><th>diagnoses</th></tr></thead><tbody>" + "".join(rows) + "</tbody></table>")
-    by_code: dict[str, dict] = {}
+    by_code: dict[tuple[str, str], dict] = {}  # one entry per code and concept (self-intersection may cost two concepts)
     for case in result["cases"]:
         for d in case["diagnoses"]:
-            entry = by_code.setdefault(d["code"], {"diagnosis": d, "cases": []})
+            entry = by_code.setdefault((d["code"], d["concept"]), {"diagnosis": d, "cases": []})
             if case["case"] not in entry["cases"]:
                 entry["cases"].append(case["case"])
     if by_code:
         items = []
-        for code, entry in by_code.items():
+        for (code, _), entry in by_code.items():
             d = entry["diagnosis"]
             where = ", ".join(f"<a href=\"#case-{esc(quote(c))}\">{esc(c)}</a>" for c in entry["cases"])
             items.append(f"<li><span class=\"code\">{esc(code)}</span> <i>({esc(d['concept'])})</i> {esc(d['message'])} "
@@ -396,7 +396,8 @@ def _case_section(folder: Path, case: dict, drawn: dict) -> str:
         golden_tree, student_tree = entry[0], entry[1]
         grade = entry[3] if len(entry) > 3 else _StatusOnly(entry[2] if len(entry) > 2 else {})
         probes.append(_probe_block(name, probe, golden_tree, student_tree, grade))
-    if probes:
+    if probes:  # the probes that differ first, then those whose trees match (each folded into a line)
+        probes.sort(key=lambda block: block.startswith("<details"))
         parts.append("<div class=\"probes\">" + "".join(probes) + "</div>")
     lost = case["score"] < case["points"] or case["diagnoses"] or case["lines"]
     codes = "".join(f" <span class=\"code\">{esc(c)}</span>" for c in _codes(case))

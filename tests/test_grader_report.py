@@ -328,3 +328,18 @@ def test_a_rerun_reuses_the_signatures_and_finds_the_same_pairs(graded, tmp_path
     finally:
         for case in CASES:
             shutil.copy(graded["submissions"] / "dark" / f"{case}.png", own / f"{case}.png")
+
+
+def test_the_overview_lists_a_code_once_per_concept_it_costs():
+    from whitted.grader.html_report import _overview
+
+    def case(name, *diagnoses):
+        return {"case": name, "points": 10, "score": 7.5, "image": {"level": "full", "credit": 1, "metrics": {}, "reasons": []},
+                "concepts": {"reflection": 0.5}, "lines": [],
+                "diagnoses": [{"case": name, "concept": c, "code": "self-intersection", "message": m, "evidence": {}} for c, m in diagnoses]}
+
+    result = {"student": "s", "total": 15, "max": 20, "lines": [],
+              "cases": [case("a", ("reflection", "reflected <rays>"), ("refraction", "refracted rays")), case("b", ("reflection", "again"))]}
+    text = _overview(result)
+    assert text.count("<li>") == 2 and "reflected &lt;rays&gt;" in text and "refracted rays" in text and "again" not in text
+    assert "in 2 cases" in text and "in 1 case:" in text
