@@ -230,8 +230,6 @@ LEVELS = {"full": "full credit", "partial": "partial credit", "none": "no credit
 
 def _image_word(case: dict) -> str:
     image = case["image"]
-    if not image["metrics"] and image["level"] == "none":
-        return "no image credit"
     return LEVELS.get(image["level"], image["level"])
 
 
