@@ -293,8 +293,8 @@ def _legend() -> str:
         ('<svg width="30" height="16" aria-hidden="true"><circle cx="15" cy="8" r="7" fill="#9467bd"/>'
          '<text x="15" y="11.5" font-size="10" text-anchor="middle" fill="#fff" font-weight="bold">3</text></svg>',
          "a number: the list under the trees says what differs there; hover a node for every number"),
-        ('<svg width="30" height="16" aria-hidden="true"><circle cx="7" cy="8" r="5" fill="#1f77b4"/><circle cx="18" cy="8" r="5" '
-         'fill="#2ca02c"/><circle cx="28" cy="8" r="2" fill="#9467bd"/></svg>', "disc: the ray's kind (primary, reflected, refracted)"),
+        ('<svg width="30" height="16" aria-hidden="true"><circle cx="5" cy="8" r="4.5" fill="#1f77b4"/><circle cx="15" cy="8" r="4.5" '
+         'fill="#2ca02c"/><circle cx="25" cy="8" r="4.5" fill="#9467bd"/></svg>', "disc: the ray's kind (primary, reflected, refracted)"),
         ('<svg width="30" height="16" aria-hidden="true"><rect x="1" y="4" width="9" height="8" fill="#6b8e7e" stroke="#444"/>'
          '<circle cx="15" cy="8" r="4" fill="#1f77b4"/><rect x="20" y="4" width="9" height="8" fill="#a0b8ad" stroke="#444"/></svg>',
          "swatches: local colour | returned colour; ×: attenuation; ✓ lit, ✗ in shadow"),
