@@ -235,7 +235,7 @@ def test_check_warns_of_a_concept_no_probe_judges_and_probes_suggests_robust_pix
     (assignment / "assignment.toml").write_text(re.sub(r"probes = \[.*\]", "probes = [[4, 4], [64, 76]]", text))
     assert main(["check", str(assignment)]) == 0
     _, err = capsys.readouterr()
-    assert "warning: depth-3: no probe judges depth: the deepest golden ray of its probes has depth 2, the limit is 3" in err
+    assert "warning: assignment.toml: case 'depth-3' (cases[0]): no probe judges depth: the deepest golden ray of its probes has depth 2, the limit is 3" in err
     assert main(["probes", str(assignment), "depth-3", "--count", "2", "--stride", "8"]) == 0
     out, _ = capsys.readouterr()
     picked = re.search(r"^probes = (\[.*\])$", out, re.M)
