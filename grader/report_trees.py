@@ -279,9 +279,27 @@ def panel_size(probe: dict) -> tuple[float, float]:
     return float(round(width)), float(round(height + 0.5))
 
 
+_UNMARKED: dict[int, tuple[dict, str, str, str]] = {}
+"""The golden trees' panels without marks, by probe: a class's clean probes all show the same drawing (drawn once)."""
+
+
 def tree_panel(probe: dict, heading: str, items: list[Item], side: str, faded: list | None = None, css_class: str = "") -> str:
     """The inline SVG of one tree panel: ``probe``'s first sample drawn at its own size, ``items`` marked on the
     ``side`` (``golden`` or ``student``) rays, ``faded`` golden rays drawn faint."""
+    marked = any((e.golden_ray if side == "golden" else e.student_ray) is not None for e in items) or bool(faded)
+    if side == "golden" and not marked:
+        cached = _UNMARKED.get(id(probe))
+        if cached is not None and cached[0] is probe and cached[1:3] == (heading, css_class):
+            return cached[3]
+        text = _panel(probe, heading, [], side, None, css_class)
+        if len(_UNMARKED) > 256:
+            _UNMARKED.clear()
+        _UNMARKED[id(probe)] = (probe, heading, css_class, text)  # the probe is held: its id is not reused while cached
+        return text
+    return _panel(probe, heading, items, side, faded, css_class)
+
+
+def _panel(probe: dict, heading: str, items: list[Item], side: str, faded: list | None, css_class: str) -> str:
     width, height = panel_size(probe)
     svg = Svg(width, height)
     panel = draw_tree(svg, probe, area=(0.0, 0.0, width, height), heading=heading, **{"class": f"tree {css_class}".strip()})
