@@ -71,13 +71,17 @@ def grade_batch(
     rubric_file: str | Path | None = None,
     workers: int = 1,
     scheduler: str | None = None,
+    client=None,
     progress: bool = True,
 ) -> BatchResult:
     """Grade every submission in ``submissions`` into ``report``.
 
     ``workers`` Dask worker processes on a local cluster (127.0.0.1); 0 grades
     in this process without Dask. ``scheduler`` is the address of a running
-    Dask scheduler to use instead. A progress bar over students goes to stderr.
+    Dask scheduler to use instead, or ``client`` a ``dask.distributed.Client``
+    already connected to one (``whitted grade --scheduler`` connects through
+    ``whitted.batch.scheduler``, which waits and checks the workers' versions);
+    it is left open. A progress bar over students goes to stderr.
     """
     from tqdm import tqdm
 
@@ -100,7 +104,7 @@ def grade_batch(
         todo.append(str(entry.resolve() if not entry.is_symlink() else entry.absolute()))
     bar = tqdm(total=len(todo), desc="grading", unit="student", disable=not progress, file=sys.stderr)
     try:
-        for outcome in _run(todo, str(golden.folder), rubric, str(report), workers, scheduler):
+        for outcome in _run(todo, str(golden.folder), rubric, str(report), workers, scheduler, client):
             entry, value = outcome
             bar.update(1)
             if isinstance(value, BaseException):
@@ -117,9 +121,9 @@ def grade_batch(
     return batch
 
 
-def _run(entries: list[str], golden_dir: str, rubric: Rubric, report: str, workers: int, scheduler: str | None):
+def _run(entries: list[str], golden_dir: str, rubric: Rubric, report: str, workers: int, scheduler: str | None, given=None):
     """``(entry, (result, graded_now) or the exception)`` for each entry, as each finishes."""
-    if scheduler is None and workers == 0:
+    if given is None and scheduler is None and workers == 0:
         for entry in entries:
             try:
                 yield entry, grade_one(entry, golden_dir, rubric, report)
@@ -129,12 +133,12 @@ def _run(entries: list[str], golden_dir: str, rubric: Rubric, report: str, worke
     from dask.distributed import Client, LocalCluster, as_completed
 
     cluster = None
-    if scheduler is None:
+    if given is None and scheduler is None:
         # Everything on 127.0.0.1, the dashboard too (on a free port): nothing listens on other interfaces.
         cluster = LocalCluster(
             n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address="127.0.0.1:0",
         )
-    client = Client(scheduler or cluster)
+    client = given or Client(scheduler or cluster)
     try:
         futures = {client.submit(grade_one, e, golden_dir, rubric, report, key=f"grade-{i}", pure=False): e
                    for i, e in enumerate(entries)}
@@ -145,6 +149,7 @@ def _run(entries: list[str], golden_dir: str, rubric: Rubric, report: str, worke
             except Exception as exc:  # noqa: BLE001 - as above
                 yield entry, exc
     finally:
-        client.close()
+        if given is None:
+            client.close()
         if cluster is not None:
             cluster.close()

@@ -192,15 +192,19 @@ def _error_text(exc: BaseException) -> str:
 
 def build_goldens(
     assignment_folder: str | Path, golden_folder: str | Path, *, workers: int | None = None,
-    scheduler: str | None = None, progress: bool = True, say=print,
+    scheduler: str | None = None, progress: bool = True, say=print, connect_timeout: float | None = None,
+    check_versions: bool = True,
 ) -> GoldenReport:
     """Render every case of the assignment into ``golden_folder``; see the module's docstring.
 
     ``workers`` processes of a LocalCluster on 127.0.0.1 (default: the usable
-    cores), or the cluster of the Dask ``scheduler`` at ``tcp://HOST:PORT``.
+    cores), or the cluster of the Dask ``scheduler`` at ``tcp://HOST:PORT``
+    (waited for ``connect_timeout`` seconds, default 30, its workers' versions
+    checked unless ``check_versions`` is false: :func:`whitted.batch.scheduler.connect`).
     ``say`` receives one line per case rendered again and why. Raises
-    :class:`whitted.batch.assignment.AssignmentError` for a bad assignment; a
-    case that fails is recorded as failed and the others go on.
+    :class:`whitted.batch.assignment.AssignmentError` for a bad assignment and
+    :class:`whitted.batch.scheduler.ClusterError` for a cluster that cannot be
+    used; a case that fails is recorded as failed and the others go on.
     """
     started = time.perf_counter()
     assignment = expand_variants(load_assignment(assignment_folder))
@@ -233,7 +237,8 @@ def build_goldens(
             size = sum((folder / n).stat().st_size for n in old.get("sha256", {}))
             report.outcomes.append(Outcome(case.name, "reused", "unchanged", size=size))
     if to_render:
-        _render_cases(assignment, to_render, jobs, entries, report, folder, workers, scheduler, progress)
+        cluster = {"connect_timeout": connect_timeout, "check_versions": check_versions}
+        _render_cases(assignment, to_render, jobs, entries, report, folder, workers, scheduler, progress, cluster)
     order = {case.name: i for i, case in enumerate(assignment.cases)}
     report.outcomes.sort(key=lambda o: order[o.name])
     manifest = {
@@ -257,14 +262,14 @@ def build_goldens(
     return report
 
 
-def _render_cases(assignment, cases, jobs, entries, report, folder, workers, scheduler, progress) -> None:
+def _render_cases(assignment, cases, jobs, entries, report, folder, workers, scheduler, progress, cluster) -> None:
 
     from .scheduler import dask_client, finished, usable_cores
 
     by_key = {}
     started = time.perf_counter()
     tasks = sum(planned_tiles(case.settings) for case in cases)  # no more workers than there are tiles
-    with dask_client(min(workers or usable_cores(), tasks), scheduler) as client:
+    with dask_client(min(workers or usable_cores(), tasks), scheduler, **cluster) as client:
         client.run(import_worker_modules)  # on every worker at once, not in the first case of each
         report.startup_seconds = time.perf_counter() - started
         started = time.perf_counter()

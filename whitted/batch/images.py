@@ -22,16 +22,18 @@ class ImageJob:
 
 def render_images(
     jobs: list[ImageJob], folder: Path, *, suffix: str = ".png", bits: int = 8, workers: int | None = None,
-    scheduler: str | None = None, progress: bool = True,
+    scheduler: str | None = None, progress: bool = True, connect_timeout: float | None = None, check_versions: bool = True,
 ) -> list[Outcome]:
     """Render every job into ``folder/NAME{suffix}`` (written atomically), one Dask task each; one outcome per job.
 
-    A job that fails is an outcome with ``status = "failed"``; the others are still written.
+    A job that fails is an outcome with ``status = "failed"``; the others are still written. ``scheduler``,
+    ``connect_timeout`` and ``check_versions`` as for :func:`whitted.batch.golden.build_goldens`.
     """
     from .scheduler import dask_client, finished, usable_cores
 
     outcomes: dict[str, Outcome] = {}
-    with dask_client(min(workers or usable_cores(), len(jobs)), scheduler) as client:
+    cluster = {"connect_timeout": connect_timeout, "check_versions": check_versions}
+    with dask_client(min(workers or usable_cores(), len(jobs)), scheduler, **cluster) as client:
         futures, by_key = [], {}
         for job in jobs:
             task = {

@@ -181,6 +181,33 @@ def non_negative_float(text: str) -> float:
     return value
 
 
+def positive_float(text: str) -> float:
+    value = finite_float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be a number > 0, got {text!r}")
+    return value
+
+
+def cluster_options(p: argparse.ArgumentParser) -> None:
+    """How a command joins the cluster of ``--scheduler`` (which the command itself defines)."""
+    p.add_argument("--connect-timeout", type=positive_float, metavar="SECONDS",
+                   help="with --scheduler: seconds to wait for the scheduler (default 30)")
+    p.add_argument("--no-version-check", action="store_true",
+                   help="with --scheduler: use workers whose whitted (or numpy, usd-core, ...) version differs from this one")
+
+
+def cluster_settings(args: argparse.Namespace) -> dict:
+    """``connect_timeout`` and ``check_versions`` from :func:`cluster_options`; refused without ``--scheduler``."""
+    from whitted.batch.scheduler import CONNECT_TIMEOUT
+
+    if not args.scheduler:
+        for option, given in (("--connect-timeout", args.connect_timeout is not None), ("--no-version-check", args.no_version_check)):
+            if given:
+                raise BadInput(f"{option} needs --scheduler: without one, whitted starts a cluster of this machine's processes")
+    timeout = CONNECT_TIMEOUT if args.connect_timeout is None else args.connect_timeout
+    return {"connect_timeout": timeout, "check_versions": not args.no_version_check}
+
+
 def compile_options(p: argparse.ArgumentParser) -> None:
     """How a USD scene is compiled: variant selections, and --strict."""
     p.add_argument("--variant", action="append", metavar="SET=NAME", help="select variant NAME of variant set SET (repeatable)")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .common import EXIT_BAD_INPUT, EXIT_OK, positive_int, writable_folder
+from .common import EXIT_BAD_INPUT, EXIT_OK, BadInput, cluster_options, cluster_settings, positive_int, writable_folder
 
 
 def add_parser(sub) -> None:
@@ -13,7 +13,8 @@ def add_parser(sub) -> None:
     p.add_argument("assignment", help="assignment folder (holding assignment.toml)")
     p.add_argument("-o", "--output", required=True, metavar="GOLDEN", help="golden folder to write (resumes what is there)")
     p.add_argument("--workers", type=positive_int, help="worker processes of the local Dask cluster (default: the usable cores)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="use the existing Dask cluster of this scheduler (tcp://HOST:PORT)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="use the existing Dask cluster of this scheduler (tcp://HOST:PORT, tls://HOST:PORT)")
+    cluster_options(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=run)
 
@@ -23,19 +24,23 @@ def run(args: argparse.Namespace) -> int:
 
     from whitted.batch.assignment import AssignmentError
     from whitted.batch.golden import build_goldens, summary_table
+    from whitted.batch.scheduler import ClusterError
 
     if args.scheduler and args.workers:
         from .common import refuse
 
         refuse("--workers", "--scheduler", "the workers are those of the scheduler's cluster")
+    cluster = cluster_settings(args)
     writable_folder(Path(args.output))
     try:
         report = build_goldens(args.assignment, args.output, workers=args.workers, scheduler=args.scheduler,
-                               progress=not args.quiet)
+                               progress=not args.quiet, **cluster)
     except AssignmentError as exc:
         for problem in exc.problems:
             print(f"error: {problem}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except ClusterError as exc:
+        raise BadInput(str(exc)) from None
     for name in report.removed:
         print(f"removed {name} (no longer a case's output)")
     print(summary_table(report))

@@ -6,7 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
-from .common import EXIT_INTERNAL, EXIT_OK, BadInput, non_negative_int, refuse
+from .common import EXIT_INTERNAL, EXIT_OK, BadInput, cluster_options, cluster_settings, non_negative_int, refuse
 
 AUTOGRADER = Path("/autograder")
 
@@ -18,7 +18,8 @@ def add_parser(sub) -> None:
     p.add_argument("-o", "--output", type=Path, metavar="REPORT", help="report folder: grades.csv, <student>/feedback.json, results.json")
     p.add_argument("--rubric", type=Path, metavar="FILE", help="a TOML rubric overriding the golden manifest's")
     p.add_argument("--workers", type=non_negative_int, default=1, help="Dask worker processes on 127.0.0.1 (default 1; 0 grades in this process)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler to use instead (tcp://host:port)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler to use instead (tcp://host:port, tls://host:port)")
+    cluster_options(p)
     p.add_argument("--gradescope", action="store_true", help="grade ROOT/submission against ROOT/source into ROOT/results/results.json")
     p.add_argument("--autograder-root", type=Path, default=AUTOGRADER, metavar="ROOT", help=f"Gradescope's folder (default {AUTOGRADER})")
     p.add_argument("--quiet", action="store_true", help="no progress bar and no class table")
@@ -36,19 +37,15 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _class(args: argparse.Namespace) -> int:
-    from whitted.grader.batch import grade_batch
-
     for option, value in (("--golden", args.golden), ("--submissions", args.submissions), ("-o", args.output)):
         if value is None:
             raise BadInput(f"whitted grade needs {option} (or --gradescope)")
     if args.scheduler and args.workers != 1:
         refuse("--workers", "--scheduler", "the scheduler's cluster decides the workers")
+    cluster = cluster_settings(args)
     if not args.submissions.is_dir():
         raise BadInput(f"{args.submissions}: not a folder of submissions")
-    batch = grade_batch(
-        args.golden, args.submissions, args.output, rubric_file=args.rubric,
-        workers=args.workers, scheduler=args.scheduler, progress=not args.quiet,
-    )
+    batch = _grade_class(args, cluster)
     if not args.quiet:
         print(class_table(batch.results))
         for reason in batch.golden.skipped:
@@ -57,6 +54,24 @@ def _class(args: argparse.Namespace) -> int:
         print(f"error: {error}")
     print(f"report: {batch.html} ({len(batch.graded)} graded, {len(batch.reused)} unchanged since the last run)")
     return EXIT_INTERNAL if any("internal error" in e for e in batch.errors) else EXIT_OK
+
+
+def _grade_class(args: argparse.Namespace, cluster: dict):
+    """``grade_batch`` on a local cluster, or on the cluster of ``--scheduler`` (waited for, its workers checked)."""
+    from whitted.grader.batch import grade_batch
+
+    options = dict(rubric_file=args.rubric, workers=args.workers, progress=not args.quiet)
+    if not args.scheduler:
+        return grade_batch(args.golden, args.submissions, args.output, **options)
+    from whitted.batch.scheduler import ClusterError, dask_client
+    from whitted.grader.golden import load_golden
+
+    load_golden(args.golden)  # a bad golden folder is refused before the cluster is joined
+    try:
+        with dask_client(address=args.scheduler, **cluster) as client:
+            return grade_batch(args.golden, args.submissions, args.output, client=client, **options)
+    except ClusterError as exc:
+        raise BadInput(str(exc)) from None
 
 
 def class_table(results: list[dict]) -> str:
@@ -81,6 +96,7 @@ def _gradescope(args: argparse.Namespace) -> int:
     for option, value in (("--golden", args.golden), ("--submissions", args.submissions), ("-o", args.output), ("--scheduler", args.scheduler)):
         if value is not None:
             refuse("--gradescope", option, "Gradescope's folders are under --autograder-root")
+    cluster_settings(args)  # refuses the cluster options, which need --scheduler
     root = args.autograder_root
     source = root / "source"
     golden_dir = source / "golden" if (source / "golden" / "manifest.json").is_file() else source

@@ -8,8 +8,8 @@ import time
 from pathlib import Path
 
 from .common import (
-    EXIT_BAD_INPUT, EXIT_OK, BadInput, apply_overrides, finite_float, load_checked_scene, parse_variants, positive_int, refuse,
-    scene_options, tune_this_process, warn, writable_folder,
+    EXIT_BAD_INPUT, EXIT_OK, BadInput, apply_overrides, cluster_options, cluster_settings, finite_float, load_checked_scene,
+    parse_variants, positive_int, refuse, scene_options, tune_this_process, warn, writable_folder,
 )
 
 
@@ -21,7 +21,8 @@ def add_parser(sub) -> None:
     scene_options(p)
     p.add_argument("--workers", type=positive_int, help="processes that render (one scene: default 1, this one included, the image is "
                    "identical for any number; a batch: the local Dask cluster's, default the usable cores)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="a batch: use the existing Dask cluster of this scheduler (tcp://HOST:PORT)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="a batch: use the existing Dask cluster of this scheduler (tcp://HOST:PORT, tls://HOST:PORT)")
+    cluster_options(p)
     p.add_argument("--format", choices=("png", "exr"), default="png", help="a batch: the image format (default png)")
     p.add_argument("--bits", type=int, choices=(8, 16), help="PNG bit depth (default 8; not for EXR)")
     p.add_argument("--bvh", choices=("auto", "on", "off"), default="auto", help="one scene: the bounding volume "
@@ -42,6 +43,7 @@ def run(args: argparse.Namespace) -> int:
         return run_batch(args)
     if args.scheduler:
         refuse("--scheduler", "one scene", "a single image renders in this process; give several scenes or a folder")
+    cluster_settings(args)  # refuses the cluster options without --scheduler
     args.scene = args.scene[0]
     tune_this_process()
     output = Path(args.output or Path("out") / (Path(args.scene).stem + ".png"))
@@ -98,6 +100,7 @@ def run_batch(args: argparse.Namespace) -> int:
         refuse("--target-error", "several scenes", "it chooses a setting for one scene; render each scene with it")
     if args.scheduler and args.workers:
         refuse("--workers", "--scheduler", "the workers are those of the scheduler's cluster")
+    cluster = cluster_settings(args)
     if args.bits is not None and args.format == "exr":
         refuse("--bits", "--format exr", "--bits is the bit depth of a PNG; an EXR holds 32-bit floats")
     if args.strict:
@@ -127,8 +130,13 @@ def run_batch(args: argparse.Namespace) -> int:
         seen[job.name] = job.scene_path
     writable_folder(folder)
     started = time.perf_counter()
-    outcomes = render_images(jobs, folder, suffix=f".{args.format}", bits=args.bits or 8, workers=args.workers,
-                             scheduler=args.scheduler, progress=not args.quiet)
+    from whitted.batch.scheduler import ClusterError
+
+    try:
+        outcomes = render_images(jobs, folder, suffix=f".{args.format}", bits=args.bits or 8, workers=args.workers,
+                                 scheduler=args.scheduler, progress=not args.quiet, **cluster)
+    except ClusterError as exc:
+        raise BadInput(str(exc)) from None
     report = GoldenReport(folder, outcomes, seconds=time.perf_counter() - started)
     print(summary_table(report).replace("0 reused, ", ""))
     failed = [o for o in outcomes if o.status == "failed"]
