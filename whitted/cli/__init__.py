@@ -30,12 +30,14 @@ from whitted import __version__  # noqa: E402
 from whitted.core.diagnostics import CompileError  # noqa: E402
 from whitted.core.ir import IRError  # noqa: E402
 
-from . import bench, check, compile as compile_command, explore, golden, grade, probes, render, scan, trace, validate  # noqa: E402  (the command modules)
+from . import (  # noqa: E402  (the command modules)
+    autograder, bench, check, compile as compile_command, explore, golden, grade, probes, render, scan, trace, validate,
+)
 from .common import (  # noqa: E402
     EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_OK, BadInput, numerical_warnings, printable, report_numerical,
 )
 
-COMMANDS = (compile_command, render, trace, scan, explore, validate, check, probes, golden, grade, bench)
+COMMANDS = (compile_command, render, trace, scan, explore, validate, check, probes, golden, grade, autograder, bench)
 """The command modules, in the order ``whitted --help`` lists them."""
 
 
