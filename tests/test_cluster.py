@@ -100,11 +100,17 @@ def test_a_service_that_accepts_but_is_no_scheduler_is_given_up_on_in_time():
         assert time.perf_counter() - started < 10
 
 
-def test_a_tls_address_without_certificates_and_a_bad_address_are_one_line(monkeypatch):
+def test_a_tls_address_without_certificates_a_bad_address_and_tcp_when_encryption_is_required_are_one_line():
     with pytest.raises(ClusterError, match="Dask has no TLS certificates for this client; set distributed.comm.tls.ca-file"):
         connect(f"tls://127.0.0.1:{free_port()}", connect_timeout=1)
     with pytest.raises(ClusterError, match="unknown address scheme 'http'"):
         connect("http://127.0.0.1:1", connect_timeout=1)
+    import dask
+
+    with dask.config.set({"distributed.comm.require-encryption": True}), pytest.raises(
+        ClusterError, match="encryption required by Dask configuration, refusing communication"
+    ):
+        connect(f"tcp://127.0.0.1:{free_port()}", connect_timeout=1)
 
 
 def test_version_differences_name_each_package_and_a_missing_one():

@@ -91,7 +91,8 @@ def connect(address: str, *, connect_timeout: float | None = None, check_version
             "is it running, and are the address and the protocol (tcp:// or tls://) right? "
             "--connect-timeout sets the wait"
         ) from None
-    except (ValueError, TypeError) as exc:  # an address Dask cannot parse, TLS asked for without certificates
+    except (ValueError, TypeError, RuntimeError, ImportError) as exc:  # an address Dask cannot parse, TLS without
+        # certificates, tcp:// when Dask's configuration requires encryption, a scheduler refusing this client's Dask
         if address.startswith("tls://") and "ssl_context" in str(exc):
             raise ClusterError(
                 f"cannot connect to the Dask scheduler at {address}: Dask has no TLS certificates for this client; "
