@@ -152,7 +152,8 @@ def test_workers_with_the_same_versions_are_accepted(cluster):
         client.close()
 
 
-def test_a_worker_with_another_whitted_is_refused_by_name_unless_the_check_is_off(cluster, tmp_path, capsys):
+def test_a_worker_with_another_whitted_is_refused_by_name(cluster, tmp_path, capsys):
+    """Refused when joining, before any task is sent (nothing runs on these in-process workers)."""
     other, same = list(cluster.workers.values())
     report_other_versions(other, whitted="0.0.9", **{"usd-core": None})
     folder = tiny_assignment(tmp_path / "a", cases=2)
@@ -171,12 +172,27 @@ def test_a_worker_with_another_whitted_is_refused_by_name_unless_the_check_is_of
     assert f"{other.address} has whitted 0.0.9" in capsys.readouterr().err
     assert not (tmp_path / "r" / "grades.csv").exists()
 
-    assert main(["golden", str(folder), "-o", str(out), "--scheduler", cluster.scheduler_address, "--quiet",
-                 "--no-version-check"]) == 0
+    client = connect(cluster.scheduler_address, connect_timeout=5, check_versions=False)  # what --no-version-check asks
+    client.close()
+
+
+def test_no_version_check_uses_a_cluster_whose_workers_differ(tmp_path, monkeypatch, capsys):
+    """Worker processes that differ from this process (whose own versions are made to differ here)."""
+    from whitted.batch import scheduler
+    from whitted.batch.scheduler import dask_client
+
+    real = scheduler.installed_versions
+    monkeypatch.setattr(scheduler, "installed_versions", lambda packages=CHECKED_PACKAGES: {**real(packages), "numpy": "9.9"})
+    folder = tiny_assignment(tmp_path / "a", cases=2)
+    out = tmp_path / "g"
+    with dask_client(workers=2) as client:  # an existing cluster of worker processes
+        address = client.scheduler.address
+        assert main(["golden", str(folder), "-o", str(out), "--scheduler", address, "--quiet"]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("error: 2 of the cluster's workers differ from this whitted: ") and "numpy" in err
+        assert all(f"{worker} has numpy " in err for worker in client.scheduler_info()["workers"])
+        assert main(["golden", str(folder), "-o", str(out), "--scheduler", address, "--quiet", "--no-version-check"]) == 0
     assert [case["status"] for case in json.loads((out / "manifest.json").read_text())["cases"]] == ["ok", "ok"]
-    assert main(["grade", "--golden", str(golden), "--submissions", str(tmp_path / "class"), "-o", str(tmp_path / "r"),
-                 "--scheduler", cluster.scheduler_address, "--quiet", "--no-version-check"]) == 0
-    assert (tmp_path / "r" / "grades.csv").is_file()
 
 
 def test_every_differing_worker_is_counted(cluster):

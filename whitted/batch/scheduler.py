@@ -74,11 +74,9 @@ def connect(address: str, *, connect_timeout: float | None = None, check_version
     report the versions of :data:`CHECKED_PACKAGES` that this process has
     (:func:`check_worker_versions`); the client is closed before the error.
     """
-    from dask.distributed import Client
-
     connect_timeout = CONNECT_TIMEOUT if connect_timeout is None else connect_timeout
     try:
-        client = _within(connect_timeout + HANDSHAKE_GRACE, Client, address, timeout=connect_timeout)
+        client = _within(connect_timeout + HANDSHAKE_GRACE, _new_client, address, connect_timeout)
     except _Unanswered:
         raise ClusterError(
             f"something at {address} accepted the connection but no Dask scheduler answered within {connect_timeout:g} s; "
@@ -121,6 +119,27 @@ scheduler but accepts connections (a web server) would otherwise keep the client
 
 class _Unanswered(Exception):
     pass
+
+
+def _new_client(address: str, timeout: float):
+    """``Client(address, timeout=timeout)``, closed at once when it fails.
+
+    A client whose start failed is otherwise closed by the garbage collector,
+    at any later moment and in any thread: when that moment falls inside the
+    start of another cluster or client (the collector runs where memory is
+    allocated), Dask's loop runner waits for a lock its own thread holds, and
+    the process hangs. Closed here, the failed client leaves nothing behind.
+    """
+    from dask.distributed import Client
+
+    client = Client.__new__(Client)
+    try:
+        client.__init__(address, timeout=timeout)
+    except BaseException:
+        with contextlib.suppress(Exception):
+            client.close(timeout=HANDSHAKE_GRACE)
+        raise
+    return client
 
 
 def _within(seconds: float, make, *args, **kwargs):
