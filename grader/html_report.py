@@ -59,7 +59,8 @@ def _png(array: np.ndarray, **options) -> bytes:
     from matplotlib.image import imsave
 
     stream = io.BytesIO()
-    imsave(stream, array, format="png", **options)
+    # The fastest zlib level: a report of 300 students writes thousands of these, and they are viewed, not archived.
+    imsave(stream, array, format="png", pil_kwargs={"compress_level": 1}, **options)
     return stream.getvalue()
 
 
@@ -325,15 +326,16 @@ def _probe_block(name: str, probe, golden_tree, student_tree, grade) -> str:
     theirs = student_probe(golden_probe, student_tree)
     marks = tree_marks(golden_tree, student_tree, grade)
     panels = [tree_panel(golden_probe, "golden", marks.items, "golden", marks.uncompared, "golden")]
+    heading = f"probe pixel ({probe[0]}, {probe[1]})"
+    if theirs is not None and marks.clean:
+        # Every ray matches: the golden tree (drawn once for the class) says what the submitted one holds too.
+        return (f"<details class=\"probe clean\" id=\"probe-{esc(name)}-{probe[0]}-{probe[1]}\"><summary>{heading}: "
+                f"every ray matches the golden tree</summary><div class=\"trees\">{panels[0]}</div></details>")
     if theirs is None:
         panels.append("<div class=\"no-tree\">no tree handed in for this pixel</div>")
     else:
         panels.append(tree_panel(theirs, "submitted", marks.items, "student", css_class="submitted"))
-    heading = f"probe pixel ({probe[0]}, {probe[1]})"
     trees = "<div class=\"trees\">" + "".join(panels) + "</div>"
-    if theirs is not None and marks.clean:
-        return (f"<details class=\"probe clean\" id=\"probe-{esc(name)}-{probe[0]}-{probe[1]}\"><summary>{heading}: "
-                f"every ray matches the golden tree</summary>{trees}</details>")
     lines = []
     for entry in marks.items[:LISTED_ITEMS]:
         lines.append(f"<li value=\"{entry.number}\"><span class=\"where\">{esc(entry.where)}</span>: {esc('; '.join(entry.lines))}</li>")

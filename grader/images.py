@@ -371,7 +371,9 @@ def compare(golden: Normalised | Reference, submitted: Normalised, *, pixel_thre
     golden = golden if isinstance(golden, Reference) else reference(golden)
     ref, test = golden.srgb, submitted.srgb
     test_lab = srgb_to_lab(test)
-    delta = delta_e2000(golden.lab, test_lab)
+    # The per-pixel and the smoothed CIEDE2000 in one call (colour-science's cost is per call as much as per pixel).
+    both = delta_e2000(np.concatenate([golden.lab, golden.smoothed_lab]), np.concatenate([test_lab, srgb_to_lab(smoothed(test))]))
+    delta, smoothed_delta = both[: len(golden.lab)], both[len(golden.lab):]
     shape = structure(golden.lab[..., 0], test_lab[..., 0])
     flip_mean, _ = flip(ref, test)
     alpha_error = 0.0 if submitted.alpha is None else float(np.max(np.abs(1.0 - submitted.alpha)))
@@ -380,7 +382,7 @@ def compare(golden: Normalised | Reference, submitted: Normalised, *, pixel_thre
     return Comparison(
         ciede2000_mean=mean_delta,
         ciede2000_p99=float(np.percentile(delta, 99)),
-        smoothed_p99=float(np.percentile(delta_e2000(golden.smoothed_lab, srgb_to_lab(smoothed(test))), 99)),
+        smoothed_p99=float(np.percentile(smoothed_delta, 99)),
         flip_mean=flip_mean,
         psnr=psnr(ref, test),
         share_over=share_over(ref, test, pixel_threshold),
