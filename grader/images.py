@@ -111,12 +111,28 @@ def srgb_to_lab(srgb: np.ndarray) -> np.ndarray:
 
 
 def delta_e2000(lab_a: np.ndarray, lab_b: np.ndarray) -> np.ndarray:
-    """Per-pixel CIEDE2000 of two Lab images (0-100 scale): ``(H, W)``."""
+    """Per-pixel CIEDE2000 of two Lab images (0-100 scale): ``(H, W)``.
+
+    Only the pixels whose Lab values differ are handed to colour-science: the
+    difference of two equal colours is exactly 0, and a submission is mostly
+    equal to its golden where it is right (the background, a matte wall).
+    """
+    lab_a, lab_b = np.asarray(lab_a, np.float64), np.asarray(lab_b, np.float64)
+    if lab_a.shape != lab_b.shape:
+        raise ValueError(f"Lab arrays must have one shape, got {lab_a.shape} and {lab_b.shape}")
+    differ = np.any(lab_a != lab_b, axis=-1)
+    count = int(np.count_nonzero(differ))
+    if count == 0:
+        return np.zeros(differ.shape)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         import colour
 
-        return np.asarray(colour.delta_E(lab_a, lab_b, method="CIE 2000"), dtype=np.float64)
+        if count == differ.size:  # an 8-bit image against a float golden differs everywhere: no gathering
+            return np.asarray(colour.delta_E(lab_a, lab_b, method="CIE 2000"), dtype=np.float64)
+        out = np.zeros(differ.shape)
+        out[differ] = colour.delta_E(lab_a[differ], lab_b[differ], method="CIE 2000")
+        return out
 
 
 def ciede2000(reference: np.ndarray, test: np.ndarray) -> np.ndarray:
@@ -351,6 +367,7 @@ class Reference:
 
     srgb: np.ndarray
     lab: np.ndarray
+    smoothed_srgb: np.ndarray
     smoothed_lab: np.ndarray
 
     @property
@@ -360,7 +377,21 @@ class Reference:
 
 def reference(golden: Normalised) -> Reference:
     """The :class:`Reference` of a normalised golden image."""
-    return Reference(golden.srgb, srgb_to_lab(golden.srgb), srgb_to_lab(smoothed(golden.srgb)))
+    blurred = smoothed(golden.srgb)
+    return Reference(golden.srgb, srgb_to_lab(golden.srgb), blurred, srgb_to_lab(blurred))
+
+
+def lab_beside(srgb: np.ndarray, known_srgb: np.ndarray, known_lab: np.ndarray) -> np.ndarray:
+    """:func:`srgb_to_lab` of ``srgb`` ``(H, W, 3)``, converting only the pixels that differ from ``known_srgb``
+    (whose Lab, ``known_lab``, is taken as it is: the conversion is per pixel)."""
+    differ = np.any(srgb != known_srgb, axis=-1)
+    count = int(np.count_nonzero(differ))
+    if count == differ.size:
+        return srgb_to_lab(srgb)
+    lab = np.array(known_lab, dtype=np.float64)
+    if count:
+        lab[differ] = srgb_to_lab(srgb[differ])
+    return lab
 
 
 def compare(golden: Normalised | Reference, submitted: Normalised, *, pixel_threshold: float) -> Comparison:
@@ -370,12 +401,14 @@ def compare(golden: Normalised | Reference, submitted: Normalised, *, pixel_thre
         return Comparison(size_mismatch=((gw, gh), (sw, sh)), nonfinite=submitted.nonfinite, notes=submitted.notes)
     golden = golden if isinstance(golden, Reference) else reference(golden)
     ref, test = golden.srgb, submitted.srgb
-    test_lab = srgb_to_lab(test)
+    test_lab = lab_beside(test, ref, golden.lab)
+    smoothed_lab = lab_beside(smoothed(test), golden.smoothed_srgb, golden.smoothed_lab)
     # The per-pixel and the smoothed CIEDE2000 in one call (colour-science's cost is per call as much as per pixel).
-    both = delta_e2000(np.concatenate([golden.lab, golden.smoothed_lab]), np.concatenate([test_lab, srgb_to_lab(smoothed(test))]))
+    both = delta_e2000(np.concatenate([golden.lab, golden.smoothed_lab]), np.concatenate([test_lab, smoothed_lab]))
     delta, smoothed_delta = both[: len(golden.lab)], both[len(golden.lab):]
     shape = structure(golden.lab[..., 0], test_lab[..., 0])
-    flip_mean, _ = flip(ref, test)
+    # FLIP of an image and itself is 0 (no colour and no feature difference): spare its filters.
+    flip_mean = 0.0 if np.array_equal(ref, test) else flip(ref, test)[0]
     alpha_error = 0.0 if submitted.alpha is None else float(np.max(np.abs(1.0 - submitted.alpha)))
     mean_delta = float(delta.mean())
     scores = encoding_hypotheses(golden, test, mean_delta) if mean_delta > ENCODING_CHECK_ABOVE else {"as-written": mean_delta}

@@ -38,7 +38,10 @@ def delta_e_2000(a, b) -> np.ndarray:
     if a.size == 0:
         return np.zeros(0)
     colour = _colour()
-    return np.atleast_1d(colour.delta_E(linear_rgb_to_lab(a), linear_rgb_to_lab(b), method="CIE 2000"))
+    if a.shape != b.shape:
+        raise ValueError(f"colours must come in pairs, got {a.shape} and {b.shape}")
+    lab = linear_rgb_to_lab(np.concatenate([a, b]))  # one conversion: colour-science's cost here is per call
+    return np.atleast_1d(colour.delta_E(lab[: len(a)], lab[len(a) :], method="CIE 2000"))
 
 
 def composed_colour(ray: dict, weighted: bool = True) -> np.ndarray:

@@ -113,3 +113,28 @@ def test_the_encoding_hypotheses_name_srgb_applied_twice_or_not_at_all():
     assert compare(golden, _as_normalised(srgb_encode(srgb_encode(linear))), pixel_threshold=0.02).encoding == "srgb-twice"
     assert compare(golden, _as_normalised(linear), pixel_threshold=0.02).encoding == "srgb-missing"
     assert compare(golden, golden, pixel_threshold=0.02).encoding == "as-written"
+
+
+def test_only_differing_pixels_are_converted_and_compared_and_the_result_is_the_same():
+    """The shortcuts of compare (equal pixels share the golden's Lab and a difference of 0; an image equal to its
+    golden has a FLIP of 0) give what converting and comparing every pixel gives."""
+    rng = np.random.default_rng(7)
+    golden = rng.random((12, 16, 3))
+    test = golden.copy()
+    test[3:7, 2:9] = rng.random((4, 7, 3))  # a region wrong, the rest equal
+    full_lab = images.srgb_to_lab(test)
+    beside = images.lab_beside(test, golden, images.srgb_to_lab(golden))
+    assert np.allclose(beside, full_lab, rtol=0, atol=1e-12)
+    golden_lab = images.srgb_to_lab(golden)
+    import colour
+
+    expected = colour.delta_E(golden_lab, full_lab, method="CIE 2000")
+    got = images.delta_e2000(golden_lab, full_lab)
+    assert got.shape == (12, 16) and np.allclose(got, expected, rtol=0, atol=1e-12)
+    assert np.count_nonzero(got) == 28  # exactly the wrong region
+    assert not images.delta_e2000(golden_lab, golden_lab).any()
+    same = compare(images.reference(Normalised(golden, None, 0, ())), Normalised(golden.copy(), None, 0, ()), pixel_threshold=1 / 255)
+    assert same.flip_mean == 0.0 == images.flip(golden, golden.copy())[0] and same.ciede2000_mean == 0.0
+    changed = compare(images.reference(Normalised(golden, None, 0, ())), Normalised(test, None, 0, ()), pixel_threshold=1 / 255)
+    assert changed.flip_mean == pytest.approx(images.flip(golden, test)[0]) and changed.flip_mean > 0
+    assert changed.ciede2000_mean == pytest.approx(float(expected.mean()), abs=1e-12)

@@ -16,6 +16,8 @@ from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
+import numpy as np
+
 FORMAT = "whitted-ray-tree"
 VERSION = 1
 DECIMALS = 6
@@ -143,20 +145,37 @@ def _bounded_int(text: str) -> int:
     return int(text)
 
 
-_STRING_OR_BRACKET = re.compile(r'"(?:[^"\\]|\\.)*"?|[\[\]{}]')
+_STRING = re.compile(r'"(?:[^"\\]|\\.)*"?')
+_OPENING, _CLOSING, _DIGIT, _EXPONENT, _SIGN = (np.zeros(256, np.int8) for _ in range(5))
+_OPENING[[ord("["), ord("{")]] = 1
+_CLOSING[[ord("]"), ord("}")]] = 1
+_DIGIT[ord("0") : ord("9") + 1] = 1
+_EXPONENT[[ord("e"), ord("E")]] = 1
+_SIGN[[ord("+"), ord("-")]] = 1
+LONG_DIGITS, LONG_EXPONENT = 19, 3
+"""A number with a run of this many digits may exceed :func:`_bounded_int`, or overflow a float (309 digits);
+one with an exponent of this many digits may overflow a float."""
 
 
-def _nesting(text: str) -> int:
-    """The deepest nesting of ``[`` and ``{`` outside strings (computed before parsing, which recurses)."""
-    depth = deepest = 0
-    for match in _STRING_OR_BRACKET.finditer(text):
-        token = match.group()
-        if token in "[{":
-            depth += 1
-            deepest = max(deepest, depth)
-        elif token in "]}":
-            depth -= 1
-    return deepest
+def _scan(text: str) -> tuple[int, bool]:
+    """Outside strings: the deepest nesting of ``[`` and ``{`` (found before parsing, which recurses), and
+    whether any number is long enough (:data:`LONG_DIGITS`, :data:`LONG_EXPONENT`) to need the checking parsers."""
+    codes = np.frombuffer(_STRING.sub("", text).encode("utf-8", "surrogatepass"), np.uint8)
+    if codes.size == 0:
+        return 0, False
+    nesting = max(0, int(np.cumsum(_OPENING[codes].astype(np.int64) - _CLOSING[codes]).max()))
+    # The length of the run of digits starting at each position (0 elsewhere), from the runs' edges.
+    digit = _DIGIT[codes]
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], digit, [0]))))
+    starts, lengths = edges[::2], edges[1::2] - edges[::2]
+    if lengths.size and lengths.max() >= LONG_DIGITS:
+        return nesting, True
+    run = np.zeros(codes.size + 2, np.int64)
+    run[starts] = lengths
+    marks = np.flatnonzero(_EXPONENT[codes])
+    signed = marks[_SIGN[codes[np.minimum(marks + 1, codes.size - 1)]] == 1]
+    long_exponent = bool((run[marks + 1] >= LONG_EXPONENT).any() or (run[signed + 2] >= LONG_EXPONENT).any())
+    return nesting, long_exponent
 
 
 def load(path: str | Path) -> dict:
@@ -182,10 +201,14 @@ def load(path: str | Path) -> dict:
 
 def loads(text: str, source: str = "<string>") -> dict:
     """Parse and validate snapshot text (see :func:`load`)."""
-    if _nesting(text) > MAX_NESTING:
+    nesting, long_numbers = _scan(text)
+    if nesting > MAX_NESTING:
         raise TraceFormatError(source, [f"nested deeper than {MAX_NESTING} levels"])
     try:
-        data = json.loads(text, parse_constant=_NonFinite, parse_float=_finite_float, parse_int=_bounded_int)
+        if long_numbers:
+            data = json.loads(text, parse_constant=_NonFinite, parse_float=_finite_float, parse_int=_bounded_int)
+        else:  # no number here can overflow a float or be a huge whole number: json's own parsers, in C
+            data = json.loads(text, parse_constant=_NonFinite)
     except json.JSONDecodeError as exc:
         raise TraceFormatError(source, [_syntax_problem(text, exc)]) from None
     except ValueError as exc:

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import re
 import unicodedata
+from bisect import bisect_right
+from itertools import accumulate
 from dataclasses import dataclass
 
 # Advance widths of " " (32) to "~" (126), in 1/1000 em.
@@ -80,11 +82,13 @@ def fit_text(text: str, width: float, size: float, bold: bool = False, keep: int
     """
     if text_width(text, size, bold) <= width:
         return text
-    for end in range(len(text) - 1, keep - 1, -1):
-        candidate = text[:end] + ELLIPSIS
-        if text_width(candidate, size, bold) <= width:
-            return candidate
-    return text[:keep] + ELLIPSIS
+    # A prefix's width grows with its length: the longest one that fits is found by bisection over the
+    # running sum of the advances (text_width of text[:end] + "…" is WIDTH_MARGIN * size * that sum).
+    widths = _WIDTHS[bold]
+    advances = list(accumulate((widths.get(ch, UNKNOWN_EM) for ch in text), initial=0.0))
+    room = width / (WIDTH_MARGIN * size) - widths[ELLIPSIS]
+    end = bisect_right(advances, room, lo=keep, hi=len(text)) - 1
+    return text[: max(end, keep)] + ELLIPSIS
 
 
 def _escape(ch: str) -> str:
