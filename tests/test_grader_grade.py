@@ -373,7 +373,9 @@ def test_the_html_report_shows_the_class_table_and_each_students_images_in_a_bro
     page = report / "carol" / "index.html"
     dom = _dom(page)
     assert dom.count("<img") == 3 and ">encoding<" in dom
-    assert dom.count('<g class="tree golden">') == dom.count('<g class="tree submitted">') == 2  # a golden and a submitted tree per probe
+    # carol's two probes match the golden: each is drawn once, from the golden panel, and said to match
+    assert dom.count('<g class="tree golden">') == 2 and dom.count('<g class="tree submitted">') == 0
+    assert dom.count("every ray matches the golden tree") == 2
     shot = _screenshot(page, tmp_path / "carol.png")
     from matplotlib.image import imread
 

@@ -386,7 +386,7 @@ def test_running_out_of_memory_is_reported_with_the_settings_that_bound_it(monke
     def exhausted(*args):
         raise MemoryError
 
-    monkeypatch.setattr(renderer, "trace", exhausted)
+    monkeypatch.setattr(renderer, "radiance", exhausted)
     with pytest.raises(RayBudgetExceeded, match="ran out of memory .*--min-weight"):
         render(sweep.load("shadows", 8, 6), progress=False)
 

@@ -90,8 +90,8 @@ def render_rows(scene: RenderScene, rows: range, columns: range | None = None) -
             rows, columns, s.adaptive_threshold, lambda x, y: _traced(scene, *rays_through(scene, x, y), stats, rows)
         )
         return pixels.astype(scene.dtype, copy=False), stats.values
-    radiance = _traced(scene, *row_samples(scene, rows, columns), stats, rows)
-    pixels = radiance.reshape(len(rows), len(columns), s.samples_per_pixel, 3).mean(axis=2)
+    colours = _traced(scene, *row_samples(scene, rows, columns), stats, rows)
+    pixels = colours.reshape(len(rows), len(columns), s.samples_per_pixel, 3).mean(axis=2)
     return pixels.astype(scene.dtype, copy=False), stats.values
 
 
