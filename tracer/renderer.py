@@ -97,8 +97,8 @@ def render_rows(scene: RenderScene, rows: range, columns: range | None = None, c
     if s.adaptive_threshold > 0:
         pixels = adaptive_pixels(rows, columns, s.adaptive_threshold, radiance_at)
         return pixels.astype(scene.dtype, copy=False), stats.values
-    radiance = radiance_at(*sample_positions(scene, rows, columns))
-    pixels = radiance.reshape(len(rows), len(columns), s.samples_per_pixel, 3).mean(axis=2)
+    colours = radiance_at(*sample_positions(scene, rows, columns))
+    pixels = colours.reshape(len(rows), len(columns), s.samples_per_pixel, 3).mean(axis=2)
     return pixels.astype(scene.dtype, copy=False), stats.values
 
 

@@ -194,7 +194,7 @@ def _error_text(exc: BaseException) -> str:
 def build_goldens(
     assignment_folder: str | Path, golden_folder: str | Path, *, workers: int | None = None,
     scheduler: str | None = None, progress: bool = True, say=print, strict: bool = False,
-    inside_assignment: bool = False, checked=None,
+    inside_assignment: bool = False, checked=None, connect_timeout: float | None = None, check_versions: bool = True,
 ) -> GoldenReport:
     """Render every case of the assignment into ``golden_folder``; see the module's docstring.
 
@@ -202,12 +202,14 @@ def build_goldens(
     ``checked`` is that check when the caller has made it): nothing is rendered while it
     finds a problem, or with ``strict`` a warning. ``workers`` processes of a LocalCluster
     on 127.0.0.1 (default: the usable cores), or the cluster of the Dask ``scheduler`` at
-    ``tcp://HOST:PORT``. ``say`` receives one line per case rendered again and why.
-    ``golden_folder`` inside the assignment folder (which students receive) is refused
-    unless ``inside_assignment``. Raises :class:`whitted.batch.assignment.AssignmentError`
-    for a bad assignment, before any file is written; a case that fails while rendering is
-    recorded as failed and the others go on. A run that fails before writing anything
-    leaves no folder behind.
+    ``tcp://HOST:PORT`` (waited for ``connect_timeout`` seconds, default 30, its workers'
+    versions checked unless ``check_versions`` is false: :func:`whitted.batch.scheduler.connect`).
+    ``say`` receives one line per case rendered again and why. ``golden_folder`` inside the
+    assignment folder (which students receive) is refused unless ``inside_assignment``.
+    Raises :class:`whitted.batch.assignment.AssignmentError` for a bad assignment, before any
+    file is written, and :class:`whitted.batch.scheduler.ClusterError` for a cluster that
+    cannot be used; a case that fails while rendering is recorded as failed and the others
+    go on. A run that fails before writing anything leaves no folder behind.
     """
     from .check import check_assignment
 
@@ -225,7 +227,8 @@ def build_goldens(
         raise AssignmentError(problems)
     created = not folder.exists()
     try:
-        return _build(assignment, folder, workers, scheduler, progress, say, started)
+        cluster = {"connect_timeout": connect_timeout, "check_versions": check_versions}
+        return _build(assignment, folder, workers, scheduler, progress, say, started, cluster)
     except BaseException:
         _remove_if_empty(folder, created)
         raise
@@ -242,7 +245,7 @@ def _remove_if_empty(folder: Path, created: bool) -> None:
         folder.rmdir()
 
 
-def _build(assignment: Assignment, folder: Path, workers, scheduler, progress, say, started: float) -> GoldenReport:
+def _build(assignment: Assignment, folder: Path, workers, scheduler, progress, say, started: float, cluster: dict) -> GoldenReport:
     folder.mkdir(parents=True, exist_ok=True)
     for leftover in folder.iterdir():  # the temporary files of a batch that was killed
         if leftover.is_file() and _TEMPORARY.match(leftover.name):
@@ -271,7 +274,7 @@ def _build(assignment: Assignment, folder: Path, workers, scheduler, progress, s
             size = sum((folder / n).stat().st_size for n in old.get("sha256", {}))
             report.outcomes.append(Outcome(case.name, "reused", "unchanged", size=size))
     if to_render:
-        _render_cases(assignment, to_render, jobs, entries, report, folder, workers, scheduler, progress)
+        _render_cases(assignment, to_render, jobs, entries, report, folder, workers, scheduler, progress, cluster)
     order = {case.name: i for i, case in enumerate(assignment.cases)}
     report.outcomes.sort(key=lambda o: order[o.name])
     manifest = {
@@ -295,14 +298,14 @@ def _build(assignment: Assignment, folder: Path, workers, scheduler, progress, s
     return report
 
 
-def _render_cases(assignment, cases, jobs, entries, report, folder, workers, scheduler, progress) -> None:
+def _render_cases(assignment, cases, jobs, entries, report, folder, workers, scheduler, progress, cluster) -> None:
 
     from .scheduler import dask_client, finished, usable_cores
 
     by_key = {}
     started = time.perf_counter()
     tasks = sum(planned_tiles(case.settings) for case in cases)  # no more workers than there are tiles
-    with dask_client(min(workers or usable_cores(), tasks), scheduler) as client:
+    with dask_client(min(workers or usable_cores(), tasks), scheduler, **cluster) as client:
         client.run(import_worker_modules)  # on every worker at once, not in the first case of each
         report.startup_seconds = time.perf_counter() - started
         started = time.perf_counter()
