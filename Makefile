@@ -60,9 +60,10 @@ demo: $(STAMP)
 	$(BIN)/whitted grade --golden out/a3-golden --submissions out/a3-submissions -o out/a3-report
 	$(BIN)/python tests/data/make_submissions.py --check out/a3-report
 
-# The suite on every core (at most 4 test processes: many tests start render or Dask workers of their own).
+# The suite on every core (at most 4 test processes: many tests start render or Dask workers of their own),
+# a test file to one process, so that its module fixtures (goldens, graded classes) are made once.
 test: $(STAMP) tools
-	$(BIN)/python -m pytest -q -n auto --maxprocesses 4
+	$(BIN)/python -m pytest -q -n auto --maxprocesses 4 --dist loadfile
 
 # The start-up and POV-Ray comparison benchmarks run POV-Ray beside whitted (installed by tools).
 bench: $(STAMP) tools

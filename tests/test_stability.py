@@ -2,8 +2,9 @@
 
 A case fails when more than 0.1 % of its pixels differ from the reference by
 more than one 8-bit sRGB level, as in benchmarks/stability_sweep.py, whose
-scenes and transforms these tests share. Every image and snapshot the suite
-makes is scanned for NaN and Inf by the last test.
+scenes and transforms these tests share. Every image, probe colour and
+snapshot these tests make is checked for NaN and Inf where it is made
+(:func:`finite`), so each test stands alone, in any order and any process.
 """
 
 import json
@@ -31,8 +32,19 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 import stability_sweep as sweep  # noqa: E402
 
 W, H = 48, 36
-MADE: list[np.ndarray] = []  # every image and probe colour made here, for the NaN/Inf scan
-SNAPSHOTS: list = []
+
+
+def finite(*made: np.ndarray) -> None:
+    """Every image and probe colour made here holds no NaN and no Inf."""
+    for values in made:
+        assert np.all(np.isfinite(values))
+
+
+def finite_snapshot(path) -> None:
+    """A snapshot file holds no NaN and no Infinity (JSON has neither) and parses."""
+    text = path.read_text()
+    assert "NaN" not in text and "Infinity" not in text
+    json.loads(text)
 
 
 def image(scene, precision="float64"):
@@ -42,7 +54,7 @@ def image(scene, precision="float64"):
 
         result = render(scene, precision=precision, progress=False)
     assert not any("not finite" in w for w in result.warnings)
-    MADE.append(result.image)
+    finite(result.image)
     return result.image
 
 
@@ -89,7 +101,9 @@ def test_float32_primary_rays_far_from_the_origin_keep_their_directions(showcase
 
 def test_a_small_camera_far_from_the_origin_renders(showcase):
     # The eye at 1e8 with a view-plane window 1e-9 from it: window - eye is below float64's rounding at 1e8.
-    image(sweep.transformed(showcase, 1e-9, (1e8, 1e8, 1e8)))
+    pixels = image(sweep.transformed(showcase, 1e-9, (1e8, 1e8, 1e8)))
+    finite(pixels)  # image() checks it too: said here, as it is what this test is about
+    assert pixels.shape == (H, W, 3) and np.ptp(pixels) > 0  # a picture, not one flat colour
 
 
 def test_ray_trees_report_world_coordinates_far_from_the_origin(showcase, tmp_path):
@@ -101,7 +115,7 @@ def test_ray_trees_report_world_coordinates_far_from_the_origin(showcase, tmp_pa
     hit = np.isfinite(here.tree.point[:, 0])
     np.testing.assert_allclose(there.tree.point[hit], here.tree.point[hit] + offset, rtol=0, atol=1e-6)
     np.testing.assert_allclose(there.color, here.color, atol=1e-9)
-    SNAPSHOTS.append(write_snapshot(tmp_path / "far.json", moved, [there]))
+    finite_snapshot(write_snapshot(tmp_path / "far.json", moved, [there]))
 
 
 # --------------------------------------------------------------------------- self-intersection and acne
@@ -144,7 +158,7 @@ def test_shipped_scenes_are_estimated_safe_in_float32(path):
 
 def test_a_ray_exactly_tangent_to_a_glass_sphere_is_not_trapped():
     tangent, outside = sweep.tangent_probe_colour(0.0), sweep.tangent_probe_colour(1e-9)
-    MADE.extend([tangent, outside])
+    finite(tangent, outside)
     np.testing.assert_allclose(tangent, outside, atol=1e-6)
     np.testing.assert_allclose(tangent, (0.2, 0.3, 0.8), atol=1e-6)  # the background, not black
 
@@ -159,7 +173,7 @@ def test_exactly_tangent_rays_on_a_sphere_return_what_the_rays_beside_them_do(po
     x, y = point
     colour = probe_ray(scene, (x, y, 20.0), (0, 0, -1)).color
     beside = probe_ray(scene, (x * (1 + 1e-12), y * (1 + 1e-12), 20.0), (0, 0, -1)).color
-    MADE.extend([colour, beside])
+    finite(colour, beside)
     np.testing.assert_allclose(colour, beside, atol=1e-6)
 
 
@@ -208,7 +222,7 @@ def RenderSettings "R" (prepend apiSchemas = ["WhittedRenderSettingsAPI"])
 def test_tangent_rays_on_csg_solids_are_not_trapped(usda, operation, a, b, origin, direction):
     scene = compile_file(usda(CSG_TANGENT.format(operation=operation, a=a, b=b)))
     probe = probe_ray(scene, origin, direction)
-    MADE.append(probe.color)
+    finite(probe.color)
     assert np.all(np.isfinite(probe.tree.color))
     assert probe.color.max() > 0.1  # light arrives (background or through the glass); no black trap
 
@@ -346,7 +360,9 @@ def test_media_give_n1_and_n2_of_glass_in_water_and_air_in_glass():
 @pytest.mark.parametrize("depth", [1, 2, 8, 64])
 def test_any_depth_renders_finite(depth):
     scene = sweep.load("depth_ladder", 16, 12).with_settings(max_depth=depth)
-    image(scene)
+    pixels = image(scene)
+    finite(pixels)
+    assert pixels.min() >= 0 and pixels.shape == (12, 16, 3)
 
 
 def test_the_weight_cut_off_saves_rays_and_changes_little():
@@ -357,7 +373,7 @@ def test_the_weight_cut_off_saves_rays_and_changes_little():
     rays = lambda r: sum(r.stats.get(k, 0) for k in ("primary", "reflected", "refracted"))  # noqa: E731
     assert rays(cut) < 0.8 * rays(full)
     assert np.abs(cut.image - full.image).max() < 0.02
-    MADE.extend([full.image, cut.image])
+    finite(full.image, cut.image)
 
 
 def test_the_default_cut_off_leaves_the_shipped_refraction_scene_unchanged(refraction):
@@ -417,16 +433,3 @@ def test_a_tiny_plane_that_spans_nothing_is_named():
     planes = dataclasses.replace(scene.planes, half_v=scene.planes.half_u.copy())
     with pytest.raises(irmod.IRError, match=scene.prim_paths[int(scene.planes.prim[0])]):
         irmod.validate(dataclasses.replace(scene, planes=planes))
-
-
-# --------------------------------------------------------------------------- last: the scan
-
-
-def test_no_image_or_snapshot_of_the_suite_holds_nan_or_inf():
-    assert len(MADE) > 40 and SNAPSHOTS
-    for made in MADE:
-        assert np.all(np.isfinite(made))
-    for path in SNAPSHOTS:
-        text = path.read_text()
-        assert "NaN" not in text and "Infinity" not in text
-        json.loads(text)
