@@ -19,18 +19,19 @@ from .unread import ReadLog
 def layer_of_prim(prim: Usd.Prim) -> str:
     """The file of the strongest layer that has an opinion on ``prim``."""
     stack = prim.GetPrimStack()
-    return _layer_name(stack[0].layer) if stack else ""
+    return layer_name(stack[0].layer) if stack else ""
 
 
 def layer_of_attribute(attribute: Usd.Attribute) -> str:
     """The file of the strongest opinion on ``attribute`` (or of its prim)."""
     stack = attribute.GetPropertyStack(Usd.TimeCode.EarliestTime())
     if stack:
-        return _layer_name(stack[0].layer)
+        return layer_name(stack[0].layer)
     return layer_of_prim(attribute.GetPrim())
 
 
-def _layer_name(layer) -> str:
+def layer_name(layer) -> str:
+    """A layer as messages name it: its file's path, or its identifier when it has none (an anonymous layer)."""
     return layer.realPath or layer.identifier
 
 

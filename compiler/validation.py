@@ -12,7 +12,7 @@ from pathlib import Path
 
 from pxr import Usd, UsdValidation
 
-from .diagnostics import Diagnostic, _layer_name, layer_of_attribute, layer_of_prim
+from .diagnostics import Diagnostic, layer_name, layer_of_attribute, layer_of_prim
 from .shader_definitions import register_shader_definitions
 from .stage import open_stage
 
@@ -38,7 +38,7 @@ def usd_validation_errors(stage_or_path: Usd.Stage | str | Path) -> list[Diagnos
         message = f"USD validation {error.GetIdentifier()}: {error.GetMessage()}"
         sites = [site for site in error.GetSites() if site.IsValid()]
         if not sites:
-            diagnostics.append(Diagnostic(message, _layer_name(stage.GetRootLayer())))
+            diagnostics.append(Diagnostic(message, layer_name(stage.GetRootLayer())))
         for site in sites:
             diagnostics.append(_at_site(stage, site, message))
     # The validators run in parallel: sort, so that a report reads the same every time.
@@ -55,7 +55,7 @@ def _at_site(stage: Usd.Stage, site, message: str) -> Diagnostic:
         prim = site.GetPrim()
         return Diagnostic(message, layer_of_prim(prim), str(prim.GetPath()))
     layer = site.GetLayer()
-    return Diagnostic(message, _layer_name(layer) if layer else _layer_name(stage.GetRootLayer()))
+    return Diagnostic(message, layer_name(layer) if layer else layer_name(stage.GetRootLayer()))
 
 
 __all__ = ["usd_validation_errors"]

@@ -1,9 +1,9 @@
 """Reading a golden folder (``whitted golden``'s output): the manifest, each case's image and probe trees.
 
-The layout is the contract of docs/grading.md ("The golden folder"):
-``manifest.json`` (format ``whitted-golden``, version 1) lists the cases, each
-with its points, features, probes and output file names (plain names inside
-the folder). A case whose status is not ``ok`` (its golden failed) cannot be
+The layout is the contract of docs/grading.md ("The golden folder"), and the
+manifest's keys and checks are declared in :mod:`whitted.core.golden_manifest`:
+it lists the cases, each with its points, features, probes and output file
+names (plain names inside the folder). A case whose status is not ``ok`` (its golden failed) cannot be
 graded: it keeps its points in the maximum, scores 0 for everyone and is shown
 as failed, with the reason, so that a broken golden is never silently dropped.
 """
@@ -11,23 +11,19 @@ as failed, with the reason, so that a broken golden is never silently dropped.
 from __future__ import annotations
 
 import hashlib
-import json
-import re
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
+from whitted.core import golden_manifest
+from whitted.core.golden_manifest import CASE_NAME, ManifestError, manifest_path
+
 from .images import Reference, normalise, reference
 
-FORMAT = "whitted-golden"
-VERSION = 1
-CASE_NAME = re.compile(r"^[a-z0-9_-]+$")
-PLAIN_NAME = re.compile(r"^[A-Za-z0-9_.,-]+$")
 
-
-class GoldenError(ValueError):
+class GoldenError(ManifestError):
     """A golden folder that cannot be graded against; the message names the file and the problem."""
 
 
@@ -64,21 +60,11 @@ class Golden:
 
 
 def read_manifest(folder: str | Path) -> dict:
-    """The manifest of ``folder``, checked for format, version and plain file names."""
-    path = Path(folder) / "manifest.json"
+    """The manifest of ``folder``, checked for format, version and a list of cases (:mod:`whitted.core.golden_manifest`)."""
     try:
-        manifest = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise GoldenError(f"{path}: cannot read the golden manifest: {exc.strerror or exc}") from None
-    except ValueError as exc:
-        raise GoldenError(f"{path}: not JSON: {exc}") from None
-    if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
-        raise GoldenError(f"{path}: not a golden manifest (format must be {FORMAT!r})")
-    if manifest.get("version") != VERSION:
-        raise GoldenError(f"{path}: golden manifest version {manifest.get('version')!r}; the grader reads version {VERSION}")
-    if not isinstance(manifest.get("cases"), list):
-        raise GoldenError(f"{path}: 'cases' must be a list")
-    return manifest
+        return golden_manifest.read_manifest(folder)
+    except ManifestError as exc:
+        raise GoldenError(str(exc)) from None
 
 
 @lru_cache(maxsize=4)
@@ -89,7 +75,7 @@ def _load_golden_cached(folder: str, stamp: tuple) -> Golden:
 def load_golden(folder: str | Path) -> Golden:
     """The golden folder, read once per process (again when its manifest changes)."""
     folder = Path(folder).resolve()
-    manifest = folder / "manifest.json"
+    manifest = manifest_path(folder)
     try:
         stat = manifest.stat()
     except OSError as exc:
@@ -104,7 +90,7 @@ def _load_golden(folder: Path) -> Golden:
     manifest = read_manifest(folder)
     cases, skipped, order = [], [], []
     for index, entry in enumerate(manifest["cases"]):
-        where = f"{folder / 'manifest.json'}: cases[{index}]"
+        where = f"{manifest_path(folder)}: cases[{index}]"
         name = entry.get("name") if isinstance(entry, dict) else None
         if not isinstance(name, str) or not CASE_NAME.match(name):
             raise GoldenError(f"{where}: a case name must match [a-z0-9_-]+, got {name!r}")
@@ -141,11 +127,12 @@ def _load_golden(folder: Path) -> Golden:
         golden_reference = reference(normalise(image, linear=True))
         cases.append(GoldenCase(name, float(points), tuple(entry.get("features", ())), probes, image, trees, golden_reference))
     rubric = manifest.get("rubric") or {}
-    fingerprint = hashlib.sha256((folder / "manifest.json").read_bytes()).hexdigest()
+    fingerprint = hashlib.sha256(manifest_path(folder).read_bytes()).hexdigest()
     return Golden(folder, tuple(cases), tuple(skipped), rubric, fingerprint, tuple(order))
 
 
 def _plain(name, where: str) -> str:
-    if not isinstance(name, str) or not PLAIN_NAME.match(name) or name.startswith(".") or ".." in name:
-        raise GoldenError(f"{where}: output file names must be plain names inside the golden folder, got {name!r}")
-    return name
+    try:
+        return golden_manifest.plain_file_name(name, where)
+    except ManifestError as exc:
+        raise GoldenError(str(exc)) from None

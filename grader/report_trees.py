@@ -30,7 +30,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from whitted.simulation.drawing import Svg, _f, title
+from whitted.simulation.drawing import Svg, svg_number, title
 from whitted.simulation.text import printable, text_width
 from whitted.simulation.tree import FOOTER_SPACE, HEADING_SPACE, SIDE_MARGIN, draw_tree, ray_indices
 from whitted.simulation.tree_layout import layout_tree
@@ -308,7 +308,7 @@ def _panel(probe: dict, heading: str, items: list[Item], side: str, faded: list 
         panel.remove(legend)
     kept = height - FOOTER_SPACE + FOOTER_KEPT
     for element in (svg.root, panel.find("rect")):
-        element.set("height", _f(kept) if element is not svg.root else str(kept))
+        element.set("height", svg_number(kept) if element is not svg.root else str(kept))
     svg.root.set("viewBox", f"0 0 {width:g} {kept:g}")
     index = ray_indices(probe)
     drawn = _sample_ids(probe)
@@ -372,7 +372,7 @@ def _mark(svg: Svg, node, edges, entry: Item, kinds: list[str], numbered: bool =
     ray_kind = next((k for k in kinds if k != "shadow"), None)
     if ray_kind is not None:
         colour, width, dash = MARK_STROKES[ray_kind]
-        box = svg.add(node, "rect", x=_f(x0 - pad), y=_f(y0 - pad), width=_f(x1 - x0 + 2 * pad), height=_f(y1 - y0 + 2 * pad),
+        box = svg.add(node, "rect", x=svg_number(x0 - pad), y=svg_number(y0 - pad), width=svg_number(x1 - x0 + 2 * pad), height=svg_number(y1 - y0 + 2 * pad),
                       rx="3", fill="none", stroke=colour, stroke_width=width, stroke_dasharray=dash, class_=f"mark mark-{ray_kind}")
         box.append(title(words))
         _edge_style(edges, node, stroke=colour, width="2.5", dash=dash)
@@ -383,11 +383,11 @@ def _mark(svg: Svg, node, edges, entry: Item, kinds: list[str], numbered: bool =
             size = float(verdicts.get("font-size"))
             w = text_width(verdicts.text, size) + 4
             x, y = float(verdicts.get("x")), float(verdicts.get("y"))
-            shape = svg.add(node, "rect", x=_f(x - w / 2), y=_f(y - 0.93 * size - 1), width=_f(w), height=_f(1.17 * size + 2),
+            shape = svg.add(node, "rect", x=svg_number(x - w / 2), y=svg_number(y - 0.93 * size - 1), width=svg_number(w), height=svg_number(1.17 * size + 2),
                             rx="2", fill="none", stroke=colour, stroke_width=width, stroke_dasharray=dash, class_="mark mark-shadow")
         else:
             top = y1 + pad + 1
-            points = f"{_f(cx - 4)},{_f(top + 6)} {_f(cx + 4)},{_f(top + 6)} {_f(cx)},{_f(top)}"
+            points = f"{svg_number(cx - 4)},{svg_number(top + 6)} {svg_number(cx + 4)},{svg_number(top + 6)} {svg_number(cx)},{svg_number(top)}"
             shape = svg.add(node, "polygon", points=points, fill=colour, class_="mark mark-shadow")
         shape.append(title(words))
     if r >= 6 and numbered:

@@ -149,3 +149,27 @@ def test_no_stage_imports_the_layers_above_it(stage):
     """The CLI, the Python API and the batch layer call the stages, never the other way."""
     above = ("whitted.cli", "whitted.batch", "whitted.api", "whitted.results", "whitted.builder", "whitted.scene_files")
     assert _offending(stage, above) == []
+
+
+@pytest.mark.parametrize("layer", ["whitted.core", *STAGES, "whitted.batch", "whitted.handout", "whitted.cli"])
+def test_no_module_below_the_top_package_imports_a_name_from_it(layer):
+    """``whitted/__init__.py`` is the API's face; what the layers share (the version) lives in whitted.core."""
+    found = [f"{module} imports from whitted itself" for module, names in _imported_by(layer).items() if "whitted" in names]
+    assert found == []
+
+
+# Private names still imported across modules, each with its reason to stay so; the list may only shrink.
+PRIVATE_IMPORTS_ALLOWED: set[str] = {
+    "whitted.compiler.csg imports whitted.compiler.geometry._positive_length",  # public once the shape rules move to whitted.core
+}
+
+
+def test_no_module_imports_another_modules_private_names():
+    """A name with a leading underscore is its module's own: another module that needs it gets a public name."""
+    found = set()
+    for module, names in _imported_by("whitted").items():
+        for name in names:
+            owner, _, last = name.rpartition(".")
+            if last.startswith("_") and not last.startswith("__") and owner != module:
+                found.add(f"{module} imports {name}")
+    assert found <= PRIVATE_IMPORTS_ALLOWED, sorted(found - PRIVATE_IMPORTS_ALLOWED)

@@ -198,7 +198,7 @@ def test_a_broken_golden_folder_is_bad_input_naming_the_file(golden, submissions
     assert "the golden tree of probe (4, 15)" in capsys.readouterr().err
     (golden / "manifest.json").write_text(json.dumps({"format": "whitted-golden", "version": 2, "cases": []}))
     assert main(args) == 2
-    assert "golden manifest version 2; the grader reads version 1" in capsys.readouterr().err
+    assert "golden manifest version 2; this whitted reads version 1" in capsys.readouterr().err
 
 
 def test_the_outputs_feedback_results_and_grades_csv(golden, submissions, tmp_path):

@@ -236,7 +236,7 @@ def test_the_documented_noise_from_the_json_fields_is_the_tracers(exported):
     other = dict(texture, seed=7, permutations=None)
     params = scene.textures.params[i].copy()
     params[8] = 7
-    from whitted.tracer.texture import _permutation
+    from whitted.tracer.texture import noise_permutation
 
-    other["permutations"] = [list(_permutation(7 + k)[:256]) for k in range(texture["octaves"])]
+    other["permutations"] = [list(noise_permutation(7 + k)[:256]) for k in range(texture["octaves"])]
     np.testing.assert_allclose([_documented_noise(other, p) for p in points[:20]], noise(points[:20], params), atol=1e-12)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from whitted import __version__
+from whitted.core.version import __version__
 from whitted.core import trace_format
 from whitted.core.files import atomic_path
 from whitted.core.ir import FRESNEL_MODES, TEXTURE_SLOTS, SceneIR

@@ -62,7 +62,9 @@ def bricks(st: np.ndarray, params: np.ndarray) -> np.ndarray:
 _PERMUTATION_CACHE: dict[int, np.ndarray] = {}
 
 
-def _permutation(seed: int) -> np.ndarray:
+def noise_permutation(seed: int) -> np.ndarray:
+    """The noise texture's lattice permutation for ``seed``: 256 shuffled indices, repeated once ``(512,)``
+    (the JSON scene of a handout carries it, so a student can reproduce the noise)."""
     if seed not in _PERMUTATION_CACHE:
         p = np.random.default_rng(seed).permutation(256)
         _PERMUTATION_CACHE[seed] = np.concatenate([p, p])
@@ -82,7 +84,7 @@ _GRADIENTS = np.array(
 
 def perlin(points: np.ndarray, seed: int = 0) -> np.ndarray:
     """Ken Perlin's improved gradient noise (2002) at ``(N, 3)`` points, in about [-1, 1]."""
-    perm = _permutation(seed)
+    perm = noise_permutation(seed)
     cell = np.floor(points).astype(np.int64)
     f = points - cell
     cell &= 255

@@ -32,7 +32,7 @@ The installed package is this one name, with the stages below it:
   public API (:mod:`whitted.api`, :mod:`whitted.builder`, :mod:`whitted.results`).
 """
 
-__version__ = "0.1.0"
+from whitted.core.version import __version__  # the one declaration (no stage imports this file for it)
 
 import importlib
 from typing import TYPE_CHECKING

@@ -49,7 +49,9 @@ import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from whitted import __version__
+from whitted.core.golden_manifest import FILE_NAME as MANIFEST
+from whitted.core.golden_manifest import is_golden_folder, manifest_path
+from whitted.core.version import __version__
 
 FORMAT, VERSION = "whitted-autograder", 1
 ROOT_VARIABLE = "WHITTED_AUTOGRADER_ROOT"
@@ -97,7 +99,7 @@ def golden_files(folder: Path) -> tuple[dict, list[str]]:
 
     if not folder.is_dir():
         raise AutograderError(f"{folder}: not a folder (give the golden folder that whitted golden wrote)")
-    if not (folder / "manifest.json").is_file():
+    if not is_golden_folder(folder):
         raise AutograderError(f"{folder}: no manifest.json: not a golden folder, or whitted golden has not finished it")
     if (folder / ".partial").exists():
         raise AutograderError(f"{folder}: a run of whitted golden did not finish (.partial is there): run it again to the end")
@@ -105,7 +107,7 @@ def golden_files(folder: Path) -> tuple[dict, list[str]]:
         manifest = read_manifest(folder)
     except GoldenError as exc:
         raise AutograderError(str(exc)) from None
-    where = folder / "manifest.json"
+    where = manifest_path(folder)
     cases = manifest["cases"]
     if not cases:
         raise AutograderError(f"{where}: no cases")
@@ -117,7 +119,7 @@ def golden_files(folder: Path) -> tuple[dict, list[str]]:
             f"{where}: {len(failed)} case(s) failed ({names}; {first.get('name')}: {first.get('error', 'no reason given')}): "
             "every case must be graded; fix them and run whitted golden again"
         )
-    names = ["manifest.json"]
+    names = [MANIFEST]
     for case in cases:
         outputs = case.get("outputs") or {}
         digests = case.get("sha256") or {}
@@ -177,9 +179,9 @@ def whitted_wheel(source: Path | None, workdir: Path) -> tuple[Path, str]:
         if source.is_dir():
             return build_wheel(source, workdir), f"built from {source}"
         raise AutograderError(f"--whitted-source {source}: neither a whitted wheel (.whl) nor a source folder")
-    import whitted
+    from importlib import resources
 
-    package = Path(whitted.__file__).resolve().parent
+    package = Path(str(resources.files("whitted"))).resolve()  # where this whitted is installed (or its source)
     tree = package.parent
     if _is_whitted_source(tree):  # an editable install, or a checkout on the path: whitted runs from its source
         return build_wheel(tree, workdir), f"built from this whitted's source, {tree}"
@@ -470,7 +472,7 @@ def build_autograder(
             if package.lower() in pinned and used and pinned[package.lower()] != used:
                 notes.append(f"the goldens were made with {package} {used}; the autograder installs {package} "
                              f"{pinned[package.lower()]}, as installed here")
-        manifest_sha = hashlib.sha256((folder / "manifest.json").read_bytes()).hexdigest()
+        manifest_sha = hashlib.sha256(manifest_path(folder).read_bytes()).hexdigest()
         python = ".".join(str((manifest.get("environment") or {}).get("python", "")).split(".")[:2]) or None
         title = (manifest.get("assignment") or {}).get("title", "")
         cases = [case["name"] for case in manifest["cases"]]

@@ -23,14 +23,17 @@ import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from whitted import __version__
+from whitted.core.version import __version__
+
+from whitted.core.diagnostics import error_text
+from whitted.core.files import write_bytes_atomically
+from whitted.core.golden_manifest import FILE_NAME as MANIFEST
+from whitted.core.golden_manifest import dumps, manifest_document, read_manifest_or_none
 
 from .assignment import Assignment, AssignmentError, Case
 from .worker import finish_case, import_worker_modules, output_names, prepare_case, render_tile, tile_count
 
-MANIFEST = "manifest.json"
 PARTIAL = ".partial"
-FORMAT, VERSION = "whitted-golden", 1
 GENERATOR = f"whitted {__version__}"
 # atomic_path's temporary files: ".<stem>.<random><suffix>" beside the file.
 _TEMPORARY = re.compile(r"^\..+\.(exr|png|json)$")
@@ -142,9 +145,9 @@ def _read_json(path: Path) -> dict | None:
 def previous_records(folder: Path) -> dict[str, dict]:
     """Each case's last record: the manifest's, overridden by those of a batch that did not finish."""
     records: dict[str, dict] = {}
-    manifest = _read_json(folder / MANIFEST)
-    if manifest and manifest.get("format") == FORMAT:
-        for entry in manifest.get("cases", []):
+    manifest = read_manifest_or_none(folder)
+    for entry in manifest["cases"] if manifest else []:
+        if isinstance(entry, dict):
             records[entry.get("name")] = {**entry, "generator": manifest.get("generator")}
     for path in sorted((folder / PARTIAL).glob("*.json")):
         if path.name.startswith("."):  # a record being written when the batch stopped
@@ -153,17 +156,6 @@ def previous_records(folder: Path) -> dict[str, dict]:
         if record and "name" in record:
             records[record["name"]] = record
     return records
-
-
-def _dumps(document: dict) -> str:
-    return json.dumps(document, indent=2, sort_keys=False) + "\n"
-
-
-def _write(path: Path, data: bytes) -> None:
-    from whitted.core.files import atomic_path
-
-    with atomic_path(path) as tmp:
-        tmp.write_bytes(data)
 
 
 def _entry(case: Case, job: dict, result: dict | None, error: str = "") -> dict:
@@ -181,14 +173,6 @@ def _entry(case: Case, job: dict, result: dict | None, error: str = "") -> dict:
         status="ok",
     )
     return entry
-
-
-def _error_text(exc: BaseException) -> str:
-    from whitted.core.diagnostics import CompileError
-
-    if isinstance(exc, CompileError):
-        return "; ".join(str(d) for d in exc.diagnostics)
-    return str(exc) or type(exc).__name__
 
 
 def build_goldens(
@@ -260,8 +244,8 @@ def _build(assignment: Assignment, folder: Path, workers, scheduler, progress, s
             job = _job(assignment, case, case_inputs(assignment, case))
         except Exception as exc:  # noqa: BLE001 - one bad case is reported in its own row
             jobs[case.name] = _job(assignment, case, {})
-            entries[case.name] = _entry(case, jobs[case.name], None, _error_text(exc))
-            report.outcomes.append(Outcome(case.name, "failed", error=_error_text(exc)))
+            entries[case.name] = _entry(case, jobs[case.name], None, error_text(exc))
+            report.outcomes.append(Outcome(case.name, "failed", error=error_text(exc)))
             continue
         jobs[case.name] = job
         reason = why_render(job, previous.get(case.name), folder)
@@ -277,13 +261,10 @@ def _build(assignment: Assignment, folder: Path, workers, scheduler, progress, s
         _render_cases(assignment, to_render, jobs, entries, report, folder, workers, scheduler, progress, cluster)
     order = {case.name: i for i, case in enumerate(assignment.cases)}
     report.outcomes.sort(key=lambda o: order[o.name])
-    manifest = {
-        "format": FORMAT, "version": VERSION, "generator": GENERATOR,
-        "assignment": {"title": assignment.title, "sha256": assignment.sha256},
-        "rubric": assignment.rubric,
-        "environment": environment(),
-        "cases": [entries[case.name] for case in assignment.cases],
-    }
+    manifest = manifest_document(
+        generator=GENERATOR, assignment={"title": assignment.title, "sha256": assignment.sha256},
+        rubric=assignment.rubric, environment=environment(), cases=[entries[case.name] for case in assignment.cases],
+    )
     # The files of cases that are gone go before the new manifest is written: stopped in
     # between, the old manifest still names them, so the next run removes them again.
     kept = {MANIFEST} | {name for entry in entries.values() for name in entry.get("sha256", {})}
@@ -292,7 +273,7 @@ def _build(assignment: Assignment, folder: Path, workers, scheduler, progress, s
         if Path(name).name == name and (folder / name).is_file():
             (folder / name).unlink()
             report.removed.append(name)
-    _write(folder / MANIFEST, _dumps(manifest).encode())
+    write_bytes_atomically(folder / MANIFEST, dumps(manifest).encode())
     shutil.rmtree(folder / PARTIAL, ignore_errors=True)
     report.seconds = time.perf_counter() - started
     return report
@@ -316,13 +297,13 @@ def _render_cases(assignment, cases, jobs, entries, report, folder, workers, sch
             by_key[futures[-1].key] = case
         for case, result, error in finished(futures, by_key, desc="golden", unit="case", progress=progress):
             if error is not None:
-                entries[case.name] = _entry(case, jobs[case.name], None, _error_text(error))
-                report.outcomes.append(Outcome(case.name, "failed", error=_error_text(error)))
+                entries[case.name] = _entry(case, jobs[case.name], None, error_text(error))
+                report.outcomes.append(Outcome(case.name, "failed", error=error_text(error)))
                 continue
             for name, data in result["files"].items():
-                _write(folder / name, data)
+                write_bytes_atomically(folder / name, data)
             entry = _entry(case, jobs[case.name], result)
-            _write(folder / PARTIAL / f"{case.name}.json", _dumps({**entry, "generator": GENERATOR}).encode())
+            write_bytes_atomically(folder / PARTIAL / f"{case.name}.json", dumps({**entry, "generator": GENERATOR}).encode())
             entries[case.name] = entry
             report.outcomes.append(Outcome(
                 case.name, "rendered", seconds=result["seconds"], rays=sum(result["rays"].values()),

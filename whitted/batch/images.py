@@ -6,7 +6,10 @@ import uuid
 from dataclasses import dataclass
 from pathlib import Path
 
-from .golden import Outcome, _error_text, _write
+from whitted.core.diagnostics import error_text
+from whitted.core.files import write_bytes_atomically
+
+from .golden import Outcome
 from .worker import render_image
 
 
@@ -45,10 +48,10 @@ def render_images(
             by_key[future.key] = job
         for job, result, error in finished(futures, by_key, desc="render", unit="scene", progress=progress):
             if error is not None:
-                outcomes[job.name] = Outcome(job.name, "failed", error=_error_text(error))
+                outcomes[job.name] = Outcome(job.name, "failed", error=error_text(error))
                 continue
             for name, data in result["files"].items():
-                _write(folder / name, data)
+                write_bytes_atomically(folder / name, data)
             outcomes[job.name] = Outcome(
                 job.name, "rendered", seconds=result["seconds"], rays=sum(result["rays"].values()),
                 size=sum(len(d) for d in result["files"].values()),

@@ -26,7 +26,7 @@ import sys
 # (So the imports below come after this statement; ``import whitted`` loads no NumPy.)
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from whitted import __version__  # noqa: E402
+from whitted.core.version import __version__  # noqa: E402
 from whitted.core.diagnostics import CompileError  # noqa: E402
 from whitted.core.ir import IRError  # noqa: E402
 

@@ -96,7 +96,8 @@ def add_parser(sub) -> None:
     t.add_argument("--width", type=positive_int, default=DEFAULT_WIDTH,
                    help=f"width of every render (default {DEFAULT_WIDTH}; the aspect is the scene's)")
     t.add_argument("--repeats", type=positive_int, default=3, help="timed renders of each setting, interleaved (default 3)")
-    t.add_argument("--csv", type=Path, default=Path("docs/images/trade.csv"), help="CSV written (default docs/images/trade.csv)")
+    t.add_argument("--csv", type=Path, default=Path(MEASUREMENTS), help=f"CSV written (default {MEASUREMENTS}: "
+                   "shipped with whitted, for whitted render --target-error)")
     t.add_argument("--markdown", type=Path, default=Path("docs/performance.md"), help="page written (default docs/performance.md)")
     t.add_argument("--plot", type=Path, default=Path("docs/images/trade_pareto.png"), help="Pareto plot (default docs/images/trade_pareto.png)")
     t.add_argument("--cache", type=Path, default=Path("out/bench-cache"),
@@ -206,6 +207,18 @@ def write_csv(path: Path, rows: list[dict]) -> None:
             writer.writerow({**row, "seconds": f"{row['seconds']:.4f}", "flip_mean": f"{row['flip_mean']:.5f}",
                              "ciede2000_mean": f"{row['ciede2000_mean']:.4f}", "ciede2000_p99": f"{row['ciede2000_p99']:.4f}",
                              "pareto": int(row["pareto"])})
+
+
+MEASUREMENTS = "whitted/measurements/trade.csv"
+"""Where ``whitted bench trade`` writes its CSV in the repository: package data, so that an installed whitted's
+``render --target-error`` finds it (:func:`installed_measurements`)."""
+
+
+def installed_measurements() -> Path:
+    """The trade measurements installed with whitted (package data of ``whitted``)."""
+    from importlib import resources
+
+    return Path(str(resources.files("whitted") / "measurements" / "trade.csv"))
 
 
 def read_csv(path: Path) -> list[dict]:

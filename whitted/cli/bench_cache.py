@@ -45,10 +45,10 @@ def _feed(digest, value) -> None:
 
 def code_version() -> str:
     """SHA-256 of the tracer package's source files (sorted by path) and the package version."""
-    import whitted
     import whitted.tracer
+    from whitted.core.version import __version__
 
-    digest = hashlib.sha256(whitted.__version__.encode())
+    digest = hashlib.sha256(__version__.encode())
     root = Path(whitted.tracer.__file__).parent
     for path in sorted(root.rglob("*.py")):
         digest.update(path.relative_to(root).as_posix().encode())

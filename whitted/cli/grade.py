@@ -6,6 +6,8 @@ import argparse
 import json
 from pathlib import Path
 
+from whitted.core.golden_manifest import is_golden_folder
+
 from .common import EXIT_INTERNAL, EXIT_OK, BadInput, cluster_options, cluster_settings, non_negative_int, refuse
 
 AUTOGRADER = Path("/autograder")
@@ -105,7 +107,7 @@ def _gradescope(args: argparse.Namespace) -> int:
     cluster_settings(args)  # refuses the cluster options, which need --scheduler
     root = args.autograder_root
     source = root / "source"
-    golden_dir = source / "golden" if (source / "golden" / "manifest.json").is_file() else source
+    golden_dir = source / "golden" if is_golden_folder(source / "golden") else source
     golden = load_golden(golden_dir)
     rubric = rubric_for(golden, args.rubric)
     result = grade_submission(root / "submission", golden, rubric, student="submission")

@@ -29,8 +29,9 @@ def add_parser(sub) -> None:
                    "hierarchy, on from 16 primitives (auto, the default), always or never; the image is the same")
     p.add_argument("--target-error", type=finite_float, metavar="E", help="one scene: render with the cheapest setting "
                    "measured by `whitted bench trade` whose mean FLIP is at most E, and say which")
-    p.add_argument("--measurements", type=Path, default=Path("docs/images/trade.csv"),
-                   help="the CSV of `whitted bench trade` that --target-error chooses from (default docs/images/trade.csv)")
+    p.add_argument("--measurements", type=Path, default=None,
+                   help="the CSV of `whitted bench trade` that --target-error chooses from (default: the measurements "
+                   "installed with whitted, whitted/measurements/trade.csv)")
     p.set_defaults(run=run)
 
 
@@ -79,14 +80,14 @@ def run(args: argparse.Namespace) -> int:
 
 def _target_setting(scene, args: argparse.Namespace):
     """``(scene, precision)`` with the cheapest measured setting meeting ``--target-error``, which is printed."""
-    from .bench import TARGET_CONFLICTS, cheapest_meeting, read_csv
+    from .bench import TARGET_CONFLICTS, cheapest_meeting, installed_measurements, read_csv
 
     for name in TARGET_CONFLICTS:
         if getattr(args, name, None) is not None:
             refuse(f"--{name.replace('_', '-')}", "--target-error", "--target-error chooses that setting from the measurements")
     if args.precision != "float64":
         refuse(f"--precision {args.precision}", "--target-error", "--target-error chooses the precision from the measurements")
-    setting, reason = cheapest_meeting(read_csv(args.measurements), Path(args.scene).stem, args.target_error)
+    setting, reason = cheapest_meeting(read_csv(args.measurements or installed_measurements()), Path(args.scene).stem, args.target_error)
     print(f"--target-error {args.target_error:g}: chose {reason}")
     return scene.with_settings(**setting.changes), setting.precision
 

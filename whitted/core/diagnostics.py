@@ -32,3 +32,11 @@ class CompileError(Exception):
     def __init__(self, diagnostics: list[Diagnostic]):
         self.diagnostics = list(diagnostics)
         super().__init__("\n".join(str(d) for d in self.diagnostics))
+
+
+def error_text(exc: BaseException) -> str:
+    """One line for a user on what went wrong: a :class:`CompileError`'s diagnostics joined by "; ",
+    any other error's message (its type's name when it has none)."""
+    if isinstance(exc, CompileError):
+        return "; ".join(str(d) for d in exc.diagnostics)
+    return str(exc) or type(exc).__name__

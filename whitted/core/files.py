@@ -105,6 +105,12 @@ def atomic_path(path: str | os.PathLike):
         raise
 
 
+def write_bytes_atomically(path: str | os.PathLike, data: bytes) -> None:
+    """Write ``data`` to ``path`` through :func:`atomic_path`: the file is the new bytes or the old ones."""
+    with atomic_path(path) as tmp:
+        Path(tmp).write_bytes(data)
+
+
 def section_markers(name: str) -> tuple[str, str]:
     """The two comment lines that enclose the generated section ``name`` of a Markdown page."""
     return f"<!-- generated section {name}: begin -->", f"<!-- generated section {name}: end -->"

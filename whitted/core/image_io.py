@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import OpenImageIO as oiio
 
-from whitted import __version__
+from .version import __version__
 from whitted.core.colours import srgb_encode
 from whitted.core.files import atomic_path
 

@@ -25,7 +25,8 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
-from whitted import __version__
+from whitted.core.golden_manifest import is_golden_folder
+from whitted.core.version import __version__
 
 HANDIN_FORMAT, HANDIN_VERSION = "whitted-handin", 1
 HANDIN_FILE = "handin.json"
@@ -67,8 +68,7 @@ def _refuse_output(assignment_folder: Path, output: Path) -> None:
     root = assignment_folder.resolve()
     if out == root or out.is_relative_to(root):
         raise HandoutError(f"{output}: the handout must not be written inside the assignment folder ({assignment_folder})")
-    manifest = output / "manifest.json"
-    if manifest.is_file():
+    if is_golden_folder(output):
         raise HandoutError(f"{output}: holds a manifest.json (a golden folder?); write the handout into a folder of its own")
     if output.exists() and (output / HANDIN_FILE).is_file():
         return  # a handout written before: its files are replaced

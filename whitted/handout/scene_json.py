@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from whitted import __version__
+from whitted.core.version import __version__
 from whitted.core import ir
 from whitted.core.files import atomic_path
 
@@ -230,14 +230,14 @@ def _textures(t: ir.Textures | None) -> tuple[list, dict]:
             if kind == "stripes":
                 texture["direction"] = STRIPE_DIRECTIONS[int(texture["direction"])]
             if kind == "noise":
-                from whitted.tracer.texture import _permutation
+                from whitted.tracer.texture import noise_permutation
 
                 texture["octaves"] = int(texture["octaves"])
                 texture["seed"] = int(texture["seed"])
                 texture["space"] = ir.TEXTURE_SPACES[t.space[i]]
                 # Octave k uses the permutation of seed + k (whitted.tracer.texture.noise): its first 256 entries.
                 texture["permutations"] = [
-                    [int(v) for v in _permutation(texture["seed"] + octave)[:256]] for octave in range(texture["octaves"])
+                    [int(v) for v in noise_permutation(texture["seed"] + octave)[:256]] for octave in range(texture["octaves"])
                 ]
         out.append(texture)
     return out, images

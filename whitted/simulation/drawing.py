@@ -21,7 +21,8 @@ BLOCKED_COLOR = "#d62728"
 FONT_FAMILY = "DejaVu Sans, Arial, sans-serif"  # text.py measures DejaVu Sans, the widest of these
 
 
-def _f(x: float) -> str:
+def svg_number(x: float) -> str:
+    """A coordinate or length as the drawings write it: two decimals (a hundredth of a pixel)."""
     return f"{x:.2f}"
 
 
@@ -42,12 +43,12 @@ class Svg:
         return ET.SubElement(parent, tag, attrs)
 
     def text(self, parent, x, y, content: str, size=12, anchor="start", **attrs):
-        element = self.add(parent, "text", x=_f(x), y=_f(y), font_size=size, text_anchor=anchor, **attrs)
+        element = self.add(parent, "text", x=svg_number(x), y=svg_number(y), font_size=size, text_anchor=anchor, **attrs)
         element.text = xml_safe(content)
         return element
 
     def line(self, parent, a, b, **attrs):
-        return self.add(parent, "line", x1=_f(a[0]), y1=_f(a[1]), x2=_f(b[0]), y2=_f(b[1]), **attrs)
+        return self.add(parent, "line", x1=svg_number(a[0]), y1=svg_number(a[1]), x2=svg_number(b[0]), y2=svg_number(b[1]), **attrs)
 
     def tostring(self) -> str:
         ET.indent(self.root)

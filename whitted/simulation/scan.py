@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from .drawing import Svg, _f
+from .drawing import Svg, svg_number
 from .tree import draw_tree
 
 FRAMES = 24
@@ -61,18 +61,18 @@ def scan_svg(snapshot: dict, image_png: bytes, stride: int, seconds_per_frame: f
     svg.add(svg.root, "rect", x="0", y="0", width="1100", height="520", fill="#ffffff")
     svg.text(svg.root, 20, 28, f"{scene.get('name', '')}: the image built up in scan-line order, {stride} rows a frame", 16, font_weight="bold")
     href = "data:image/png;base64," + base64.b64encode(image_png).decode("ascii")
-    svg.add(svg.root, "image", x=_f(ix), y=_f(iy), width=_f(width * scale), height=_f(height * scale), href=href, preserveAspectRatio="none")
+    svg.add(svg.root, "image", x=svg_number(ix), y=svg_number(iy), width=svg_number(width * scale), height=svg_number(height * scale), href=href, preserveAspectRatio="none")
     duration = f"{n * seconds_per_frame:.2f}s"
     key_times = ";".join(f"{k / n:.6f}" for k in range(n))
-    cover = svg.add(svg.root, "rect", id="unscanned", x=_f(ix), y=_f(iy + rows[0] * scale), width=_f(width * scale),
-                    height=_f((height - rows[0]) * scale), fill="#303030")
+    cover = svg.add(svg.root, "rect", id="unscanned", x=svg_number(ix), y=svg_number(iy + rows[0] * scale), width=svg_number(width * scale),
+                    height=svg_number((height - rows[0]) * scale), fill="#303030")
     for attribute, values in (("y", [iy + r * scale for r in rows]), ("height", [(height - r) * scale for r in rows])):
-        svg.add(cover, "animate", attributeName=attribute, values=";".join(_f(v) for v in values), keyTimes=key_times,
+        svg.add(cover, "animate", attributeName=attribute, values=";".join(svg_number(v) for v in values), keyTimes=key_times,
                 calcMode="discrete", dur=duration, repeatCount="indefinite")
     marker = svg.add(svg.root, "circle", id="current-pixel", r="5", fill="none", stroke="#e01010", stroke_width="2",
-                     cx=_f(ix + (snapshot["probes"][0]["pixel"][0] + 0.5) * scale), cy=_f(iy + (snapshot["probes"][0]["pixel"][1] + 0.5) * scale))
+                     cx=svg_number(ix + (snapshot["probes"][0]["pixel"][0] + 0.5) * scale), cy=svg_number(iy + (snapshot["probes"][0]["pixel"][1] + 0.5) * scale))
     svg.add(marker, "animate", attributeName="cy", keyTimes=key_times, calcMode="discrete", dur=duration, repeatCount="indefinite",
-            values=";".join(_f(iy + (p["pixel"][1] + 0.5) * scale) for p in snapshot["probes"]))
+            values=";".join(svg_number(iy + (p["pixel"][1] + 0.5) * scale) for p in snapshot["probes"]))
     for k, probe in enumerate(snapshot["probes"]):
         x, y = probe["pixel"]
         group = draw_tree(svg, probe, area=(560.0, 50.0, 520.0, 440.0), heading=f"ray tree of pixel ({x}, {y})",

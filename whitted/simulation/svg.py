@@ -23,7 +23,7 @@ from whitted.core.colours import srgb_hex
 from whitted.core.trace_format import iter_rays
 
 from .drawing import (  # noqa: F401  (WIDTH ... RAY_COLORS are this module's public names too)
-    BLOCKED_COLOR, HEIGHT, IMAGE_PANEL, LIGHT_COLOR, RAY_COLORS, TREE_PANEL, VIEW_PANEL, WIDTH, Svg, _f, title as _title,
+    BLOCKED_COLOR, HEIGHT, IMAGE_PANEL, LIGHT_COLOR, RAY_COLORS, TREE_PANEL, VIEW_PANEL, WIDTH, Svg, svg_number, title as _title,
 )
 from .observer import DEFAULT_AZIMUTH, DEFAULT_ELEVATION, Observer, choose_observer
 from .text import printable
@@ -152,7 +152,7 @@ def draw_view(svg: Svg, snapshot: dict, probe: dict | None, view: ViewFrame, ani
             (cx, cy), = observer.project(centre)
             if radius is not None and not operand:
                 # A sphere's outline under a parallel projection is a circle of its radius.
-                svg.add(group, "circle", cx=_f(cx), cy=_f(cy), r=_f(radius * observer.scale), fill=fill, stroke=stroke)
+                svg.add(group, "circle", cx=svg_number(cx), cy=svg_number(cy), r=svg_number(radius * observer.scale), fill=fill, stroke=stroke)
             else:
                 # The outline of an ellipsoid under a parallel projection is an ellipse: the image of
                 # the unit circle under B, where B B^T is the projected covariance of the axes.
@@ -189,7 +189,7 @@ def draw_view(svg: Svg, snapshot: dict, probe: dict | None, view: ViewFrame, ani
     if probe is not None:
         draw_probed_pixel(svg, probed, snapshot, probe, observer)
     (ex, ey), = observer.project(eye)
-    svg.add(panel, "circle", id="eye", cx=_f(ex), cy=_f(ey), r="6", fill="#222222")
+    svg.add(panel, "circle", id="eye", cx=svg_number(ex), cy=svg_number(ey), r="6", fill="#222222")
     svg.text(panel, ex + 9, ey - 8, "eye", 13)
 
     rays_group = svg.add(panel, "g", id="rays", stroke_width="2.2", stroke_linecap="round")
@@ -199,7 +199,7 @@ def draw_view(svg: Svg, snapshot: dict, probe: dict | None, view: ViewFrame, ani
     lights_group = svg.add(panel, "g", id="lights")
     for prim, position in view.light_points.items():
         (lx, ly), = observer.project(position)
-        disc = svg.add(lights_group, "circle", cx=_f(lx), cy=_f(ly), r="11", fill=LIGHT_COLOR, stroke="#8a6d00", stroke_width="1.5")
+        disc = svg.add(lights_group, "circle", cx=svg_number(lx), cy=svg_number(ly), r="11", fill=LIGHT_COLOR, stroke="#8a6d00", stroke_width="1.5")
         disc.append(_title(printable(prim)))
         svg.text(lights_group, lx + 14, ly + 4, printable(prim.rsplit("/", 1)[-1]), 12)
     _draw_legend(svg, panel)
@@ -217,7 +217,7 @@ def draw_probed_pixel(svg: Svg, parent, snapshot: dict, probe: dict, observer: O
     pts = observer.project(quad)
     svg.add(parent, "polygon", id="probed-pixel", points=" ".join(f"{x:.2f},{y:.2f}" for x, y in pts), fill=BLOCKED_COLOR)
     (cx, cy) = pts.mean(axis=0)
-    svg.add(parent, "circle", cx=_f(cx), cy=_f(cy), r="7", fill="none", stroke=BLOCKED_COLOR, stroke_width="2")
+    svg.add(parent, "circle", cx=svg_number(cx), cy=svg_number(cy), r="7", fill="none", stroke=BLOCKED_COLOR, stroke_width="2")
 
 
 def draw_rays(svg: Svg, parent, probe: dict, view: ViewFrame, animate: bool = False) -> None:
@@ -242,7 +242,7 @@ def draw_rays(svg: Svg, parent, probe: dict, view: ViewFrame, animate: bool = Fa
         if animate:
             _animate_draw(svg, segment, float(np.linalg.norm(b - a)), generation)
         if ray["hit"]:
-            dot = svg.add(parent, "circle", cx=_f(b[0]), cy=_f(b[1]), r="3", fill=RAY_COLORS[ray["kind"]], stroke="none",
+            dot = svg.add(parent, "circle", cx=svg_number(b[0]), cy=svg_number(b[1]), r="3", fill=RAY_COLORS[ray["kind"]], stroke="none",
                           class_="hit", data_ray=index)
             dot.append(_title(hit_title(ray)))
             for shadow in ray["hit"]["shadows"]:
@@ -289,9 +289,9 @@ def _draw_shadow(svg, parent, observer, ray, index, shadow, light_points, reach,
 def _animate_draw(svg: Svg, segment, length: float, generation: int) -> None:
     """Draw a segment from its start, during its generation's time slot."""
     length = max(length, 1.0)
-    segment.set("stroke-dasharray", _f(length))
-    segment.set("stroke-dashoffset", _f(length))
-    svg.add(segment, "animate", attributeName="stroke-dashoffset", from_=_f(length), to="0",
+    segment.set("stroke-dasharray", svg_number(length))
+    segment.set("stroke-dashoffset", svg_number(length))
+    svg.add(segment, "animate", attributeName="stroke-dashoffset", from_=svg_number(length), to="0",
             begin=f"{(generation - 1) * GENERATION_SECONDS:.2f}s", dur=f"{GENERATION_SECONDS:.2f}s", fill="freeze")
 
 
@@ -310,7 +310,7 @@ def _draw_legend(svg: Svg, parent) -> None:
     for i, (label, color, dash) in enumerate(entries):
         svg.line(legend, (x, y + 20 * i - 4), (x + 34, y + 20 * i - 4), stroke=color, stroke_width="2.5", stroke_dasharray=dash)
         svg.text(legend, x + 44, y + 20 * i, label, 12)
-    svg.add(legend, "circle", cx=_f(x + 17), cy=_f(y + 76), r="6", fill=LIGHT_COLOR, stroke="#8a6d00")
+    svg.add(legend, "circle", cx=svg_number(x + 17), cy=svg_number(y + 76), r="6", fill=LIGHT_COLOR, stroke="#8a6d00")
     svg.text(legend, x + 44, y + 80, "light", 12)
     mark = svg.add(legend, "g", stroke=BLOCKED_COLOR, stroke_width="2.5")
     svg.line(mark, (x + 11, y + 90), (x + 23, y + 102))
@@ -333,11 +333,11 @@ def _draw_image(svg: Svg, snapshot: dict, probe: dict, image_png: bytes | None) 
     scale = min((w - 24) / W, (h - 40) / H)
     ix, iy = x0 + (w - W * scale) / 2, y0 + 30
     href = "data:image/png;base64," + base64.b64encode(image_png).decode("ascii")
-    svg.add(panel, "image", x=_f(ix), y=_f(iy), width=_f(W * scale), height=_f(H * scale), href=href, preserveAspectRatio="none")
+    svg.add(panel, "image", x=svg_number(ix), y=svg_number(iy), width=svg_number(W * scale), height=svg_number(H * scale), href=href, preserveAspectRatio="none")
     if "pixel" in probe:
         px, py = probe["pixel"]
         cx, cy = ix + (px + 0.5) * scale, iy + (py + 0.5) * scale
-        svg.add(panel, "circle", id="image-probe", cx=_f(cx), cy=_f(cy), r="6", fill="none", stroke=BLOCKED_COLOR, stroke_width="2")
+        svg.add(panel, "circle", id="image-probe", cx=svg_number(cx), cy=svg_number(cy), r="6", fill="none", stroke=BLOCKED_COLOR, stroke_width="2")
         svg.line(panel, (cx - 12, cy), (cx - 7, cy), stroke=BLOCKED_COLOR, stroke_width="2")
         svg.line(panel, (cx + 7, cy), (cx + 12, cy), stroke=BLOCKED_COLOR, stroke_width="2")
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 from whitted.core.colours import srgb_hex
 from whitted.core.trace_format import iter_rays
 
-from .drawing import RAY_COLORS, TREE_PANEL, Svg, _f, title
+from .drawing import RAY_COLORS, TREE_PANEL, Svg, svg_number, title
 from .text import fit_text
 from .tooltips import ray_title
 from .tree_layout import SWATCH_GAP, layout_tree
@@ -61,7 +61,7 @@ def draw_tree(svg: Svg, probe: dict, parent=None, area=None, heading: str = "ray
     layout = layout_tree(probe["samples"][0], inner)
     geometry, detail = layout.geometry, layout.geometry.detail
     index = ray_indices(probe)
-    edge_width = _f(min(2.0, max(detail.radius / 2, 0.5)))
+    edge_width = svg_number(min(2.0, max(detail.radius / 2, 0.5)))
     edges = svg.add(panel, "g", class_="tree-edges")
     clearance = detail.gap_y / 6  # edges keep clear of the drawings they join
     for node in layout.nodes:
@@ -73,14 +73,14 @@ def draw_tree(svg: Svg, probe: dict, parent=None, area=None, heading: str = "ray
         ray = node.ray
         group = svg.add(panel, "g", class_=f"node {ray['kind']}", data_ray=index[id(ray)])
         group.append(title(ray_title(ray)))
-        svg.add(group, "circle", cx=_f(node.x), cy=_f(node.y), r=_f(detail.radius), fill=RAY_COLORS[ray["kind"]],
-                stroke="#222222", stroke_width=_f(min(1.0, detail.radius / 4)))
+        svg.add(group, "circle", cx=svg_number(node.x), cy=svg_number(node.y), r=svg_number(detail.radius), fill=RAY_COLORS[ray["kind"]],
+                stroke="#222222", stroke_width=svg_number(min(1.0, detail.radius / 4)))
         if detail.swatch:
             sw, sh = detail.swatch
             local = ray["hit"]["local"] if ray["hit"] else ray["color"]
             offset = detail.radius + SWATCH_GAP
             for x, colour, role in ((node.x - offset - sw, local, "local"), (node.x + offset, ray["color"], "returned")):
-                svg.add(group, "rect", x=_f(x), y=_f(node.y - sh / 2), width=_f(sw), height=_f(sh), fill=srgb_hex(colour),
+                svg.add(group, "rect", x=svg_number(x), y=svg_number(node.y - sh / 2), width=svg_number(sw), height=svg_number(sh), fill=srgb_hex(colour),
                         stroke="#444444", stroke_width="0.8", class_=f"swatch {role}")
         if node.label is not None:
             svg.text(group, node.x, node.y + geometry.label_baseline, node.label, detail.label_size, anchor="middle")
