@@ -105,6 +105,19 @@ def test_render_with_a_target_error_says_what_it_chose(tmp_path):
     assert refused.returncode == 2 and "--spp does not combine with --target-error" in refused.stderr
 
 
+def test_render_with_a_target_error_reads_the_installed_measurements_from_any_folder(tmp_path):
+    """The default measurements are package data: a render outside the repository finds them."""
+    from whitted.cli.bench import installed_measurements, read_csv
+
+    rows = read_csv(installed_measurements())
+    assert {"whitted_1980", "refraction", "textured_room"} <= {row["scene"] for row in rows}
+    command = [sys.executable, "-m", "whitted.cli", "render", str(ROOT / "scenes" / "refraction.usda"), "--width", "16", "--quiet",
+               "-o", str(tmp_path / "r.png"), "--target-error", "0.05"]
+    done = subprocess.run(command, capture_output=True, text=True, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "--target-error 0.05: chose" in done.stdout and (tmp_path / "r.png").is_file()
+
+
 def test_the_reference_cache_key_follows_the_scene_content_and_settings(tmp_path):
     from whitted.cli import bench_cache
 
