@@ -41,7 +41,7 @@ PROFILE_ENTRIES = 14
 
 def grade(golden: Path, submissions: Path, workers: int) -> dict:
     """Grade the class into an empty folder: students, cases, seconds."""
-    from whitted.grader.batch import grade_batch
+    from whitted.grader.class_grading import grade_batch
 
     with tempfile.TemporaryDirectory(prefix="bench-grading-") as folder:
         started = time.perf_counter()

@@ -20,7 +20,7 @@ import numpy as np
 from whitted.core import golden_manifest
 from whitted.core.golden_manifest import CASE_NAME, ManifestError, manifest_path
 
-from .images import Reference, normalise, reference
+from .image_metrics import Reference, normalise, reference
 
 
 class GoldenError(ManifestError):

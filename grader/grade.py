@@ -20,7 +20,7 @@ from pathlib import Path
 
 from . import GRADER_VERSION
 from .golden import Golden, GoldenCase
-from .images import compare, normalise
+from .image_metrics import compare, normalise
 from .rubric import ImageGrade, Rubric, judge_image, no_image
 from .submission import Problem, Submission, case_image, case_tree, extra_files, read_submission, tree_name
 

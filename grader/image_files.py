@@ -8,7 +8,7 @@ before a single pixel is decoded: a PNG that declares 100000 x 100000 pixels
 is refused without allocating them.
 
 Pixels come back in their stored type and encoding (``uint8``, ``uint16`` or
-``float32``), unconverted: :func:`whitted.grader.images.normalise` makes the
+``float32``), unconverted: :func:`whitted.grader.image_metrics.normalise` makes the
 conversion explicit.
 """
 
@@ -36,7 +36,7 @@ class DecodedImage:
     """An image as stored: ``pixels`` ``(H, W, C)`` in the file's type, its channel names and colour space.
 
     ``color_space`` is the file's ``oiio:ColorSpace`` ("" when the file says nothing; see
-    :func:`whitted.grader.images.normalise` for what that means).
+    :func:`whitted.grader.image_metrics.normalise` for what that means).
     """
 
     pixels: np.ndarray

@@ -16,7 +16,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .images import Comparison
+from .image_metrics import Comparison
 
 HIGHER_IS_BETTER = frozenset({"psnr"})
 METRICS = ("ciede2000_mean", "ciede2000_p99", "smoothed_p99", "flip_mean", "psnr", "share_over", "mean_levels", "speckle_share", "lost_detail")

@@ -18,6 +18,18 @@ from whitted.options import SETTING_FIELDS
 ROOT = Path(__file__).resolve().parent.parent
 SCENES = ROOT / "scenes"
 
+SHOWCASE = SCENES / "whitted_1980.usda"
+
+
+@pytest.fixture(scope="session")
+def showcase():
+    """``scenes/whitted_1980.usda`` compiled once per test process, at its own settings (a SceneIR is not
+    changed in place: take ``with_settings`` copies)."""
+    from whitted.compiler import compile_file
+
+    return compile_file(SHOWCASE)
+
+
 MATERIAL_DEFAULTS = dict(DEFAULT_MATERIAL, fresnel=ir.FRESNEL_MODES.index(DEFAULT_MATERIAL["fresnel"]))
 
 

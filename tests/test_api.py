@@ -26,7 +26,8 @@ SHOWCASE = SCENES / "whitted_1980.usda"
 
 
 @pytest.fixture(scope="module")
-def showcase():
+def loaded():
+    """The showcase through the API's own loader."""
     return whitted.load(SHOWCASE)
 
 
@@ -58,13 +59,13 @@ def test_the_api_has_every_render_option_of_the_command():
         assert cli <= set(inspect.signature(function).parameters), command
 
 
-def test_load_reads_usd_and_ir_files_alike(showcase, tmp_path):
-    assert showcase.source.endswith("whitted_1980.usda") and len(showcase.planes.center) == 64
-    path = ir.save(showcase, tmp_path / "showcase.npz")
+def test_load_reads_usd_and_ir_files_alike(loaded, tmp_path):
+    assert loaded.source.endswith("whitted_1980.usda") and len(loaded.planes.center) == 64
+    path = ir.save(loaded, tmp_path / "loaded.npz")
     again = whitted.load(path)
-    np.testing.assert_array_equal(again.planes.center, showcase.planes.center)
-    assert again.materials.names == showcase.materials.names
-    assert whitted.load(str(path)).prim_paths == showcase.prim_paths
+    np.testing.assert_array_equal(again.planes.center, loaded.planes.center)
+    assert again.materials.names == loaded.materials.names
+    assert whitted.load(str(path)).prim_paths == loaded.prim_paths
 
 
 def test_load_refuses_what_it_cannot_read(tmp_path):
@@ -90,12 +91,12 @@ def test_load_issues_the_compiler_warnings(usda):
     assert any("Cube" in w for w in scene.warnings)
 
 
-def test_render_writes_what_the_command_writes(showcase, tmp_path):
+def test_render_writes_what_the_command_writes(loaded, tmp_path):
     main(["render", str(SHOWCASE), "--width", "80", "--spp", "2", "--shadow-rule", "transmissive", "-o", str(tmp_path / "cli.png"), "--quiet"])
     image = whitted.render(SHOWCASE, width=80, spp=2, shadow_rule="transmissive")
     assert (image.width, image.height) == (80, 60) and image.array.shape == (60, 80, 3) and image.array.dtype == np.float64
     assert image.stats["spp"] == 2 and image.stats["primary"] == 80 * 60 * 2 and image.seconds > 0
-    assert image.scene.settings.shadow_rule == "transmissive" and showcase.settings.shadow_rule == "opaque"
+    assert image.scene.settings.shadow_rule == "transmissive" and loaded.settings.shadow_rule == "opaque"
     ours, cli = image.save(tmp_path / "api.png"), tmp_path / "cli.png"
     (ours_pixels, ours_meta), (cli_pixels, cli_meta) = read_image(ours), read_image(cli)
     np.testing.assert_array_equal(ours_pixels, cli_pixels)
@@ -159,9 +160,9 @@ def test_an_image_shows_itself_as_an_srgb_png_and_saves_exr(tmp_path):
         image.save(tmp_path / "out.jpg")
 
 
-def test_a_traced_pixel_returns_the_rendered_pixel(showcase):
-    image = whitted.render(showcase, width=80, spp=4)
-    tree = whitted.trace(showcase, pixel=(50, 28), width=80, spp=4)
+def test_a_traced_pixel_returns_the_rendered_pixel(loaded):
+    image = whitted.render(loaded, width=80, spp=4)
+    tree = whitted.trace(loaded, pixel=(50, 28), width=80, spp=4)
     assert tree.pixel == (50, 28) and tree.label == "px50_28"
     np.testing.assert_allclose(tree.color, image.array[28, 50], rtol=0, atol=1e-9)
     samples = tree.document["probes"][0]["samples"]
@@ -172,11 +173,11 @@ def _without_image(svg: str) -> str:
     return re.sub(r'href="data:image/png;base64,[^"]*"', 'href="IMAGE"', svg)
 
 
-def test_a_trace_writes_what_the_command_writes(showcase, tmp_path):
+def test_a_trace_writes_what_the_command_writes(loaded, tmp_path):
     out = tmp_path / "cli"
     main(["trace", str(SHOWCASE), "--pixel", "50", "28", "--width", "80", "--with-scene", "-o", str(out), "--quiet"])
-    image = whitted.render(showcase, width=80)
-    tree = whitted.trace(showcase, pixel=(50, 28), width=80, image=image)
+    image = whitted.render(loaded, width=80)
+    tree = whitted.trace(loaded, pixel=(50, 28), width=80, image=image)
     stem = out / "whitted_1980.px50_28"
     assert tree.save_json(tmp_path / "api.tree.json").read_text() == (out / f"{stem.name}.tree.json").read_text()
     assert tree.to_json() == (out / f"{stem.name}.tree.json").read_text()

@@ -22,7 +22,7 @@ from whitted.core import trace_format
 from whitted.core.colours import srgb_encode
 from whitted.core.image_io import write_image
 from whitted.grader import grade as grade_module
-from whitted.grader.batch import grade_batch
+from whitted.grader.class_grading import grade_batch
 
 PROBES = [(12, 9), (4, 15)]
 

@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from whitted.core.image_io import read_image, write_image
-from whitted.grader.batch import grade_batch
+from whitted.grader.class_grading import grade_batch
 from whitted.grader.grade import grade_submission
 from whitted.grader.golden import load_golden
 from whitted.grader.outputs import report_folder_name
@@ -287,7 +287,7 @@ def test_copies_are_flagged_and_independent_work_is_not(graded):
 def test_a_flag_changes_no_score_and_shows_on_both_pages_the_csv_and_the_class_page(graded):
     results, report = graded["results"], graded["report"]
     golden = load_golden(graded["golden"])
-    from whitted.grader.batch import rubric_for
+    from whitted.grader.class_grading import rubric_for
 
     rubric = rubric_for(golden, None)
     for name in ("dark", "copy", "resaved"):

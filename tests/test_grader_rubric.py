@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from whitted.core.image_io import encode_srgb
-from whitted.grader.images import compare, normalise
+from whitted.grader.image_metrics import compare, normalise
 from whitted.grader.rubric import DEFAULTS, RubricError, judge_image, load_rubric_file, make_rubric
 
 WIDTH = 96  # small for speed; docs/grading.md gives the figures at the goldens' 320 too
@@ -128,7 +128,7 @@ def test_the_defaults_in_docs_grading_md_are_the_code_s():
 
 def test_a_dark_image_that_no_encoding_repairs_gets_no_encoding_diagnosis():
     """A wrong image that one of the encodings merely makes less wrong is a wrong image, not a wrong encoding."""
-    from whitted.grader.images import reference
+    from whitted.grader.image_metrics import reference
 
     rng = np.random.default_rng(1)
     golden = rng.uniform(0.3, 0.9, (24, 32, 3)).astype(np.float32)

@@ -15,11 +15,6 @@ from conftest import SCENES
 
 
 @pytest.fixture(scope="module")
-def showcase():
-    return compile_file(SCENES / "whitted_1980.usda")
-
-
-@pytest.fixture(scope="module")
 def refraction():
     return compile_file(SCENES / "refraction.usda")
 

@@ -8,20 +8,19 @@ refraction is in the wrong place.
 import numpy as np
 import pytest
 
-from whitted.compiler import compile_file
 from whitted.tracer import render
 from whitted.tracer.camera import rays_through
 from whitted.tracer.intersect import nearest_hits, surface_geometry
 from whitted.tracer.scene import build_render_scene
 
-from conftest import SCENES
 
 WIDTH = 160
 
 
 @pytest.fixture(scope="module")
-def showcase():
-    return compile_file(SCENES / "whitted_1980.usda").with_settings(width=WIDTH)
+def showcase(showcase):
+    """The shared compile at this module's width."""
+    return showcase.with_settings(width=WIDTH)
 
 
 def pixel_rays(scene):

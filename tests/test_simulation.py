@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 from plyfile import PlyData
 
-from whitted.compiler import compile_file
 from whitted.core.image_io import read_image, write_image
 from whitted.tracer import render
 from whitted.tracer.probe import probe_pixels
@@ -16,7 +15,7 @@ from whitted.core import trace_format
 from whitted.simulation.ply import write_scene_ply, write_tree_ply
 from whitted.simulation.svg import LIGHT_COLOR, RAY_COLORS, VIEW_PANEL, simulation_svg
 
-from conftest import SCENES, require_tool
+from conftest import require_tool
 
 NS = {"svg": "http://www.w3.org/2000/svg"}
 
@@ -26,10 +25,10 @@ def hex_rgb(text):
 
 
 @pytest.fixture(scope="module")
-def drawing(tmp_path_factory):
+def drawing(tmp_path_factory, showcase):
     rsvg = require_tool("rsvg-convert", "librsvg2-bin")
     folder = tmp_path_factory.mktemp("svg")
-    scene = compile_file(SCENES / "whitted_1980.usda").with_settings(width=160)
+    scene = showcase.with_settings(width=160)
     image = render(scene, progress=False).image
     png = write_image(folder / "image.png", image).read_bytes()
     probe = probe_pixels(scene, [(100, 57)])[0]  # sees the glass sphere

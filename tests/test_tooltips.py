@@ -8,22 +8,21 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-from whitted.compiler import compile_file
 from whitted.core import trace_format
 from whitted.simulation.svg import simulation_svg
 from whitted.simulation.text import printable, xml_safe
 from whitted.tracer.probe import probe_pixels
 from whitted.tracer.snapshot import snapshot
 
-from conftest import SCENES, require_tool
+from conftest import require_tool
 
 SVG = "{http://www.w3.org/2000/svg}"
 
 
 @pytest.fixture(scope="module")
-def showcase():
+def probe_drawing(showcase):
     """The probe of the issue, with its drawing: glass, mirror, blocked and lit shadow rays."""
-    scene = compile_file(SCENES / "whitted_1980.usda").with_settings(width=160)
+    scene = showcase.with_settings(width=160)
     doc = trace_format.loads(trace_format.dumps(snapshot(scene, probe_pixels(scene, [(100, 57)]))))
     return doc, ET.fromstring(simulation_svg(doc, 0))
 
@@ -42,8 +41,8 @@ def _rgb(c) -> str:
     return "(" + ", ".join(f"{x:.4f}" for x in c) + ")"
 
 
-def test_every_ray_segment_and_tree_node_carries_its_numbers(showcase):
-    doc, root = showcase
+def test_every_ray_segment_and_tree_node_carries_its_numbers(probe_drawing):
+    doc, root = probe_drawing
     rays = list(trace_format.iter_rays(doc["probes"][0]))
     view = root.find(f".//{SVG}g[@id='rays']")
     tree = root.find(f".//{SVG}g[@id='tree']")
@@ -61,8 +60,8 @@ def test_every_ray_segment_and_tree_node_carries_its_numbers(showcase):
                 assert "escaped" in title
 
 
-def test_every_hit_point_and_shadow_ray_carries_its_numbers(showcase):
-    doc, root = showcase
+def test_every_hit_point_and_shadow_ray_carries_its_numbers(probe_drawing):
+    doc, root = probe_drawing
     view = root.find(f".//{SVG}g[@id='rays']")
     verdicts = set()
     for index, ray in enumerate(trace_format.iter_rays(doc["probes"][0])):
@@ -91,9 +90,9 @@ def test_every_hit_point_and_shadow_ray_carries_its_numbers(showcase):
 HOSTILE = '/World/Bad\x00\x01\x1b[31m\x7f<&>"\ud800\ufffe\n\tName\x85]]>'
 
 
-def test_names_with_control_characters_keep_the_svg_well_formed(showcase, tmp_path):
+def test_names_with_control_characters_keep_the_svg_well_formed(probe_drawing, tmp_path):
     rsvg = require_tool("rsvg-convert", "librsvg2-bin")
-    doc = json.loads(json.dumps(showcase[0]))
+    doc = json.loads(json.dumps(probe_drawing[0]))
     doc["scene"]["name"] = "scene\x02name"
     first = doc["probes"][0]["samples"][0]
     first["hit"]["prim"] = HOSTILE

@@ -179,9 +179,9 @@ def test_made_up_worst_cases_fit(shape, depth, rsvg, tmp_path):
         rasterize(rsvg, text, tmp_path, f"{shape.__name__}_{depth}")
 
 
-def test_the_showcase_probe_of_the_issue_shows_every_label_whole():
+def test_the_showcase_probe_of_the_issue_shows_every_label_whole(showcase):
     """``whitted trace scenes/whitted_1980.usda --pixel 400 230``: the tree that used to be clipped."""
-    scene = compile_file(SCENES / "whitted_1980.usda")
+    scene = showcase
     doc = trace_format.loads(trace_format.dumps(snapshot(scene, probe_pixels(scene, [(400, 230)]))))
     (panel,) = tree_panels(simulation_svg(doc, 0))
     check_tree_panel(panel)

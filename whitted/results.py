@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from whitted.core.ir import SceneIR
-from whitted.simulation.observer import DEFAULT_AZIMUTH, DEFAULT_ELEVATION
+from whitted.simulation.viewpoint import DEFAULT_AZIMUTH, DEFAULT_ELEVATION
 
 
 class Image:
@@ -134,7 +134,7 @@ class Trace:
     def svg(self, *, azimuth: float = DEFAULT_AZIMUTH, elevation: float = DEFAULT_ELEVATION, animate: bool = False) -> str:
         """The process simulation as SVG text: the world seen from outside, the ray tree, the image.
 
-        ``azimuth`` and ``elevation`` (degrees) place the observer around the
+        ``azimuth`` and ``elevation`` (degrees) place the viewpoint around the
         camera (0, 0 is behind it); ``animate`` draws one generation of rays
         at a time.
         """

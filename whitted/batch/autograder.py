@@ -440,7 +440,7 @@ def build_autograder(
 ) -> Bundle:
     """Write Gradescope's autograder zip for the golden folder ``golden`` to ``output`` (see the module's docstring)."""
     from whitted.core.files import atomic_path
-    from whitted.grader.batch import rubric_for
+    from whitted.grader.class_grading import rubric_for
     from whitted.grader.golden import GoldenError, load_golden
     from whitted.grader.rubric import RubricError
 

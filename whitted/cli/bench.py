@@ -179,7 +179,7 @@ def _encoded(linear: np.ndarray) -> np.ndarray:
 
 def errors(reference: np.ndarray, test: np.ndarray) -> tuple[float, float, float]:
     """``(mean FLIP, mean CIEDE2000, 99th-percentile CIEDE2000)`` of two sRGB-encoded ``(H, W, 3)`` images."""
-    from whitted.grader.images import ciede2000, flip
+    from whitted.grader.image_metrics import ciede2000, flip
 
     flip_mean, _ = flip(reference, test)
     delta = ciede2000(reference, test)

@@ -61,7 +61,7 @@ def _class(args: argparse.Namespace) -> int:
 
 def _grade_class(args: argparse.Namespace, cluster: dict):
     """``grade_batch`` on a local cluster, or on the cluster of ``--scheduler`` (waited for, its workers checked)."""
-    from whitted.grader.batch import grade_batch
+    from whitted.grader.class_grading import grade_batch
 
     options = dict(rubric_file=args.rubric, workers=args.workers, progress=not args.quiet)
     if not args.scheduler:
@@ -96,7 +96,7 @@ def class_table(results: list[dict]) -> str:
 def _gradescope(args: argparse.Namespace) -> int:
     """One student on Gradescope: ROOT/submission against the goldens in ROOT/source (or ROOT/source/golden)."""
     from whitted.core.files import atomic_path
-    from whitted.grader.batch import rubric_for
+    from whitted.grader.class_grading import rubric_for
     from whitted.grader.golden import load_golden
     from whitted.grader.grade import grade_submission
     from whitted.grader.outputs import gradescope_results

@@ -66,9 +66,9 @@ def selfcheck(handout: str | Path, submission: str | Path) -> SelfCheck:
 
 
 def _check_image(read, case: dict, check: CaseCheck) -> None:
-    from whitted.grader.images import normalise
+    from whitted.grader.image_metrics import normalise
     from whitted.grader.rubric import judge_image, make_rubric
-    from whitted.grader.images import Comparison
+    from whitted.grader.image_metrics import Comparison
     from whitted.grader.submission import case_image
 
     import numpy as np

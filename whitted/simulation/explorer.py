@@ -2,7 +2,7 @@
 
 The page holds everything (no server, no network, no framework; plain
 JavaScript, with the per-pixel data gzip-compressed): the rendered image, the view of the scene drawn once (objects, frustum, window,
-lights: :func:`~whitted.simulation.svg.draw_view` with one observer framing
+lights: :func:`~whitted.simulation.svg.draw_view` with one viewpoint framing
 every probe) and, for each probe of a snapshot taken on a grid of pixels, the
 parts of the simulation that change, drawn by the same code as
 ``whitted trace``'s SVG: the heading, the probed pixel, the rays
@@ -23,7 +23,7 @@ import math
 import xml.etree.ElementTree as ET
 
 from .drawing import HEIGHT, IMAGE_PANEL, TREE_PANEL, WIDTH, Svg
-from .observer import DEFAULT_AZIMUTH, DEFAULT_ELEVATION
+from .viewpoint import DEFAULT_AZIMUTH, DEFAULT_ELEVATION
 from .svg import draw_heading, draw_probed_pixel, draw_rays, draw_view, view_frame
 from .text import printable
 from .tree import draw_tree
@@ -55,7 +55,7 @@ def probe_parts(snapshot: dict, probe: dict, view) -> list[str]:
     scratch = Svg(WIDTH, HEIGHT)
     heading, probed, rays = (scratch.add(scratch.root, "g") for _ in range(3))
     draw_heading(scratch, heading, snapshot, probe)
-    draw_probed_pixel(scratch, probed, snapshot, probe, view.observer)
+    draw_probed_pixel(scratch, probed, snapshot, probe, view.viewpoint)
     draw_rays(scratch, rays, probe, view)
     x, y = probe["pixel"]
     tree = draw_tree(scratch, probe, parent=scratch.root, area=TREE_AREA, heading=f"ray tree of pixel ({x}, {y})")

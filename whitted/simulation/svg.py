@@ -25,7 +25,7 @@ from whitted.core.trace_format import iter_rays
 from .drawing import (  # noqa: F401  (WIDTH ... RAY_COLORS are this module's public names too)
     BLOCKED_COLOR, HEIGHT, IMAGE_PANEL, LIGHT_COLOR, RAY_COLORS, TREE_PANEL, VIEW_PANEL, WIDTH, Svg, svg_number, title as _title,
 )
-from .observer import DEFAULT_AZIMUTH, DEFAULT_ELEVATION, Observer, choose_observer
+from .viewpoint import DEFAULT_AZIMUTH, DEFAULT_ELEVATION, Viewpoint, choose_viewpoint
 from .text import printable
 from .tooltips import hit_title, ray_title, shadow_title
 from .tree import draw_tree, sample_point_text  # noqa: F401  (draw_tree: importable from here, as before)
@@ -101,9 +101,9 @@ def _frame_points(snapshot: dict, probes: list[dict], objects) -> np.ndarray:
 
 @dataclass(frozen=True)
 class ViewFrame:
-    """What places things in the view: the observer, how far escaped rays run, and where each light is drawn."""
+    """What places things in the view: the viewpoint, how far escaped rays run, and where each light is drawn."""
 
-    observer: Observer
+    viewpoint: Viewpoint
     reach: float  # scene units: an escaped ray is drawn this long, which leaves the panel
     light_points: dict  # light prim -> (3,) world point (a distant light at the edge of the frame)
     frame: np.ndarray  # (N, 3) the world points the view holds
@@ -113,7 +113,7 @@ def view_frame(snapshot: dict, probes: list[dict], azimuth: float = DEFAULT_AZIM
     """The frame of a view that holds the eye, the window, the objects, the lights and every ray of ``probes``."""
     scene = snapshot["scene"]
     frame = _frame_points(snapshot, probes, _objects(snapshot))
-    observer = choose_observer(scene["camera"], frame, VIEW_PANEL, azimuth, elevation)
+    viewpoint = choose_viewpoint(scene["camera"], frame, VIEW_PANEL, azimuth, elevation)
     centre = frame.mean(axis=0)
     radius_world = float(np.max(np.linalg.norm(frame - centre, axis=1)))
     light_points = {}
@@ -122,7 +122,7 @@ def view_frame(snapshot: dict, probes: list[dict], azimuth: float = DEFAULT_AZIM
             light_points[light["prim"]] = np.asarray(light["position"], dtype=float)
         elif "direction" in light:
             light_points[light["prim"]] = centre + 0.95 * radius_world * np.asarray(light["direction"], dtype=float)
-    return ViewFrame(observer, 4 * float(np.max(np.ptp(frame, axis=0))) + 1.0, light_points, frame)
+    return ViewFrame(viewpoint, 4 * float(np.max(np.ptp(frame, axis=0))) + 1.0, light_points, frame)
 
 
 def draw_view(svg: Svg, snapshot: dict, probe: dict | None, view: ViewFrame, animate: bool = False):
@@ -130,7 +130,7 @@ def draw_view(svg: Svg, snapshot: dict, probe: dict | None, view: ViewFrame, ani
     scene = snapshot["scene"]
     camera = scene["camera"]
     objects = _objects(snapshot)
-    observer, frame = view.observer, view.frame
+    viewpoint, frame = view.viewpoint, view.frame
     x0, y0, w, h = VIEW_PANEL
     defs = svg.add(svg.root, "defs")
     clip = svg.add(defs, "clipPath", id="view-clip")
@@ -140,7 +140,7 @@ def draw_view(svg: Svg, snapshot: dict, probe: dict | None, view: ViewFrame, ani
 
     # Objects, farthest first (painter's order), translucent so rays show through.
     group = svg.add(panel, "g", id="objects", fill_opacity="0.35", stroke_opacity="0.9")
-    order = sorted(objects, key=lambda o: -float(observer.depth(_object_points([o])).mean()))
+    order = sorted(objects, key=lambda o: -float(viewpoint.depth(_object_points([o])).mean()))
     for obj in order:
         color = obj["color"]
         fill, stroke = srgb_hex(color), srgb_hex(np.asarray(color) * 0.5)
@@ -149,21 +149,21 @@ def draw_view(svg: Svg, snapshot: dict, probe: dict | None, view: ViewFrame, ani
         if obj["shape"] == "quadric":
             centre, linear = _quadric_axes(obj)
             radius = _sphere_radius(linear)
-            (cx, cy), = observer.project(centre)
+            (cx, cy), = viewpoint.project(centre)
             if radius is not None and not operand:
                 # A sphere's outline under a parallel projection is a circle of its radius.
-                svg.add(group, "circle", cx=svg_number(cx), cy=svg_number(cy), r=svg_number(radius * observer.scale), fill=fill, stroke=stroke)
+                svg.add(group, "circle", cx=svg_number(cx), cy=svg_number(cy), r=svg_number(radius * viewpoint.scale), fill=fill, stroke=stroke)
             else:
                 # The outline of an ellipsoid under a parallel projection is an ellipse: the image of
                 # the unit circle under B, where B B^T is the projected covariance of the axes.
-                axes = np.stack([observer.right, -observer.up]) @ linear * observer.scale  # (2, 3)
+                axes = np.stack([viewpoint.right, -viewpoint.up]) @ linear * viewpoint.scale  # (2, 3)
                 b = np.linalg.cholesky(axes @ axes.T + 1e-12 * np.eye(2))
                 angle = np.linspace(0, 2 * np.pi, 73)[:-1]
                 outline = np.array([cx, cy]) + (b @ np.stack([np.cos(angle), np.sin(angle)])).T
                 svg.add(group, "polygon", points=" ".join(f"{x:.2f},{y:.2f}" for x, y in outline), fill=fill, stroke=stroke,
                         **outline_style)
         else:
-            pts = " ".join(f"{x:.2f},{y:.2f}" for x, y in observer.project(np.asarray(obj["points"], dtype=float)))
+            pts = " ".join(f"{x:.2f},{y:.2f}" for x, y in viewpoint.project(np.asarray(obj["points"], dtype=float)))
             svg.add(group, "polygon", points=pts, fill=fill, stroke=stroke, **outline_style)
         group[-1].append(_title(printable(obj["prim"])))
 
@@ -180,15 +180,15 @@ def draw_view(svg: Svg, snapshot: dict, probe: dict | None, view: ViewFrame, ani
         else:
             end = corner + forward * far
         start = eye if camera["projection"] == "perspective" else corner
-        svg.line(frustum, *observer.project([start, end]))
+        svg.line(frustum, *viewpoint.project([start, end]))
     window = svg.add(panel, "g", id="view-plane")
-    svg.add(window, "polygon", points=" ".join(f"{x:.2f},{y:.2f}" for x, y in observer.project(corners)),
+    svg.add(window, "polygon", points=" ".join(f"{x:.2f},{y:.2f}" for x, y in viewpoint.project(corners)),
             fill="#ffffff", fill_opacity="0.6", stroke="#222222", stroke_width="1.5")
-    _draw_pixel_grid(svg, window, observer, camera, scene["width"], scene["height"])
+    _draw_pixel_grid(svg, window, viewpoint, camera, scene["width"], scene["height"])
     probed = svg.add(window, "g", id="probed")
     if probe is not None:
-        draw_probed_pixel(svg, probed, snapshot, probe, observer)
-    (ex, ey), = observer.project(eye)
+        draw_probed_pixel(svg, probed, snapshot, probe, viewpoint)
+    (ex, ey), = viewpoint.project(eye)
     svg.add(panel, "circle", id="eye", cx=svg_number(ex), cy=svg_number(ey), r="6", fill="#222222")
     svg.text(panel, ex + 9, ey - 8, "eye", 13)
 
@@ -198,14 +198,14 @@ def draw_view(svg: Svg, snapshot: dict, probe: dict | None, view: ViewFrame, ani
     # Lights on top of the shadow rays that end at them.
     lights_group = svg.add(panel, "g", id="lights")
     for prim, position in view.light_points.items():
-        (lx, ly), = observer.project(position)
+        (lx, ly), = viewpoint.project(position)
         disc = svg.add(lights_group, "circle", cx=svg_number(lx), cy=svg_number(ly), r="11", fill=LIGHT_COLOR, stroke="#8a6d00", stroke_width="1.5")
         disc.append(_title(printable(prim)))
         svg.text(lights_group, lx + 14, ly + 4, printable(prim.rsplit("/", 1)[-1]), 12)
     _draw_legend(svg, panel)
 
 
-def draw_probed_pixel(svg: Svg, parent, snapshot: dict, probe: dict, observer: Observer) -> None:
+def draw_probed_pixel(svg: Svg, parent, snapshot: dict, probe: dict, viewpoint: Viewpoint) -> None:
     """The probed pixel on the view-plane window (red), ringed; nothing for a probe of a ray."""
     if "pixel" not in probe:
         return
@@ -214,7 +214,7 @@ def draw_probed_pixel(svg: Svg, parent, snapshot: dict, probe: dict, observer: O
     o, u, v = (np.asarray(camera[k], dtype=float) for k in ("window_origin", "window_u", "window_v"))
     W, H = scene["width"], scene["height"]
     quad = [o + (px + a) / W * u + (py + b) / H * v for a, b in ((0, 0), (1, 0), (1, 1), (0, 1))]
-    pts = observer.project(quad)
+    pts = viewpoint.project(quad)
     svg.add(parent, "polygon", id="probed-pixel", points=" ".join(f"{x:.2f},{y:.2f}" for x, y in pts), fill=BLOCKED_COLOR)
     (cx, cy) = pts.mean(axis=0)
     svg.add(parent, "circle", cx=svg_number(cx), cy=svg_number(cy), r="7", fill="none", stroke=BLOCKED_COLOR, stroke_width="2")
@@ -226,7 +226,7 @@ def draw_rays(svg: Svg, parent, probe: dict, view: ViewFrame, animate: bool = Fa
     Each element of a ray carries the ray's ``data-ray`` index, as its tree
     node does; with ``animate``, one generation of rays appears at a time.
     """
-    observer, reach = view.observer, view.reach
+    viewpoint, reach = view.viewpoint, view.reach
     sample = -1
     for index, ray in enumerate(iter_rays(probe)):  # the order of tree.ray_indices: each sample's root, then its tree
         generation = ray["depth"]  # one generation of the wavefront per depth
@@ -234,7 +234,7 @@ def draw_rays(svg: Svg, parent, probe: dict, view: ViewFrame, animate: bool = Fa
         origin = np.asarray(ray["origin"], dtype=float)
         direction = np.asarray(ray["direction"], dtype=float)
         end = np.asarray(ray["hit"]["point"], dtype=float) if ray["hit"] else origin + reach * direction
-        a, b = observer.project([origin, end])
+        a, b = viewpoint.project([origin, end])
         segment = svg.line(parent, a, b, stroke=RAY_COLORS[ray["kind"]], class_=f"ray {ray['kind']} generation-{generation}",
                            data_ray=index)
         which = f"sample {sample + 1} of {len(probe['samples'])}{sample_point_text(probe, sample)}\n" if generation == 1 and "sample_points" in probe else ""
@@ -246,10 +246,10 @@ def draw_rays(svg: Svg, parent, probe: dict, view: ViewFrame, animate: bool = Fa
                           class_="hit", data_ray=index)
             dot.append(_title(hit_title(ray)))
             for shadow in ray["hit"]["shadows"]:
-                _draw_shadow(svg, parent, observer, ray, index, shadow, view.light_points, reach, generation, animate)
+                _draw_shadow(svg, parent, viewpoint, ray, index, shadow, view.light_points, reach, generation, animate)
 
 
-def _draw_pixel_grid(svg: Svg, parent, observer, camera: dict, width: int, height: int) -> None:
+def _draw_pixel_grid(svg: Svg, parent, viewpoint, camera: dict, width: int, height: int) -> None:
     """Every pixel line for small images, at most GRID_MAX_LINES per direction otherwise."""
     o, u, v = (np.asarray(camera[k], dtype=float) for k in ("window_origin", "window_u", "window_v"))
     grid = svg.add(parent, "g", id="pixel-grid", stroke="#999999", stroke_width="0.6")
@@ -257,11 +257,11 @@ def _draw_pixel_grid(svg: Svg, parent, observer, camera: dict, width: int, heigh
         stride = 1 if count <= 2 * GRID_MAX_LINES else math.ceil(count / GRID_MAX_LINES)
         for i in range(0, count + 1, stride):
             start = o + i / count * along
-            svg.line(grid, *observer.project([start, start + across]))
-    svg.text(parent, *(observer.project(o + v)[0] + (0, 16)), f"view plane: {width} x {height} pixels", 11)
+            svg.line(grid, *viewpoint.project([start, start + across]))
+    svg.text(parent, *(viewpoint.project(o + v)[0] + (0, 16)), f"view plane: {width} x {height} pixels", 11)
 
 
-def _draw_shadow(svg, parent, observer, ray, index, shadow, light_points, reach, generation, animate) -> None:
+def _draw_shadow(svg, parent, viewpoint, ray, index, shadow, light_points, reach, generation, animate) -> None:
     origin = np.asarray(shadow.get("origin") or ray["hit"]["point"], dtype=float)
     direction = np.asarray(shadow["direction"], dtype=float)
     blocked = shadow["blocked_by"]
@@ -271,7 +271,7 @@ def _draw_shadow(svg, parent, observer, ray, index, shadow, light_points, reach,
         end = light_points.get(shadow["light"], origin + shadow["length"] * direction)
     else:
         end = origin + reach * direction
-    a, b = observer.project([origin, end])
+    a, b = viewpoint.project([origin, end])
     segment = svg.line(parent, a, b, stroke=RAY_COLORS["shadow"], stroke_width="1.5", stroke_dasharray="5 4",
                        class_=f"ray shadow {'blocked' if blocked else 'lit'} generation-{generation}", data_ray=index)
     segment.append(_title(shadow_title(shadow, ray)))

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from whitted.core.colours import srgb_decode, srgb_encode
-from whitted.grader import images
-from whitted.grader.images import Normalised, compare, normalise
+from whitted.grader import image_metrics as images
+from whitted.grader.image_metrics import Normalised, compare, normalise
 
 
 def test_normalisation_divides_by_the_largest_code_of_the_stored_type():

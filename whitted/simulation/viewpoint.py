@@ -1,6 +1,6 @@
-"""The observer: a parallel projection of the world from outside the camera.
+"""The viewpoint of the drawings: a parallel projection of the world from outside the camera.
 
-The observer looks at the scene from the direction
+The viewpoint looks at the scene from the direction
 
     o = cos(elevation) (cos(azimuth) B + sin(azimuth) R) + sin(elevation) U
 
@@ -35,10 +35,10 @@ def camera_axes(camera: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 @dataclass(frozen=True)
-class Observer:
+class Viewpoint:
     right: np.ndarray  # screen x axis in world space
     up: np.ndarray  # screen y axis (upwards) in world space
-    view: np.ndarray  # the direction the observer looks
+    view: np.ndarray  # the direction the viewpoint looks
     scale: float  # SVG pixels per scene unit
     center_world: np.ndarray  # (2,) projected world point at the panel centre
     center_panel: np.ndarray  # (2,) that point in SVG pixels
@@ -55,13 +55,13 @@ class Observer:
         return np.atleast_2d(np.asarray(points, dtype=float)) @ self.view
 
 
-def choose_observer(camera: dict, points, panel: tuple[float, float, float, float], azimuth=DEFAULT_AZIMUTH,
-                    elevation=DEFAULT_ELEVATION, margin: float = 30.0) -> Observer:
-    """An observer that frames ``points`` (``(N, 3)``) inside ``panel`` = ``(x, y, width, height)``."""
+def choose_viewpoint(camera: dict, points, panel: tuple[float, float, float, float], azimuth=DEFAULT_AZIMUTH,
+                    elevation=DEFAULT_ELEVATION, margin: float = 30.0) -> Viewpoint:
+    """An viewpoint that frames ``points`` (``(N, 3)``) inside ``panel`` = ``(x, y, width, height)``."""
     right, up, forward = camera_axes(camera)
     az, el = math.radians(azimuth), math.radians(elevation)
-    towards_observer = math.cos(el) * (math.cos(az) * -forward + math.sin(az) * right) + math.sin(el) * up
-    view = -towards_observer / np.linalg.norm(towards_observer)
+    towards_viewer = math.cos(el) * (math.cos(az) * -forward + math.sin(az) * right) + math.sin(el) * up
+    view = -towards_viewer / np.linalg.norm(towards_viewer)
     screen_right = np.cross(view, up)
     if np.linalg.norm(screen_right) < 1e-9:  # looking straight down or up
         screen_right = right
@@ -73,4 +73,4 @@ def choose_observer(camera: dict, points, panel: tuple[float, float, float, floa
     extent = np.maximum(high - low, 1e-9)
     x, y, width, height = panel
     scale = min((width - 2 * margin) / extent[0], (height - 2 * margin) / extent[1])
-    return Observer(screen_right, screen_up, view, float(scale), (low + high) / 2, np.array([x + width / 2, y + height / 2]))
+    return Viewpoint(screen_right, screen_up, view, float(scale), (low + high) / 2, np.array([x + width / 2, y + height / 2]))

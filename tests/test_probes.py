@@ -39,11 +39,6 @@ def test_probe_with_several_samples_matches_the_pixel_too():
 
 
 @pytest.fixture(scope="module")
-def showcase():
-    return compile_file(SCENES / "whitted_1980.usda")
-
-
-@pytest.fixture(scope="module")
 def glass_probe(showcase):
     # Pixel (400, 230) sees the glass sphere in the showcase.
     return probe_pixels(showcase, [(400, 230)])[0]
