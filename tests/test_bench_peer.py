@@ -20,9 +20,8 @@ from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade
 
 from conftest import ROOT
 
-sys.path.insert(0, str(ROOT / "benchmarks"))
-import povray_export  # noqa: E402
-import sphere_scenes  # noqa: E402
+import povray_export
+import sphere_scenes
 
 NUMBER = r"-?\d+(?:\.\d+)?(?:e-?\d+)?"
 

@@ -1,11 +1,6 @@
 """The start-up benchmark's reading of ``python -X importtime`` (the timings themselves are not tested)."""
 
-import sys
-
-from conftest import ROOT
-
-sys.path.insert(0, str(ROOT / "benchmarks"))
-import bench_startup  # noqa: E402
+import bench_startup
 
 REPORT = """\
 import time: self [us] | cumulative | imported package

@@ -8,7 +8,6 @@ compiler supports: nested and reset transforms, references, instanced and
 inherited prims, invisible prims and a failing xform op.
 """
 
-import sys
 
 import numpy as np
 import pytest
@@ -20,7 +19,6 @@ from whitted.compiler.geometry import _similarity_scale
 from whitted.compiler.transforms import _affine_problem, world_matrix
 from whitted.core.affine import SINGULAR_RTOL, affine_problem, similarity_scale
 
-from conftest import ROOT
 
 
 def _rotation(axis: int, degrees: float) -> np.ndarray:
@@ -177,11 +175,7 @@ def Sphere "Fine" { }
 
 
 def test_sphere_series_compiles_to_its_layout(tmp_path):
-    sys.path.insert(0, str(ROOT / "benchmarks"))
-    try:
-        from sphere_scenes import PALETTE, sphere_layout, write_usd
-    finally:
-        sys.path.remove(str(ROOT / "benchmarks"))
+    from sphere_scenes import PALETTE, sphere_layout, write_usd
     layout = sphere_layout(40)
     scene = compile_file(write_usd(layout, tmp_path / "spheres.usda", width=32, height=24))
     assert scene.ellipsoids is None

@@ -8,7 +8,6 @@ snapshot these tests make is checked for NaN and Inf where it is made
 """
 
 import json
-import sys
 import warnings
 
 import numpy as np
@@ -28,8 +27,7 @@ from whitted.tracer.scene import build_render_scene
 from whitted.tracer.snapshot import write_snapshot
 from whitted.tracer.wavefront import RayBudgetExceeded
 
-sys.path.insert(0, str(ROOT / "benchmarks"))
-import stability_sweep as sweep  # noqa: E402
+import stability_sweep as sweep
 
 W, H = 48, 36
 
