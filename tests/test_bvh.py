@@ -157,10 +157,13 @@ SHIPPED = sorted(p.name for p in SCENES.glob("*.usda"))
 
 @pytest.mark.parametrize("name", SHIPPED)
 def test_shipped_scenes_render_the_same_bytes_with_the_bvh(name):
-    scene = compile_file(SCENES / name).with_settings(width=40, height=30)
+    # Brute force over the teapot's 102,080 triangles costs some 7 ms a ray: its middle rows, where the pot is.
+    width, height, rows = (40, 30, range(0, 30)) if name != "mesh_teapot.usda" else (40, 30, range(12, 18))
+    scene = compile_file(SCENES / name).with_settings(width=width, height=height)
     brute, fast = (build_render_scene(scene, accelerate=a) for a in (False, True))
-    rows = range(0, 30)
-    assert np.array_equal(render_rows(brute, rows)[0], render_rows(fast, rows)[0])
+    image = render_rows(fast, rows)[0]
+    assert image.std() > 0  # something is drawn in the rows compared
+    assert np.array_equal(render_rows(brute, rows)[0], image)
 
 
 def test_a_mixed_scene_renders_the_same_bytes_with_the_bvh_in_both_precisions():

@@ -38,6 +38,13 @@ BUGS = {  # variant -> (case, the code it must get there)
     "no-texture": ("textured-floor", "texture-color"),
     "acne": ("csg-lens", "self-intersection"),
 }
+BUG_CASES = {  # the cases each bug is handed in on: its own, and those where a knock-on code could wrongly appear
+    "inverted-ratio": ["refraction", "csg-lens"],
+    "csg-operand-prim": ["csg-lens"],
+    "depth-short": CASES,
+    "no-texture": ["textured-floor"],
+    "acne": ["csg-lens", "depth-3"],
+}
 
 
 @pytest.fixture(scope="module")
@@ -47,8 +54,10 @@ def graded(tmp_path_factory):
     assignment = a3_subset(folder / "a3", CASES)
     golden, submissions, report = folder / "golden", folder / "submissions", folder / "report"
     assert main(["golden", str(assignment), "-o", str(golden), "--workers", "1", "--quiet"]) == 0
-    for variant in CORRECT + list(BUGS):
+    for variant in CORRECT:
         hand_in(assignment, submissions / variant, variant)
+    for variant in BUGS:  # a bug where it shows (make demo hands in every bug on every case)
+        hand_in(assignment, submissions / variant, variant, cases=BUG_CASES[variant])
     assert main(["grade", "--golden", str(golden), "--submissions", str(submissions), "-o", str(report), "--workers", "0", "--quiet"]) == 0
     return {variant: json.loads((report / variant / "feedback.json").read_text()) for variant in CORRECT + list(BUGS)}
 
@@ -67,7 +76,7 @@ def test_each_bug_of_the_independent_tracer_is_named_by_its_code(graded, variant
     codes = [d["code"] for d in case["diagnoses"]]
     assert code in codes and case["score"] < case["points"], (codes, case["concepts"])
     for other in graded[variant]["cases"]:
-        if other["score"] < other["points"]:
+        if other["case"] in BUG_CASES[variant] and other["score"] < other["points"]:
             assert {d["code"] for d in other["diagnoses"]} & {code, "surface-acne"}, (other["case"], other["diagnoses"])
 
 
