@@ -2,8 +2,10 @@
 
 A ``UsdGeomSphere`` under a similarity transform (rotation, translation,
 uniform scale) becomes a world-space sphere; under any other affine transform
-it is an ellipsoid, traced in object space. A ``UsdGeomPlane`` is a *bounded*
-plane of ``width`` by ``length`` centred at its origin (see ``docs/ir.md``).
+it is an ellipsoid, traced in object space (the rule is
+:func:`whitted.core.scene_rules.sphere_row`, shared with ``SceneBuilder``).
+A ``UsdGeomPlane`` is a *bounded* plane of ``width`` by ``length`` centred at
+its origin (see ``docs/ir.md``).
 A ``UsdGeomMesh`` becomes triangles (:mod:`whitted.compiler.mesh`), added as
 one block of rows per mesh.
 """
@@ -17,8 +19,9 @@ from typing import get_args, get_type_hints
 import numpy as np
 from pxr import Usd, UsdGeom
 
-from whitted.core.affine import PLANE_AXES, similarity_scale
-from whitted.core.ir import PRIMITIVE_KINDS, TABLES, SceneIR, columns_of, make_table
+from whitted.core.affine import PLANE_AXES
+from whitted.core.ir import PRIMITIVE_KINDS, SceneIR, make_table
+from whitted.core.scene_rules import joined_blocks, sphere_row
 
 from .diagnostics import Collector
 from .materials import MaterialTable
@@ -78,17 +81,6 @@ class PrimitiveTables:
             raise ValueError(f"the IR table {table} has no column {', '.join(unknown)}")
         self.blocks.setdefault(table, []).append((columns, fallbacks))
 
-    def _joined_blocks(self, table: str) -> dict[str, np.ndarray]:
-        """The table's blocks as whole columns; an optional column no block has is empty (no rows)."""
-        blocks = self.blocks[table]
-        joined = {}
-        for name, spec in columns_of(TABLES[table]).items():
-            if any(name in columns for columns, _ in blocks):
-                joined[name] = np.concatenate([columns[name] if name in columns else fallbacks[name] for columns, fallbacks in blocks])
-            else:
-                joined[name] = np.zeros((0, *spec.shape[1:]), dtype=spec.dtype)
-        return joined
-
     def row_count(self, table: str, column: str) -> int:
         """How many values column ``column`` of ``table`` holds so far."""
         return len(self.rows.get(table, {}).get(column, ()))
@@ -107,7 +99,7 @@ class PrimitiveTables:
         out: dict[str, object] = {}
         for table in PRIMITIVE_KINDS:
             if table in self.blocks:
-                out[table] = make_table(table, **self._joined_blocks(table))
+                out[table] = make_table(table, **joined_blocks(table, self.blocks[table]))
                 continue
             rows = self.rows.get(table, {})
             if not any(rows.values()):
@@ -144,32 +136,15 @@ def _positive_length(prim: Usd.Prim, name: str, collector: Collector) -> float |
     return value
 
 
-_IDENTITY = np.eye(3)
-
-
-def _similarity_scale(linear: np.ndarray) -> float | None:
-    """:func:`similarity_scale`, with its answer for an unscaled, unrotated prim (1.0 exactly) given at once.
-
-    Most prims of a big scene are only translated; ``similarity_scale`` of
-    the identity is ``sqrt(3 / 3) == 1.0``, so the shortcut changes no value.
-    """
-    return 1.0 if (linear == _IDENTITY).all() else similarity_scale(linear)
-
-
 def add_sphere(prim: Usd.Prim, tables: PrimitiveTables, materials: MaterialTable, collector: Collector) -> None:
     radius = _positive_length(prim, "radius", collector)
     matrix = world_matrix(prim, collector)
     material = materials.index_for(prim)  # read even when the sphere is wrong: every problem of the prim in one run
     if radius is None or matrix is None:
         return
-    scale = _similarity_scale(matrix[:3, :3])
     # A textured sphere keeps its full transform: its (u, v) turn with it.
-    if scale is not None and not materials.is_textured(material):
-        tables.add_row("spheres", center=matrix[:3, 3].copy(), radius=radius * scale, material=material, prim=tables.prim_index(prim))
-        return
-    to_world = matrix @ np.diag([radius, radius, radius, 1.0])
-    tables.add_row("ellipsoids", object_to_world=to_world, world_to_object=np.linalg.inv(to_world), material=material,
-                   prim=tables.prim_index(prim))
+    table, columns = sphere_row(matrix, radius, keep_transform=materials.is_textured(material))
+    tables.add_row(table, **columns, material=material, prim=tables.prim_index(prim))
 
 
 def add_plane(prim: Usd.Prim, tables: PrimitiveTables, materials: MaterialTable, collector: Collector) -> None:

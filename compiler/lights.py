@@ -16,7 +16,8 @@ import numpy as np
 from pxr import Usd, UsdLux
 
 from whitted.core.affine import similarity_scale
-from whitted.core.ir import LIGHT_DISTANT, LIGHT_POINT, Lights, make_table
+from whitted.core.ir import Lights
+from whitted.core.scene_rules import emitted_intensity, light_row, lights_table
 
 from .diagnostics import Collector
 from .geometry import PrimitiveTables
@@ -48,36 +49,31 @@ def light_intensity(prim: Usd.Prim, collector: Collector) -> np.ndarray | None:
                 collector.error_at(prim, "colour temperature must be from 500 to 50000 kelvin", "inputs:colorTemperature", kelvin)
             return None
         rgb = rgb * np.array(UsdLux.BlackbodyTemperatureAsRgb(kelvin), dtype=np.float64)
-    return rgb * intensity * 2.0**exposure
+    return emitted_intensity(rgb, intensity, exposure)
 
 
 def add_light(prim: Usd.Prim, rows: list[tuple], tables: PrimitiveTables, collector: Collector) -> bool:
     """Append a supported light to ``rows``; return False for unsupported types."""
     if prim.IsA(UsdLux.SphereLight):
-        kind = LIGHT_POINT
+        kind = "point"
     elif prim.IsA(UsdLux.DistantLight):
-        kind = LIGHT_DISTANT
+        kind = "distant"
     else:
         return False
     color = light_intensity(prim, collector)
     matrix = world_matrix(prim, collector)
     if color is None or matrix is None:
         return True
-    position = np.zeros(3)
-    direction = np.zeros(3)
-    radius = 0.0
-    if kind == LIGHT_POINT:
-        position = matrix[:3, 3].copy()
+    if kind == "point":
         radius = read(prim, "inputs:radius", "float", collector, 0.0) or 0.0
         radius *= similarity_scale(matrix[:3, :3]) or float(np.cbrt(abs(np.linalg.det(matrix[:3, :3]))))
+        columns = {"position": matrix[:3, 3].copy(), "radius": radius}
     else:
         towards = matrix[:3, :3] @ np.array([0.0, 0.0, 1.0])
-        direction = towards / np.linalg.norm(towards)
-    rows.append((kind, position, direction, color, radius, tables.prim_index(prim)))
+        columns = {"direction": towards / np.linalg.norm(towards)}
+    rows.append(light_row(kind, color=color, prim=tables.prim_index(prim), **columns))
     return True
 
 
-def build_lights(rows: list[tuple]) -> Lights | None:
-    if not rows:
-        return None
-    return make_table("lights", **dict(zip(("kind", "position", "direction", "color", "radius", "prim"), zip(*rows))))
+def build_lights(rows: list[dict]) -> Lights | None:
+    return lights_table(rows)

@@ -6,7 +6,9 @@ triangles as fans from their first corner, in NumPy (USD's Python API has no
 triangulation), which is exact for the convex faces meshes are made of.
 Corners are ordered counter-clockwise seen from the outward side: a
 ``leftHanded`` mesh, and a mesh under a mirroring transform, have two corners
-of each triangle swapped. Normals (``primvars:normals``, else ``normals``) and
+of each triangle swapped (the winding, the world transform of points and
+normals and the flat fallbacks are :mod:`whitted.core.scene_rules`, shared
+with ``SceneBuilder``). Normals (``primvars:normals``, else ``normals``) and
 ``primvars:st`` are flattened by ``UsdGeomPrimvar.ComputeFlattened`` (indexed
 primvars) and spread to the triangle corners by their interpolation. Faces
 of a ``materialBind`` GeomSubset with a bound material take that material.
@@ -23,7 +25,8 @@ from __future__ import annotations
 import numpy as np
 from pxr import Usd, UsdGeom, UsdShade
 
-from whitted.core.ir import barycentric_st, geometric_normals
+from whitted.core.ir import geometric_normals
+from whitted.core.scene_rules import flat_fallbacks, outward_corners, winding_flips, world_normals, world_points
 
 from .diagnostics import Collector
 from .materials import MaterialTable
@@ -65,13 +68,9 @@ def add_mesh(prim: Usd.Prim, tables, materials: MaterialTable, collector: Collec
     _warn_subdivision(prim, collector)
     if matrix is None:
         return
-    flip = (get(prim, "orientation", collector) == UsdGeom.Tokens.leftHanded) != (np.linalg.det(matrix[:3, :3]) < 0)
-    if flip:  # counter-clockwise seen from the outward side; each corner keeps its own normal and st
-        corners = corners[:, [0, 2, 1]]
-        normals = None if normals is None else normals[:, [0, 2, 1]]
-        st = None if st is None else st[:, [0, 2, 1]]
-    world_points = points @ matrix[:3, :3].T + matrix[:3, 3]
-    vertices = world_points[mesh["indices"][corners]]  # (T, 3, 3)
+    if winding_flips(get(prim, "orientation", collector) == UsdGeom.Tokens.leftHanded, matrix[:3, :3]):
+        corners, normals, st = outward_corners(corners), outward_corners(normals), outward_corners(st)
+    vertices = world_points(points, matrix)[mesh["indices"][corners]]  # (T, 3, 3)
     unit, keep = geometric_normals(vertices)
     dropped = int(np.count_nonzero(~keep))
     if dropped:
@@ -84,16 +83,14 @@ def add_mesh(prim: Usd.Prim, tables, materials: MaterialTable, collector: Collec
         "prim": np.full(int(np.count_nonzero(keep)), tables.prim_index(prim), dtype=np.int32),
     }
     if normals is not None:
-        world_normals = normals[keep] @ np.linalg.inv(matrix[:3, :3])  # rows times the inverse transpose's transpose
-        length = np.linalg.norm(world_normals, axis=2, keepdims=True)
-        if np.any(length == 0):
+        columns["normals"] = world_normals(normals[keep], matrix)
+        if columns["normals"] is None:
             problem = "normals must be non-zero vectors"
             collector.error_at(prim, problem, "primvars:normals" if prim.HasAttribute("primvars:normals") else "normals")
             return
-        columns["normals"] = world_normals / length
     if st is not None:
         columns["st"] = st[keep]
-    tables.add_block("triangles", columns, fallbacks={"normals": np.repeat(unit[:, None, :], 3, axis=1), "st": barycentric_st(len(unit))})
+    tables.add_block("triangles", columns, fallbacks=flat_fallbacks(unit))
 
 
 def fan_triangles(counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

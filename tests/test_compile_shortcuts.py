@@ -16,7 +16,7 @@ from pxr import Usd, UsdGeom
 
 from whitted.compiler import compile_file
 from whitted.compiler.diagnostics import Collector
-from whitted.compiler.geometry import _similarity_scale
+from whitted.core.scene_rules import sphere_scale
 from whitted.compiler.transforms import _affine_problem, world_matrix
 from whitted.core.affine import SINGULAR_RTOL, affine_problem, similarity_scale
 
@@ -70,7 +70,7 @@ def test_affine_check_shortcut_agrees_with_affine_problem(name, matrix):
 def test_similarity_shortcut_agrees_with_similarity_scale(name, matrix):
     if not np.all(np.isfinite(matrix)):
         return  # a transform with NaN is refused before any scale is asked for
-    assert _similarity_scale(matrix[:3, :3]) == similarity_scale(matrix[:3, :3])
+    assert sphere_scale(matrix[:3, :3]) == similarity_scale(matrix[:3, :3])
 
 
 TRANSFORMED_SCENE = '''

@@ -3,7 +3,9 @@
 For each thing a USD scene can say about spheres, bounded planes, point and
 distant lights, a look-at camera, materials and render settings, the builder
 takes the same values and writes the same rows, in the same order, by the
-compiler's rules (``docs/scene-format.md``):
+compiler's rules (``docs/scene-format.md``); the rules that need no USD (the
+sphere-or-ellipsoid choice, a mesh's winding and normals, light rows by
+column name) are :mod:`whitted.core.scene_rules`, which the compiler calls too:
 
 * primitives and lights take prim paths in the order they are added (the
   compiler's traversal order);
@@ -29,8 +31,8 @@ import numbers
 
 import numpy as np
 
-from whitted.core import ir
-from whitted.core.affine import PLANE_AXES, affine_problem, similarity_scale
+from whitted.core import ir, scene_rules
+from whitted.core.affine import PLANE_AXES, affine_problem
 from whitted.options import settings_changes
 
 DEFAULT_MATERIAL_NAME = "<default>"
@@ -67,11 +69,9 @@ class SceneBuilder:
         self._material_rows: dict[str, int] = {}  # name -> row, in order of first use
         self._prim_paths: list[str] = []
         self._counts = {"sphere": 0, "plane": 0, "mesh": 0, "light": 0}
-        self._spheres: list[tuple] = []
-        self._ellipsoids: list[tuple] = []
-        self._planes: list[tuple] = []
-        self._meshes: list[dict] = []  # per mesh: vertices (T, 3, 3), normals and st (T, 3, k) or None, material, prim
-        self._lights: list[tuple] = []
+        self._rows: dict[str, list[dict]] = {"spheres": [], "ellipsoids": [], "planes": []}  # table -> rows by column name
+        self._mesh_blocks: list[tuple[dict, dict]] = []  # per mesh: its triangles' columns and fallbacks (scene_rules.joined_blocks)
+        self._lights: list[dict] = []  # scene_rules.light_row rows
         self._settings = ir.Settings()
         self._camera: dict | None = None
 
@@ -172,12 +172,9 @@ class SceneBuilder:
         matrix[:3, 3] = center
         if transform is not None:
             matrix = _affine(transform, "sphere transform") @ matrix
-        scale = similarity_scale(matrix[:3, :3])
-        if scale is not None and not keep_transform:
-            self._spheres.append((matrix[:3, 3].copy(), radius * scale, *self._register("sphere", name, material)))
-        else:
-            to_world = matrix @ np.diag([radius, radius, radius, 1.0])
-            self._ellipsoids.append((to_world, np.linalg.inv(to_world), *self._register("sphere", name, material)))
+        table, columns = scene_rules.sphere_row(matrix, radius, keep_transform)
+        material_row, prim = self._register("sphere", name, material)
+        self._rows[table].append(dict(columns, material=material_row, prim=prim))
         return self
 
     def plane(
@@ -225,7 +222,8 @@ class SceneBuilder:
             length = _number(length, "plane length", minimum=0.0, inclusive=False)
             n = _unit(normal, "plane normal")
             u, v = _rectangle_axes(n, width, length)
-        self._planes.append((center, u, v, n, *self._register("plane", name, material)))
+        material_row, prim = self._register("plane", name, material)
+        self._rows["planes"].append(dict(center=center, half_u=u, half_v=v, normal=n, material=material_row, prim=prim))
         return self
 
     def mesh(
@@ -255,23 +253,24 @@ class SceneBuilder:
             raise ValueError(f"mesh points: a mesh needs at least 3 points, got {len(p)}")
         corners = _indices(triangles, len(p))
         matrix = np.eye(4) if transform is None else _affine(transform, "mesh transform")
-        if np.linalg.det(matrix[:3, :3]) < 0:
-            corners = corners[:, [0, 2, 1]]  # counter-clockwise seen from the outward side
-        world = p @ matrix[:3, :3].T + matrix[:3, 3]
-        vertices = world[corners]
-        _, has_area = ir.geometric_normals(vertices)
+        if scene_rules.winding_flips(False, matrix[:3, :3]):  # counter-clockwise seen from the outward side
+            corners = scene_rules.outward_corners(corners)
+        vertices = scene_rules.world_points(p, matrix)[corners]
+        unit, has_area = ir.geometric_normals(vertices)
         if not np.all(has_area):
             raise ValueError(f"mesh triangles: triangle {int(np.flatnonzero(~has_area)[0])} has no area (its corners are collinear)")
-        shading = None
+        columns = {"vertices": vertices}
         if normals is not None:
-            n = _array(normals, "mesh normals", (len(p), 3)) @ np.linalg.inv(matrix[:3, :3])  # by the inverse transpose
-            length = np.linalg.norm(n, axis=1, keepdims=True)
-            if np.any(length == 0):
+            shading = scene_rules.world_normals(_array(normals, "mesh normals", (len(p), 3)), matrix)
+            if shading is None:
                 raise ValueError("mesh normals must be non-zero vectors")
-            shading = (n / length)[corners]
-        coordinates = None if st is None else _array(st, "mesh st", (len(p), 2))[corners]
+            columns["normals"] = shading[corners]
+        if st is not None:
+            columns["st"] = _array(st, "mesh st", (len(p), 2))[corners]
         material_row, prim = self._register("mesh", name, material)
-        self._meshes.append({"vertices": vertices, "normals": shading, "st": coordinates, "material": material_row, "prim": prim})
+        count = len(vertices)
+        columns.update(material=np.full(count, material_row, np.int32), prim=np.full(count, prim, np.int32))
+        self._mesh_blocks.append((columns, scene_rules.flat_fallbacks(unit)))
         return self
 
     # ----------------------------------------------------------------- lights
@@ -286,7 +285,7 @@ class SceneBuilder:
         position = _vector(position, "point_light position")
         il = _intensity(color, intensity, "point_light")
         radius = _number(radius, "point_light radius", minimum=0.0)
-        self._lights.append((ir.LIGHT_POINT, position, np.zeros(3), il, radius, self._add_prim("light", name)))
+        self._lights.append(scene_rules.light_row("point", position=position, color=il, radius=radius, prim=self._add_prim("light", name)))
         return self
 
     def distant_light(self, towards_light, *, color=(1.0, 1.0, 1.0), intensity: float = 1.0,
@@ -294,7 +293,7 @@ class SceneBuilder:
         """Add a distant light shining from direction ``towards_light`` (towards the light, any length)."""
         direction = _unit(towards_light, "distant_light towards_light")
         il = _intensity(color, intensity, "distant_light")
-        self._lights.append((ir.LIGHT_DISTANT, np.zeros(3), direction, il, 0.0, self._add_prim("light", name)))
+        self._lights.append(scene_rules.light_row("distant", direction=direction, color=il, prim=self._add_prim("light", name)))
         return self
 
     # ----------------------------------------------------------------- camera and settings
@@ -349,13 +348,9 @@ class SceneBuilder:
         c = dict(self._camera)
         prim = c.pop("prim")
         camera = dataclasses.replace(ir.look_at_camera(aspect=s.width / s.height, **c), prim=prim)
-        tables = {
-            "spheres": _table("spheres", ("center", "radius", "material", "prim"), self._spheres),
-            "ellipsoids": _table("ellipsoids", ("object_to_world", "world_to_object", "material", "prim"), self._ellipsoids),
-            "planes": _table("planes", ("center", "half_u", "half_v", "normal", "material", "prim"), self._planes),
-            "lights": _table("lights", ("kind", "position", "direction", "color", "radius", "prim"), self._lights),
-            "triangles": self._triangle_table(),
-        }
+        tables = {table: _table(table, rows) for table, rows in self._rows.items()}
+        tables["triangles"] = ir.make_table("triangles", **scene_rules.joined_blocks("triangles", self._mesh_blocks)) if self._mesh_blocks else None
+        tables["lights"] = scene_rules.lights_table(self._lights)
         return ir.make_scene(
             camera=camera,
             settings=s,
@@ -364,26 +359,6 @@ class SceneBuilder:
             source=self._source,
             **tables,
         )
-
-    def _triangle_table(self) -> ir.Triangles | None:
-        """Every mesh in one table; normals and st only if some mesh has them (the others get the compiler's fallbacks)."""
-        if not self._meshes:
-            return None
-        columns = {
-            "vertices": np.concatenate([m["vertices"] for m in self._meshes]),
-            "material": np.concatenate([np.full(len(m["vertices"]), m["material"], np.int32) for m in self._meshes]),
-            "prim": np.concatenate([np.full(len(m["vertices"]), m["prim"], np.int32) for m in self._meshes]),
-        }
-        fallbacks = {
-            "normals": lambda m: np.repeat(ir.geometric_normals(m["vertices"])[0][:, None, :], 3, axis=1),
-            "st": lambda m: ir.barycentric_st(len(m["vertices"])),
-        }
-        for key, fallback in fallbacks.items():
-            if any(m[key] is not None for m in self._meshes):
-                columns[key] = np.concatenate([fallback(m) if m[key] is None else m[key] for m in self._meshes])
-            else:
-                columns[key] = np.zeros((0, 3, 3 if key == "normals" else 2))
-        return ir.make_table("triangles", **columns)
 
     def _material_table(self) -> ir.Materials:
         names = list(self._material_rows) or [DEFAULT_MATERIAL_NAME]  # the compiler's table is never empty
@@ -396,8 +371,9 @@ class SceneBuilder:
 # --------------------------------------------------------------------------- checks and geometry
 
 
-def _table(name: str, columns: tuple[str, ...], rows: list[tuple]):
-    return ir.make_table(name, **dict(zip(columns, zip(*rows)))) if rows else None
+def _table(name: str, rows: list[dict]):
+    """IR table ``name`` of ``rows`` (column name -> value), or ``None`` without rows."""
+    return ir.make_table(name, **{column: [row[column] for row in rows] for column in ir.columns_of(ir.TABLES[name])}) if rows else None
 
 
 def _array(value, what: str, shape: tuple) -> np.ndarray:
@@ -459,7 +435,7 @@ def _intensity(color, intensity, what: str) -> np.ndarray:
     rgb = _vector(color, f"{what} color")
     if rgb.min() < 0:
         raise ValueError(f"{what} color must be >= 0, got {color!r}")
-    return rgb * _number(intensity, f"{what} intensity", minimum=0.0)
+    return scene_rules.emitted_intensity(rgb, _number(intensity, f"{what} intensity", minimum=0.0))
 
 
 def _affine(matrix, what: str) -> np.ndarray:

@@ -1,0 +1,167 @@
+"""The scene rules that need no USD, written once for the compiler and :class:`whitted.SceneBuilder`.
+
+Both make IR rows from the same kind of values (a world matrix, a radius,
+mesh points and corner indices, a light's colour): the compiler after
+reading them from USD (``whitted.compiler``), the builder after checking the
+arguments it was given (``whitted.builder``). The rules that turn those
+values into rows live here, so the two cannot drift apart:
+
+* a sphere under a similarity transform is a world-space sphere, under any
+  other affine transform (or when it keeps its transform) an ellipsoid
+  (:func:`sphere_row`);
+* a mesh's triangles run counter-clockwise seen from the outward side: a
+  left-handed mesh, or one under a mirroring transform, has two corners of
+  each triangle swapped (:func:`winding_flips`, :func:`outward_corners`);
+  points and shading normals go to the world by the transform and its
+  inverse transpose (:func:`world_points`, :func:`world_normals`); a
+  triangle without normals or st gets flat normals and barycentric st when
+  another block of the table has them (:func:`flat_fallbacks`,
+  :func:`joined_blocks`);
+* a light's intensity Il is ``color * intensity * 2**exposure``
+  (:func:`emitted_intensity`); a light row is given by column name, and the
+  columns its kind does not use are 0 (:func:`light_row`, :func:`lights_table`).
+
+NumPy and the IR's declarations only: the core imports no stage.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .affine import similarity_scale
+from .ir import LIGHT_KINDS, TABLES, Lights, barycentric_st, columns_of, make_table
+
+_IDENTITY = np.eye(3)
+
+
+def sphere_scale(linear: np.ndarray) -> float | None:
+    """:func:`whitted.core.affine.similarity_scale` of a 3x3 linear map, the identity's (1.0) given at once.
+
+    Most spheres of a big scene are only translated; ``similarity_scale`` of
+    the identity is ``sqrt(3 / 3) == 1.0``, so the shortcut changes no value.
+    """
+    return 1.0 if (linear == _IDENTITY).all() else similarity_scale(linear)
+
+
+def sphere_row(matrix: np.ndarray, radius: float, keep_transform: bool = False) -> tuple[str, dict[str, np.ndarray]]:
+    """``(table, columns)`` of a sphere of ``radius`` about the origin of the affine 4x4 ``matrix`` (object to world).
+
+    Under a similarity (rotation, translation, uniform scale) it is a row of
+    ``spheres`` (world centre and radius); under any other transform, or
+    with ``keep_transform`` (a textured sphere: its (u, v) turn with it), a
+    row of ``ellipsoids``: the unit sphere mapped by ``matrix @ scale(radius)``.
+    The columns ``material`` and ``prim`` are the caller's.
+    """
+    scale = sphere_scale(matrix[:3, :3])
+    if scale is not None and not keep_transform:
+        return "spheres", {"center": matrix[:3, 3].copy(), "radius": radius * scale}
+    to_world = matrix @ np.diag([radius, radius, radius, 1.0])
+    return "ellipsoids", {"object_to_world": to_world, "world_to_object": np.linalg.inv(to_world)}
+
+
+# --------------------------------------------------------------------------- meshes
+
+
+def winding_flips(left_handed: bool, linear: np.ndarray) -> bool:
+    """Whether a mesh's triangles get two corners swapped to run counter-clockwise seen from the outward side.
+
+    A ``leftHanded`` mesh winds the other way, and so does one under a
+    mirroring transform (``det(linear) < 0``); both together cancel.
+    """
+    return bool(left_handed) != bool(np.linalg.det(linear) < 0)
+
+
+def outward_corners(per_corner: np.ndarray | None) -> np.ndarray | None:
+    """``(T, 3, ...)`` values per triangle corner (indices, normals, st) with corners 1 and 2 swapped; ``None`` stays ``None``.
+
+    Each corner keeps its own values: swap the corner indices and every
+    per-corner column alike.
+    """
+    return None if per_corner is None else per_corner[:, [0, 2, 1]]
+
+
+def world_points(points: np.ndarray, matrix: np.ndarray) -> np.ndarray:
+    """``(V, 3)`` object-space points mapped by the affine 4x4 ``matrix`` (rows times its transpose, plus its translation)."""
+    return points @ matrix[:3, :3].T + matrix[:3, 3]
+
+
+def world_normals(normals: np.ndarray, matrix: np.ndarray) -> np.ndarray | None:
+    """Unit world-space normals of ``(..., 3)`` object-space ``normals``, by the inverse transpose of ``matrix``.
+
+    ``None`` when one of them is (or becomes) the zero vector, which has no
+    direction: the caller reports it.
+    """
+    world = normals @ np.linalg.inv(matrix[:3, :3])  # rows times the inverse transpose's transpose
+    length = np.linalg.norm(world, axis=-1, keepdims=True)
+    if np.any(length == 0):
+        return None
+    return world / length
+
+
+def flat_fallbacks(unit_normals: np.ndarray) -> dict[str, np.ndarray]:
+    """The ``normals`` and ``st`` of triangles that author none, given their ``(T, 3)`` unit geometric normals.
+
+    Flat shading (the geometric normal at every corner) and st equal to the
+    barycentric (b1, b2): what a block of ``triangles`` rows gets when another
+    block of the table has these columns (:func:`joined_blocks`).
+    """
+    return {"normals": np.repeat(unit_normals[:, None, :], 3, axis=1), "st": barycentric_st(len(unit_normals))}
+
+
+def joined_blocks(table: str, blocks: list[tuple[dict, dict]]) -> dict[str, np.ndarray]:
+    """Whole columns of IR table ``table`` from blocks of rows ``(columns, fallbacks)`` (a mesh's triangles each).
+
+    A column a block leaves out is one that may have no rows (the table's
+    optional columns): if another block has it, this block's rows of it are
+    ``fallbacks[name]``; if no block has it, it is empty (no rows).
+    """
+    joined = {}
+    for name, spec in columns_of(TABLES[table]).items():
+        if any(name in columns for columns, _ in blocks):
+            joined[name] = np.concatenate([columns[name] if name in columns else fallbacks[name] for columns, fallbacks in blocks])
+        else:
+            joined[name] = np.zeros((0, *spec.shape[1:]), dtype=spec.dtype)
+    return joined
+
+
+# --------------------------------------------------------------------------- lights
+
+
+def emitted_intensity(color, intensity: float, exposure: float = 0.0) -> np.ndarray:
+    """Il, linear RGB: ``color * intensity * 2**exposure`` (USD's emitted radiance; no distance falloff)."""
+    return np.asarray(color, dtype=np.float64) * intensity * 2.0**exposure
+
+
+LIGHT_ROW_REQUIRED = ("kind", "color", "prim")
+"""The columns every light row gives; the others belong to some kinds and are 0 for the rest."""
+
+
+def light_row(kind: str, **columns) -> dict[str, object]:
+    """One row of the IR's light table, by column name: ``kind`` (a name of ``LIGHT_KINDS``) and its columns.
+
+    ``color`` (Il) and ``prim`` are required; a column of :class:`whitted.core.ir.Lights`
+    the kind does not give (a point light's ``direction``, a distant light's
+    ``position`` and ``radius``) is 0. A name the table does not declare is
+    a ``ValueError``.
+    """
+    if kind not in LIGHT_KINDS:
+        raise ValueError(f"{kind!r} is not an IR light kind ({', '.join(LIGHT_KINDS)})")
+    specs = columns_of(Lights)
+    unknown = sorted(set(columns) - set(specs))
+    if unknown:
+        raise ValueError(f"the IR light table has no column {', '.join(unknown)} (it has {', '.join(specs)})")
+    missing = [name for name in LIGHT_ROW_REQUIRED if name != "kind" and name not in columns]
+    if missing:
+        raise ValueError(f"a light row needs {', '.join(missing)}")
+    row: dict[str, object] = {"kind": LIGHT_KINDS.index(kind)}
+    for name, spec in specs.items():
+        if name != "kind":
+            row[name] = columns[name] if name in columns else np.zeros(spec.shape[1:], dtype=spec.dtype)
+    return row
+
+
+def lights_table(rows: list[dict]) -> Lights | None:
+    """The IR light table of :func:`light_row` rows, in their order; ``None`` for no lights."""
+    if not rows:
+        return None
+    return make_table("lights", **{name: [row[name] for row in rows] for name in columns_of(Lights)})
