@@ -40,7 +40,7 @@ def compile_stage(stage: Usd.Stage, source: str = "") -> SceneIR:
     settings = render.settings
     tables = PrimitiveTables()
     materials = MaterialTable(collector)
-    light_rows: list[tuple] = []
+    light_rows: list[dict] = []  # rows of the IR light table by column name (compiler.lights)
     skipped: dict[str, list[str]] = defaultdict(list)
     cameras: list[Usd.Prim] = []
 
