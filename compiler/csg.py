@@ -20,7 +20,7 @@ from pxr import Usd, UsdGeom, UsdShade
 from whitted.core.ir import CSG_DIFFERENCE, CSG_INTERSECTION, CSG_LEAF, CSG_OPERATIONS, CSG_UNION
 
 from .diagnostics import Collector
-from .geometry import PrimitiveTables, _positive_length
+from .geometry import PrimitiveTables, positive_length
 from .materials import MaterialTable
 from .transforms import note_transform_read, world_matrix
 from .values import get
@@ -82,7 +82,7 @@ class _SolidBuilder:
         return result
 
     def leaf(self, prim: Usd.Prim, material_from: Usd.Prim | None) -> int | None:
-        radius = _positive_length(prim, "radius", self.collector)
+        radius = positive_length(prim, "radius", self.collector)
         matrix = world_matrix(prim, self.collector)
         if radius is None or matrix is None:
             self.ok = False

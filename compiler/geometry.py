@@ -121,7 +121,8 @@ def _columns(table: str) -> tuple[str, ...]:
     return tuple(f.name for f in fields(table_class))
 
 
-def _positive_length(prim: Usd.Prim, name: str, collector: Collector) -> float | None:
+def positive_length(prim: Usd.Prim, name: str, collector: Collector) -> float | None:
+    """The float attribute ``name`` of ``prim`` if it is > 0 and at most MAX_LENGTH; else None, the problem collected."""
     value = read(prim, name, "float", collector)
     if value is None:
         if get(prim, name, collector) is None:
@@ -137,7 +138,7 @@ def _positive_length(prim: Usd.Prim, name: str, collector: Collector) -> float |
 
 
 def add_sphere(prim: Usd.Prim, tables: PrimitiveTables, materials: MaterialTable, collector: Collector) -> None:
-    radius = _positive_length(prim, "radius", collector)
+    radius = positive_length(prim, "radius", collector)
     matrix = world_matrix(prim, collector)
     material = materials.index_for(prim)  # read even when the sphere is wrong: every problem of the prim in one run
     if radius is None or matrix is None:
@@ -148,8 +149,8 @@ def add_sphere(prim: Usd.Prim, tables: PrimitiveTables, materials: MaterialTable
 
 
 def add_plane(prim: Usd.Prim, tables: PrimitiveTables, materials: MaterialTable, collector: Collector) -> None:
-    width = _positive_length(prim, "width", collector)
-    length = _positive_length(prim, "length", collector)
+    width = positive_length(prim, "width", collector)
+    length = positive_length(prim, "length", collector)
     axis = get(prim, "axis", collector)
     if axis not in PLANE_AXES:
         collector.error_at(prim, "unknown token (allowed: X, Y, Z)", "axis", axis)

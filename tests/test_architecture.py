@@ -158,12 +158,6 @@ def test_no_module_below_the_top_package_imports_a_name_from_it(layer):
     assert found == []
 
 
-# Private names still imported across modules, each with its reason to stay so; the list may only shrink.
-PRIVATE_IMPORTS_ALLOWED: set[str] = {
-    "whitted.compiler.csg imports whitted.compiler.geometry._positive_length",  # public once the shape rules move to whitted.core
-}
-
-
 def test_no_module_imports_another_modules_private_names():
     """A name with a leading underscore is its module's own: another module that needs it gets a public name."""
     found = set()
@@ -172,4 +166,4 @@ def test_no_module_imports_another_modules_private_names():
             owner, _, last = name.rpartition(".")
             if last.startswith("_") and not last.startswith("__") and owner != module:
                 found.add(f"{module} imports {name}")
-    assert found <= PRIVATE_IMPORTS_ALLOWED, sorted(found - PRIVATE_IMPORTS_ALLOWED)
+    assert sorted(found) == []
