@@ -334,7 +334,7 @@ def test_sizes_count_and_drawables_describe_the_table(kind):
     table = getattr(case.ir, kind)
     centre, smallest, largest, prim = case.shape.sizes(table)
     assert centre.shape == (len(smallest), 3) and np.all(np.isfinite(centre))
-    assert np.all(smallest > 0) and np.all(largest > 0) and np.all(np.isfinite(largest))
+    assert np.all(smallest > 0) and np.all(smallest <= largest) and np.all(np.isfinite(largest))
     assert np.all((prim >= 0) & (prim < len(case.ir.prim_paths)))
     drawables = case.shape.drawables(table, case.ir.prim_paths, case.ir.materials.diffuse_color)
     assert drawables and all(d["prim"] in case.ir.prim_paths and d["shape"] in ("quadric", "polygon") for d in drawables)

@@ -276,7 +276,9 @@ class Triangles(Shape):
 
         The watertight test has no tolerance, so a sliver's thin altitude is no
         feature that rounding breaks; what float32 must resolve is the
-        tessellation, whose scale is the typical triangle's size.
+        tessellation, whose scale is the typical triangle's size. A mesh of a
+        triangle or two can have an edge longer than its box's half diagonal:
+        its smallest feature is then taken as its largest.
         """
         vertices = np.asarray(table.vertices, np.float64)
         longest_edge = np.linalg.norm(vertices - np.roll(vertices, 1, axis=1), axis=2).max(axis=1)
@@ -287,7 +289,7 @@ class Triangles(Shape):
             corners = vertices[mine].reshape(-1, 3)
             lo, hi = corners.min(axis=0), corners.max(axis=0)
             centre[row], largest[row] = (lo + hi) / 2, np.linalg.norm(hi - lo) / 2
-            smallest[row] = np.median(longest_edge[mine])
+            smallest[row] = min(np.median(longest_edge[mine]), largest[row])
         return centre, smallest, largest, prims.astype(table.prim.dtype)
 
     def count(self, arrays: TriangleArrays) -> int:
