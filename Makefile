@@ -56,9 +56,9 @@ demo: $(STAMP)
 	$(BIN)/whitted trace scenes/whitted_1980.usda --pixel 400 230 --with-scene --image out/whitted_1980.png -o out
 	$(BIN)/whitted golden scenes/assignments/a3 -o out/a3-golden
 # The demo class (generated, not kept in the repository): a correct, a float32 and a 4-spp student, one per bug.
-	$(BIN)/python tests/data/make_submissions.py scenes/assignments/a3 -o out/a3-submissions
+	$(BIN)/python demo/make_submissions.py scenes/assignments/a3 -o out/a3-submissions
 	$(BIN)/whitted grade --golden out/a3-golden --submissions out/a3-submissions -o out/a3-report
-	$(BIN)/python tests/data/make_submissions.py --check out/a3-report
+	$(BIN)/python demo/make_submissions.py --check out/a3-report
 
 # The suite on every core (at most 4 test processes: many tests start render or Dask workers of their own),
 # a test file to one process, so that its module fixtures (goldens, graded classes) are made once.

@@ -1,6 +1,6 @@
 """Grading throughput (make bench): a class of 300 students x the 12 cases of a3, graded with 1 and 2 workers.
 
-The a3 goldens and the demo class (tests/data/make_submissions.py: 36
+The a3 goldens and the demo class (demo/make_submissions.py: 36
 students, whitted's own and the independent tracer's, correct and buggy) are
 made once into a temporary folder; the class of ``--students`` (300 by
 default) repeats the demo class's folders under new names (hard links: no
@@ -156,7 +156,7 @@ def main() -> int:
         workers, golden, submissions = args.run_one
         print(json.dumps(grade(Path(golden), Path(submissions), int(workers))))
         return 0
-    sys.path.insert(0, str(ROOT / "tests" / "data"))
+    sys.path.insert(0, str(ROOT / "demo"))
     from make_submissions import make_submissions
     from whitted.batch.golden import build_goldens
 

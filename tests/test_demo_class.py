@@ -1,7 +1,7 @@
-"""The demo class of ``make demo`` (tests/data/make_submissions.py), generated and graded end to end on a few cases.
+"""The demo class of ``make demo`` (demo/make_submissions.py), generated and graded end to end on a few cases.
 
 Right students (whitted itself, float32, 4 spp) must get every point and no
-diagnosis; each buggy one (a wrong tracer of tests/wrong_tracers.py) must lose
+diagnosis; each buggy one (a wrong tracer of demo/wrong_tracers.py) must lose
 credit under its concept with its code. ``make demo`` does the same on the
 whole of Assignment 3.
 """
@@ -26,7 +26,7 @@ STUDENTS = ["correct", "spp4", "refraction-exit", "reflection-unweighted", "srgb
 
 
 def _load_generator():
-    spec = importlib.util.spec_from_file_location("make_submissions", ROOT / "tests" / "data" / "make_submissions.py")
+    spec = importlib.util.spec_from_file_location("make_submissions", ROOT / "demo" / "make_submissions.py")
     module = importlib.util.module_from_spec(spec)
     sys.modules["make_submissions"] = module  # the module puts its folder on sys.path: worker processes import it by this name
     spec.loader.exec_module(module)

@@ -1,6 +1,6 @@
 """Ray-tree credit and diagnoses: whitted's own tracer, made wrong one bug at a time, against its goldens.
 
-Each wrong tracer (tests/wrong_tracers.py) patches one of whitted's functions (the bug a student
+Each wrong tracer (demo/wrong_tracers.py) patches one of whitted's functions (the bug a student
 makes); its trees of small shipped scenes must lose credit under the right
 concept with the right code, while correct trees (float64, float32, another
 spp) get full credit and no diagnosis at all.

@@ -1,4 +1,4 @@
-"""The grader judged against a tracer it did not write (tests/independent_student/), and the tolerance model's lines.
+"""The grader judged against a tracer it did not write (demo/independent_student/), and the tolerance model's lines.
 
 The independent tracer was written from the student documents only, with
 conventions of its own (epsilon offsets, its own jitter, no weight cut-off,
@@ -14,7 +14,6 @@ from __future__ import annotations
 import copy
 import json
 import re
-import sys
 
 import pytest
 
@@ -26,8 +25,7 @@ from whitted.tracer import probe, snapshot
 
 from conftest import ROOT, a3_subset
 
-sys.path.insert(0, str(ROOT / "tests"))
-from independent_student.handin import hand_in  # noqa: E402
+from independent_student.handin import hand_in
 
 CASES = ["refraction", "csg-lens", "textured-floor", "depth-3"]
 CORRECT = ["correct", "tmin", "offset-along-ray", "offset-1e-4", "minimal", "rounded", "float32", "spp4"]

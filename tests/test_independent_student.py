@@ -1,4 +1,4 @@
-"""Unit tests of the independent student tracer (tests/independent_student/)."""
+"""Unit tests of the independent student tracer (demo/independent_student/)."""
 import json
 import tomllib
 import math
@@ -9,13 +9,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from independent_student import geometry  # noqa: E402
-from independent_student.files import Recorder, snapshot, srgb_encode, write_json  # noqa: E402
-from independent_student.handin import VARIANTS, hand_in, read_assignment  # noqa: E402
-from independent_student.scene import load_scene  # noqa: E402
-from independent_student.tracer import Options, Tracer  # noqa: E402
+from independent_student import geometry
+from independent_student.files import Recorder, snapshot, srgb_encode, write_json
+from independent_student.handin import VARIANTS, hand_in, read_assignment
+from independent_student.scene import load_scene
+from independent_student.tracer import Options, Tracer
 
 A3 = Path(__file__).resolve().parent.parent / "scenes" / "assignments" / "a3"
 WHITTED = Path(sys.executable).with_name("whitted")

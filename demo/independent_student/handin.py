@@ -1,8 +1,8 @@
 """Hand in an assignment: every case's image and the ray tree of every probe pixel.
 
-    python tests/independent_student/handin.py ASSIGNMENT_DIR -o OUT_DIR [--variant NAME] [--cases NAME ...]
+    python demo/independent_student/handin.py ASSIGNMENT_DIR -o OUT_DIR [--variant NAME] [--cases NAME ...]
 
-or, from Python (with tests/ on sys.path):
+or, from Python (with demo/ on sys.path):
 
     from independent_student.handin import hand_in
     hand_in("scenes/assignments/a3", "out/student", variant="correct")

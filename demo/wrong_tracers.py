@@ -5,7 +5,7 @@ makes one mistake students make. :data:`BUGS` names the scene of the tree
 tests, the function patched, the wrong one, and the concept and diagnosis code
 the grader must report; :data:`IMAGE_BUGS` patches the image's encoding.
 The tree tests apply a bug with pytest's ``monkeypatch`` (:func:`patch`), the
-demo class generator (``tests/data/make_submissions.py``) with :func:`applied`;
+demo class generator (``demo/make_submissions.py``) with :func:`applied`;
 so the tests and the demo class use the same bugs.
 """
 

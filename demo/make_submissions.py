@@ -3,7 +3,7 @@
 ``make demo`` runs it after the goldens and grades the class; the tests import
 :func:`make_submissions` for a few students and cases. Usage::
 
-    python tests/data/make_submissions.py [ASSIGNMENT] [-o OUT] [--students NAME ...] [--cases NAME ...]
+    python demo/make_submissions.py [ASSIGNMENT] [-o OUT] [--students NAME ...] [--cases NAME ...]
 
 ASSIGNMENT defaults to ``scenes/assignments/a3`` and OUT to
 ``out/a3-submissions``. Each student writes, per case of the assignment (its
@@ -12,11 +12,11 @@ probe, as docs/submitting.md asks of a student's tracer:
 
 * ``correct``: whitted at the golden settings; ``float32`` and ``spp4``:
   renders that differ in ways that are not errors (full credit, no diagnosis);
-* one student per deliberately wrong tracer of ``tests/wrong_tracers.py``
+* one student per deliberately wrong tracer of ``demo/wrong_tracers.py``
   (the same patches the grader's tests use), expected to lose credit under
   :data:`EXPECTED`'s concept with its diagnosis code;
 * ``independent-<variant>``: the independent tracer of
-  ``tests/independent_student/``, written from the student documents only,
+  ``demo/independent_student/``, written from the student documents only,
   handing in each of its variants: its correct ones (other conventions: epsilon
   offsets, minimal or rounded trees, float32, its own 4-spp jitter) and its bugs.
 
@@ -37,9 +37,10 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
-# wrong_tracers, and this module by its name in the processes that render students (spawned: see make_submissions)
-sys.path[:0] = [str(ROOT / "tests"), str(Path(__file__).resolve().parent)]
+ROOT = Path(__file__).resolve().parents[1]
+# wrong_tracers, the independent student and this module by their names, also in the processes that render
+# students (spawned: see make_submissions)
+sys.path[:0] = [str(Path(__file__).resolve().parent)]
 
 import wrong_tracers  # noqa: E402
 from independent_student.handin import CORRECT_VARIANTS, hand_in  # noqa: E402
@@ -61,7 +62,7 @@ class Student:
     settings: dict = field(default_factory=dict)
     bug: tuple | None = None
     expected: tuple[str, str] | None = None
-    independent: str | None = None  # a variant of tests/independent_student instead of whitted's own tracer
+    independent: str | None = None  # a variant of demo/independent_student instead of whitted's own tracer
     also: tuple[str, ...] = ()  # other codes that name the same bug (where only the image can show it)
 
 
