@@ -270,7 +270,7 @@ REGENERATE = "python tools/ir_doc.py"
 
 def test_the_column_table_in_docs_matches_the_declarations():
     text = (ROOT / "docs" / "ir.md").read_text(encoding="utf-8")
-    assert ir.splice_columns_doc(text) == text, f"docs/ir.md's column table differs from whitted/core/ir.py; run {REGENERATE}"
+    assert ir.splice_columns_doc(text) == text, f"docs/ir.md's column table differs from the declarations in whitted/core/ir/; run {REGENERATE}"
     for name, table_class in ir.TABLES.items():
         for field_name in ir.declarations(table_class):
             assert f"| `{name}.{field_name}` |" in text

@@ -1,4 +1,4 @@
-"""Regenerate the column table of docs/ir.md from the IR declarations in whitted/core/ir.py.
+"""Regenerate the column table of docs/ir.md from the IR declarations in whitted/core/ir/ (tables.py).
 
     python tools/ir_doc.py            # rewrite docs/ir.md between its marker comments
     python tools/ir_doc.py --check    # exit 1 if docs/ir.md differs from the declarations
@@ -33,7 +33,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{args.doc}: up to date")
         return 0
     if args.check:
-        print(f"{args.doc}: the column table differs from whitted/core/ir.py; run python tools/ir_doc.py", file=sys.stderr)
+        print(f"{args.doc}: the column table differs from the declarations in whitted/core/ir/; run python tools/ir_doc.py", file=sys.stderr)
         return 1
     args.doc.write_text(generated, encoding="utf-8")
     print(f"{args.doc}: column table regenerated")
