@@ -121,7 +121,8 @@ def test_render_is_the_tracer_render_of_the_overridden_scene():
     [
         (dict(width="320"), TypeError, "width must be an integer"),
         (dict(spp=True), TypeError, "spp must be an integer"),
-        (dict(width=0), ValueError, "resolution must be positive"),
+        (dict(width=0), ValueError, "width must be an integer from 1 to 16384, got 0"),
+        (dict(width=20000, height=100), ValueError, "width must be an integer from 1 to 16384, got 20000"),
         (dict(depth=65), ValueError, "depth must be an integer from 1 to 64"),
         (dict(background=(1, 2)), TypeError, "background must be three numbers"),
         (dict(ambient=(-1, 0, 0)), ValueError, "ambient must be three finite non-negative numbers"),

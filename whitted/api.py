@@ -7,7 +7,8 @@ The same pipeline as the ``whitted`` command, called from Python::
     tree = whitted.trace(scene, pixel=(160, 120), width=320)
 
 Render options have the command's names and meanings (``--spp`` is ``spp``,
-``--shadow-rule`` is ``shadow_rule``); ``None`` keeps the scene's value.
+``--shadow-rule`` is ``shadow_rule``), both declared once in
+:data:`whitted.core.ir.SETTINGS`; ``None`` keeps the scene's value.
 The tracer, the compiler (USD) and OpenImageIO are imported only when a call
 needs them.
 """
@@ -21,7 +22,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from whitted.core.ir import SceneIR
-from whitted.options import settings_changes
+from whitted.options import SETTING_FIELDS, settings_changes
 from whitted.results import Image, Trace
 
 
@@ -83,13 +84,10 @@ def render(
     image is the same either way). Non-finite pixels
     (never expected) are set to 0 with a ``RuntimeWarning``.
     """
+    options = _settings_given(locals())
     from whitted.tracer import render as render_scene
 
-    scene = _with_options(
-        scene, width=width, height=height, spp=spp, depth=depth, seed=seed, shadow_rule=shadow_rule,
-        background=background, ambient=ambient, texture_filter=texture_filter, min_weight=min_weight,
-        ray_budget=ray_budget, adaptive_threshold=adaptive_threshold,
-    )
+    scene = _with_options(scene, options)
     if isinstance(workers, bool) or not isinstance(workers, int):
         raise TypeError(f"workers must be an integer, got {workers!r}")
     if bvh is not None and not isinstance(bvh, bool):
@@ -126,15 +124,12 @@ def trace(
     (a pixel's tree returns the pixel's colour). ``image``, a render of the
     same size, appears in the SVG's third panel.
     """
+    options = _settings_given(locals())
     from whitted.tracer.probe import probe_pixels, probe_ray
 
     if (pixel is None) == (ray is None):
         raise TypeError("trace() takes exactly one of pixel=(x, y) or ray=(origin, direction)")
-    scene = _with_options(
-        scene, width=width, height=height, spp=spp, depth=depth, seed=seed, shadow_rule=shadow_rule,
-        background=background, ambient=ambient, texture_filter=texture_filter, min_weight=min_weight,
-        ray_budget=ray_budget, adaptive_threshold=adaptive_threshold,
-    )
+    scene = _with_options(scene, options)
     if pixel is not None:
         x, y = _pixel(pixel)
         (probe,) = probe_pixels(scene, [(x, y)], precision)
@@ -144,7 +139,17 @@ def trace(
     return Trace(scene, probe, image)
 
 
-def _with_options(scene, **options) -> SceneIR:
+def _settings_given(arguments: dict) -> dict:
+    """The render settings among a call's ``arguments`` (its ``locals()`` on entry), by their declared names.
+
+    :func:`render` and :func:`trace` spell their settings out as keywords, for
+    readers and for ``help()``; ``tests/test_settings.py`` checks that they are
+    exactly the declared ones (:data:`whitted.core.ir.SETTINGS`).
+    """
+    return {name: value for name, value in arguments.items() if name in SETTING_FIELDS}
+
+
+def _with_options(scene, options: dict) -> SceneIR:
     """``scene`` (loaded first when it is a file name) with the render options applied."""
     if isinstance(scene, (str, os.PathLike)):
         scene = load(scene)

@@ -2,7 +2,8 @@
 
 ``whitted.render(scene, spp=4)`` and ``SceneBuilder.settings(spp=4)`` take the
 names of the ``whitted`` command's options; this module maps them to the
-fields of :class:`whitted.core.ir.Settings` and checks their types. Ranges
+fields of :class:`whitted.core.ir.Settings` and checks their types, both from
+the declaration of every setting (:data:`whitted.core.ir.SETTINGS`). Ranges
 are checked where every scene is checked, by
 :func:`whitted.core.ir.validate_settings`.
 """
@@ -11,25 +12,12 @@ from __future__ import annotations
 
 import numbers
 
-SETTING_FIELDS = {
-    "width": "width",
-    "height": "height",
-    "spp": "samples_per_pixel",
-    "depth": "max_depth",
-    "seed": "seed",
-    "shadow_rule": "shadow_rule",
-    "background": "background",
-    "ambient": "ambient",
-    "texture_filter": "texture_filter",
-    "min_weight": "min_weight",
-    "ray_budget": "ray_budget",
-    "adaptive_threshold": "adaptive_threshold",
-}
+from whitted.core.ir.settings import SCENE_SETTINGS, Setting
+
+SETTING_FIELDS = {s.name: s.field for s in SCENE_SETTINGS}
 """Option name (as on the command line, ``--shadow-rule`` -> ``shadow_rule``) -> Settings field."""
 
-_INTEGERS = ("width", "height", "spp", "depth", "seed", "ray_budget")
-_REALS = ("min_weight", "adaptive_threshold")
-_COLOURS = ("background", "ambient")
+_BY_NAME = {s.name: s for s in SCENE_SETTINGS}
 
 
 def settings_changes(**options) -> dict:
@@ -45,21 +33,22 @@ def settings_changes(**options) -> dict:
         if name not in SETTING_FIELDS:
             raise TypeError(f"unknown render option {name!r}; the options are {', '.join(SETTING_FIELDS)}")
         if value is not None:
-            value = _checked(name, value)
+            value = _checked(_BY_NAME[name], value)
         changes[SETTING_FIELDS[name]] = value
     return changes
 
 
-def _checked(name: str, value):
-    if name in _INTEGERS:
+def _checked(setting: Setting, value):
+    name = setting.name
+    if setting.kind == "int":
         if isinstance(value, bool) or not isinstance(value, numbers.Integral):
             raise TypeError(f"{name} must be an integer, got {value!r}")
         return int(value)
-    if name in _REALS:
+    if setting.kind == "real":
         if isinstance(value, bool) or not isinstance(value, numbers.Real):
             raise TypeError(f"{name} must be a number, got {value!r}")
         return float(value)
-    if name in _COLOURS:
+    if setting.kind == "colour":
         try:
             rgb = tuple(value)
         except TypeError:

@@ -22,7 +22,7 @@ One module per job:
 ``vocabulary``     the version, the enumerations' names, :class:`IRError`
 ``columns``        the declaration machinery (:class:`Column`, :func:`column`, ...)
 ``tables``         the tables (:class:`Camera`, :class:`Spheres`, ...), :data:`TABLES`, :data:`PRIMITIVE_KINDS`
-``settings``       the render settings a scene carries (:class:`Settings`)
+``settings``       the render settings, declared once (:data:`SETTINGS`, :class:`Settings`)
 ``scene``          :class:`SceneIR`
 ``validation``     :func:`validate`, :func:`make_scene`
 ``npz``            :func:`save`, :func:`load` (untrusted files)
@@ -51,7 +51,7 @@ from .columns import Column, MetaValue, Rows, cast_table, column, columns_of, de
 from .doc import COLUMNS_DOC_BEGIN, COLUMNS_DOC_END, columns_markdown, splice_columns_doc
 from .npz import MAX_IR_ARRAY_BYTES, MAX_IR_FILE_BYTES, MAX_IR_MEMBERS, MAX_IR_META_CHARS, MAX_IR_META_DEPTH, load, save
 from .scene import SceneIR
-from .settings import Settings, validate_settings
+from .settings import BY_NAME, MAX_RESOLUTION, SCENE_SETTINGS, SETTINGS, Setting, Settings, validate_settings
 from .tables import (
     PRIMITIVE_KINDS,
     REQUIRED_TABLES,
