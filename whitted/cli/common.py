@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import NoReturn
 
 from whitted.core.diagnostics import CompileError, Diagnostic
-from whitted.core.ir import SHADOW_RULES, TEXTURE_FILTERS, SceneIR
+from whitted.core.ir import SETTINGS, SceneIR, Setting
 
 EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -184,14 +184,20 @@ def finite_float(text: str) -> float:
     return value
 
 
-def non_negative_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not value >= 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text!r}")
-    return value
+def finite_number_at_least(minimum: float):
+    """An argparse type: a finite number >= ``minimum``, with a message saying what was wrong."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        if not value >= minimum or value == float("inf"):
+            raise argparse.ArgumentTypeError(f"must be a finite number >= {minimum:g}, got {text!r}")
+        return value
+
+    return parse
+
 
 
 def positive_float(text: str) -> float:
@@ -228,32 +234,37 @@ def compile_options(p: argparse.ArgumentParser) -> None:
 
 
 def scene_options(p: argparse.ArgumentParser) -> None:
-    """The render settings every command that traces can override, and how it traces."""
-    p.add_argument("--width", type=positive_int, help="image width in pixels (alone: keeps the aspect ratio)")
-    p.add_argument("--height", type=positive_int, help="image height in pixels (alone: keeps the aspect ratio)")
-    p.add_argument("--spp", type=positive_int, help="samples per pixel (stratified, jittered)")
-    p.add_argument("--depth", type=positive_int, help="max recursion depth; 1 = no reflection or refraction")
-    p.add_argument("--seed", type=int, help="seed of the sample jitter")
-    p.add_argument("--shadow-rule", choices=SHADOW_RULES, help="opaque: anything blocks; transmissive: occluders pass kt")
-    p.add_argument("--background", type=non_negative_float, nargs=3, metavar=("R", "G", "B"), help="linear RGB of escaped rays")
-    p.add_argument("--ambient", type=non_negative_float, nargs=3, metavar=("R", "G", "B"), help="ambient light Ia, linear RGB")
-    p.add_argument("--texture-filter", choices=TEXTURE_FILTERS, help="filter every texture this way (default: each texture's own)")
-    p.add_argument(
-        "--min-weight", type=non_negative_float, metavar="W",
-        help="adaptive depth control: spawn no ray whose weight is below W in every channel (scene default 1e-5; 0 = off)",
-    )
-    p.add_argument(
-        "--ray-budget", type=non_negative_int, metavar="N",
-        help="stop with an error when more than N rays per sample would be traced (scene default 4096; 0 = no limit)",
-    )
-    p.add_argument(
-        "--adaptive-threshold", type=non_negative_float, metavar="T",
-        help="adaptive supersampling (Whitted 1980): trace pixel corners and cut a pixel whose corners differ by more "
-        "than T (sRGB-encoded, any channel) into quarters, up to 3 times; needs --spp 1 (default 0 = off)",
-    )
-    p.add_argument("--precision", choices=("float64", "float32"), default="float64", help="floating-point precision (default float64)")
+    """The render settings every command that traces can override (one option per declared setting), and how it traces.
+
+    Each option is made from its declaration (:data:`whitted.core.ir.SETTINGS`):
+    its name, help and values. The option's type checks what a value is and
+    its lower bound; the whole range is checked where every scene is checked,
+    by :func:`whitted.core.ir.validate_settings`. A setting the scene does not
+    carry (``--precision``) gets its default here; the others default to the
+    scene's own.
+    """
+    for setting in SETTINGS:
+        p.add_argument(setting.flag, **_option_arguments(setting))
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     compile_options(p)
+
+
+def _option_arguments(setting: Setting) -> dict:
+    """The ``add_argument`` keywords of a declared render setting."""
+    arguments: dict = {"help": setting.help}
+    if setting.field is None:
+        arguments["default"] = setting.default
+    if setting.kind == "choice":
+        arguments["choices"] = setting.choices
+    elif setting.kind == "int":
+        arguments["type"] = whole_number_at_least(setting.minimum)
+    else:
+        arguments["type"] = finite_number_at_least(setting.minimum)
+    if setting.kind == "colour":
+        arguments.update(nargs=3, metavar=("R", "G", "B"))
+    elif setting.metavar is not None:
+        arguments["metavar"] = setting.metavar
+    return arguments
 
 
 def generated_section_head(title: str, command: str) -> list[str]:
