@@ -22,25 +22,14 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from whitted.core.ir.settings import SETTINGS as RENDER_SETTINGS
 from whitted.scene_files import USD_SUFFIXES
-from whitted.core.ir import SHADOW_RULES, TEXTURE_FILTERS
 
 ASSIGNMENT_FILE = "assignment.toml"
 CASE_NAME = re.compile(r"[a-z0-9_-]+")
-PRECISIONS = ("float64", "float32")
 
-# Render settings by their names in assignment.toml (the command's option names):
-# a check of the value, and what the check says it wants.
-SETTINGS = {
-    "width": (lambda v: _is_int(v) and 1 <= v <= 16384, "a whole number from 1 to 16384"),
-    "height": (lambda v: _is_int(v) and 1 <= v <= 16384, "a whole number from 1 to 16384"),
-    "spp": (lambda v: _is_int(v) and 1 <= v <= 4096, "a whole number of samples per pixel from 1 to 4096"),
-    "depth": (lambda v: _is_int(v) and 1 <= v <= 64, "a whole number from 1 to 64"),
-    "seed": (lambda v: _is_int(v) and 0 <= v < 2**63, "a whole number >= 0"),
-    "precision": (lambda v: v in PRECISIONS, f"one of {', '.join(PRECISIONS)}"),
-    "shadow_rule": (lambda v: v in SHADOW_RULES, f"one of {', '.join(SHADOW_RULES)}"),
-    "texture_filter": (lambda v: v in ("",) + TEXTURE_FILTERS, f"\"\" (each texture's own) or one of {', '.join(TEXTURE_FILTERS)}"),
-}
+SETTINGS = {setting.name: setting for setting in RENDER_SETTINGS if setting.toml}
+"""The render settings assignment.toml may give, by their names there (the command's option names), as declared."""
 TOP_KEYS = ("title", "defaults", "cases", "rubric")
 CASE_KEYS = ("name", "scene", "probes", "points", "variants", "expand", *SETTINGS)
 
@@ -256,8 +245,8 @@ def _read_case(folder: Path, index: int, table: dict, defaults: dict, problems: 
 def _setting_problems(where: str, key: str, value, allowed: dict) -> list[str]:
     if key not in allowed:
         return [f"{where}: unknown setting {key!r}{_nearest(key, allowed)} (the settings are {', '.join(allowed)})"]
-    check, wanted = allowed[key]
-    return [] if check(value) else [f"{where}, {key}: {value!r} must be {wanted}"]
+    setting = allowed[key]
+    return [] if setting.accepts(value) else [f"{where}, {key}: {value!r} must be {setting.rule}"]
 
 
 def _scene_problems(folder: Path, where: str, scene) -> list[str]:
