@@ -2,37 +2,33 @@
 
 USD's own attributes give the resolution, pixel aspect ratio, aspect-ratio
 conform policy and camera; the ``whitted:`` attributes of the API schema give
-the rest. Without a render settings prim every value is the schema's fallback
-and the resolution is 640x480.
+the rest. Which attribute carries which setting, and the values each may
+hold, is the settings' declaration (:data:`whitted.core.ir.SETTINGS`); the
+schema's fallbacks are the declared defaults (a test checks it). Without a
+render settings prim every value is the schema's fallback and the resolution
+is 640x480.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 from pxr import Usd, UsdRender
 
-from whitted.core.ir import SHADOW_RULES, Settings
+from whitted.core.ir.settings import BY_NAME, SCENE_SETTINGS, Settings
 
 from .diagnostics import Collector, Diagnostic
 from .stage import TIME
-from .values import attribute, read
+from .values import attribute, check_value, read
 
 SETTINGS_API = "WhittedRenderSettingsAPI"
-DEFAULT_RESOLUTION = (640, 480)
-MAX_PIXELS = 16384 * 16384  # as whitted.core.ir.validate_settings: checked here to name the prim
+WIDTH, HEIGHT = BY_NAME["width"], BY_NAME["height"]  # USD's resolution
+DEFAULT_RESOLUTION = (WIDTH.default, HEIGHT.default)
 CONFORM_POLICIES = ("expandAperture", "cropAperture", "adjustApertureWidth", "adjustApertureHeight")
-_WHITTED_ATTRIBUTES = {
-    "max_depth": "whitted:maxDepth",
-    "samples_per_pixel": "whitted:samplesPerPixel",
-    "seed": "whitted:seed",
-    "background": "whitted:backgroundColor",
-    "ambient": "whitted:ambientLight",
-    "shadow_rule": "whitted:shadowRule",
-    "min_weight": "whitted:minWeight",
-    "ray_budget": "whitted:rayBudget",
-}
+WHITTED_SETTINGS = tuple(s for s in SCENE_SETTINGS if s.usd is not None and s.usd.startswith("whitted:"))
+"""The declared settings with an attribute of WhittedRenderSettingsAPI (``whitted:maxDepth``, ...)."""
+USD_KINDS = {"int": "int", "real": "float", "colour": "color3", "choice": "token"}
+"""How :func:`whitted.compiler.values.read` reads a setting of each kind."""
 
 
 @dataclass(frozen=True)
@@ -67,28 +63,27 @@ def find_settings_prim(stage: Usd.Stage, collector: Collector) -> Usd.Prim | Non
 
 
 def read_settings(stage: Usd.Stage, collector: Collector) -> RenderSettingsPrim:
-    """Read and check the render settings of ``stage``."""
+    """Read and check the render settings of ``stage``: each declared ``whitted:`` attribute, and USD's own."""
     definition = Usd.SchemaRegistry().FindAppliedAPIPrimDefinition(SETTINGS_API)
-    values = {field: definition.GetAttributeFallbackValue(attr) for field, attr in _WHITTED_ATTRIBUTES.items()}
+    values = {
+        s.field: check_value(definition.GetAttributeFallbackValue(s.usd), USD_KINDS[s.kind])[1] for s in WHITTED_SETTINGS
+    }
     prim = find_settings_prim(stage, collector)
     resolution = DEFAULT_RESOLUTION
     camera_path = None
     policy = "expandAperture"
     pixel_aspect = 1.0
     if prim is not None:
-        kinds = {
-            "max_depth": "int", "samples_per_pixel": "int", "seed": "int", "background": "color3", "ambient": "color3",
-            "shadow_rule": "token", "min_weight": "float", "ray_budget": "int",
-        }
-        typed_ok = True
-        for field, attr_name in _WHITTED_ATTRIBUTES.items():
-            value = read(prim, attr_name, kinds[field], collector, values[field])
+        for setting in WHITTED_SETTINGS:
+            value = read(prim, setting.usd, USD_KINDS[setting.kind], collector, values[setting.field])
             if value is None:
-                typed_ok = False
+                continue  # of the wrong type: reported by read
+            if setting.accepts(value):
+                values[setting.field] = value
+            elif setting.kind == "choice":
+                collector.error_at(prim, f"unknown token (allowed: {', '.join(setting.choices)})", setting.usd, value)
             else:
-                values[field] = value
-        if typed_ok:
-            _check_whitted_values(prim, values, collector)
+                collector.error_at(prim, f"must be {setting.rule}", setting.usd, value)
         settings = UsdRender.Settings(prim)
         resolution_attr = attribute(prim, "resolution", collector)
         if resolution_attr.HasAuthoredValue():
@@ -96,8 +91,8 @@ def read_settings(stage: Usd.Stage, collector: Collector) -> RenderSettingsPrim:
             if resolution[0] <= 0 or resolution[1] <= 0:
                 collector.error_at(prim, "resolution must be two integers > 0", "resolution", resolution)
                 resolution = DEFAULT_RESOLUTION
-            elif resolution[0] * resolution[1] > MAX_PIXELS:
-                collector.error_at(prim, "resolution must be at most 16384x16384 pixels in all", "resolution", resolution)
+            elif not (WIDTH.accepts(resolution[0]) and HEIGHT.accepts(resolution[1])):
+                collector.error_at(prim, f"resolution must be at most {WIDTH.maximum}x{HEIGHT.maximum}", "resolution", resolution)
                 resolution = DEFAULT_RESOLUTION
         policy = str(attribute(prim, "aspectRatioConformPolicy", collector).Get(TIME))
         if policy not in CONFORM_POLICIES:
@@ -112,40 +107,5 @@ def read_settings(stage: Usd.Stage, collector: Collector) -> RenderSettingsPrim:
         targets = settings.GetCameraRel().GetForwardedTargets()
         if targets:
             camera_path = str(targets[0])
-    settings = Settings(
-        width=resolution[0],
-        height=resolution[1],
-        max_depth=int(values["max_depth"]),
-        samples_per_pixel=int(values["samples_per_pixel"]),
-        seed=int(values["seed"]),
-        background=tuple(float(c) for c in values["background"]),
-        ambient=tuple(float(c) for c in values["ambient"]),
-        shadow_rule=str(values["shadow_rule"]) if str(values["shadow_rule"]) in SHADOW_RULES else "opaque",
-        min_weight=float(values["min_weight"]) if 0 <= float(values["min_weight"]) < 1 else Settings.min_weight,
-        ray_budget=int(values["ray_budget"]) if int(values["ray_budget"]) >= 0 else Settings.ray_budget,
-    )
+    settings = Settings(width=resolution[0], height=resolution[1], **values)
     return RenderSettingsPrim(settings, camera_path, policy, pixel_aspect)
-
-
-def _check_whitted_values(prim: Usd.Prim, values: dict, collector: Collector) -> None:
-    ranges = {"max_depth": (1, 64), "samples_per_pixel": (1, 4096), "seed": (0, 2**63 - 1)}
-    for field, (low, high) in ranges.items():
-        if not low <= int(values[field]) <= high:
-            collector.error_at(
-                prim, f"must be an integer from {low} to {high}", _WHITTED_ATTRIBUTES[field], values[field]
-            )
-    for field in ("background", "ambient"):
-        color = tuple(values[field])
-        if not all(math.isfinite(c) and c >= 0 for c in color):
-            collector.error_at(prim, "colour must be three finite values >= 0", _WHITTED_ATTRIBUTES[field], color)
-    if not 0 <= float(values["min_weight"]) < 1:
-        collector.error_at(prim, "must be a number from 0 to below 1", _WHITTED_ATTRIBUTES["min_weight"], values["min_weight"])
-    if int(values["ray_budget"]) < 0:
-        collector.error_at(prim, "must be a whole number >= 0 (0 = no limit)", _WHITTED_ATTRIBUTES["ray_budget"], values["ray_budget"])
-    if str(values["shadow_rule"]) not in SHADOW_RULES:
-        collector.error_at(
-            prim,
-            f"unknown token (allowed: {', '.join(SHADOW_RULES)})",
-            _WHITTED_ATTRIBUTES["shadow_rule"],
-            str(values["shadow_rule"]),
-        )
