@@ -1,8 +1,14 @@
-"""The generated column table of ``docs/ir.md``, from the table declarations."""
+"""The generated tables of the docs: the IR's columns (``docs/ir.md``) and the render settings (``docs/python-api.md``).
+
+Each is made from its declaration (the table dataclasses, :data:`.settings.SETTINGS`)
+and spliced between two marker comments of its page; ``python tools/ir_doc.py``
+rewrites both, and a test fails while a page differs.
+"""
 
 from __future__ import annotations
 
 from .columns import Column, MetaValue, declarations, enum_text, shape_text, target_text
+from .settings import SETTINGS, Setting
 from .tables import TABLES
 
 COLUMNS_DOC_BEGIN = "<!-- columns: generated from whitted/core/ir/ by `python tools/ir_doc.py`; do not edit by hand -->"
@@ -29,11 +35,61 @@ def columns_markdown() -> str:
 
 def splice_columns_doc(text: str) -> str:
     """``text`` (the Markdown of ``docs/ir.md``) with its generated column block replaced by :func:`columns_markdown`."""
-    begin, end = text.find(COLUMNS_DOC_BEGIN), text.find(COLUMNS_DOC_END)
+    return _splice(text, COLUMNS_DOC_BEGIN, COLUMNS_DOC_END, columns_markdown())
+
+
+SETTINGS_DOC_BEGIN = "<!-- settings: generated from whitted/core/ir/settings.py by `python tools/ir_doc.py`; do not edit by hand -->"
+SETTINGS_DOC_END = "<!-- end of generated settings -->"
+
+
+def settings_markdown() -> str:
+    """A Markdown table of every render setting, from its declaration (for ``docs/python-api.md``)."""
+    lines = [
+        "| option | command line | `assignment.toml` | USD (`RenderSettings` prim) | IR (`meta.settings`) | values | default | meaning |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for setting in SETTINGS:
+        metavar = "R G B" if setting.kind == "colour" else setting.metavar
+        usd = "`resolution` (USD's own)" if setting.usd == "resolution" else f"`{setting.usd}`" if setting.usd else "—"
+        cells = (
+            f"`{setting.name}`",
+            f"`{setting.flag}{' ' + metavar if metavar else ''}`",
+            "yes" if setting.toml else "—",
+            usd,
+            f"`{setting.field}`" if setting.field else "— (not kept in the scene)",
+            setting.rule,
+            _default_text(setting),
+            setting.help,
+        )
+        lines.append("| " + " | ".join(cell.replace("|", "\\|") for cell in cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def splice_settings_doc(text: str) -> str:
+    """``text`` (the Markdown of ``docs/python-api.md``) with its generated settings block replaced by :func:`settings_markdown`."""
+    return _splice(text, SETTINGS_DOC_BEGIN, SETTINGS_DOC_END, settings_markdown())
+
+
+GENERATED_DOCS = {"docs/ir.md": splice_columns_doc, "docs/python-api.md": splice_settings_doc}
+"""Each page with a generated block (relative to the repository) -> the function that regenerates it."""
+
+
+def _splice(text: str, begin_marker: str, end_marker: str, body: str) -> str:
+    begin, end = text.find(begin_marker), text.find(end_marker)
     if begin < 0 or end < begin:
-        raise ValueError(f"the text lacks the markers {COLUMNS_DOC_BEGIN!r} ... {COLUMNS_DOC_END!r}")
-    head = text[: begin + len(COLUMNS_DOC_BEGIN)]
-    return head + "\n" + columns_markdown() + text[end:]
+        raise ValueError(f"the text lacks the markers {begin_marker!r} ... {end_marker!r}")
+    return text[: begin + len(begin_marker)] + "\n" + body + text[end:]
+
+
+def _default_text(setting: Setting) -> str:
+    value = setting.default
+    if setting.kind == "colour":
+        text = "(" + ", ".join(f"{c:g}" for c in value) + ")"
+    elif setting.kind == "real":
+        text = f"{value:g}"
+    else:
+        text = str(value) if value != "" else '""'
+    return f"`{text}`"
 
 
 def _meaning_text(spec: Column | MetaValue) -> str:
