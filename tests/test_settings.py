@@ -240,21 +240,35 @@ def test_the_settings_table_in_docs_matches_the_declaration():
         assert f"| `{setting.name}` | `{setting.flag}" in text
 
 
-def test_the_handout_scene_schema_lists_the_settings_a_scene_carries():
-    schema = json.loads(resources.files("whitted.handout").joinpath("schemas/scene.schema.json").read_text())
-    settings = schema["properties"]["settings"]
-    assert settings["required"] == [s.field for s in SCENE_SETTINGS]
-    assert list(settings["properties"]) == [s.field for s in SCENE_SETTINGS]
+def _agrees_with_the_declaration(properties: dict) -> None:
+    """Each declared setting among a JSON Schema's ``properties`` (by field) has the declared names and bounds."""
     for setting in SCENE_SETTINGS:
-        rule = settings["properties"][setting.field]
+        rule = properties.get(setting.field)
+        if rule is None:
+            continue
         if setting.kind == "choice":
-            assert rule["enum"] == ([""] if setting.blank is not None else []) + list(setting.choices)
+            assert rule["enum"] == ([""] if setting.blank is not None else []) + list(setting.choices), setting.field
         if "minimum" in rule:
             assert rule["minimum"] == setting.minimum, setting.field
         if "maximum" in rule:
             assert rule["maximum"] == setting.maximum, setting.field
         if "exclusiveMaximum" in rule:
             assert rule["exclusiveMaximum"] == setting.below, setting.field
+
+
+def test_the_handout_scene_schema_lists_the_settings_a_scene_carries():
+    schema = json.loads(resources.files("whitted.handout").joinpath("schemas/scene.schema.json").read_text())
+    settings = schema["properties"]["settings"]
+    assert settings["required"] == [s.field for s in SCENE_SETTINGS]
+    assert list(settings["properties"]) == [s.field for s in SCENE_SETTINGS]
+    _agrees_with_the_declaration(settings["properties"])
+
+
+def test_the_snapshot_schema_bounds_the_settings_of_its_scene_header_as_declared():
+    schema = json.loads(resources.files("whitted.core").joinpath("schemas/ray-tree.schema.json").read_text())
+    header = schema["$defs"]["scene"]["properties"]
+    assert {"width", "height", "max_depth", "samples_per_pixel", "min_weight", "shadow_rule"} <= set(header)
+    _agrees_with_the_declaration(header)
 
 
 def test_the_tracer_renders_in_the_declared_precisions():
