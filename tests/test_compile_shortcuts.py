@@ -8,7 +8,6 @@ compiler supports: nested and reset transforms, references, instanced and
 inherited prims, invisible prims and a failing xform op.
 """
 
-import sys
 
 import numpy as np
 import pytest
@@ -16,11 +15,10 @@ from pxr import Usd, UsdGeom
 
 from whitted.compiler import compile_file
 from whitted.compiler.diagnostics import Collector
-from whitted.compiler.geometry import _similarity_scale
+from whitted.core.scene_rules import sphere_scale
 from whitted.compiler.transforms import _affine_problem, world_matrix
 from whitted.core.affine import SINGULAR_RTOL, affine_problem, similarity_scale
 
-from conftest import ROOT
 
 
 def _rotation(axis: int, degrees: float) -> np.ndarray:
@@ -70,7 +68,7 @@ def test_affine_check_shortcut_agrees_with_affine_problem(name, matrix):
 def test_similarity_shortcut_agrees_with_similarity_scale(name, matrix):
     if not np.all(np.isfinite(matrix)):
         return  # a transform with NaN is refused before any scale is asked for
-    assert _similarity_scale(matrix[:3, :3]) == similarity_scale(matrix[:3, :3])
+    assert sphere_scale(matrix[:3, :3]) == similarity_scale(matrix[:3, :3])
 
 
 TRANSFORMED_SCENE = '''
@@ -177,11 +175,7 @@ def Sphere "Fine" { }
 
 
 def test_sphere_series_compiles_to_its_layout(tmp_path):
-    sys.path.insert(0, str(ROOT / "benchmarks"))
-    try:
-        from sphere_scenes import PALETTE, sphere_layout, write_usd
-    finally:
-        sys.path.remove(str(ROOT / "benchmarks"))
+    from sphere_scenes import PALETTE, sphere_layout, write_usd
     layout = sphere_layout(40)
     scene = compile_file(write_usd(layout, tmp_path / "spheres.usda", width=32, height=24))
     assert scene.ellipsoids is None

@@ -1,4 +1,4 @@
-"""The grader judged against a tracer it did not write (tests/independent_student/), and the tolerance model's lines.
+"""The grader judged against a tracer it did not write (demo/independent_student/), and the tolerance model's lines.
 
 The independent tracer was written from the student documents only, with
 conventions of its own (epsilon offsets, its own jitter, no weight cut-off,
@@ -14,7 +14,6 @@ from __future__ import annotations
 import copy
 import json
 import re
-import sys
 
 import pytest
 
@@ -26,8 +25,7 @@ from whitted.tracer import probe, snapshot
 
 from conftest import ROOT, a3_subset
 
-sys.path.insert(0, str(ROOT / "tests"))
-from independent_student.handin import hand_in  # noqa: E402
+from independent_student.handin import hand_in
 
 CASES = ["refraction", "csg-lens", "textured-floor", "depth-3"]
 CORRECT = ["correct", "tmin", "offset-along-ray", "offset-1e-4", "minimal", "rounded", "float32", "spp4"]
@@ -38,6 +36,13 @@ BUGS = {  # variant -> (case, the code it must get there)
     "no-texture": ("textured-floor", "texture-color"),
     "acne": ("csg-lens", "self-intersection"),
 }
+BUG_CASES = {  # the cases each bug is handed in on: its own, and those where a knock-on code could wrongly appear
+    "inverted-ratio": ["refraction", "csg-lens"],
+    "csg-operand-prim": ["csg-lens"],
+    "depth-short": CASES,
+    "no-texture": ["textured-floor"],
+    "acne": ["csg-lens", "depth-3"],
+}
 
 
 @pytest.fixture(scope="module")
@@ -47,8 +52,10 @@ def graded(tmp_path_factory):
     assignment = a3_subset(folder / "a3", CASES)
     golden, submissions, report = folder / "golden", folder / "submissions", folder / "report"
     assert main(["golden", str(assignment), "-o", str(golden), "--workers", "1", "--quiet"]) == 0
-    for variant in CORRECT + list(BUGS):
+    for variant in CORRECT:
         hand_in(assignment, submissions / variant, variant)
+    for variant in BUGS:  # a bug where it shows (make demo hands in every bug on every case)
+        hand_in(assignment, submissions / variant, variant, cases=BUG_CASES[variant])
     assert main(["grade", "--golden", str(golden), "--submissions", str(submissions), "-o", str(report), "--workers", "0", "--quiet"]) == 0
     return {variant: json.loads((report / variant / "feedback.json").read_text()) for variant in CORRECT + list(BUGS)}
 
@@ -67,7 +74,7 @@ def test_each_bug_of_the_independent_tracer_is_named_by_its_code(graded, variant
     codes = [d["code"] for d in case["diagnoses"]]
     assert code in codes and case["score"] < case["points"], (codes, case["concepts"])
     for other in graded[variant]["cases"]:
-        if other["score"] < other["points"]:
+        if other["case"] in BUG_CASES[variant] and other["score"] < other["points"]:
             assert {d["code"] for d in other["diagnoses"]} & {code, "surface-acne"}, (other["case"], other["diagnoses"])
 
 

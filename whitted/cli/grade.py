@@ -6,6 +6,8 @@ import argparse
 import json
 from pathlib import Path
 
+from whitted.core.golden_manifest import is_golden_folder
+
 from .common import EXIT_INTERNAL, EXIT_OK, BadInput, cluster_options, cluster_settings, non_negative_int, refuse
 
 AUTOGRADER = Path("/autograder")
@@ -59,7 +61,7 @@ def _class(args: argparse.Namespace) -> int:
 
 def _grade_class(args: argparse.Namespace, cluster: dict):
     """``grade_batch`` on a local cluster, or on the cluster of ``--scheduler`` (waited for, its workers checked)."""
-    from whitted.grader.batch import grade_batch
+    from whitted.grader.class_grading import grade_batch
 
     options = dict(rubric_file=args.rubric, workers=args.workers, progress=not args.quiet)
     if not args.scheduler:
@@ -94,7 +96,7 @@ def class_table(results: list[dict]) -> str:
 def _gradescope(args: argparse.Namespace) -> int:
     """One student on Gradescope: ROOT/submission against the goldens in ROOT/source (or ROOT/source/golden)."""
     from whitted.core.files import atomic_path
-    from whitted.grader.batch import rubric_for
+    from whitted.grader.class_grading import rubric_for
     from whitted.grader.golden import load_golden
     from whitted.grader.grade import grade_submission
     from whitted.grader.outputs import gradescope_results
@@ -105,7 +107,7 @@ def _gradescope(args: argparse.Namespace) -> int:
     cluster_settings(args)  # refuses the cluster options, which need --scheduler
     root = args.autograder_root
     source = root / "source"
-    golden_dir = source / "golden" if (source / "golden" / "manifest.json").is_file() else source
+    golden_dir = source / "golden" if is_golden_folder(source / "golden") else source
     golden = load_golden(golden_dir)
     rubric = rubric_for(golden, args.rubric)
     result = grade_submission(root / "submission", golden, rubric, student="submission")
