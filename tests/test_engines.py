@@ -17,7 +17,7 @@ from whitted.tracer.engines import AUTO_MIN_SAMPLES, EngineUnavailable, choose_e
 from whitted.tracer.scene import build_render_scene
 from whitted.tracer.wavefront import RayBudgetExceeded
 
-from conftest import ROOT, SCENES, make_ir
+from conftest import SCENES, make_ir
 
 SHIPPED = sorted(SCENES.glob("*.usda"))
 
@@ -92,10 +92,7 @@ def test_shadow_rules_sampling_cut_off_and_the_bvh_give_the_same_bytes(scenes, p
 
 
 def test_many_spheres_through_the_bvh_give_the_same_bytes(tmp_path):
-    import sys
-
-    sys.path.insert(0, str(ROOT / "benchmarks"))
-    import sphere_scenes
+    import sphere_scenes  # benchmarks/, on pytest's pythonpath
 
     layout = sphere_scenes.sphere_layout(1000)
     ir = compile_file(sphere_scenes.write_usd(layout, tmp_path / "spheres.usdc", width=48, height=36, max_depth=1))
