@@ -72,6 +72,17 @@ def test_the_compiled_engine_traces_the_plain_scenes(scenes):
             "mesh_teapot", "mesh_icosphere"} <= traced
 
 
+def test_a_light_kind_the_engine_does_not_trace_is_refused(monkeypatch):
+    """engine.cpp traces any light code but a point light's as a distant light: a kind it does not know is refused."""
+    ir = make_ir(spheres=[((0, 0, 0), 1.0, 0)], lights=[("distant", (0.3, 1, 0.5), (1, 1, 1))], width=80, height=60)
+    scene = build_render_scene(ir)
+    assert compiled.unsupported(scene) == []
+    monkeypatch.setattr(compiled, "SUPPORTED_LIGHTS", ("point",))
+    assert compiled.unsupported(scene) == ["distant lights"]
+    assert choose_engine(scene, "auto", 10**9) == ("numpy", "the compiled engine does not trace distant lights")
+    assert render(ir, progress=False).stats["engine"] == "numpy"
+
+
 @pytest.mark.parametrize("precision", ["float64", "float32"])
 def test_shadow_rules_sampling_cut_off_and_the_bvh_give_the_same_bytes(scenes, precision):
     showcase = scenes["whitted_1980"].with_settings(width=40, height=30)

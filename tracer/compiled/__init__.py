@@ -18,8 +18,8 @@ why and the renderer keeps the NumPy engine.
 
 The engine traces every primitive kind (spheres, ellipsoids, bounded planes,
 CSG solids, triangle meshes) and both light kinds, but not textures:
-:func:`unsupported` names what a scene holds that it does not trace, and
-such a scene renders with the NumPy engine. Ellipsoid and CSG points go back
+:func:`unsupported` names what a scene holds that it does not trace (a kind
+added to the IR later, too), and such a scene renders with the NumPy engine. Ellipsoid and CSG points go back
 to world space through ``np.linalg.solve``, so the engine calls the same
 LAPACK function NumPy calls (its bundled OpenBLAS's ``dgesv``).
 """
@@ -33,12 +33,18 @@ from pathlib import Path
 
 import numpy as np
 
+from whitted.core.ir import LIGHT_KINDS
+
 from ..bvh import PAD_ULPS
 from ..lights.point import SHADOW_END
 from ..shapes.triangles import gamma
 
 SUPPORTED_KINDS = ("spheres", "ellipsoids", "planes", "csg", "triangles")
 """The primitive kinds the engine traces (tables of :data:`whitted.core.ir.PRIMITIVE_KINDS`)."""
+
+SUPPORTED_LIGHTS = ("point", "distant")
+"""The light kinds the engine traces (names of :data:`whitted.core.ir.LIGHT_KINDS`; ``engine.cpp`` tells them apart by
+their codes: a point light, and any other code as a distant light, so a new kind must be refused until it is traced)."""
 
 _p = ctypes.c_void_p
 _i = ctypes.c_int64
@@ -195,6 +201,9 @@ def unsupported(scene) -> list[str]:
     points go back to world space through NumPy's own LAPACK (:func:`_gesv`).
     """
     reasons = [f"{kind} (primitive kind)" for kind in scene.primitives if kind not in SUPPORTED_KINDS]
+    if scene.lights is not None:
+        kinds = {LIGHT_KINDS[code] for code in np.unique(scene.lights.kind)}
+        reasons += [f"{kind} lights" for kind in sorted(kinds) if kind not in SUPPORTED_LIGHTS]
     if scene.textures is not None:
         reasons.append("textures")
     quadrics = [kind for kind in ("ellipsoids", "csg") if kind in scene.primitives]
