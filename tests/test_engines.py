@@ -72,8 +72,9 @@ def test_the_compiled_engine_traces_the_plain_scenes(scenes):
             "mesh_teapot", "mesh_icosphere"} <= traced
 
 
-def test_a_light_kind_the_engine_does_not_trace_is_refused(monkeypatch):
-    """engine.cpp traces any light code but a point light's as a distant light: a kind it does not know is refused."""
+def test_a_light_kind_or_fresnel_mode_the_engine_does_not_trace_is_refused(monkeypatch):
+    """engine.cpp takes any light code but a point light's for a distant light, any Fresnel code it does not know for
+    none: a kind or mode added to the IR is refused until the engine traces it."""
     ir = make_ir(spheres=[((0, 0, 0), 1.0, 0)], lights=[("distant", (0.3, 1, 0.5), (1, 1, 1))], width=80, height=60)
     scene = build_render_scene(ir)
     assert compiled.unsupported(scene) == []
@@ -81,6 +82,9 @@ def test_a_light_kind_the_engine_does_not_trace_is_refused(monkeypatch):
     assert compiled.unsupported(scene) == ["distant lights"]
     assert choose_engine(scene, "auto", 10**9) == ("numpy", "the compiled engine does not trace distant lights")
     assert render(ir, progress=False).stats["engine"] == "numpy"
+    monkeypatch.setattr(compiled, "SUPPORTED_FRESNEL", ("none", "dielectric"))
+    glass = make_ir(spheres=[((0, 0, 0), 1.0, 0)], materials=[dict(kt=0.8, ior=1.5, fresnel=1)], width=80, height=60)
+    assert compiled.unsupported(build_render_scene(glass)) == ["the schlick Fresnel mode"]
 
 
 @pytest.mark.parametrize("precision", ["float64", "float32"])

@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from whitted.core.ir import LIGHT_KINDS
+from whitted.core.ir import FRESNEL_MODES, LIGHT_KINDS
 
 from ..bvh import PAD_ULPS
 from ..lights.point import SHADOW_END
@@ -45,6 +45,10 @@ SUPPORTED_KINDS = ("spheres", "ellipsoids", "planes", "csg", "triangles")
 SUPPORTED_LIGHTS = ("point", "distant")
 """The light kinds the engine traces (names of :data:`whitted.core.ir.LIGHT_KINDS`; ``engine.cpp`` tells them apart by
 their codes: a point light, and any other code as a distant light, so a new kind must be refused until it is traced)."""
+
+SUPPORTED_FRESNEL = ("none", "schlick", "dielectric")
+"""The Fresnel modes the engine computes (names of :data:`whitted.core.ir.FRESNEL_MODES`; any other code would be
+taken for ``none``)."""
 
 _p = ctypes.c_void_p
 _i = ctypes.c_int64
@@ -204,6 +208,8 @@ def unsupported(scene) -> list[str]:
     if scene.lights is not None:
         kinds = {LIGHT_KINDS[code] for code in np.unique(scene.lights.kind)}
         reasons += [f"{kind} lights" for kind in sorted(kinds) if kind not in SUPPORTED_LIGHTS]
+    modes = {FRESNEL_MODES[code] for code in np.unique(scene.materials.fresnel)}
+    reasons += [f"the {mode} Fresnel mode" for mode in sorted(modes) if mode not in SUPPORTED_FRESNEL]
     if scene.textures is not None:
         reasons.append("textures")
     quadrics = [kind for kind in ("ellipsoids", "csg") if kind in scene.primitives]
