@@ -765,14 +765,17 @@ def test_control_characters_in_ir_warnings_are_escaped(tmp_path, capsys):
     assert "warning: \\x1b[2J\\x1b[31mred\\x07 alert\\x0d" in err
 
 
-def _slow_render(tmp_path, workers: int):
-    """A render of a few seconds in a new session (so a signal can go to its whole process group)."""
+def _slow_render(tmp_path, workers: int, engine: str = "auto"):
+    """A render of a few seconds in a new session (so a signal can go to its whole process group).
+
+    ``engine="numpy"`` renders on worker processes (``workers`` > 1); the compiled engine renders on threads.
+    """
     from whitted.compiler import compile_file
     from whitted.core import ir
 
     path = ir.save(compile_file(ROOT / "scenes" / "whitted_1980.usda").with_settings(samples_per_pixel=64), tmp_path / "slow.npz")
-    return subprocess.Popen([sys.executable, "-m", "whitted.cli", "render", str(path), "--workers", str(workers), "-o",
-                             str(tmp_path / "slow.png"), "--quiet"], stderr=subprocess.PIPE, text=True, start_new_session=True)
+    return subprocess.Popen([sys.executable, "-m", "whitted.cli", "render", str(path), "--workers", str(workers), "--engine", engine,
+                             "-o", str(tmp_path / "slow.png"), "--quiet"], stderr=subprocess.PIPE, text=True, start_new_session=True)  # fmt: skip
 
 
 def _children(pid: int) -> list[int]:
@@ -804,14 +807,18 @@ def _wait_for(condition, seconds: float) -> bool:
     return condition()
 
 
-@pytest.mark.parametrize("workers", [1, 2])
-def test_ctrl_c_is_one_line_and_exit_130(tmp_path, workers):
+@pytest.mark.parametrize("workers, engine", [(1, "auto"), (2, "numpy"), (2, "compiled")])
+def test_ctrl_c_is_one_line_and_exit_130(tmp_path, workers, engine):
     import os
     import signal
     import time
 
-    proc = _slow_render(tmp_path, workers)
-    if workers > 1:
+    from whitted.tracer import compiled
+
+    if engine == "compiled" and compiled.unavailable():
+        pytest.skip(compiled.unavailable())
+    proc = _slow_render(tmp_path, workers, engine)
+    if engine == "numpy":
         assert _wait_for(lambda: len(_children(proc.pid)) >= 2, 30)  # one worker (the command renders too) and the resource tracker
     time.sleep(1.0)
     os.killpg(proc.pid, signal.SIGINT)  # as a terminal does: the whole foreground group
@@ -825,7 +832,7 @@ def test_workers_die_with_a_killed_parent(tmp_path):
     import os
     import signal
 
-    proc = _slow_render(tmp_path, 3)
+    proc = _slow_render(tmp_path, 3, "numpy")  # the NumPy engine's worker processes (the compiled engine's are threads)
     assert _wait_for(lambda: len(_children(proc.pid)) >= 3, 30)  # two workers (the command renders too) and the resource tracker
     assert _wait_for(lambda: False, 1.0) is False  # let the workers start their initializer
     workers = _children(proc.pid)
