@@ -88,6 +88,32 @@ def test_a_light_kind_or_fresnel_mode_the_engine_does_not_trace_is_refused(monke
 
 
 @pytest.mark.parametrize("precision", ["float64", "float32"])
+def test_numbers_near_floating_points_limits_render_with_numpy_under_auto(precision):
+    """NumPy warns where the arithmetic overflows (whitted render says so once); the compiled engine computes the same
+    bits without a warning, so auto leaves such a scene to NumPy, and only there."""
+    import dataclasses
+    import warnings
+
+    huge = 1e300 if precision == "float64" else 1e30
+    ir = make_ir(spheres=[((0, 0, 0), 1.0, 0), ((3, 0, -4), 1.0, 0)], lights=[("point", (3, 4, 5), (1, 1, 1))], width=80, height=60)
+    scene = build_render_scene(ir, precision)
+    assert compiled.beyond_range(scene) is None and choose_engine(scene, "auto", 10**9).name == "compiled"
+    radius = ir.spheres.radius.copy()
+    radius[1] = huge
+    ir = dataclasses.replace(ir, spheres=dataclasses.replace(ir.spheres, radius=radius))
+    scene = build_render_scene(ir, precision)
+    assert "NumPy warns" in compiled.beyond_range(scene)
+    assert choose_engine(scene, "auto", 10**9).name == "numpy"
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RuntimeWarning)
+        automatic = render(ir, precision=precision, progress=False)
+    assert automatic.stats["engine"] == "numpy" and any(issubclass(w.category, RuntimeWarning) for w in caught)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        assert same_bytes(automatic.image, render(ir, precision=precision, progress=False, engine="compiled").image)
+
+
+@pytest.mark.parametrize("precision", ["float64", "float32"])
 def test_shadow_rules_sampling_cut_off_and_the_bvh_give_the_same_bytes(scenes, precision):
     showcase = scenes["whitted_1980"].with_settings(width=40, height=30)
     variants = [

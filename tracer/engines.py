@@ -2,7 +2,10 @@
 
 ``engine="auto"`` (``--engine auto``, the default) takes the compiled engine
 (:mod:`whitted.tracer.compiled`) when it is built and passes its check
-against this NumPy, traces every feature of the scene, and the image has at
+against this NumPy, traces every feature of the scene, the scene's numbers
+stay clear of floating point's limits
+(:func:`whitted.tracer.compiled.beyond_range`: NumPy warns where the
+arithmetic overflows, the compiled engine does not), and the image has at
 least :data:`AUTO_MIN_SAMPLES` primary samples; otherwise NumPy. A small
 image, like a probe (which always traces with NumPy, for its ray tree), loads
 nothing of the compiled engine: the choice reads the scene first and the
@@ -42,7 +45,10 @@ def choose_engine(scene, requested: str, samples: int) -> EngineChoice:
     from . import compiled
 
     problems = compiled.unsupported(scene)
-    why = f"the compiled engine does not trace {', '.join(problems)}" if problems else compiled.unavailable()
+    if problems:
+        why = f"the compiled engine does not trace {', '.join(problems)}"
+    else:  # asked for, the compiled engine renders extreme numbers too: the same bits, without NumPy's warnings
+        why = (requested == "auto" and compiled.beyond_range(scene)) or compiled.unavailable()
     if why:
         if requested == "compiled":
             raise EngineUnavailable(f"--engine compiled: {why}")

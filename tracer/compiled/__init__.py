@@ -220,6 +220,41 @@ def unsupported(scene) -> list[str]:
     return reasons
 
 
+def beyond_range(scene) -> str | None:
+    """Why ``auto`` leaves the render scene ``scene`` to NumPy for its floating-point warnings, or None.
+
+    The NumPy engine turns overflow and invalid values into one warning of
+    ``whitted render`` (:func:`whitted.cli.common.numerical_warnings`); the
+    compiled engine computes the same bits but reports no floating-point flags.
+    The tracer's arithmetic leaves the range of floating point where a scene's
+    numbers are near the square root of the largest value (radii, distances,
+    intensities of 1e154 in float64, 1e19 in float32), so a scene with a
+    number above a ten-thousandth of that renders with NumPy under ``auto``.
+    """
+    dtype = np.dtype(scene.dtype)
+    limit = float(np.sqrt(np.finfo(dtype).max)) * 1e-4
+    largest = max((float(np.max(np.abs(a), initial=0)) for a in _float_arrays(scene)), default=0.0)
+    if largest > limit:
+        return f"numbers up to {largest:.3g} (above {limit:.1g} in {dtype.name}, NumPy warns where the arithmetic overflows)"
+    return None
+
+
+def _float_arrays(value, depth: int = 0):
+    """The floating-point arrays of a render scene, its shapes' arrays and its tables (dataclass fields, a few levels down)."""
+    import dataclasses
+
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind == "f":
+            yield value
+    elif isinstance(value, dict):
+        for item in value.values():
+            yield from _float_arrays(item, depth + 1)
+    elif dataclasses.is_dataclass(value) and depth < 4:
+        for field in dataclasses.fields(value):
+            if field.name not in ("bvh", "textures", "material_textures"):
+                yield from _float_arrays(getattr(value, field.name), depth + 1)
+
+
 @functools.cache
 def _gesv():
     """``(dgesv, sgesv, None)``: the addresses of the LAPACK solvers ``np.linalg.solve`` calls, or ``(0, 0, why not)``.
