@@ -6,7 +6,9 @@ tests, the function patched, the wrong one, and the concept and diagnosis code
 the grader must report; :data:`IMAGE_BUGS` patches the image's encoding.
 The tree tests apply a bug with pytest's ``monkeypatch`` (:func:`patch`), the
 demo class generator (``demo/make_submissions.py``) with :func:`applied`;
-so the tests and the demo class use the same bugs.
+so the tests and the demo class use the same bugs. The functions patched are
+the NumPy engine's, so with every bug ``engine="auto"`` renders with NumPy
+(:data:`ENGINE_PATCH`).
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from unittest import mock
 import numpy as np
 
 from whitted.core import colours
-from whitted.tracer import optics, probe, raytree, shading, wavefront
+from whitted.tracer import engines, optics, probe, raytree, shading, wavefront
 from whitted.tracer.lights import point
 
 _transmittance = shading.transmittance
@@ -30,6 +32,17 @@ _trace = probe.radiance
 _local_illumination = wavefront.local_illumination
 _towards = point.PointLight.towards
 _srgb_encode = colours.srgb_encode
+_choose_engine = engines.choose_engine
+
+
+def numpy_engine_only(scene, requested, samples):
+    """The functions patched are the NumPy engine's: while a bug is applied, ``engine="auto"`` renders with NumPy,
+    as the compiled engine (the right physics, in C++) would not show the bug."""
+    return _choose_engine(scene, "numpy" if requested == "auto" else requested, samples)
+
+
+ENGINE_PATCH = ("whitted.tracer.renderer.choose_engine", numpy_engine_only)
+"""Applied with every bug (:func:`patch`, :func:`applied`)."""
 
 
 def shadows_meet_their_own_surface(scene, origins, directions, t_max, leaving=None):
@@ -153,7 +166,7 @@ IMAGE_BUGS = [
 def patch(monkeypatch, target: str, wrong) -> None:
     """Apply one bug with pytest's ``monkeypatch`` (undone with the test or ``monkeypatch.undo()``)."""
     monkeypatch.setattr(target, wrong)
-    for other_target, other in ALSO_PATCHED.get(wrong, []):
+    for other_target, other in [*ALSO_PATCHED.get(wrong, []), ENGINE_PATCH]:
         monkeypatch.setattr(other_target, other)
 
 
@@ -161,6 +174,6 @@ def patch(monkeypatch, target: str, wrong) -> None:
 def applied(target: str, wrong):
     """Apply one bug for the ``with`` block: ``target`` (a dotted name) replaced by ``wrong``, and its companions."""
     with contextlib.ExitStack() as stack:
-        for name, function in [(target, wrong), *ALSO_PATCHED.get(wrong, [])]:
+        for name, function in [(target, wrong), *ALSO_PATCHED.get(wrong, []), ENGINE_PATCH]:
             stack.enter_context(mock.patch(name, function))
         yield
