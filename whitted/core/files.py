@@ -111,6 +111,31 @@ def write_bytes_atomically(path: str | os.PathLike, data: bytes) -> None:
         Path(tmp).write_bytes(data)
 
 
+def read_versioned_json(path: str | os.PathLike, *, format: str, version: int, names: tuple[str, str, str],
+                        error: type[Exception]) -> dict:
+    """A JSON object file whose ``format`` and ``version`` keys must be ``format`` and ``version``.
+
+    ``names`` words the messages: what is read ("the golden manifest"), what
+    the file is not ("a golden manifest") and what has a version ("golden
+    manifest"). Every problem raises ``error`` with the path and the problem.
+    """
+    import json
+
+    reading, kind, versioned = names
+    path = Path(path)
+    try:
+        document = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise error(f"{path}: cannot read {reading}: {exc.strerror or exc}") from None
+    except ValueError as exc:
+        raise error(f"{path}: not JSON: {exc}") from None
+    if not isinstance(document, dict) or document.get("format") != format:
+        raise error(f"{path}: not {kind} (format must be {format!r})")
+    if document.get("version") != version:
+        raise error(f"{path}: {versioned} version {document.get('version')!r}; this whitted reads version {version}")
+    return document
+
+
 def section_markers(name: str) -> tuple[str, str]:
     """The two comment lines that enclose the generated section ``name`` of a Markdown page."""
     return f"<!-- generated section {name}: begin -->", f"<!-- generated section {name}: end -->"

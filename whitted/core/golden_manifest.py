@@ -27,6 +27,8 @@ import json
 import re
 from pathlib import Path
 
+from .files import read_versioned_json
+
 FILE_NAME = "manifest.json"
 FORMAT = "whitted-golden"
 VERSION = 1
@@ -66,16 +68,8 @@ def dumps(manifest: dict) -> str:
 def read_manifest(folder: str | Path) -> dict:
     """The manifest of ``folder``, checked for its format, its version and a list of cases."""
     path = manifest_path(folder)
-    try:
-        manifest = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ManifestError(f"{path}: cannot read the golden manifest: {exc.strerror or exc}") from None
-    except ValueError as exc:
-        raise ManifestError(f"{path}: not JSON: {exc}") from None
-    if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
-        raise ManifestError(f"{path}: not a golden manifest (format must be {FORMAT!r})")
-    if manifest.get("version") != VERSION:
-        raise ManifestError(f"{path}: golden manifest version {manifest.get('version')!r}; this whitted reads version {VERSION}")
+    manifest = read_versioned_json(path, format=FORMAT, version=VERSION, error=ManifestError,
+                                   names=("the golden manifest", "a golden manifest", "golden manifest"))
     if not isinstance(manifest.get("cases"), list):
         raise ManifestError(f"{path}: 'cases' must be a list")
     return manifest

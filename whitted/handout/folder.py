@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
+from whitted.core.files import read_versioned_json
 from whitted.core.golden_manifest import is_golden_folder
 from whitted.core.version import __version__
 
@@ -163,18 +164,8 @@ def write_handout(assignment_folder: str | Path, output: str | Path) -> Handout:
 
 def read_handin(handout: str | Path) -> dict:
     """The ``handin.json`` of a handout folder, checked for its format and version."""
-    path = Path(handout) / HANDIN_FILE
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise HandoutError(f"{path}: cannot read the handout's list of files: {exc.strerror or exc}") from None
-    except ValueError as exc:
-        raise HandoutError(f"{path}: not JSON: {exc}") from None
-    if not isinstance(data, dict) or data.get("format") != HANDIN_FORMAT:
-        raise HandoutError(f"{path}: not a handout's {HANDIN_FILE} (format must be {HANDIN_FORMAT!r})")
-    if data.get("version") != HANDIN_VERSION:
-        raise HandoutError(f"{path}: {HANDIN_FILE} version {data.get('version')!r}; this whitted reads version {HANDIN_VERSION}")
-    return data
+    return read_versioned_json(Path(handout) / HANDIN_FILE, format=HANDIN_FORMAT, version=HANDIN_VERSION, error=HandoutError,
+                               names=("the handout's list of files", f"a handout's {HANDIN_FILE}", HANDIN_FILE))
 
 
 def reference_command(case: dict) -> str:
