@@ -167,9 +167,12 @@ def _run(entries: list[str], golden_dir: str, rubric: Rubric, report: str, worke
     cluster = None
     if given is None and scheduler is None:
         # Everything on 127.0.0.1, the dashboard too (on a free port): nothing listens on other interfaces.
-        cluster = LocalCluster(
-            n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address="127.0.0.1:0",
-        )
+        from whitted.core.worker_processes import worker_environment
+
+        with worker_environment():  # large arrays stay in the heap (see the module)
+            cluster = LocalCluster(
+                n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address="127.0.0.1:0",
+            )
     client = given or Client(scheduler or cluster)
     try:
         futures = {client.submit(grade_one, e, golden_dir, rubric, report, key=f"grade-{i}", pure=False): e

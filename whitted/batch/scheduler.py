@@ -58,7 +58,9 @@ def dask_client(
         finally:
             client.close()
         return
-    with LocalCluster(
+    from whitted.core.worker_processes import worker_environment
+
+    with worker_environment(), LocalCluster(
         n_workers=workers or usable_cores(), threads_per_worker=1, processes=True, host="127.0.0.1",
         # A task that fails reports its error to the batch, which says it in one line; the worker's own
         # "Compute Failed" log with its traceback would only repeat it.
